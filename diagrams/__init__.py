@@ -1,0 +1,1 @@
+"""Top-level diagrams and scenario files of hid_drake."""

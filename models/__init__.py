@@ -1,0 +1,1 @@
+"""Robot and scene models shipped with hid_drake (see package.xml)."""
