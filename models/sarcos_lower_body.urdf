@@ -223,7 +223,7 @@
       <geometry><sphere radius="0.005"/></geometry>
       <drake:proximity_properties>
         <drake:point_contact_stiffness value="2000000"/>
-        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:hunt_crossley_dissipation value="50"/>
         <drake:relaxation_time value="0.002"/>
         <drake:mu_dynamic value="1"/>
         <drake:mu_static value="1"/>
@@ -234,7 +234,7 @@
       <geometry><sphere radius="0.005"/></geometry>
       <drake:proximity_properties>
         <drake:point_contact_stiffness value="2000000"/>
-        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:hunt_crossley_dissipation value="50"/>
         <drake:relaxation_time value="0.002"/>
         <drake:mu_dynamic value="1"/>
         <drake:mu_static value="1"/>
@@ -245,7 +245,7 @@
       <geometry><sphere radius="0.005"/></geometry>
       <drake:proximity_properties>
         <drake:point_contact_stiffness value="2000000"/>
-        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:hunt_crossley_dissipation value="50"/>
         <drake:relaxation_time value="0.002"/>
         <drake:mu_dynamic value="1"/>
         <drake:mu_static value="1"/>
@@ -256,7 +256,7 @@
       <geometry><sphere radius="0.005"/></geometry>
       <drake:proximity_properties>
         <drake:point_contact_stiffness value="2000000"/>
-        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:hunt_crossley_dissipation value="50"/>
         <drake:relaxation_time value="0.002"/>
         <drake:mu_dynamic value="1"/>
         <drake:mu_static value="1"/>
@@ -477,7 +477,7 @@
       <geometry><sphere radius="0.005"/></geometry>
       <drake:proximity_properties>
         <drake:point_contact_stiffness value="2000000"/>
-        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:hunt_crossley_dissipation value="50"/>
         <drake:relaxation_time value="0.002"/>
         <drake:mu_dynamic value="1"/>
         <drake:mu_static value="1"/>
@@ -488,7 +488,7 @@
       <geometry><sphere radius="0.005"/></geometry>
       <drake:proximity_properties>
         <drake:point_contact_stiffness value="2000000"/>
-        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:hunt_crossley_dissipation value="50"/>
         <drake:relaxation_time value="0.002"/>
         <drake:mu_dynamic value="1"/>
         <drake:mu_static value="1"/>
@@ -499,7 +499,7 @@
       <geometry><sphere radius="0.005"/></geometry>
       <drake:proximity_properties>
         <drake:point_contact_stiffness value="2000000"/>
-        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:hunt_crossley_dissipation value="50"/>
         <drake:relaxation_time value="0.002"/>
         <drake:mu_dynamic value="1"/>
         <drake:mu_static value="1"/>
@@ -510,7 +510,7 @@
       <geometry><sphere radius="0.005"/></geometry>
       <drake:proximity_properties>
         <drake:point_contact_stiffness value="2000000"/>
-        <drake:hunt_crossley_dissipation value="20"/>
+        <drake:hunt_crossley_dissipation value="50"/>
         <drake:relaxation_time value="0.002"/>
         <drake:mu_dynamic value="1"/>
         <drake:mu_static value="1"/>
