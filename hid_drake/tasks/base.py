@@ -1,0 +1,137 @@
+"""What every task sees, and what every task is.
+
+A task (or constraint) of Tables I-III is a small named object that, for the
+robot's state at this control tick, writes affine rows in the decision
+vector y of the active `DecisionLayout`:
+
+    inequality task:  A y + a ≤ 0     (Eq. 3)
+    equality task:    B y + b = 0     (Eq. 4)
+
+Tasks never touch Drake systems: they read a `TaskProblem`, which bundles the
+whole-body quantities of `hid_drake.model` at (q, v), the model's constant
+data (limits, row indices), the layout and the references of this tick.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from hid_drake.formulation import DecisionLayout
+
+EQUALITY = "equality"
+INEQUALITY = "inequality"
+
+
+@dataclass
+class SwingFootReference:
+    """Desired pose and motion of a contact frame that is not in contact.
+
+    position (3,), rotation (3, 3) R_WC, spatial velocity (6,) and
+    acceleration (6,) in the paper's order [linear; angular], world frame.
+    """
+    position: np.ndarray
+    rotation: np.ndarray
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    acceleration: np.ndarray = field(default_factory=lambda: np.zeros(6))
+
+
+@dataclass
+class ControlReferences:
+    """The references of one control tick.
+
+    com_position/velocity/acceleration: desired CoM motion (3,) each.
+    joint_positions: desired actuated-joint positions (n,), actuator order.
+    base_rotation: desired floating-base orientation R_WB (3, 3).
+    base_position: desired floating-base origin (3,) (used only when the
+        posture task has a non-zero base position gain).
+    swing_feet: contact name -> SwingFootReference for feet not in contact.
+    """
+    com_position: np.ndarray
+    com_velocity: np.ndarray
+    com_acceleration: np.ndarray
+    joint_positions: np.ndarray
+    base_rotation: np.ndarray
+    base_position: np.ndarray
+    swing_feet: dict = field(default_factory=dict)
+
+
+@dataclass
+class TaskProblem:
+    """Everything a task may read at one control tick.
+
+    quantities: `hid_drake.model.WholeBodyQuantities` at (q, v).
+    model: the `hid_drake.model.WholeBodyModel` (constant data only).
+    layout: the `DecisionLayout` of the active contacts.
+    references: the `ControlReferences` of this tick.
+    base_position, base_rotation: pose of the floating base at q.
+    """
+    quantities: object
+    model: object
+    layout: DecisionLayout
+    references: ControlReferences
+    base_position: np.ndarray
+    base_rotation: np.ndarray
+
+    @cached_property
+    def torque_map(self) -> tuple[np.ndarray, np.ndarray]:
+        """(T, t₀) with τ = T y + t₀ (Eq. 14 in the decomposed layout)."""
+        return self.layout.torque_map(self.quantities, self.model.actuated_rows)
+
+    def contact_wrench_in_sole_frame(self, name: str) -> np.ndarray:
+        """(6, size) matrix E with E y = [f_C; m_C] expressed in contact frame C.
+
+        λ holds world-frame wrenches; the sole-frame wrench is
+        blockdiag(R_WCᵀ, R_WCᵀ) λ_C.
+        """
+        R_WC = self.quantities.contacts[name].rotation
+        E = np.zeros((6, self.layout.size))
+        cols = self.layout.contact_slice(name)
+        E[0:3, cols.start:cols.start + 3] = R_WC.T
+        E[3:6, cols.start + 3:cols.stop] = R_WC.T
+        return E
+
+
+class Task:
+    """Base class: a named group of rows with one weight.
+
+    Subclasses are dataclasses whose fields are the task's parameters (gains,
+    limits), set from a hierarchy description. They implement `rows`.
+    """
+    kind: str = EQUALITY
+
+    def rows(self, problem: TaskProblem) -> tuple[np.ndarray, np.ndarray]:
+        """(matrix, vector): (A, a) for an inequality, (B, b) for an equality."""
+        raise NotImplementedError
+
+    def row_weights(self, problem: TaskProblem, num_rows: int) -> np.ndarray:
+        """Relative weights of the task's rows (multiplied by the task weight)."""
+        return np.ones(num_rows)
+
+    def applies_to(self, layout: DecisionLayout) -> bool:
+        """Whether the task writes rows in this layout (e.g. Eq. 12 only in the full one)."""
+        return True
+
+
+def as_vector(value, size: int, what: str) -> np.ndarray:
+    """A gain given as a scalar or a list, as a (size,) float array."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise ValueError(f"{what}: expected a scalar or {size} values, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what}: values must be finite, got {arr}")
+    return arr
+
+
+def check_fields_finite(task) -> None:
+    """Reject non-finite scalar parameters of a task dataclass."""
+    for f in dataclasses.fields(task):
+        value = getattr(task, f.name)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            if not np.isfinite(value):
+                raise ValueError(f"{type(task).__name__}.{f.name} must be finite, got {value}")

@@ -1,0 +1,272 @@
+"""Constraints for physical consistency (Sect. II-A, Tables I-III).
+
+Every class writes rows in y for the active `DecisionLayout`; see
+`hid_drake.tasks.base` for the sign conventions (A y + a ≤ 0, B y + b = 0).
+Wrenches λ_C = [f; m] are world-frame at the contact-frame origin; the
+contact-frame ("sole") components are obtained with
+`TaskProblem.contact_wrench_in_sole_frame`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hid_drake.tasks.base import EQUALITY, INEQUALITY, Task, TaskProblem, check_fields_finite
+
+
+@dataclass
+class NewtonEuler(Task):
+    """The floating-base rows of the equations of motion, Eq. (13).
+
+        M_l q̈ + N_l − J_{c,l}ᵀ λ = 0          (6 equalities)
+
+    The Newton-Euler equations of the whole robot: the rate of change of its
+    momentum equals the external wrenches (contacts and gravity).
+    """
+    kind = EQUALITY
+
+    def rows(self, problem: TaskProblem):
+        qty, layout, model = problem.quantities, problem.layout, problem.model
+        B = np.zeros((6, layout.size))
+        B[:, layout.qdd] = qty.M_floating
+        if layout.num_contacts:
+            Jc = qty.stacked_contact_jacobian(layout.active_contacts)
+            B[:, layout.wrench] = -Jc[:, model.floating_base_rows].T
+        return B, qty.N_floating.copy()
+
+
+@dataclass
+class ActuatedDynamics(Task):
+    """The actuated rows of the equations of motion, Eq. (12) (full layout only).
+
+        M_u q̈ + N_u − J_{c,u}ᵀ λ − τ = 0      (n equalities)
+
+    In the decomposed layout Eq. (12) is used to eliminate τ (Eq. 14) and this
+    task writes no rows.
+    """
+    kind = EQUALITY
+
+    def applies_to(self, layout) -> bool:
+        return layout.is_full
+
+    def rows(self, problem: TaskProblem):
+        qty, layout, model = problem.quantities, problem.layout, problem.model
+        n = model.num_actuators
+        B = np.zeros((n, layout.size))
+        B[:, layout.qdd] = qty.M_actuated
+        if layout.num_contacts:
+            Jc = qty.stacked_contact_jacobian(layout.active_contacts)
+            B[:, layout.wrench] = -Jc[:, model.actuated_rows].T
+        B[:, layout.tau] = -np.eye(n)
+        return B, qty.N_actuated.copy()
+
+
+@dataclass
+class TorqueLimits(Task):
+    """τ_min ≤ τ ≤ τ_max with the limits read from the model (2n inequalities).
+
+    Written on τ = T y + t₀ (`TaskProblem.torque_map`): simple bounds in the
+    full layout, Eq. (14) substituted in the decomposed one.
+
+    Args:
+        limit_fraction: use this fraction of the model's effort limits
+            (≤ 1 leaves headroom for the low-level torque loop).
+    """
+    kind = INEQUALITY
+    limit_fraction: float = 1.0
+
+    def __post_init__(self):
+        check_fields_finite(self)
+        if not 0.0 < self.limit_fraction <= 1.0:
+            raise ValueError(f"TorqueLimits.limit_fraction must be in (0, 1], got {self.limit_fraction}")
+
+    def rows(self, problem: TaskProblem):
+        T, t0 = problem.torque_map
+        limit = self.limit_fraction * problem.model.torque_limit
+        A = np.vstack([T, -T])
+        a = np.concatenate([t0 - limit, -t0 - limit])
+        return A, a
+
+
+@dataclass
+class ContactConstraint(Task):
+    """Feet in contact do not move, Eq. (2): J_c q̈ + J̇_c v = 0 (6 rows per contact).
+
+    Args:
+        velocity_gain: optional damping of residual contact-frame velocity,
+            J_c q̈ + J̇_c v = −velocity_gain · J_c v (0 gives Eq. 2 exactly).
+    """
+    kind = EQUALITY
+    velocity_gain: float = 0.0
+
+    def __post_init__(self):
+        check_fields_finite(self)
+        if self.velocity_gain < 0:
+            raise ValueError("ContactConstraint.velocity_gain must be >= 0")
+
+    def rows(self, problem: TaskProblem):
+        qty, layout = problem.quantities, problem.layout
+        names = layout.active_contacts
+        B = np.zeros((6 * len(names), layout.size))
+        if not names:
+            return B, np.zeros(0)
+        J = qty.stacked_contact_jacobian(names)
+        B[:, layout.qdd] = J
+        b = qty.stacked_contact_bias(names)
+        if self.velocity_gain:
+            b = b + self.velocity_gain * (J @ qty.v)
+        return B, b
+
+
+@dataclass
+class CenterOfPressure(Task):
+    """Each CoP stays inside its support polygon (one row per polygon edge).
+
+    With the sole-frame wrench [f; m] about the sole origin on the sole plane,
+    the CoP is p = (−m_y / f_z, m_x / f_z). For an edge with outward unit
+    normal n and offset d (n·p ≤ d for points inside), and f_z > 0:
+
+        n_x (−m_y) + n_y m_x − (d − margin) f_z ≤ 0.
+
+    For a rectangle this is 4 rows per foot (Tables I-III). The rows also
+    imply f_z ≥ 0 when the polygon contains the origin.
+
+    Args:
+        margin: distance (m) the CoP keeps from every edge.
+    """
+    kind = INEQUALITY
+    margin: float = 0.005
+
+    def __post_init__(self):
+        check_fields_finite(self)
+        if self.margin < 0:
+            raise ValueError("CenterOfPressure.margin must be >= 0")
+
+    def rows(self, problem: TaskProblem):
+        blocks_A = []
+        for name in problem.layout.active_contacts:
+            polygon = problem.quantities.contacts[name].support_polygon_local
+            normals, offsets = polygon_halfspaces(polygon)
+            if np.any(offsets - self.margin <= 0):
+                raise ValueError(
+                    f"CenterOfPressure: margin {self.margin} m leaves no room inside the "
+                    f"support polygon of {name!r}")
+            E = problem.contact_wrench_in_sole_frame(name)
+            coeffs = np.zeros((len(offsets), 6))
+            coeffs[:, 2] = -(offsets - self.margin)
+            coeffs[:, 3] = normals[:, 1]
+            coeffs[:, 4] = -normals[:, 0]
+            blocks_A.append(coeffs @ E)
+        if not blocks_A:
+            return np.zeros((0, problem.layout.size)), np.zeros(0)
+        A = np.vstack(blocks_A)
+        return A, np.zeros(A.shape[0])
+
+
+def polygon_halfspaces(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Outward unit normals (k, 2) and offsets (k,) of a CCW convex polygon: n·p ≤ d."""
+    P = np.asarray(polygon, dtype=float)
+    edges = np.roll(P, -1, axis=0) - P
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    offsets = np.einsum("ij,ij->i", normals, P)
+    return normals, offsets
+
+
+@dataclass
+class FrictionCone(Task):
+    """Ground reaction forces inside linearized friction pyramids.
+
+    In each sole frame, |f_x| ≤ μ f_z and |f_y| ≤ μ f_z (4 rows per foot), plus
+    f_z ≥ min_normal_force (1 row per foot) when min_normal_force > 0.
+    The pyramid with half-width μ is inscribed in the cone of coefficient
+    μ·√2; pass μ/√2 for a pyramid inscribed in the cone of coefficient μ.
+
+    Args:
+        friction_coefficient: μ of the pyramid.
+        min_normal_force: lower bound on each f_z (N).
+    """
+    kind = INEQUALITY
+    friction_coefficient: float = 0.7
+    min_normal_force: float = 0.0
+
+    def __post_init__(self):
+        check_fields_finite(self)
+        if self.friction_coefficient <= 0:
+            raise ValueError("FrictionCone.friction_coefficient must be > 0")
+        if self.min_normal_force < 0:
+            raise ValueError("FrictionCone.min_normal_force must be >= 0")
+
+    def rows(self, problem: TaskProblem):
+        mu = self.friction_coefficient
+        pyramid = np.array([
+            [1, 0, -mu, 0, 0, 0],
+            [-1, 0, -mu, 0, 0, 0],
+            [0, 1, -mu, 0, 0, 0],
+            [0, -1, -mu, 0, 0, 0],
+        ], dtype=float)
+        offsets = np.zeros(4)
+        if self.min_normal_force > 0:
+            pyramid = np.vstack([pyramid, [0, 0, -1, 0, 0, 0]])
+            offsets = np.append(offsets, self.min_normal_force)
+        blocks_A, blocks_a = [], []
+        for name in problem.layout.active_contacts:
+            blocks_A.append(pyramid @ problem.contact_wrench_in_sole_frame(name))
+            blocks_a.append(offsets)
+        if not blocks_A:
+            return np.zeros((0, problem.layout.size)), np.zeros(0)
+        return np.vstack(blocks_A), np.concatenate(blocks_a)
+
+
+@dataclass
+class JointAccelerationLimits(Task):
+    """Joint accelerations that keep q inside its limits (2n inequalities).
+
+    The paper computes q̈_min, q̈_max "from the distance of q to the joint
+    limits at each instant". We bound the acceleration so that, held constant
+    over the horizon h, it stops the joint at the limit:
+
+        q + v h + ½ q̈ h² ≤ q_max   ⇒   q̈_max = 2 (q_max − q − v h) / h²
+        q̈_min = 2 (q_min − q − v h) / h²
+
+    (q̈_max − q̈_min = 2 (q_max − q_min) / h² > 0, so the pair is never
+    contradictory.) Optionally both bounds are clipped to ±max_acceleration.
+
+    Args:
+        time_horizon: h (s).
+        max_acceleration: absolute bound (rad/s²); 0 disables it.
+    """
+    kind = INEQUALITY
+    time_horizon: float = 0.05
+    max_acceleration: float = 0.0
+
+    def __post_init__(self):
+        check_fields_finite(self)
+        if self.time_horizon <= 0:
+            raise ValueError("JointAccelerationLimits.time_horizon must be > 0")
+        if self.max_acceleration < 0:
+            raise ValueError("JointAccelerationLimits.max_acceleration must be >= 0")
+
+    def bounds(self, problem: TaskProblem) -> tuple[np.ndarray, np.ndarray]:
+        """(q̈_min, q̈_max) per actuated joint, actuator order."""
+        model, qty = problem.model, problem.quantities
+        q = qty.q[model.actuated_position_indices]
+        v = qty.v[model.actuated_rows]
+        h = self.time_horizon
+        qdd_max = 2.0 * (model.joint_position_upper - q - v * h) / h**2
+        qdd_min = 2.0 * (model.joint_position_lower - q - v * h) / h**2
+        if self.max_acceleration:
+            # Clipping both keeps q̈_min ≤ q̈_max (clip is monotone).
+            qdd_max = np.clip(qdd_max, -self.max_acceleration, self.max_acceleration)
+            qdd_min = np.clip(qdd_min, -self.max_acceleration, self.max_acceleration)
+        return qdd_min, qdd_max
+
+    def rows(self, problem: TaskProblem):
+        model, layout = problem.model, problem.layout
+        n = model.num_actuators
+        qdd_min, qdd_max = self.bounds(problem)
+        select = np.zeros((n, layout.size))
+        select[np.arange(n), model.actuated_rows] = 1.0
+        return np.vstack([select, -select]), np.concatenate([-qdd_max, qdd_min])
