@@ -1,0 +1,205 @@
+"""Task hierarchies as data: levels → tasks with weights and gains.
+
+A hierarchy is written in YAML (or built in Python) as
+
+    name: my_hierarchy
+    levels:                       # highest priority first
+      - name: physical_consistency
+        tasks:
+          - {type: newton_euler}
+          - {type: friction_cone, friction_coefficient: 0.5, weight: 1.0}
+      - name: balance
+        tasks:
+          - {type: momentum, form: kinematic, kp_linear: 40, ...}
+
+``type`` is one of `hid_drake.tasks.TASK_TYPES`; ``weight`` (default 1)
+multiplies the task's rows in the slack weights V, W of Eqs. (6, 7); ``name``
+(default: the type) labels the task in diagnostics; every other key is a
+parameter of the task class. Presets for Tables I, II and III and the
+non-hierarchical baseline ship in ``hid_drake/hierarchies/``.
+
+`build_levels` turns a hierarchy into the `hid_drake.hqp.Level` list of one
+control tick.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.resources
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from hid_drake.hqp import Level
+from hid_drake.tasks import EQUALITY, TASK_TYPES, ActuatedDynamics, Task, TaskProblem
+
+PRESETS = ("table1_stepping", "table2_balance", "table3_tracking", "baseline_righetti2012")
+
+
+@dataclass
+class TaskEntry:
+    """One task of a level, with its weight and a display name."""
+    task: Task
+    weight: float = 1.0
+    name: str = ""
+
+    def __post_init__(self):
+        if not self.name:
+            self.name = _type_name(self.task)
+        if not (np.isfinite(self.weight) and self.weight > 0):
+            raise ValueError(f"task {self.name!r}: weight must be a positive number, got {self.weight}")
+
+
+@dataclass
+class LevelSpec:
+    """One priority: a name and its tasks."""
+    name: str
+    tasks: list[TaskEntry]
+
+
+@dataclass
+class Hierarchy:
+    """An ordered list of priorities, highest first."""
+    name: str
+    levels: list[LevelSpec]
+
+    def task_names(self) -> list[str]:
+        return [entry.name for level in self.levels for entry in level.tasks]
+
+    def find(self, task_type: type) -> list[TaskEntry]:
+        """All entries whose task is an instance of ``task_type``."""
+        return [e for level in self.levels for e in level.tasks if isinstance(e.task, task_type)]
+
+    @staticmethod
+    def from_dict(data: dict, source: str = "hierarchy") -> "Hierarchy":
+        if not isinstance(data, dict) or "levels" not in data:
+            raise ValueError(f"{source}: a hierarchy needs a 'levels' list")
+        levels_data = data["levels"]
+        if not isinstance(levels_data, list) or not levels_data:
+            raise ValueError(f"{source}: 'levels' must be a non-empty list")
+        levels = []
+        for i, level_data in enumerate(levels_data):
+            if not isinstance(level_data, dict) or "tasks" not in level_data:
+                raise ValueError(f"{source}: level {i} needs a 'tasks' list")
+            level_name = str(level_data.get("name", f"level_{i + 1}"))
+            unknown = set(level_data) - {"name", "tasks"}
+            if unknown:
+                raise ValueError(f"{source}: level {level_name!r} has unknown keys {sorted(unknown)}")
+            entries = [_task_entry(t, f"{source}: level {level_name!r}, task {j}")
+                       for j, t in enumerate(level_data["tasks"] or [])]
+            if not entries:
+                raise ValueError(f"{source}: level {level_name!r} has no tasks")
+            levels.append(LevelSpec(level_name, entries))
+        return Hierarchy(str(data.get("name", source)), levels)
+
+    @staticmethod
+    def from_yaml(path) -> "Hierarchy":
+        path = Path(path)
+        try:
+            data = yaml.safe_load(path.read_text())
+        except OSError as e:
+            raise ValueError(f"cannot read hierarchy file {path}: {e}") from e
+        return Hierarchy.from_dict(data, source=str(path))
+
+    def to_dict(self) -> dict:
+        levels = []
+        for level in self.levels:
+            tasks = []
+            for e in level.tasks:
+                entry = {"type": _type_name(e.task), "name": e.name, "weight": e.weight}
+                entry.update(dataclasses.asdict(e.task))
+                tasks.append(entry)
+            levels.append({"name": level.name, "tasks": tasks})
+        return {"name": self.name, "levels": levels}
+
+
+def _type_name(task: Task) -> str:
+    for key, cls in TASK_TYPES.items():
+        if type(task) is cls:
+            return key
+    return type(task).__name__
+
+
+def _task_entry(data, where: str) -> TaskEntry:
+    if not isinstance(data, dict) or "type" not in data:
+        raise ValueError(f"{where}: each task needs a 'type' (one of {sorted(TASK_TYPES)})")
+    params = dict(data)
+    task_type = params.pop("type")
+    weight = float(params.pop("weight", 1.0))
+    name = str(params.pop("name", task_type))
+    if task_type not in TASK_TYPES:
+        raise ValueError(f"{where}: unknown task type {task_type!r}; known: {sorted(TASK_TYPES)}")
+    cls = TASK_TYPES[task_type]
+    allowed = {f.name for f in dataclasses.fields(cls)}
+    unknown = set(params) - allowed
+    if unknown:
+        raise ValueError(f"{where} ({task_type}): unknown parameters {sorted(unknown)}; "
+                         f"allowed: {sorted(allowed)}")
+    try:
+        task = cls(**params)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"{where} ({task_type}): {e}") from e
+    return TaskEntry(task, weight, name)
+
+
+def load_hierarchy(name_or_path) -> Hierarchy:
+    """A preset by name (see `PRESETS`) or a hierarchy YAML file."""
+    if isinstance(name_or_path, Hierarchy):
+        return name_or_path
+    text = str(name_or_path)
+    if text in PRESETS:
+        path = importlib.resources.files("hid_drake") / "hierarchies" / f"{text}.yaml"
+        return Hierarchy.from_yaml(Path(str(path)))
+    path = Path(text)
+    if path.suffix in (".yaml", ".yml") and path.exists():
+        return Hierarchy.from_yaml(path)
+    raise ValueError(f"unknown hierarchy {text!r}: give a preset name {PRESETS} or a YAML file path")
+
+
+def build_levels(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
+    """The `hid_drake.hqp.Level` stack of one control tick.
+
+    Every task writes its rows for ``problem.layout``; tasks of one priority
+    are stacked, each row weighted by the task weight times the task's row
+    weights (the diagonals of V and W). Tasks that do not apply to the layout
+    (Eq. 12 in the decomposed layout) are left out, and so are levels left
+    with no rows. In the full layout, a hierarchy without Eq. (12) gets it
+    added to its first level: there τ is a variable and Eq. (12) is what ties
+    it to q̈ and λ.
+    """
+    layout = problem.layout
+    levels_spec = hierarchy.levels
+    if layout.is_full and not hierarchy.find(ActuatedDynamics):
+        first = levels_spec[0]
+        levels_spec = [LevelSpec(first.name, [TaskEntry(ActuatedDynamics())] + list(first.tasks))] \
+            + list(levels_spec[1:])
+    levels = []
+    for spec in levels_spec:
+        eq_rows, eq_vecs, eq_w = [], [], []
+        in_rows, in_vecs, in_w = [], [], []
+        for entry in spec.tasks:
+            task = entry.task
+            if not task.applies_to(layout):
+                continue
+            matrix, vector = task.rows(problem)
+            if matrix.shape[0] == 0:
+                continue
+            weights = entry.weight * task.row_weights(problem, matrix.shape[0])
+            if task.kind == EQUALITY:
+                eq_rows.append(matrix), eq_vecs.append(vector), eq_w.append(weights)
+            else:
+                in_rows.append(matrix), in_vecs.append(vector), in_w.append(weights)
+        if not eq_rows and not in_rows:
+            continue
+        levels.append(Level(
+            A=np.vstack(in_rows) if in_rows else None,
+            a=np.concatenate(in_vecs) if in_rows else None,
+            B=np.vstack(eq_rows) if eq_rows else None,
+            b=np.concatenate(eq_vecs) if eq_rows else None,
+            inequality_weights=np.concatenate(in_w) if in_rows else None,
+            equality_weights=np.concatenate(eq_w) if eq_rows else None,
+            name=spec.name,
+        ))
+    return levels
