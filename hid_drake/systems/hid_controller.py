@@ -1,0 +1,349 @@
+"""The hierarchical inverse dynamics controller as a Drake LeafSystem.
+
+Each control tick (a periodic discrete update, 1 kHz by default) it
+
+1. reads the estimated state (q, v) of the controller's own plant model,
+2. computes the whole-body quantities (`hid_drake.model.WholeBodyModel`),
+3. lets every task of the hierarchy write its rows (`hid_drake.tasks`) in
+   the chosen decision layout (`hid_drake.formulation`: full y = [q̈, λ, τ]
+   or decomposed y = [q̈, λ], Sect. II-C),
+4. solves the priorities as a cascade of QPs (`hid_drake.hqp`, Eqs. 5-11),
+5. recovers τ (Eq. 14 in the decomposed layout) and stores it in discrete
+   state; the output ports read that state (sample and hold, as on the
+   robot).
+
+Bad input never becomes a torque: see `ControllerStatus`.
+"""
+
+from __future__ import annotations
+
+import enum
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from hid_drake.formulation import DECOMPOSED, DecisionLayout
+from hid_drake.hierarchy import Hierarchy, build_levels, load_hierarchy
+from hid_drake.hqp import HierarchicalQpSolver
+from hid_drake.model import WholeBodyModel
+from hid_drake.tasks import ControlReferences, SwingFootReference, TaskProblem
+
+
+class ControllerStatus(enum.IntEnum):
+    """What the controller did at its last tick (the ``status`` diagnostic).
+
+    OK: every level solved; τ is the hierarchical solution.
+    LOWER_LEVEL_FAILED: a level below the first failed in the QP backend; the
+        solution of the levels above it is applied (strict priorities).
+    HOLDING: the first (physics) level failed or the input was not finite;
+        the last valid torque is held (for at most ``hold_time``).
+    DAMPING: no valid solution for longer than ``hold_time``; the safe
+        command τ = −K_d v_joint (clipped to the limits) is applied.
+    """
+    OK = 0
+    LOWER_LEVEL_FAILED = 1
+    HOLDING = 2
+    DAMPING = 3
+
+
+@dataclass(frozen=True)
+class DiagnosticsLayout:
+    """Named slices of the ``diagnostics`` output vector."""
+    slices: dict
+    size: int
+
+    def __getitem__(self, name: str) -> slice:
+        return self.slices[name]
+
+    def read(self, vector: np.ndarray, name: str) -> np.ndarray:
+        return np.asarray(vector)[..., self.slices[name]]
+
+
+def _make_diagnostics_layout(level_names, nv, contact_names) -> DiagnosticsLayout:
+    sizes = [("status", 1), ("solve_time", 1), ("tick_time", 1), ("num_levels_solved", 1),
+             ("inequality_slack_norm", len(level_names)),
+             ("equality_residual_norm", len(level_names)),
+             ("qdd", nv), ("contact_wrenches", 6 * len(contact_names)),
+             ("centers_of_pressure", 2 * len(contact_names)),
+             ("contact_active", len(contact_names))]
+    slices, start = {}, 0
+    for name, size in sizes:
+        slices[name] = slice(start, start + size)
+        start += size
+    return DiagnosticsLayout(slices, start)
+
+
+class HierarchicalInverseDynamicsController(LeafSystem):
+    """Hierarchical inverse dynamics (Herzog et al. 2014, Sect. II).
+
+    Input ports:
+      estimated_state (nq + nv): [q; v] of the controller's plant.
+      com_reference (9): desired CoM [position; velocity; acceleration].
+      contact_state (c, optional): 1 where contact i (in ``contacts`` order)
+        is in contact, 0 where it swings. Unconnected: all in contact.
+      swing_foot_reference (18 c, optional): per contact [position (3),
+        roll-pitch-yaw (3), spatial velocity (6), spatial acceleration (6)],
+        [linear; angular], world frame; read only for swinging contacts.
+        Unconnected: swinging contacts are only damped.
+
+    Output ports (sample and hold of discrete state):
+      joint_torque_command (n): τ in actuator order, always finite and
+        within the model's torque limits.
+      diagnostics: see `diagnostics_layout` — status (`ControllerStatus`),
+        solve time and whole tick time (s, wall clock), levels solved, the
+        norm of each level's inequality slacks and equality residuals, the
+        predicted q̈, the predicted contact wrenches [f; m] of every contact
+        in its contact (sole) frame, the predicted CoPs in the sole frames
+        (NaN where not loaded) and the contact state used.
+      predicted_centers_of_pressure (2 c): the CoP part of diagnostics.
+
+    Args:
+        plant: the controller's own finalized MultibodyPlant (may differ from
+            the simulated robot: that is how model errors are studied).
+        contacts: ContactSpec sequence (name, frame, support_polygon).
+        hierarchy: a `Hierarchy`, a preset name or a YAML path.
+        formulation: "decomposed" (default, Eq. 14) or "full".
+        control_period: s (1 ms default).
+        nominal_joint_positions: posture reference (n,), actuator order.
+        nominal_base_rpy: base orientation reference.
+        hold_time: how long the last valid τ is held before damping (s).
+        damping_gain: K_d of the safe command (N m s / rad).
+        solver_options: keyword arguments of `HierarchicalQpSolver`.
+    """
+
+    def __init__(self, plant, contacts, hierarchy, formulation: str = DECOMPOSED,
+                 control_period: float = 1e-3, nominal_joint_positions=None,
+                 nominal_base_rpy=(0.0, 0.0, 0.0), hold_time: float = 0.02,
+                 damping_gain: float = 5.0, solver_options: dict | None = None):
+        super().__init__()
+        if not control_period > 0:
+            raise ValueError(f"control_period must be > 0, got {control_period}")
+        if not hold_time >= 0:
+            raise ValueError(f"hold_time must be >= 0, got {hold_time}")
+        self._model = WholeBodyModel(plant, contacts)
+        self._hierarchy: Hierarchy = load_hierarchy(hierarchy)
+        self._formulation = formulation
+        DecisionLayout(formulation, 1, 0, ())  # validates the name early
+        self._control_period = float(control_period)
+        self._hold_time = float(hold_time)
+        self._damping_gain = float(damping_gain)
+        model = self._model
+        n, nq, nv = model.num_actuators, model.nq, model.nv
+        if nominal_joint_positions is None:
+            nominal_joint_positions = np.clip(0.0, model.joint_position_lower, model.joint_position_upper)
+        nominal = np.asarray(nominal_joint_positions, dtype=float)
+        if nominal.shape != (n,) or not np.all(np.isfinite(nominal)):
+            raise ValueError(f"nominal_joint_positions must be {n} finite values")
+        self._nominal_joint_positions = nominal
+        self._nominal_base_rotation = RollPitchYaw(np.asarray(nominal_base_rpy, float)).ToRotationMatrix().matrix()
+        self._contact_names = model.contact_names
+        self._solver_options = dict(solver_options or {})
+        self._solvers: dict = {}
+        self._layouts: dict = {}
+        q_start = model.floating_joint.position_start()
+        self._base_quaternion = slice(q_start, q_start + 4)
+        self._base_translation = slice(q_start + 4, q_start + 7)
+        level_names = [level.name for level in self._hierarchy.levels]
+        self._level_names = level_names
+        self.diagnostics_layout = _make_diagnostics_layout(level_names, nv, self._contact_names)
+        c = len(self._contact_names)
+
+        self._state_port = self.DeclareVectorInputPort("estimated_state", nq + nv)
+        self._com_port = self.DeclareVectorInputPort("com_reference", 9)
+        self._contact_port = self.DeclareVectorInputPort("contact_state", c)
+        self._swing_port = self.DeclareVectorInputPort("swing_foot_reference", 18 * c)
+
+        self._tau_index = self.DeclareDiscreteState(n)
+        self._diag_index = self.DeclareDiscreteState(self.diagnostics_layout.size)
+        # [time of the last valid solution]; −inf until the first one.
+        self._last_valid_index = self.DeclareDiscreteState(BasicVector([-np.inf]))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._control_period, 0.0, self._update)
+        self.DeclareStateOutputPort("joint_torque_command", self._tau_index)
+        self.DeclareStateOutputPort("diagnostics", self._diag_index)
+        self.DeclareVectorOutputPort(
+            "predicted_centers_of_pressure", 2 * c, self._calc_predicted_cops,
+            prerequisites_of_calc={self.discrete_state_ticket(self._diag_index)})
+
+    # ----------------------------------------------------------------- public
+    @property
+    def whole_body_model(self) -> WholeBodyModel:
+        return self._model
+
+    @property
+    def hierarchy(self) -> Hierarchy:
+        return self._hierarchy
+
+    @property
+    def formulation(self) -> str:
+        return self._formulation
+
+    @property
+    def contact_names(self) -> tuple:
+        return self._contact_names
+
+    @property
+    def control_period(self) -> float:
+        return self._control_period
+
+    def safe_command(self, v: np.ndarray) -> np.ndarray:
+        """The damping fallback τ = −K_d v_joint, clipped to the limits (finite v)."""
+        model = self._model
+        v_joint = np.nan_to_num(np.asarray(v)[model.actuated_rows], nan=0.0, posinf=0.0, neginf=0.0)
+        return np.clip(-self._damping_gain * v_joint, -model.torque_limit, model.torque_limit)
+
+    def solve(self, q, v, references: ControlReferences, active_contacts=None):
+        """One hierarchical solve at (q, v), outside any diagram.
+
+        Returns (tau, qdd, wrenches (6c active, world frame), layout, hqp_result).
+        Used by the LeafSystem update and by tests and benchmarks.
+        """
+        if active_contacts is None:
+            active_contacts = self._contact_names
+        active_contacts = tuple(active_contacts)
+        quantities = self._model.compute(q, v)
+        layout = self._layout(active_contacts)
+        base_rotation, base_position = self._base_pose(quantities.q)
+        problem = TaskProblem(quantities, self._model, layout, references, base_position, base_rotation)
+        levels = build_levels(self._hierarchy, problem)
+        result = self._solver_for(layout).solve(levels)
+        qdd, wrenches, tau = layout.split(result.y, quantities, self._model.actuated_rows)
+        return tau, qdd, wrenches, layout, result, quantities
+
+    def default_references(self, com_reference=None) -> ControlReferences:
+        """References with the nominal posture; CoM from ``com_reference`` (9,)."""
+        com = np.zeros(9) if com_reference is None else np.asarray(com_reference, float)
+        return ControlReferences(
+            com_position=com[0:3], com_velocity=com[3:6], com_acceleration=com[6:9],
+            joint_positions=self._nominal_joint_positions,
+            base_rotation=self._nominal_base_rotation,
+            base_position=np.zeros(3))
+
+    # --------------------------------------------------------------- internal
+    def _calc_predicted_cops(self, context, output):
+        diag = context.get_discrete_state(self._diag_index).get_value()
+        output.SetFromVector(diag[self.diagnostics_layout["centers_of_pressure"]])
+
+    def _layout(self, active_contacts: tuple) -> DecisionLayout:
+        layout = self._layouts.get(active_contacts)
+        if layout is None:
+            layout = DecisionLayout(self._formulation, self._model.nv,
+                                    self._model.num_actuators, active_contacts)
+            self._layouts[active_contacts] = layout
+        return layout
+
+    def _solver_for(self, layout: DecisionLayout) -> HierarchicalQpSolver:
+        # One solver per contact situation: each keeps its programs built once
+        # (only coefficients change per tick) and warm-starts from its last
+        # solve. The warm start is a speed hint, not controller state.
+        solver = self._solvers.get(layout.active_contacts)
+        if solver is None:
+            solver = HierarchicalQpSolver(num_variables=layout.size, **self._solver_options)
+            self._solvers[layout.active_contacts] = solver
+        return solver
+
+    def _base_pose(self, q: np.ndarray):
+        quaternion = q[self._base_quaternion]
+        R = RotationMatrix(Quaternion(quaternion / np.linalg.norm(quaternion))).matrix()
+        return R, q[self._base_translation].copy()
+
+    def _references(self, context, base_position) -> ControlReferences:
+        com = self._com_port.Eval(context)
+        references = self.default_references(com)
+        references.base_position = base_position
+        return references
+
+    def _active_contacts(self, context) -> tuple:
+        if not self._contact_port.HasValue(context):
+            return self._contact_names
+        flags = self._contact_port.Eval(context)
+        return tuple(name for name, flag in zip(self._contact_names, flags) if flag > 0.5)
+
+    def _swing_references(self, context, active) -> dict:
+        if not self._swing_port.HasValue(context):
+            return {}
+        data = self._swing_port.Eval(context)
+        refs = {}
+        for i, name in enumerate(self._contact_names):
+            if name in active:
+                continue
+            block = data[18 * i:18 * i + 18]
+            refs[name] = SwingFootReference(
+                position=block[0:3],
+                rotation=RollPitchYaw(block[3:6]).ToRotationMatrix().matrix(),
+                velocity=block[6:12], acceleration=block[12:18])
+        return refs
+
+    def _update(self, context, discrete_state):
+        tick_start = time.perf_counter()
+        model = self._model
+        layout_d = self.diagnostics_layout
+        diag = np.zeros(layout_d.size)
+        diag[layout_d["centers_of_pressure"]] = np.nan
+        x = self._state_port.Eval(context)
+        q, v = x[:model.nq], x[model.nq:]
+        com = self._com_port.Eval(context)
+        active = self._active_contacts(context)
+        diag[layout_d["contact_active"]] = [1.0 if n in active else 0.0 for n in self._contact_names]
+        last_valid_time = discrete_state.get_value(self._last_valid_index)[0]
+        previous_tau = discrete_state.get_value(self._tau_index).copy()
+
+        tau, status = None, ControllerStatus.OK
+        if np.all(np.isfinite(x)) and np.all(np.isfinite(com)):
+            try:
+                _, base_position = self._base_pose(q)
+                references = self._references(context, base_position)
+                references.swing_feet = self._swing_references(context, active)
+                tau, qdd, wrenches, layout, result, quantities = self.solve(q, v, references, active)
+                self._write_solution_diagnostics(diag, layout, result, qdd, wrenches, quantities)
+                if result.failed_level == 0 or not np.all(np.isfinite(tau)):
+                    tau = None
+                elif not result.success:
+                    status = ControllerStatus.LOWER_LEVEL_FAILED
+            except (ValueError, RuntimeError, np.linalg.LinAlgError):
+                tau = None
+
+        now = context.get_time()
+        if tau is not None:
+            tau = np.clip(tau, -model.torque_limit, model.torque_limit)
+            discrete_state.get_mutable_value(self._last_valid_index)[0] = now
+        elif now - last_valid_time <= self._hold_time + 1e-12 and np.all(np.isfinite(previous_tau)):
+            tau, status = previous_tau, ControllerStatus.HOLDING
+        else:
+            tau, status = self.safe_command(v), ControllerStatus.DAMPING
+
+        diag[layout_d["status"]] = float(status)
+        diag[layout_d["tick_time"]] = time.perf_counter() - tick_start
+        discrete_state.get_mutable_value(self._tau_index)[:] = tau
+        discrete_state.get_mutable_value(self._diag_index)[:] = diag
+        return EventStatus.Succeeded()
+
+    def _write_solution_diagnostics(self, diag, layout, result, qdd, wrenches, quantities):
+        layout_d = self.diagnostics_layout
+        diag[layout_d["solve_time"]] = result.solve_time
+        diag[layout_d["num_levels_solved"]] = sum(1 for lv in result.levels if lv.success)
+        ineq = np.full(len(self._level_names), np.nan)
+        eq = np.full(len(self._level_names), np.nan)
+        for lv in result.levels:
+            if lv.name in self._level_names:
+                i = self._level_names.index(lv.name)
+                ineq[i] = np.linalg.norm(lv.inequality_slack)
+                eq[i] = lv.equality_residual_norm
+        diag[layout_d["inequality_slack_norm"]] = ineq
+        diag[layout_d["equality_residual_norm"]] = eq
+        diag[layout_d["qdd"]] = qdd
+        wrench_all = np.zeros(6 * len(self._contact_names))
+        cop_all = np.full(2 * len(self._contact_names), np.nan)
+        for name in layout.active_contacts:
+            i = self._contact_names.index(name)
+            R = quantities.contacts[name].rotation
+            w = wrenches[layout.contact_slice(name).start - layout.wrench.start:][:6]
+            f_s, m_s = R.T @ w[0:3], R.T @ w[3:6]
+            wrench_all[6 * i:6 * i + 6] = np.concatenate([f_s, m_s])
+            if f_s[2] > 1.0:
+                cop_all[2 * i:2 * i + 2] = [-m_s[1] / f_s[2], m_s[0] / f_s[2]]
+        diag[layout_d["contact_wrenches"]] = wrench_all
+        diag[layout_d["centers_of_pressure"]] = cop_all
