@@ -1,0 +1,131 @@
+"""The recorded signals of one balance run (the data behind Fig. 4 and the summary metrics).
+
+Filled by the experiment after simulation from Drake ``VectorLogSink`` s; plain numpy, no
+Drake types, so metrics and plots can be computed from a saved ``.npz`` alone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["BalanceLog"]
+
+
+@dataclass
+class BalanceLog:
+    """Time series of a balance experiment (T samples, c contacts, n actuators).
+
+    Attributes (SI units; world frame W: Drake's x forward, y left, z up):
+      time: (T,) [s].
+      com: (T, 3) CoM position, ground truth [m].
+      com_reference: (T, 3) desired CoM position [m].
+      momentum: (T, 6) centroidal momentum [h_lin; h_ang] about the CoM (Eq. 16 order)
+        [kg m/s; kg m^2/s].
+      cop_measured: contact name → (T, 2) CoP in the sole frame [m], NaN when unloaded.
+      cop_predicted: contact name → (T, 2) CoP predicted by the controller, sole frame.
+      sole_position: contact name → (T, 3) sole-frame origin in W [m].
+      sole_rotation: contact name → (T, 3, 3) R_WS.
+      support_polygon: contact name → (k, 2) CCW polygon in the sole frame [m].
+      pelvis_height: (T,) floating-base z [m].
+      joint_torque: (T, n) applied joint torques [N m].
+      torque_limit: (n,) |τ| limits [N m].
+      controller_tick_s: (K,) wall-clock time of each controller tick [s].
+      pushes: list of (start [s], duration [s], force_world (3,) [N]).
+      contact_names: contact order (defaults to the keys of support_polygon).
+    """
+
+    time: np.ndarray
+    com: np.ndarray
+    com_reference: np.ndarray
+    momentum: np.ndarray
+    cop_measured: dict[str, np.ndarray]
+    cop_predicted: dict[str, np.ndarray]
+    sole_position: dict[str, np.ndarray]
+    sole_rotation: dict[str, np.ndarray]
+    support_polygon: dict[str, np.ndarray]
+    pelvis_height: np.ndarray
+    joint_torque: np.ndarray
+    torque_limit: np.ndarray
+    controller_tick_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    pushes: list = field(default_factory=list)
+    contact_names: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        self.time = np.asarray(self.time, dtype=float).reshape(-1)
+        T = self.time.shape[0]
+
+        def arr(x, shape, what):
+            a = np.asarray(x, dtype=float)
+            if a.shape != shape:
+                raise ValueError(f"BalanceLog.{what}: expected shape {shape}, got {a.shape}")
+            return a
+
+        self.com = arr(self.com, (T, 3), "com")
+        self.com_reference = arr(self.com_reference, (T, 3), "com_reference")
+        self.momentum = arr(self.momentum, (T, 6), "momentum")
+        self.pelvis_height = arr(self.pelvis_height, (T,), "pelvis_height")
+        self.joint_torque = np.asarray(self.joint_torque, dtype=float)
+        if self.joint_torque.ndim != 2 or self.joint_torque.shape[0] != T:
+            raise ValueError(f"BalanceLog.joint_torque: expected (T={T}, n), got "
+                             f"{self.joint_torque.shape}")
+        n = self.joint_torque.shape[1]
+        self.torque_limit = arr(self.torque_limit, (n,), "torque_limit")
+        self.controller_tick_s = np.asarray(self.controller_tick_s, dtype=float).reshape(-1)
+        if not self.contact_names:
+            self.contact_names = tuple(self.support_polygon.keys())
+        self.contact_names = tuple(self.contact_names)
+        for name in self.contact_names:
+            self.support_polygon[name] = np.asarray(self.support_polygon[name], dtype=float)
+            if self.support_polygon[name].ndim != 2 or self.support_polygon[name].shape[1] != 2:
+                raise ValueError(f"BalanceLog.support_polygon[{name!r}] must be (k, 2)")
+            for what, d, shape in (("cop_measured", self.cop_measured, (T, 2)),
+                                   ("cop_predicted", self.cop_predicted, (T, 2)),
+                                   ("sole_position", self.sole_position, (T, 3)),
+                                   ("sole_rotation", self.sole_rotation, (T, 3, 3))):
+                if name not in d:
+                    raise ValueError(f"BalanceLog.{what} has no entry for {name!r}")
+                d[name] = arr(d[name], shape, f"{what}[{name!r}]")
+        self.pushes = [(float(s), float(d), np.asarray(f, dtype=float).reshape(3))
+                       for s, d, f in self.pushes]
+
+    @property
+    def num_samples(self) -> int:
+        return self.time.shape[0]
+
+    # -- persistence ----------------------------------------------------------------
+
+    def save_npz(self, path) -> Path:
+        path = Path(path)
+        data = {
+            "time": self.time, "com": self.com, "com_reference": self.com_reference,
+            "momentum": self.momentum, "pelvis_height": self.pelvis_height,
+            "joint_torque": self.joint_torque, "torque_limit": self.torque_limit,
+            "controller_tick_s": self.controller_tick_s,
+            "contact_names": np.array(self.contact_names, dtype=str),
+            "pushes": np.array([[s, d, *f] for s, d, f in self.pushes],
+                               dtype=float).reshape(-1, 5),
+        }
+        for i, name in enumerate(self.contact_names):
+            for what in ("cop_measured", "cop_predicted", "sole_position", "sole_rotation",
+                         "support_polygon"):
+                data[f"{what}__{i}"] = getattr(self, what)[name]
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, **data)
+        return path
+
+    @classmethod
+    def load_npz(cls, path) -> "BalanceLog":
+        with np.load(Path(path), allow_pickle=False) as z:
+            names = tuple(str(n) for n in z["contact_names"])
+            per = {what: {name: z[f"{what}__{i}"] for i, name in enumerate(names)}
+                   for what in ("cop_measured", "cop_predicted", "sole_position",
+                                "sole_rotation", "support_polygon")}
+            pushes = [(row[0], row[1], row[2:5]) for row in z["pushes"]]
+            return cls(time=z["time"], com=z["com"], com_reference=z["com_reference"],
+                       momentum=z["momentum"], pelvis_height=z["pelvis_height"],
+                       joint_torque=z["joint_torque"], torque_limit=z["torque_limit"],
+                       controller_tick_s=z["controller_tick_s"], pushes=pushes,
+                       contact_names=names, **per)

@@ -1,0 +1,183 @@
+"""Balance metrics on synthetic logs whose answers are known by construction; BalanceLog I/O."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from hid_drake.experiments.log import BalanceLog
+from hid_drake.experiments.metrics import (compute_balance_metrics, recovery_time,
+                                           signed_distance_to_convex_polygon)
+
+POLY = np.array([[0.125, 0.045], [-0.125, 0.045], [-0.125, -0.045], [0.125, -0.045]])
+DT = 1e-3
+PUSH_START, PUSH_DURATION = 1.0, 0.1
+E0, TAU = 0.05, 0.2  # CoM error at the end of the push, decay time constant
+
+
+def _rot_x(deg):
+    a = math.radians(deg)
+    return np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
+
+
+def make_log(pushes=True, pelvis_drop=None, tilt_deg=10.0, com_offset_xy=0.0):
+    t = np.arange(0.0, 3.0 + DT / 2, DT)
+    T = t.size
+    t_end = PUSH_START + PUSH_DURATION
+    e = np.where(t < PUSH_START, 0.0,
+                 np.where(t < t_end, E0 * (t - PUSH_START) / PUSH_DURATION,
+                          E0 * np.exp(-(t - t_end) / TAU)))
+    if not pushes:
+        e = np.zeros(T)
+    ref = np.tile([0.0, 0.0, 0.75], (T, 1))
+    direction = np.array([-0.6, 0.0, 0.8])  # unit vector
+    com = ref + e[:, None] * direction + np.array([com_offset_xy, 0.0, 0.0])
+    momentum = np.zeros((T, 6))
+    momentum[:, 0] = -3.0 * np.gradient(e, t)
+    momentum[:, 4] = 0.5 * np.gradient(e, t)
+
+    cop_l = np.zeros((T, 2))
+    cop_l[:, 0] = 0.02
+    cop_l[1500] = [0.135, 0.0]        # 1 cm beyond the front edge → margin −0.01
+    cop_l[1600:1700] = np.nan         # left foot unloaded for a while
+    pred_l = cop_l + np.array([0.015, 0.0])
+    pred_l[1600:1700] = [5.0, 5.0]    # ignored: not loaded
+    cop_r = np.zeros((T, 2))
+    cop_r[:, 1] = 0.03                # 0.015 from the left edge
+    pred_r = cop_r.copy()
+
+    sole_l = np.tile([0.0, 0.12, 0.0], (T, 1))
+    sole_r = np.tile([0.0, -0.12, 0.0], (T, 1))
+    sole_r[2000:] += [0.003, 0.004, 0.001]  # 5 mm horizontal slip
+    rot_l = np.tile(np.eye(3), (T, 1, 1))
+    rot_l[1200:1300] = _rot_x(tilt_deg)
+    rot_r = np.tile(np.eye(3), (T, 1, 1))
+
+    pelvis = np.full(T, 0.9)
+    if pelvis_drop is not None:
+        pelvis[2500:] = pelvis_drop
+    limit = np.array([100.0, 50.0, 200.0])
+    tau = 0.5 * np.tile(limit, (T, 1)) * np.sin(t)[:, None]
+    tau[777, 1] = -0.9 * limit[1]
+    ticks = np.arange(1, 101) * 1e-3  # 1..100 ms
+
+    return BalanceLog(
+        time=t, com=com, com_reference=ref, momentum=momentum,
+        cop_measured={"left_foot": cop_l, "right_foot": cop_r},
+        cop_predicted={"left_foot": pred_l, "right_foot": pred_r},
+        sole_position={"left_foot": sole_l, "right_foot": sole_r},
+        sole_rotation={"left_foot": rot_l, "right_foot": rot_r},
+        support_polygon={"left_foot": POLY, "right_foot": POLY},
+        pelvis_height=pelvis, joint_torque=tau, torque_limit=limit,
+        controller_tick_s=ticks,
+        pushes=[(PUSH_START, PUSH_DURATION, [-80.0, 0.0, 0.0])] if pushes else [])
+
+
+def test_metrics_known_by_construction():
+    m = compute_balance_metrics(make_log(), recovery_tolerance=0.01)
+    json.dumps(m)  # JSON-ready
+    assert m["survived"] is True
+    assert m["max_com_deviation_m"] == pytest.approx(E0, abs=1e-12)
+    assert m["recovery_time_s"] == pytest.approx(TAU * math.log(E0 / 0.01), abs=1e-6)
+    assert m["min_cop_margin_m"] == pytest.approx(-0.01, abs=1e-12)
+    assert m["max_sole_slip_m"] == pytest.approx(0.005, abs=1e-12)
+    assert m["max_sole_tilt_deg"] == pytest.approx(10.0, abs=1e-9)
+    assert m["max_abs_torque_ratio"] == pytest.approx(0.9, abs=1e-12)
+    assert m["controller_tick_ms"]["median"] == pytest.approx(50.5)
+    assert m["controller_tick_ms"]["p99"] == pytest.approx(99.01)
+    assert m["controller_tick_ms"]["max"] == pytest.approx(100.0)
+    assert m["max_cop_prediction_error_m"] == pytest.approx(0.015, abs=1e-12)
+    assert m["final_com_error_m"] == pytest.approx(E0 * math.exp(-1.9 / TAU), rel=1e-9)
+    assert m["last_push_end_s"] == pytest.approx(1.1)
+
+
+def test_recovery_time_tolerance_dependence():
+    log = make_log()
+    for tol in (0.02, 0.005, 0.001):
+        m = compute_balance_metrics(log, recovery_tolerance=tol)
+        assert m["recovery_time_s"] == pytest.approx(TAU * math.log(E0 / tol), abs=1e-6)
+    # tighter than the final error → never recovered within the record
+    assert compute_balance_metrics(log, recovery_tolerance=1e-6)["recovery_time_s"] is None
+
+
+def test_no_push_always_within_gives_zero_recovery():
+    m = compute_balance_metrics(make_log(pushes=False))
+    assert m["recovery_time_s"] == 0.0
+    assert m["max_com_deviation_m"] == 0.0
+    assert m["last_push_end_s"] is None
+
+
+def test_recovery_time_function():
+    t = np.linspace(0, 1, 11)
+    err = np.array([0.5, 0.5, 0.3, 0.1, 0.0, 0.3, 0.2, 0.05, 0.0, 0.0, 0.0])
+    # last sample above 0.1 is t = 0.6 (0.2), next 0.05 → crossing at 0.6 + 0.1 * 2/3
+    assert recovery_time(t, err, 0.1, 0.25) == pytest.approx(0.6 + 0.1 * (0.1 / 0.15) - 0.25)
+    assert recovery_time(t, np.zeros(11), 0.1, 0.0) == 0.0
+    assert recovery_time(t, np.ones(11), 0.1, 0.0) is None
+
+
+@pytest.mark.parametrize("kwargs, failed", [
+    (dict(pelvis_drop=0.5), "pelvis_height"),
+    (dict(tilt_deg=40.0), "sole_tilt"),
+    (dict(com_offset_xy=0.3), "com_horizontal_deviation"),
+])
+def test_survival_criteria(kwargs, failed):
+    m = compute_balance_metrics(make_log(**kwargs))
+    assert m["survived"] is False
+    assert [k for k, ok in m["survival_checks"].items() if not ok] == [failed]
+
+
+def _brute_force_signed_distance(p, poly, n=4000):
+    """Dense boundary sampling + half-plane inside test."""
+    pts = []
+    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+        s = np.linspace(0, 1, n)[:, None]
+        pts.append(a + s * (b - a))
+    d = np.min(np.linalg.norm(np.vstack(pts) - p, axis=1))
+    e = np.roll(poly, -1, axis=0) - poly
+    cross = e[:, 0] * (p[1] - poly[:, 1]) - e[:, 1] * (p[0] - poly[:, 0])
+    return d if np.all(cross >= 0) else -d
+
+
+def test_signed_distance_against_brute_force():
+    rng = np.random.default_rng(0)
+    hexagon = np.array([[0.1, 0.0], [0.05, 0.08], [-0.06, 0.07], [-0.12, 0.0],
+                        [-0.05, -0.09], [0.06, -0.06]])
+    for poly in (POLY, hexagon):
+        pts = rng.uniform(-0.25, 0.25, size=(300, 2))
+        got = signed_distance_to_convex_polygon(pts, poly)
+        want = np.array([_brute_force_signed_distance(p, poly) for p in pts])
+        np.testing.assert_allclose(got, want, atol=1e-4)  # sampling resolution ~ 0.25/4000
+        # orientation does not matter
+        np.testing.assert_allclose(signed_distance_to_convex_polygon(pts, poly[::-1]), got)
+    assert signed_distance_to_convex_polygon([0.0, 0.0], POLY) == pytest.approx(0.045)
+    assert signed_distance_to_convex_polygon([0.135, 0.0], POLY) == pytest.approx(-0.01)
+    assert signed_distance_to_convex_polygon([0.135, 0.055], POLY) == pytest.approx(
+        -math.hypot(0.01, 0.01))
+    assert math.isnan(signed_distance_to_convex_polygon([np.nan, 0.0], POLY))
+    with pytest.raises(ValueError, match="convex"):
+        signed_distance_to_convex_polygon([0, 0], [[0, 0], [1, 0], [0.2, 0.2], [0, 1]])
+    with pytest.raises(ValueError, match="degenerate"):
+        signed_distance_to_convex_polygon([0, 0], [[0, 0], [1, 0], [2, 0]])
+
+
+def test_log_roundtrip_and_validation(tmp_path):
+    log = make_log()
+    path = log.save_npz(tmp_path / "run" / "log.npz")
+    back = BalanceLog.load_npz(path)
+    assert back.contact_names == ("left_foot", "right_foot")
+    np.testing.assert_array_equal(back.com, log.com)
+    np.testing.assert_array_equal(back.cop_measured["left_foot"], log.cop_measured["left_foot"])
+    np.testing.assert_array_equal(back.sole_rotation["right_foot"],
+                                  log.sole_rotation["right_foot"])
+    assert len(back.pushes) == 1 and back.pushes[0][0] == PUSH_START
+    np.testing.assert_array_equal(back.pushes[0][2], [-80.0, 0.0, 0.0])
+    assert compute_balance_metrics(back) == compute_balance_metrics(log)
+    with pytest.raises(ValueError, match="com"):
+        BalanceLog(time=log.time, com=log.com[:-1], com_reference=log.com_reference,
+                   momentum=log.momentum, cop_measured=log.cop_measured,
+                   cop_predicted=log.cop_predicted, sole_position=log.sole_position,
+                   sole_rotation=log.sole_rotation, support_polygon=log.support_polygon,
+                   pelvis_height=log.pelvis_height, joint_torque=log.joint_torque,
+                   torque_limit=log.torque_limit)
