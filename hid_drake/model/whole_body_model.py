@@ -334,7 +334,8 @@ class WholeBodyModel:
             raise ValueError(
                 f"floating-base quaternion has norm {n:.3g}; expected a unit quaternion"
             )
-        q[self._quat] = quat / n
+        if abs(n - 1.0) > 1e-14:
+            q[self._quat] = quat / n
         return q, v
 
     def compute(self, q, v) -> WholeBodyQuantities:
