@@ -1,0 +1,104 @@
+"""QP backends of Drake's pip wheel that the cascade can use, with their default settings.
+
+Each backend is a persistent ``pydrake.solvers`` solver instance plus a prebuilt
+``SolverOptions``; ``Solve(prog, initial_guess, options, result)`` is called on it directly
+(never ``pydrake.solvers.Solve``, which re-chooses a solver on every call).
+
+Warm starting (checked on Drake 1.51.1 by comparing iteration counts with and without an
+initial guess, see ``benchmarks/bench_hqp.py --check-warm-start``):
+
+* ``osqp``: uses the primal initial guess (iterations drop, e.g. 75 -> 25 on a random QP).
+* ``clarabel``: interior point method, ignores the initial guess.
+* ``scs``, ``clp``: ignore it in Drake's wrapper.
+* ``snopt``, ``ipopt``: use it (they are NLP solvers; slow for this use).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Dict
+
+import numpy as np
+from pydrake.solvers import (
+    ClarabelSolver,
+    ClpSolver,
+    IpoptSolver,
+    MathematicalProgram,
+    OsqpSolver,
+    ScsSolver,
+    SnoptSolver,
+    SolverOptions,
+    ChooseBestSolver,
+    MakeSolver,
+)
+
+__all__ = ["BACKENDS", "Backend", "make_backend", "make_equality_qp_solver"]
+
+
+@dataclass
+class BackendSpec:
+    factory: Callable
+    default_options: Dict[str, object] = field(default_factory=dict)
+    uses_initial_guess: bool = False
+
+
+# Tolerances are tightened from the solvers' defaults because the optimal slacks of each
+# level are carried as constraints into every lower level: a sloppy solve at level r makes
+# the lower levels optimise over a wrong (too loose) optimal set.
+BACKENDS: Dict[str, BackendSpec] = {
+    "clarabel": BackendSpec(ClarabelSolver, {
+        "tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9,
+        "tol_ktratio": 1e-8,
+    }, uses_initial_guess=False),
+    "osqp": BackendSpec(OsqpSolver, {
+        "eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": 1, "max_iter": 20000,
+        "polish_refine_iter": 5, "warm_starting": 1, "verbose": 0,
+    }, uses_initial_guess=True),
+    "scs": BackendSpec(ScsSolver, {"eps_abs": 1e-7, "eps_rel": 1e-7},
+                       uses_initial_guess=False),
+    "clp": BackendSpec(ClpSolver, {}, uses_initial_guess=False),
+    "snopt": BackendSpec(SnoptSolver, {}, uses_initial_guess=True),
+    "ipopt": BackendSpec(IpoptSolver, {"tol": 1e-10, "print_level": 0},
+                         uses_initial_guess=True),
+}
+
+
+class Backend:
+    """A persistent solver instance with its options (built once per cascade solver)."""
+
+    def __init__(self, name: str, options: Dict[str, object] | None = None):
+        if name not in BACKENDS:
+            raise ValueError(f"unknown backend {name!r}; choose one of {sorted(BACKENDS)}")
+        spec = BACKENDS[name]
+        self.name = name
+        self.solver = spec.factory()
+        if not self.solver.available() or not self.solver.enabled():
+            raise ValueError(f"backend {name!r} is not available/enabled in this Drake build")
+        self.uses_initial_guess = spec.uses_initial_guess
+        merged = dict(spec.default_options)
+        merged.update(options or {})
+        self.option_values = merged
+        self.options = SolverOptions()
+        sid = self.solver.solver_id()
+        for key, value in merged.items():
+            if isinstance(value, bool):
+                value = int(value)
+            self.options.SetOption(sid, key, value)
+
+
+def make_equality_qp_solver():
+    """Drake's EqualityConstrainedQPSolver (not exposed by name in pydrake).
+
+    It is obtained through ``ChooseBestSolver`` on a tiny equality-constrained QP, which
+    Drake maps to that solver.  Used for the levels whose program has no inequality rows.
+    """
+    prog = MathematicalProgram()
+    x = prog.NewContinuousVariables(1)
+    prog.AddQuadraticCost(np.eye(1), np.zeros(1), 0.0, x, is_convex=True)
+    sid = ChooseBestSolver(prog)
+    solver = MakeSolver(sid)
+    return solver
+
+
+def make_backend(name: str, options=None) -> Backend:
+    return Backend(name, options)

@@ -1,0 +1,114 @@
+"""Result types of the hierarchical QP cascade."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List, Optional
+
+import numpy as np
+
+__all__ = ["LevelResult", "HqpResult"]
+
+
+@dataclass
+class LevelResult:
+    """Outcome of one priority level.
+
+    ``inequality_slack`` (v_i*, >= 0, zero where the row holds), ``equality_residual``
+    (w_i* = W_i (B_i y + b_i)) and ``cost`` (||v_i*||^2 + ||w_i*||^2) are evaluated at the
+    FINAL y of the cascade, i.e. at what the controller applies.  ``optimal_cost`` is the
+    same quantity at the level's own solution y_i*; ``cost - optimal_cost`` is how much the
+    lower levels worsened this level (bounded by the solver's slack tolerance).
+
+    ``status`` is one of
+
+    * ``"solved"``: the level's QP was solved by the backend;
+    * ``"solved_equality_qp"``: the level has no inequality rows of its own and the
+      unconstrained least-squares optimum (solved with Drake's EqualityConstrainedQPSolver)
+      satisfied all carried inequalities, so it is the optimum;
+    * ``"trivial"``: nothing to optimise (no rows, or no row depends on the free nullspace);
+    * ``"determined"``: the nullspace of the higher levels' equalities is empty, y is fully
+      determined, the level was not solved and is reported at the final y;
+    * ``"failed"``: the backend failed at this level (see ``message``);
+    * ``"skipped"``: below a failed level; reported at the returned y.
+    """
+
+    index: int
+    name: str
+    status: str
+    inequality_slack: np.ndarray
+    equality_residual: np.ndarray
+    cost: float
+    optimal_cost: float
+    solve_time: float = 0.0
+    rank: int = 0
+    nullspace_dim: int = 0
+    solver: str = ""
+    iterations: Optional[int] = None
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        return self.status not in ("failed", "skipped")
+
+    @property
+    def max_inequality_slack(self) -> float:
+        s = self.inequality_slack
+        return float(s.max()) if s.size else 0.0
+
+    @property
+    def equality_residual_norm(self) -> float:
+        return float(np.linalg.norm(self.equality_residual))
+
+    @property
+    def cost_drift(self) -> float:
+        """cost at the final y minus the level's own optimal cost (>= 0 up to tolerances)."""
+        return float(self.cost - self.optimal_cost)
+
+
+@dataclass
+class HqpResult:
+    """Outcome of :meth:`HierarchicalQpSolver.solve`.
+
+    On a backend failure at level r, ``y`` is the solution of the levels above
+    (y*_{r-1}), ``success`` is False, ``failed_level`` is r and ``status`` names it.
+    """
+
+    y: np.ndarray
+    levels: List[LevelResult]
+    success: bool
+    status: str
+    solve_time: float
+    failed_level: Optional[int] = None
+    backend: str = ""
+    program_builds: int = 0
+    timings: dict = field(default_factory=dict)
+
+    def stats(self) -> List[dict]:
+        """Per-level residual/slack statistics as plain dicts (for logging/diagnostics)."""
+        return [
+            dict(index=lv.index, name=lv.name, status=lv.status, cost=lv.cost,
+                 optimal_cost=lv.optimal_cost, cost_drift=lv.cost_drift,
+                 max_inequality_slack=lv.max_inequality_slack,
+                 num_violated_inequalities=int(np.count_nonzero(lv.inequality_slack > 0)),
+                 equality_residual_norm=lv.equality_residual_norm, rank=lv.rank,
+                 nullspace_dim=lv.nullspace_dim, solve_time=lv.solve_time,
+                 solver=lv.solver, iterations=lv.iterations)
+            for lv in self.levels
+        ]
+
+    def summary(self) -> str:
+        """A human-readable table of :meth:`stats`."""
+        lines = [f"HQP {self.status} ({self.backend}, {1e3 * self.solve_time:.3f} ms)",
+                 f"{'#':>2} {'name':<16} {'status':<18} {'cost':>11} {'drift':>9} "
+                 f"{'max v':>9} {'|w|':>9} {'rank':>4} {'null':>4} {'ms':>7}"]
+        for s in self.stats():
+            lines.append(
+                f"{s['index']:>2} {s['name'][:16]:<16} {s['status']:<18} {s['cost']:>11.4g} "
+                f"{s['cost_drift']:>9.2g} {s['max_inequality_slack']:>9.3g} "
+                f"{s['equality_residual_norm']:>9.3g} {s['rank']:>4} {s['nullspace_dim']:>4} "
+                f"{1e3 * s['solve_time']:>7.3f}")
+        return "\n".join(lines)
+
+    def __getitem__(self, index: int) -> LevelResult:
+        return self.levels[index]

@@ -1,0 +1,362 @@
+"""The hierarchical QP cascade of Herzog et al. 2014, Sect. II-B (Eqs. 5-11).
+
+See the package docstring (``hid_drake/hqp/__init__.py``) for the math, the tolerances and
+the backend choice.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
+
+from .backends import Backend, make_equality_qp_solver
+from .level import Level, ValidatedLevel, validate_level
+from .result import HqpResult, LevelResult
+
+__all__ = ["HierarchicalQpSolver"]
+
+_perf = time.perf_counter
+
+
+class _QpProgram:
+    """Program of one level with inequality rows: variables x = [u (z), v (m)].
+
+    cost        0.5 u' Qu u + bu' u + c  +  v' v                (Eq. 10)
+    constraint  [G  -I] x <= -h        own rows,     G = V A Zt (Eq. 11, first line)
+                [Cz  0] x <= ub_c      carried rows, Cz = C Zt  (Eq. 11, the rest)
+    """
+
+    def __init__(self, z: int, m: int, mc: int):
+        self.z, self.m, self.mc = z, m, mc
+        prog = MathematicalProgram()
+        self.u = prog.NewContinuousVariables(z, "u")
+        self.v = prog.NewContinuousVariables(m, "v") if m else None
+        self.prog = prog
+        self.cost_u = prog.AddQuadraticCost(np.zeros((z, z)), np.zeros(z), 0.0, self.u,
+                                            is_convex=True)
+        if m:
+            prog.AddQuadraticCost(2.0 * np.eye(m), np.zeros(m), 0.0, self.v, is_convex=True)
+        rows = m + mc
+        self.A = np.zeros((rows, z + m))
+        if m:
+            self.A[:m, z:] = -np.eye(m)
+        self.lb = np.full(rows, -np.inf)
+        self.ub = np.zeros(rows)
+        self.x0 = np.zeros(z + m)
+        xs = np.concatenate([self.u, self.v]) if m else self.u
+        self.constraint = prog.AddLinearConstraint(self.A, self.lb, self.ub, xs)
+        self.result = MathematicalProgramResult()
+        self.num_vars = z + m
+
+
+class _EqProgram:
+    """Unconstrained least-squares program over the p = rank coordinates of one level."""
+
+    def __init__(self, p: int):
+        prog = MathematicalProgram()
+        self.p = prog.NewContinuousVariables(p, "p")
+        self.prog = prog
+        self.cost = prog.AddQuadraticCost(np.eye(p), np.zeros(p), 0.0, self.p,
+                                          is_convex=True)
+        self.result = MathematicalProgramResult()
+
+
+class HierarchicalQpSolver:
+    """Strictly prioritised least-squares solution of a stack of :class:`Level` s.
+
+    Args:
+        num_variables: n, the size of y.
+        backend: QP solver used for levels with inequality rows: ``"clarabel"``
+            (default), ``"osqp"``, ``"scs"``, ``"clp"``, ``"ipopt"``, ``"snopt"``.
+        backend_options: solver options overriding the defaults in
+            :data:`hid_drake.hqp.backends.BACKENDS` (e.g. ``{"eps_abs": 1e-6}`` for OSQP).
+        rank_tolerance: a singular value s_i of W_r B_r Z_{r-1} counts in the rank iff
+            s_i > rank_tolerance * max(s_max, 1) (relative to the largest singular value of
+            the level, with an absolute floor at ``rank_tolerance`` for tiny rows).  The
+            directions below it stay in the nullspace; lower levels moving along them can
+            change this level's residual by at most ~rank_tolerance * |du|.
+        slack_tolerance: after solving level r, its slacks v_r* = max(0, V_r(A_r y + a_r))
+            are recomputed from the returned y and carried to the lower levels as
+            V_r(A_r y + a_r) <= v_r* + slack_tolerance * (1 + |V_r a_r|) (Eq. 9), so
+            u = 0 is always feasible for the lower levels despite solver inaccuracy.  Each
+            carried row of a higher level may therefore degrade by up to this amount.
+        warm_start: pass the previous call's per-level solutions (projected on the current
+            nullspace) as the initial guess; only backends that use it gain (``osqp``).
+        equality_fast_path: for levels with only equalities, first solve the unconstrained
+            least-squares program with Drake's EqualityConstrainedQPSolver and keep it when
+            it satisfies every carried inequality (then it is the optimum); otherwise solve
+            the full QP with the backend.
+        max_cached_programs: LRU bound of the program cache.
+
+    Programs are cached by their sizes (see the package docstring); ``num_program_builds``
+    counts how many were built.
+    """
+
+    def __init__(self, num_variables: int, backend: str = "clarabel",
+                 backend_options: Optional[Dict[str, object]] = None,
+                 rank_tolerance: float = 1e-9, slack_tolerance: float = 1e-8,
+                 warm_start: bool = True, equality_fast_path: bool = True,
+                 max_cached_programs: int = 256):
+        n = int(num_variables)
+        if n <= 0:
+            raise ValueError(f"num_variables must be positive, got {num_variables}")
+        if not (rank_tolerance > 0 and np.isfinite(rank_tolerance)):
+            raise ValueError(f"rank_tolerance must be positive, got {rank_tolerance}")
+        if not (slack_tolerance >= 0 and np.isfinite(slack_tolerance)):
+            raise ValueError(f"slack_tolerance must be >= 0, got {slack_tolerance}")
+        self.num_variables = n
+        self.backend = Backend(backend, backend_options)
+        self.rank_tolerance = float(rank_tolerance)
+        self.slack_tolerance = float(slack_tolerance)
+        self.warm_start = bool(warm_start)
+        self.equality_fast_path = bool(equality_fast_path)
+        self.max_cached_programs = int(max_cached_programs)
+        self._eq_solver = make_equality_qp_solver()
+        self._programs: "OrderedDict[tuple, object]" = OrderedDict()
+        self._previous: "OrderedDict[tuple, List[Optional[np.ndarray]]]" = OrderedDict()
+        self._eye = np.eye(n)
+        self.num_program_builds = 0
+        self.num_solves = 0
+
+    # ------------------------------------------------------------------ programs
+    @property
+    def num_cached_programs(self) -> int:
+        return len(self._programs)
+
+    def _get_program(self, key, factory):
+        prog = self._programs.get(key)
+        if prog is None:
+            prog = factory()
+            self.num_program_builds += 1
+            self._programs[key] = prog
+            while len(self._programs) > self.max_cached_programs:
+                self._programs.popitem(last=False)
+        else:
+            self._programs.move_to_end(key)
+        return prog
+
+    def clear_warm_start(self) -> None:
+        self._previous.clear()
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, levels: Sequence[Level]) -> HqpResult:
+        """Solves the cascade; ``levels`` are ordered highest priority first."""
+        t_start = _perf()
+        n = self.num_variables
+        vls = [validate_level(lv, i, n) for i, lv in enumerate(levels)]
+        num_levels = len(vls)
+        structure = (n,) + tuple((L.m, L.k) for L in vls)
+        previous = self._previous.get(structure) if self.warm_start else None
+
+        # Carried inequalities of all levels, stacked once: rows of level j are
+        # C[off_j:off_j+m_j]; cb holds their bounds v_j* + tol once level j is solved.
+        offsets = np.cumsum([0] + [L.m for L in vls])
+        C = np.vstack([L.VA for L in vls]) if num_levels else np.zeros((0, n))
+        Cc = np.concatenate([L.Va for L in vls]) if num_levels else np.zeros(0)
+        cb = np.zeros(C.shape[0])
+
+        y = np.zeros(n)
+        Z = None  # None means identity (Z_0 = I)
+        z = n
+        level_y: List[Optional[np.ndarray]] = [None] * num_levels
+        infos: List[dict] = [None] * num_levels
+        failed_level = None
+        status = "success"
+
+        for r, L in enumerate(vls):
+            t0 = _perf()
+            if failed_level is not None:
+                infos[r] = dict(status="skipped", time=0.0, rank=0, z=z)
+                continue
+            if z == 0:
+                infos[r] = dict(status="determined", time=0.0, rank=0, z=0)
+                level_y[r] = y
+                continue
+            off = int(offsets[r])
+            m, k = L.m, L.k
+            # --- Eq. (8): rotate the nullspace basis by the SVD of W_r B_r Z_{r-1}.
+            if k:
+                M = L.WB if Z is None else L.WB @ Z
+                r_eq = L.WB @ y + L.Wb
+                U, s, Vt = np.linalg.svd(M, full_matrices=True)
+                smax = s[0] if s.size else 0.0
+                rank = int(np.count_nonzero(s > self.rank_tolerance * max(smax, 1.0)))
+                Zt = Vt.T if Z is None else Z @ Vt.T
+                c = U.T @ r_eq
+                ns = s.size
+                d = np.zeros(z)
+                d[:ns] = s
+                g = np.zeros(z)
+                g[:ns] = c[:ns]
+                const = float(c @ c)
+            else:
+                rank = 0
+                Zt = self._eye if Z is None else Z
+                d = g = None
+                const = 0.0
+            info = dict(rank=rank)
+            guess_y = previous[r] if previous is not None else None
+
+            u = None
+            if m == 0 and rank == 0:
+                # Nothing of this level depends on the free directions: cost is constant.
+                u = np.zeros(z)
+                info.update(status="trivial", solver="none")
+            elif m == 0 and (off == 0 or self.equality_fast_path):
+                u, ok, msg = self._solve_equality(rank, d, g, z)
+                if u is None:
+                    failed_level, status = r, self._fail_status(r, L, "EqConstrainedQP", msg)
+                    info.update(status="failed", solver="EqConstrainedQP", message=msg)
+                elif off:
+                    Cz = C[:off] @ Zt[:, :rank]
+                    hc = C[:off] @ y + Cc[:off]
+                    ub_c = np.maximum(cb[:off] - hc, 0.0)
+                    if not (Cz @ u[:rank] <= ub_c).all():
+                        u = None  # an inequality of a higher level is active: full QP
+                if u is not None and failed_level is None:
+                    info.update(status="solved_equality_qp", solver="EqConstrainedQP")
+            if u is None and failed_level is None:
+                u, msg, iters = self._solve_qp(L, y, Zt, z, m, off, C, Cc, cb, d, g, const,
+                                               guess_y)
+                info.update(solver=self.backend.name, iterations=iters)
+                if u is None:
+                    failed_level = r
+                    status = self._fail_status(r, L, self.backend.name, msg)
+                    info.update(status="failed", message=msg)
+                else:
+                    info.update(status="solved")
+            if failed_level == r:
+                info.update(time=_perf() - t0, z=z)
+                infos[r] = info
+                continue
+
+            y = y + Zt @ u
+            if m:
+                # Robustness: recompute the optimal slacks exactly from the returned y.
+                h = L.VA @ y + L.Va
+                cb[off:off + m] = np.maximum(h, 0.0) + self.slack_tolerance * (
+                    1.0 + np.abs(L.Va))
+            Z = Zt[:, rank:]
+            z -= rank
+            level_y[r] = y
+            info.update(time=_perf() - t0, z=z)
+            infos[r] = info
+
+        # --- report every level at the final y.
+        results = []
+        for r, L in enumerate(vls):
+            info = infos[r]
+            v = np.maximum(L.VA @ y + L.Va, 0.0)
+            w = L.WB @ y + L.Wb
+            cost = float(v @ v + w @ w)
+            if level_y[r] is not None and info["status"] not in ("determined",):
+                ys = level_y[r]
+                vs = np.maximum(L.VA @ ys + L.Va, 0.0)
+                ws = L.WB @ ys + L.Wb
+                opt = float(vs @ vs + ws @ ws)
+            elif info["status"] == "determined":
+                opt = cost
+            else:
+                opt = float("nan")
+            results.append(LevelResult(
+                index=r, name=L.name, status=info["status"], inequality_slack=v,
+                equality_residual=w, cost=cost, optimal_cost=opt,
+                solve_time=info.get("time", 0.0), rank=info.get("rank", 0),
+                nullspace_dim=info.get("z", 0), solver=info.get("solver", ""),
+                iterations=info.get("iterations"), message=info.get("message", "")))
+
+        success = failed_level is None
+        if success and self.warm_start:
+            self._previous[structure] = level_y
+            self._previous.move_to_end(structure)
+            while len(self._previous) > 16:
+                self._previous.popitem(last=False)
+        self.num_solves += 1
+        return HqpResult(y=y, levels=results, success=success, status=status,
+                         solve_time=_perf() - t_start, failed_level=failed_level,
+                         backend=self.backend.name, program_builds=self.num_program_builds)
+
+    # ------------------------------------------------------------------ helpers
+    @staticmethod
+    def _fail_status(r, L, solver, msg):
+        return f"level {r} ({L.name!r}) failed: {solver}: {msg}"
+
+    def _solve_equality(self, rank, d, g, z):
+        """min sum_i (d_i p_i + g_i)^2 over the p = rank leading coordinates."""
+        ep = self._get_program(("eq", rank), lambda: _EqProgram(rank))
+        dp = d[:rank]
+        ep.cost.evaluator().UpdateCoefficients(np.diag(2.0 * dp * dp), 2.0 * dp * g[:rank],
+                                               0.0, True)
+        try:
+            self._eq_solver.Solve(ep.prog, None, None, ep.result)
+        except RuntimeError as exc:  # pragma: no cover - defensive
+            return None, False, str(exc)
+        if not ep.result.is_success():
+            return None, False, str(ep.result.get_solution_result())
+        p = ep.result.GetSolution(ep.p)
+        if not np.isfinite(p).all():
+            return None, False, "non-finite solution"
+        u = np.zeros(z)
+        u[:rank] = p
+        return u, True, ""
+
+    def _solve_qp(self, L: ValidatedLevel, y, Zt, z, m, off, C, Cc, cb, d, g, const,
+                  guess_y):
+        qp = self._get_program(("qp", z, m, off), lambda: _QpProgram(z, m, off))
+        # cost on u: sum_i (d_i u_i + g_i)^2 = 0.5 u' diag(2 d^2) u + (2 d g)' u + |c|^2
+        if d is not None:
+            qp.cost_u.evaluator().UpdateCoefficients(np.diag(2.0 * d * d), 2.0 * d * g,
+                                                     const, True)
+        else:
+            qp.cost_u.evaluator().UpdateCoefficients(np.zeros((z, z)), np.zeros(z), 0.0,
+                                                     True)
+        A, ub = qp.A, qp.ub
+        if m:
+            np.matmul(L.VA, Zt, out=A[:m, :z])
+            h = L.VA @ y + L.Va
+            ub[:m] = -h
+        if off:
+            Cz = C[:off] @ Zt
+            A[m:, :z] = Cz
+            hc = C[:off] @ y + Cc[:off]
+            # carried rows: V_j(A_j y + a_j) <= v_j* + tol; never tighter than at u = 0.
+            np.maximum(cb[:off] - hc, 0.0, out=ub[m:])
+        qp.constraint.evaluator().UpdateCoefficients(A, qp.lb, ub)
+
+        x0 = None
+        if guess_y is not None and self.backend.uses_initial_guess:
+            x0 = qp.x0
+            u0 = Zt.T @ (guess_y - y)
+            x0[:z] = u0
+            if m:
+                x0[z:] = np.maximum(A[:m, :z] @ u0 + h, 0.0)
+        res = qp.result
+        try:
+            self.backend.solver.Solve(qp.prog, x0, self.backend.options, res)
+        except RuntimeError as exc:
+            return None, str(exc), None
+        iters = _iterations(res)
+        if not res.is_success():
+            return None, str(res.get_solution_result()), iters
+        u = res.GetSolution(qp.u)
+        if not np.isfinite(u).all():
+            return None, "non-finite solution", iters
+        return u, "", iters
+
+
+def _iterations(res) -> Optional[int]:
+    try:
+        det = res.get_solver_details()
+    except Exception:  # noqa: BLE001 - details type differs per backend
+        return None
+    for attr in ("iter", "iterations", "iter_count"):
+        if hasattr(det, attr):
+            try:
+                return int(getattr(det, attr))
+            except (TypeError, ValueError):
+                return None
+    return None

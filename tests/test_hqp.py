@@ -1,0 +1,355 @@
+"""Tests of the hierarchical QP cascade (hid_drake.hqp), Herzog et al. 2014 Eqs. 5-11.
+
+The main check compares the cascade with an independent brute-force reference written
+here: each level is solved over the full y (no nullspace, no rotation), with every higher
+level's optimum imposed explicitly (its equality residuals and inequality slacks held at
+their optimal values within a tolerance), by a different Drake backend (SNOPT, an
+active-set SQP method) than the cascade's default (Clarabel, interior point).
+"""
+
+import numpy as np
+import pytest
+from pydrake.solvers import MathematicalProgram, SnoptSolver, SolverOptions
+
+from hid_drake.hqp import HierarchicalQpSolver, Level
+
+# ----------------------------------------------------------------------------- reference
+REF_TOL = 1e-7
+
+
+def _rows(level, n):
+    VA = np.zeros((0, n)) if level.A is None else np.asarray(level.A, float)
+    Va = np.zeros(VA.shape[0]) if level.a is None else np.asarray(level.a, float)
+    WB = np.zeros((0, n)) if level.B is None else np.asarray(level.B, float)
+    Wb = np.zeros(WB.shape[0]) if level.b is None else np.asarray(level.b, float)
+    if level.inequality_weights is not None:
+        wv = np.asarray(level.inequality_weights, float)
+        VA, Va = wv[:, None] * VA, wv * Va
+    if level.equality_weights is not None:
+        ww = np.asarray(level.equality_weights, float)
+        WB, Wb = ww[:, None] * WB, ww * Wb
+    return VA, Va, WB, Wb
+
+
+def reference_costs(levels, n, tol=REF_TOL):
+    """Brute force: level r over the full y with the optima of levels < r as constraints."""
+    solver = SnoptSolver()
+    opts = SolverOptions()
+    for key in ("Major optimality tolerance", "Major feasibility tolerance",
+                "Minor feasibility tolerance"):
+        opts.SetOption(solver.solver_id(), key, 1e-9)
+    fixed = []  # (VA, bound, WB, w_lo, w_hi)
+    costs = []
+    for lv in levels:
+        VA, Va, WB, Wb = _rows(lv, n)
+        if VA.shape[0] + WB.shape[0] == 0:  # nothing to optimise
+            costs.append(0.0)
+            continue
+        prog = MathematicalProgram()
+        y = prog.NewContinuousVariables(n, "y")
+        m = VA.shape[0]
+        if WB.shape[0]:
+            prog.AddQuadraticCost(2 * WB.T @ WB, 2 * WB.T @ Wb, Wb @ Wb, y, is_convex=True)
+        if m:
+            v = prog.NewContinuousVariables(m, "v")
+            prog.AddQuadraticCost(2 * np.eye(m), np.zeros(m), 0.0, v, is_convex=True)
+            prog.AddLinearConstraint(np.hstack([VA, -np.eye(m)]), np.full(m, -np.inf),
+                                     -Va, np.concatenate([y, v]))
+        for (CA, cb, CB, lo, hi) in fixed:
+            if CA.shape[0]:
+                prog.AddLinearConstraint(CA, np.full(CA.shape[0], -np.inf), cb, y)
+            if CB.shape[0]:
+                prog.AddLinearConstraint(CB, lo, hi, y)
+        res = solver.Solve(prog, None, opts)
+        assert res.is_success(), (res.get_solution_result(), res.get_solver_details().info)
+        ys = res.GetSolution(y)
+        vs = np.maximum(VA @ ys + Va, 0.0)
+        ws = WB @ ys + Wb
+        costs.append(float(vs @ vs + ws @ ws))
+        fixed.append((VA, vs - Va + tol, WB, ws - Wb - tol, ws - Wb + tol))
+    return np.array(costs)
+
+
+# ----------------------------------------------------------------------------- generator
+def random_hierarchy(rng, n=None, num_levels=None):
+    """2-6 levels, mixed rows, rank-deficient stacks, infeasible and conflicting levels."""
+    n = int(rng.integers(3, 9)) if n is None else n
+    L = int(rng.integers(2, 7)) if num_levels is None else num_levels
+    levels, all_eq, all_in = [], [], []
+    for i in range(L):
+        m = int(rng.integers(0, 5))
+        k = int(rng.integers(0, 4))
+        A = rng.standard_normal((m, n))
+        a = rng.standard_normal(m) - 0.5
+        B = rng.standard_normal((k, n))
+        b = rng.standard_normal(k)
+        kind = rng.integers(0, 5)
+        if kind == 0 and k >= 2:  # rank-deficient within the level
+            B[1] = 2.0 * B[0]
+        if kind == 1 and all_eq:  # conflicts with (or duplicates) a higher equality
+            src = all_eq[int(rng.integers(len(all_eq)))]
+            B = np.vstack([B, src]) if k else src[None, :]
+            b = np.concatenate([b, [rng.standard_normal()]])
+        if kind == 2 and m >= 1:  # infeasible inequalities inside the level
+            A = np.vstack([A, -A[0]])
+            a = np.concatenate([a, [-a[0] + 1.0 + rng.uniform()]])
+        if kind == 3 and all_in:  # conflicts with a higher inequality
+            src = all_in[int(rng.integers(len(all_in)))]
+            A = np.vstack([A, -src])
+            a = np.concatenate([a, [2.0]])
+        m, k = A.shape[0], B.shape[0]
+        wv = rng.uniform(0.2, 2.0, m) if rng.uniform() < 0.5 else None
+        ww = rng.uniform(0.2, 2.0, k) if rng.uniform() < 0.5 else None
+        all_eq.extend(B)
+        all_in.extend(A)
+        levels.append(Level(A=A if m else None, a=a if m else None,
+                            B=B if k else None, b=b if k else None,
+                            inequality_weights=wv, equality_weights=ww, name=f"L{i}"))
+    return n, levels
+
+
+def _costs(result):
+    return np.array([lv.cost for lv in result.levels])
+
+
+# ----------------------------------------------------------------------------- tests
+@pytest.mark.parametrize("backend", ["clarabel", "osqp"])
+def test_matches_bruteforce_reference_on_random_hierarchies(backend):
+    rng = np.random.default_rng(1234)
+    solvers = {}
+    checked = 0
+    for trial in range(60):
+        n, levels = random_hierarchy(rng)
+        solver = solvers.setdefault(n, HierarchicalQpSolver(n, backend=backend))
+        res = solver.solve(levels)
+        assert res.success, res.status
+        ref = reference_costs(levels, n)
+        got = _costs(res)
+        # lexicographic comparison: once a level differs, lower levels are incomparable
+        for r, (g, e) in enumerate(zip(got, ref)):
+            assert g == pytest.approx(e, rel=2e-4, abs=2e-5), (trial, r, got, ref,
+                                                               res.summary())
+        checked += 1
+        # slacks are >= 0 and zero where satisfied; residuals are W(By+b)
+        for lv, L in zip(res.levels, levels):
+            VA, Va, WB, Wb = _rows(L, n)
+            assert np.all(lv.inequality_slack >= 0)
+            np.testing.assert_allclose(lv.inequality_slack,
+                                       np.maximum(VA @ res.y + Va, 0), atol=1e-12)
+            np.testing.assert_allclose(lv.equality_residual, WB @ res.y + Wb, atol=1e-12)
+    assert checked == 60
+
+
+def test_reference_detects_a_wrong_cascade():
+    """The comparison can fail: a cascade that forgets the carried inequalities differs."""
+    n = 2
+    levels = [Level(A=[[1.0, 0.0]], a=[-0.2], name="x1<=0.2"),
+              Level(B=[[1.0, 1.0]], b=[-3.0], name="sum=3"),
+              Level(B=[[0.0, 1.0]], b=[0.0], name="x2=0")]
+    ref = reference_costs(levels, n)
+    flat = HierarchicalQpSolver(n).solve([levels[1], levels[2]])  # drops level 0
+    assert ref[2] != pytest.approx(flat.levels[1].cost, abs=1e-3)
+    res = HierarchicalQpSolver(n).solve(levels)
+    np.testing.assert_allclose(_costs(res), ref, atol=1e-6)
+
+
+def test_analytic_three_levels():
+    # x1 + x2 = 1 (1), x1 <= 0.2 (2), x2 = 0 (3)  ->  y = (0.2, 0.8), level 3 cost 0.64
+    levels = [Level(B=[[1, 1]], b=[-1], name="sum"),
+              Level(A=[[1, 0]], a=[-0.2], name="x1_max"),
+              Level(B=[[0, 1]], b=[0], name="x2_zero")]
+    res = HierarchicalQpSolver(2).solve(levels)
+    assert res.success and res.failed_level is None
+    np.testing.assert_allclose(res.y, [0.2, 0.8], atol=1e-6)
+    assert res.levels[0].cost == pytest.approx(0, abs=1e-12)
+    assert res.levels[1].cost == pytest.approx(0, abs=1e-12)
+    assert res.levels[2].cost == pytest.approx(0.64, abs=1e-6)
+    np.testing.assert_allclose(res.levels[2].equality_residual, [0.8], atol=1e-6)
+    assert [lv.name for lv in res.levels] == ["sum", "x1_max", "x2_zero"]
+    # the last level ends the nullspace
+    assert res.levels[-1].nullspace_dim == 0
+
+
+def test_analytic_infeasible_weighted_level_and_untouched_higher_levels():
+    # level 0: x = 3; level 1: x <= -1 and x >= 1 (infeasible, weights 1 and 2) on z
+    # with y = (x, z): z in level 1 -> min (z+1)^2 + 4 (1-z)^2 -> z = 0.6, cost 3.2
+    levels = [Level(B=[[1, 0]], b=[-3], name="x"),
+              Level(A=[[0, 1], [0, -1]], a=[1, 1], inequality_weights=[1, 2],
+                    name="impossible")]
+    res = HierarchicalQpSolver(2).solve(levels)
+    assert res.success
+    np.testing.assert_allclose(res.y, [3.0, 0.6], atol=1e-6)
+    assert res.levels[0].cost == pytest.approx(0, abs=1e-12)
+    assert res.levels[1].cost == pytest.approx(3.2, abs=1e-6)
+    np.testing.assert_allclose(res.levels[1].inequality_slack, [1.6, 0.8], atol=1e-6)
+
+
+def test_analytic_equality_against_inequality_in_one_level():
+    # x = 0 and x >= 1 in the same level: min x^2 + (1 - x)^2 -> x = 0.5
+    res = HierarchicalQpSolver(1).solve(
+        [Level(A=[[-1.0]], a=[1.0], B=[[1.0]], b=[0.0], name="mixed")])
+    assert res.y[0] == pytest.approx(0.5, abs=1e-6)
+    assert res.levels[0].cost == pytest.approx(0.5, abs=1e-6)
+
+
+def test_conflicting_lower_level_and_fully_determined_levels():
+    levels = [Level(B=[[1, 0]], b=[-1], name="x1=1"),
+              Level(B=[[1, 0], [0, 1]], b=[-2, -3], name="x1=2,x2=3"),
+              Level(B=[[1, 1]], b=[0], name="sum=0"),
+              Level(A=[[1, 0]], a=[0], name="x1<=0")]
+    res = HierarchicalQpSolver(2).solve(levels)
+    assert res.success
+    np.testing.assert_allclose(res.y, [1, 3], atol=1e-9)
+    assert res.levels[1].cost == pytest.approx(1.0)
+    assert res.levels[2].status == "determined" and res.levels[3].status == "determined"
+    assert res.levels[2].cost == pytest.approx(16.0)
+    np.testing.assert_allclose(res.levels[3].inequality_slack, [1.0])
+
+
+def test_zero_row_levels_and_single_kind_levels():
+    n = 3
+    levels = [Level(name="empty"),
+              Level(A=np.zeros((0, n)), a=np.zeros(0), B=np.zeros((0, n)), b=np.zeros(0)),
+              Level(A=-np.eye(n), a=np.ones(n), name="y>=1"),
+              Level(B=np.ones((1, n)), b=[0.0], name="sum=0")]
+    res = HierarchicalQpSolver(n).solve(levels)
+    assert res.success
+    assert res.levels[0].status == "trivial" and res.levels[0].cost == 0
+    assert res.levels[1].name == "level 1"
+    np.testing.assert_allclose(res.y, np.ones(n), atol=1e-6)
+    assert res.levels[3].cost == pytest.approx(9.0, rel=1e-6)
+
+
+def test_strict_priority_perturbing_lower_levels_never_changes_higher_costs():
+    rng = np.random.default_rng(7)
+    for trial in range(15):
+        n, levels = random_hierarchy(rng, num_levels=int(rng.integers(3, 6)))
+        solver = HierarchicalQpSolver(n)
+        base = _costs(solver.solve(levels))
+        r = int(rng.integers(1, len(levels)))
+        perturbed = list(levels)
+        for j in range(r, len(levels)):
+            lv = levels[j]
+            perturbed[j] = Level(
+                A=None if lv.A is None else lv.A + rng.standard_normal(lv.A.shape),
+                a=None if lv.a is None else lv.a + 10 * rng.standard_normal(lv.a.shape),
+                B=None if lv.B is None else lv.B + rng.standard_normal(lv.B.shape),
+                b=None if lv.b is None else lv.b + 10 * rng.standard_normal(lv.b.shape),
+                name=lv.name)
+        got = _costs(solver.solve(perturbed))
+        np.testing.assert_allclose(got[:r], base[:r], rtol=1e-6, atol=1e-6,
+                                   err_msg=f"trial {trial}, perturbed from level {r}")
+
+
+def test_lower_levels_do_not_degrade_higher_levels_beyond_tolerance():
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        n, levels = random_hierarchy(rng)
+        res = HierarchicalQpSolver(n).solve(levels)
+        for lv in res.levels:
+            assert lv.cost_drift <= 1e-6 * (1 + lv.optimal_cost), res.summary()
+
+
+@pytest.mark.parametrize("backend", ["clarabel", "osqp"])
+def test_warm_start_same_answer_and_programs_built_once(backend):
+    rng = np.random.default_rng(3)
+    n, levels = random_hierarchy(rng, n=6, num_levels=4)
+    solver = HierarchicalQpSolver(n, backend=backend, warm_start=True)
+    first = solver.solve(levels)
+    builds = solver.num_program_builds
+    assert builds >= 1
+    second = solver.solve(levels)
+    assert solver.num_program_builds == builds  # programs reused, only coefficients
+    np.testing.assert_allclose(_costs(second), _costs(first), rtol=1e-6, atol=1e-8)
+    np.testing.assert_allclose(second.y, first.y, atol=1e-4)
+    # same sizes, new data: still no rebuild
+    levels2 = [Level(A=None if lv.A is None else lv.A * 1.1, a=lv.a,
+                     B=lv.B, b=None if lv.b is None else lv.b + 0.1, name=lv.name)
+               for lv in levels]
+    solver.solve(levels2)
+    assert solver.num_program_builds == builds
+
+
+def test_rank_change_builds_new_programs_and_switching_back_reuses_them():
+    n = 4
+    A3 = np.array([[1.0, 1, 1, 1]])
+
+    def hierarchy(B):
+        return [Level(B=B, b=np.zeros(B.shape[0]), name="eq"),
+                Level(A=A3, a=[-1.0], name="ineq"),
+                Level(B=np.eye(n), b=-np.arange(n, dtype=float), name="ref")]
+
+    full = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]])
+    deficient = np.array([[1.0, 0, 0, 0], [2.0, 0, 0, 0]])  # rank 1 with 2 rows
+    solver = HierarchicalQpSolver(n)
+    r1 = solver.solve(hierarchy(full))
+    b1 = solver.num_program_builds
+    r2 = solver.solve(hierarchy(deficient))
+    b2 = solver.num_program_builds
+    assert b2 > b1  # the nullspace dimension changed: another program shape
+    solver.solve(hierarchy(full))
+    assert solver.num_program_builds == b2
+    assert r1.levels[0].rank == 2 and r2.levels[0].rank == 1
+    assert r2.success and r2.levels[1].cost == pytest.approx(0, abs=1e-12)
+
+
+def test_warm_start_on_slowly_varying_data_matches_cold():
+    rng = np.random.default_rng(5)
+    n, levels = random_hierarchy(rng, n=8, num_levels=4)
+    warm = HierarchicalQpSolver(n, backend="osqp", warm_start=True)
+    cold = HierarchicalQpSolver(n, backend="clarabel", warm_start=False)
+    for t in range(5):
+        lv_t = [Level(A=lv.A, a=None if lv.a is None else lv.a + 0.01 * t, B=lv.B,
+                      b=None if lv.b is None else lv.b + 0.01 * t, name=lv.name)
+                for lv in levels]
+        np.testing.assert_allclose(_costs(warm.solve(lv_t)), _costs(cold.solve(lv_t)),
+                                   rtol=1e-4, atol=1e-5)
+
+
+def test_backend_failure_keeps_higher_levels_solution():
+    levels = [Level(B=[[1.0, 0.0, 0.0]], b=[-1.0], name="x=1"),
+              Level(A=[[0.0, 1.0, 1.0], [0.0, -1.0, 2.0]], a=[1.0, 1.0],
+                    B=[[0.0, 1.0, -1.0]], b=[3.0], name="hard"),
+              Level(B=np.eye(3), b=np.ones(3), name="ref")]
+    solver = HierarchicalQpSolver(3, backend="clarabel", backend_options={"max_iter": 1})
+    res = solver.solve(levels)
+    assert not res.success
+    assert res.failed_level == 1
+    assert "level 1" in res.status and "'hard'" in res.status
+    assert res.levels[1].status == "failed" and res.levels[2].status == "skipped"
+    assert res.y[0] == pytest.approx(1.0)  # y*_0 kept
+    assert res.levels[0].cost == pytest.approx(0, abs=1e-12)
+
+
+@pytest.mark.parametrize("kwargs, field", [
+    (dict(A=[[np.nan, 0, 0]], a=[0]), "A"),
+    (dict(A=[[1, 0, 0]], a=[np.inf]), "a"),
+    (dict(B=[[1, 0, np.inf]], b=[0]), "B"),
+    (dict(B=[[1, 0, 0]], b=[np.nan]), "b"),
+    (dict(A=[[1, 0]], a=[0]), "A"),                        # wrong number of columns
+    (dict(B=[[1, 0, 0, 0]], b=[0]), "B"),
+    (dict(A=[[1, 0, 0]], a=[0, 1]), "a"),                  # mismatched rows
+    (dict(B=[[1, 0, 0]], b=[0, 1]), "b"),
+    (dict(a=[1.0]), "a"),                                  # vector without matrix
+    (dict(A=[[1, 0, 0]], a=[0], inequality_weights=[-1.0]), "inequality_weights"),
+    (dict(B=[[1, 0, 0]], b=[0], equality_weights=[1.0, 2.0]), "equality_weights"),
+    (dict(B=[[1, 0, 0]], b=[0], equality_weights=[np.nan]), "equality_weights"),
+])
+def test_bad_input_names_level_and_field(kwargs, field):
+    good = Level(B=np.eye(3), b=np.zeros(3), name="fine")
+    bad = Level(name="broken", **kwargs)
+    with pytest.raises(ValueError) as err:
+        HierarchicalQpSolver(3).solve([good, bad])
+    msg = str(err.value)
+    assert "level 1" in msg and "'broken'" in msg and f" {field} " in f" {msg} "
+
+
+def test_stats_and_summary():
+    levels = [Level(B=[[1, 1]], b=[-1], name="sum"), Level(A=[[1, 0]], a=[-0.2], name="x1")]
+    res = HierarchicalQpSolver(2).solve(levels)
+    stats = res.stats()
+    assert [s["name"] for s in stats] == ["sum", "x1"]
+    assert {"cost", "max_inequality_slack", "equality_residual_norm", "status",
+            "solve_time", "cost_drift"} <= set(stats[0])
+    assert "sum" in res.summary()
+    assert res.solve_time > 0 and all(lv.solve_time >= 0 for lv in res.levels)
