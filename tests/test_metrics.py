@@ -174,6 +174,10 @@ def test_log_roundtrip_and_validation(tmp_path):
     assert len(back.pushes) == 1 and back.pushes[0][0] == PUSH_START
     np.testing.assert_array_equal(back.pushes[0][2], [-80.0, 0.0, 0.0])
     assert compute_balance_metrics(back) == compute_balance_metrics(log)
+    from hid_drake.systems.push_disturbance import Push
+    log.pushes = [Push(PUSH_START, PUSH_DURATION, [-80.0, 0.0, 0.0])]
+    log.__post_init__()
+    assert compute_balance_metrics(log) == compute_balance_metrics(back)
     with pytest.raises(ValueError, match="com"):
         BalanceLog(time=log.time, com=log.com[:-1], com_reference=log.com_reference,
                    momentum=log.momentum, cop_measured=log.cop_measured,

@@ -33,7 +33,8 @@ class BalanceLog:
       joint_torque: (T, n) applied joint torques [N m].
       torque_limit: (n,) |τ| limits [N m].
       controller_tick_s: (K,) wall-clock time of each controller tick [s].
-      pushes: list of (start [s], duration [s], force_world (3,) [N]).
+      pushes: list of (start [s], duration [s], force_world (3,) [N]); ``Push`` objects
+        are accepted and converted.
       contact_names: contact order (defaults to the keys of support_polygon).
     """
 
@@ -88,8 +89,13 @@ class BalanceLog:
                 if name not in d:
                     raise ValueError(f"BalanceLog.{what} has no entry for {name!r}")
                 d[name] = arr(d[name], shape, f"{what}[{name!r}]")
-        self.pushes = [(float(s), float(d), np.asarray(f, dtype=float).reshape(3))
-                       for s, d, f in self.pushes]
+        pushes = []
+        for p in self.pushes:  # (start, duration, force) tuples or systems.Push objects
+            if hasattr(p, "start_time"):
+                p = (p.start_time, p.duration, p.force_world)
+            s, d, f = p
+            pushes.append((float(s), float(d), np.asarray(f, dtype=float).reshape(3)))
+        self.pushes = pushes
 
     @property
     def num_samples(self) -> int:
