@@ -77,9 +77,8 @@ _SWAP = np.array([3, 4, 5, 0, 1, 2])
 
 def skew(x: np.ndarray) -> np.ndarray:
     """[x]x with [x]x y = x cross y."""
-    return np.array(
-        [[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]]
-    )
+    x0, x1, x2 = np.asarray(x, dtype=float).tolist()
+    return np.array([[0.0, -x2, x1], [x2, 0.0, -x0], [-x1, x0, 0.0]])
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -210,8 +209,8 @@ class WholeBodyModel:
         self.floating_base_rows = np.arange(joint.velocity_start(), joint.velocity_start() + 6)
         self._fb = _as_index(self.floating_base_rows)
         # Rows/cols of the angular [w] and translational [v] floating velocities.
-        self._fw = self.floating_base_rows[0:3]
-        self._fv = self.floating_base_rows[3:6]
+        self._fw = _as_index(self.floating_base_rows[0:3])
+        self._fv = _as_index(self.floating_base_rows[3:6])
         # QuaternionFloatingJoint positions: [qw qx qy qz x y z] (joint-local
         # layout). Checked below against the joint's own setters.
         q0 = joint.position_start()
@@ -274,7 +273,8 @@ class WholeBodyModel:
         self._has_damping = bool(np.any(damping))
         self.gravity_vector = _ro(np.array(plant.gravity_field().gravity_vector(), dtype=float))
         M = plant.CalcMassMatrix(ctx)
-        self.total_mass = float(np.trace(M[np.ix_(self._fv, self._fv)]) / 3.0)
+        fv = self.floating_base_rows[3:6]
+        self.total_mass = float(np.trace(M[np.ix_(fv, fv)]) / 3.0)
         if not self.total_mass > 0:
             raise ValueError("the floating robot has no mass")
         self._gravity_wrench = _ro(np.concatenate([self.total_mass * self.gravity_vector, np.zeros(3)]))
@@ -317,17 +317,20 @@ class WholeBodyModel:
         return self._context
 
     def _check_state(self, q, v):
+        """Validated copy x = [q; v] (quaternion normalized) and views q, v of it."""
         try:
-            q = np.array(q, dtype=float)
-            v = np.array(v, dtype=float)
+            q = np.asarray(q, dtype=float)
+            v = np.asarray(v, dtype=float)
         except (TypeError, ValueError) as e:
             raise ValueError(f"q and v must be numeric vectors: {e}") from None
         if q.shape != (self.nq,):
             raise ValueError(f"q must have shape ({self.nq},), got {q.shape}")
         if v.shape != (self.nv,):
             raise ValueError(f"v must have shape ({self.nv},), got {v.shape}")
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        x = np.concatenate((q, v))  # a copy: later changes by the caller do not leak in
+        if not np.isfinite(x).all():
             raise ValueError("q and v must be finite (no NaN/inf)")
+        q, v = x[: self.nq], x[self.nq :]
         quat = q[self._quat]
         n = float(np.sqrt(quat @ quat))
         if abs(n - 1.0) > 0.1:
@@ -336,7 +339,7 @@ class WholeBodyModel:
             )
         if abs(n - 1.0) > 1e-14:
             q[self._quat] = quat / n
-        return q, v
+        return x, q, v
 
     def compute(self, q, v) -> WholeBodyQuantities:
         """All whole-body quantities at (q, v), as a new immutable object.
@@ -344,10 +347,10 @@ class WholeBodyModel:
         Raises ValueError on wrong sizes, non-finite values, or a quaternion
         whose norm is off by more than 0.1 (smaller drift is normalized).
         """
-        q, v = self._check_state(q, v)
+        x, q, v = self._check_state(q, v)
         plant = self.plant
         ctx = self._context
-        plant.SetPositionsAndVelocities(ctx, np.concatenate((q, v)))
+        plant.SetPositionsAndVelocities(ctx, x)
 
         # Eq. 1: M, N = C v - tau_g (+ D v).
         M = plant.CalcMassMatrix(ctx)
@@ -358,12 +361,14 @@ class WholeBodyModel:
         m = self.total_mass
         fb = self._fb
         M_fl = M[fb]                               # (6, nv) [L_Bo; P] rows
-        A = M_fl[0:3, self._fv]                    # m [p_G - p_Bo]x
-        c = np.array([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]]) / (2.0 * m)
+        A = M_fl[0:3, self._fv].tolist()           # m [p_G - p_Bo]x
+        s = 0.5 / m
+        c = np.array([A[2][1] - A[1][2], A[0][2] - A[2][0], A[1][0] - A[0][1]]) * s
         com = q[self._trans] + c
+        c_x = skew(c)
         H_G = np.empty((6, self.nv))
         H_G[0:3] = M_fl[3:6]
-        H_G[3:6] = M_fl[0:3] - skew(c) @ M_fl[3:6]
+        H_G[3:6] = M_fl[0:3] - c_x @ M_fl[3:6]
         h = H_G @ v
 
         # Eq. 18: Hdot_G v = [m g; 0] - H_G qdd0 for any free-fall qdd0, i.e.
@@ -372,7 +377,7 @@ class WholeBodyModel:
         N_l = N_cg[fb]
         Hdot_G_v = self._gravity_wrench.copy()
         Hdot_G_v[0:3] += N_l[3:6]
-        Hdot_G_v[3:6] += N_l[0:3] - skew(c) @ N_l[3:6]
+        Hdot_G_v[3:6] += N_l[0:3] - c_x @ N_l[3:6]
 
         # Contacts (Eq. 2) and Eq. 19.
         W = plant.world_frame()
@@ -386,7 +391,14 @@ class WholeBodyModel:
             X = frame.CalcPoseInWorld(ctx).GetAsMatrix34()
             R = X[:, 0:3]
             p = X[:, 3]
-            E[3:6, 6 * i : 6 * i + 3] = skew(p - com)
+            dx, dy, dz = (p - com).tolist()   # [x_i - x_G]x (see Eq. 19 note)
+            k = 6 * i
+            E[3, k + 1] = -dz
+            E[3, k + 2] = dy
+            E[4, k] = dz
+            E[4, k + 2] = -dx
+            E[5, k] = -dy
+            E[5, k + 1] = dx
             contacts[name] = ContactKinematics(
                 name, frame_name, _ro(J), _ro(Jdv), _ro(p.copy()), _ro(R.copy()),
                 poly, _ro(poly3 @ R.T + p),
