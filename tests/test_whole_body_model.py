@@ -536,3 +536,24 @@ def test_bad_construction_raises():
     two.Finalize()
     with pytest.raises(ValueError, match="exactly one floating body"):
         WholeBodyModel(two, [])
+
+
+# ------------------------------------------- with hid_drake.robots descriptions
+@pytest.mark.parametrize("robot_name", ROBOTS)
+@pytest.mark.parametrize("time_step", [0.0, 1e-3])
+def test_with_robot_descriptions(robot_name, time_step):
+    """The model accepts the shipped descriptions' ContactSpecs on plants built
+    by hid_drake.robots (with ground + SceneGraph, continuous or discrete),
+    and in the standing state the soles lie flat on the ground (z = 0)."""
+    robots = pytest.importorskip("hid_drake.robots")
+    description = robots.load_robot_description(robot_name)
+    plant, instance = robots.make_robot_plant(description, time_step=time_step, with_ground=True)
+    model = WholeBodyModel(plant, description.contacts)
+    assert model.contact_names == description.contact_names
+    x = robots.standing_state(plant, description)
+    Q = model.compute(x[: plant.num_positions()], x[plant.num_positions() :])
+    assert model.total_mass == pytest.approx(plant.CalcTotalMass(plant.CreateDefaultContext(), [instance]))
+    for name in model.contact_names:
+        np.testing.assert_allclose(Q.contacts[name].support_polygon_world[:, 2], 0.0, atol=2e-3)
+    np.testing.assert_allclose(Q.h, 0.0, atol=1e-12)  # at rest
+    np.testing.assert_allclose(Q.Hdot_G_v, 0.0, atol=1e-9)  # Hdot_G v vanishes with v

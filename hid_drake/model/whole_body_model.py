@@ -156,7 +156,11 @@ class WholeBodyModel:
             upper velocity limit), torque_limit (actuator effort limit), all
             (n,) in actuator order,
         joint_damping (nv,): viscous damping per velocity (zeros if excluded),
-        gravity_vector (3,): world gravity g.
+        gravity_vector (3,): world gravity g,
+        floating_base_body, floating_joint: the Drake body and its
+            QuaternionFloatingJoint (positions [qw qx qy qz x y z] from
+            ``floating_joint.position_start()``),
+        context: the scratch context (holds the state of the last compute).
     """
 
     def __init__(
