@@ -158,7 +158,9 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         self._swing_port = self.DeclareVectorInputPort("swing_foot_reference", 18 * c)
 
         self._tau_index = self.DeclareDiscreteState(n)
-        self._diag_index = self.DeclareDiscreteState(self.diagnostics_layout.size)
+        initial_diagnostics = np.zeros(self.diagnostics_layout.size)
+        initial_diagnostics[self.diagnostics_layout["centers_of_pressure"]] = np.nan
+        self._diag_index = self.DeclareDiscreteState(BasicVector(initial_diagnostics))
         # [time of the last valid solution]; −inf until the first one.
         self._last_valid_index = self.DeclareDiscreteState(BasicVector([-np.inf]))
         self.DeclarePeriodicDiscreteUpdateEvent(self._control_period, 0.0, self._update)

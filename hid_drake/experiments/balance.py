@@ -1,0 +1,141 @@
+"""The balance experiment of Sect. IV-B: stand, get pushed, recover.
+
+`run_balance` builds the scenario's diagram (``hid_drake.diagrams.simulation``),
+simulates it, and turns the loggers into a `BalanceLog` (ground-truth CoM,
+centroidal momentum and sole poses are recomputed from the logged robot
+state with the simulated plant's `WholeBodyModel`). `write_outputs` writes
+the Fig. 4-style plots, ``summary.json`` and the raw ``log.npz``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from hid_drake.diagrams.simulation import BalanceScenario, Simulation, build_simulation
+from hid_drake.experiments.log import BalanceLog
+from hid_drake.experiments.metrics import compute_balance_metrics
+from hid_drake.model import WholeBodyModel
+from hid_drake.systems.push_disturbance import push_from_direction
+
+
+@dataclass
+class BalanceRun:
+    """The outcome of one run."""
+    scenario: BalanceScenario
+    log: BalanceLog
+    summary: dict
+    wall_time_s: float
+    simulation: Simulation
+
+
+def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False):
+    """Run the diagram from the robot's standing state; returns the root context."""
+    simulator = Simulator(sim.diagram)
+    context = simulator.get_mutable_context()
+    plant_context = sim.plant.GetMyMutableContextFromRoot(context)
+    sim.plant.SetPositionsAndVelocities(plant_context, sim.initial_state)
+    simulator.set_target_realtime_rate(realtime_rate)
+    if record and sim.visualizer is not None:
+        sim.visualizer.start_recording()
+    simulator.Initialize()
+    simulator.AdvanceTo(sim.scenario.duration)
+    if record and sim.visualizer is not None:
+        sim.visualizer.publish_recording()
+    return context
+
+
+def extract_log(sim: Simulation, context) -> BalanceLog:
+    """Ground-truth time series of a finished simulation."""
+    state_log = sim.loggers["robot_state"].FindLog(context)
+    t = state_log.sample_times()
+    X = state_log.data().T
+    plant = sim.plant
+    nq = plant.num_positions()
+    model = WholeBodyModel(plant, sim.description.contacts)
+    names = model.contact_names
+    com = np.zeros((len(t), 3))
+    momentum = np.zeros((len(t), 6))
+    sole_p = {n: np.zeros((len(t), 3)) for n in names}
+    sole_R = {n: np.zeros((len(t), 3, 3)) for n in names}
+    base_z = np.zeros(len(t))
+    z_index = model.floating_joint.position_start() + 6
+    for k, x in enumerate(X):
+        qty = model.compute(x[:nq], x[nq:])
+        com[k], momentum[k] = qty.com, qty.h
+        base_z[k] = x[z_index]
+        for n in names:
+            sole_p[n][k] = qty.contacts[n].position
+            sole_R[n][k] = qty.contacts[n].rotation
+
+    def resample(logger_name):
+        log = sim.loggers[logger_name].FindLog(context)
+        idx = np.clip(np.searchsorted(log.sample_times(), t - 1e-9), 0, log.num_samples() - 1)
+        return log.data().T[idx]
+
+    cops = resample("centers_of_pressure")
+    diag_log = sim.loggers["diagnostics"].FindLog(context)
+    layout = sim.controller.diagnostics_layout
+    diag = resample("diagnostics")
+    cop_pred = diag[:, layout["centers_of_pressure"]]
+    tau = resample("joint_torque_command")
+    ticks = diag_log.data()[layout["tick_time"]].ravel()
+    ticks = ticks[diag_log.sample_times() > 0.0]  # t = 0 holds the initial state, no tick yet
+    pushes = []
+    for p in sim.scenario.pushes:
+        push = push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)
+        pushes.append((push.start_time, push.duration, push.force_world))
+    return BalanceLog(
+        time=t, com=com, com_reference=np.tile(sim.com_reference[:3], (len(t), 1)),
+        momentum=momentum,
+        cop_measured={n: cops[:, 2 * i:2 * i + 2] for i, n in enumerate(names)},
+        cop_predicted={n: cop_pred[:, 2 * i:2 * i + 2] for i, n in enumerate(names)},
+        sole_position=sole_p, sole_rotation=sole_R,
+        support_polygon={c.name: np.asarray(c.support_polygon) for c in sim.description.contacts},
+        pelvis_height=base_z, joint_torque=tau,
+        torque_limit=sim.controller.whole_body_model.torque_limit.copy(),
+        controller_tick_s=ticks, pushes=pushes, contact_names=names)
+
+
+def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 0.0) -> BalanceRun:
+    """Build, simulate and evaluate one balance scenario."""
+    sim = build_simulation(scenario, meshcat=meshcat)
+    start = time.perf_counter()
+    context = simulate(sim, realtime_rate=realtime_rate, record=meshcat is not None)
+    wall = time.perf_counter() - start
+    log = extract_log(sim, context)
+    summary = compute_balance_metrics(log)
+    summary["scenario"] = {
+        "controller": scenario.controller, "hierarchy": scenario.hierarchy_name,
+        "formulation": scenario.formulation, "duration_s": scenario.duration,
+        "pushes": [vars(p) for p in scenario.pushes],
+    }
+    summary["wall_time_s"] = wall
+    summary["realtime_factor"] = scenario.duration / wall if wall > 0 else None
+    return BalanceRun(scenario, log, summary, wall, sim)
+
+
+def write_outputs(run: BalanceRun, output_dir) -> list[Path]:
+    """Fig. 4-style plots, summary.json and log.npz into ``output_dir``."""
+    from hid_drake.experiments.plots import plot_balance
+    output_dir = Path(output_dir)
+    output_dir.mkdir(parents=True, exist_ok=True)
+    paths = list(plot_balance(run.log, output_dir))
+    summary_path = output_dir / "summary.json"
+    summary_path.write_text(json.dumps(run.summary, indent=2, default=_json_default) + "\n")
+    paths.append(summary_path)
+    paths.append(run.log.save_npz(output_dir / "log.npz"))
+    return paths
+
+
+def _json_default(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    raise TypeError(f"not JSON serializable: {type(value)}")
