@@ -30,16 +30,13 @@ Shifting the angular part to the CoM, ``L_G = L_Bo - (p_G - p_Bo) x P``::
     J_com = H_G[0:3] / m.
 
 For Hdot_G v, take any acceleration qdd0 that satisfies the floating rows of
-Eq. 1 with no contact (free fall): the Newton-Euler equations then say the
-only external wrench is gravity, whose moment about the CoM is zero, so
-``hdot = [m g; 0] = H_G qdd0 + Hdot_G v`` (Eq. 18). Choosing qdd0 with zero
-joint accelerations needs only the 6x6 composite inertia M_ff::
-
-    M_ff a0 = -(C v - tau_g)[floating rows],   Hdot_G v = [m g; 0] - H_G[:, floating] a0.
-
-No solve is needed: H_G = T M[floating_base_rows] with the constant-per-state
-row map T = [[0, I], [I, -[p_G - p_Bo]x]], so H_G qdd0 = -T N_l for ANY qdd0
-with M_l qdd0 = -N_l, N_l = (C v - tau_g)[floating rows]::
+Eq. 1 with no contact, ``M_l qdd0 + N_l = 0`` with N_l = (C v - tau_g)[floating
+rows] (free fall; joint torques and joint accelerations are arbitrary, they
+are internal). The Newton-Euler equations then say the only external wrench is
+gravity, whose moment about the CoM is zero, so (Eq. 18)
+``hdot = [m g; 0] = H_G qdd0 + Hdot_G v``. No solve for qdd0 is needed:
+H_G = T M_l with the per-state row map T = [[0, I], [I, -[p_G - p_Bo]x]], so
+H_G qdd0 = T M_l qdd0 = -T N_l for every such qdd0, and::
 
     Hdot_G v = [m g; 0] + T N_l,     Jdot_v_com = Hdot_G_v[0:3] / m.
 
