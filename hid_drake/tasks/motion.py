@@ -93,13 +93,7 @@ class Momentum(Task):
 
 def momentum_rate_columns(problem: TaskProblem) -> np.ndarray:
     """The columns of the Eq. (19) matrix for the active contacts, (6, 6c)."""
-    qty, layout = problem.quantities, problem.layout
-    all_names = problem.model.contact_names
-    cols = [qty.contact_wrench_to_momentum_rate[:, 6 * all_names.index(n):6 * all_names.index(n) + 6]
-            for n in layout.active_contacts]
-    if not cols:
-        return np.zeros((6, 0))
-    return np.hstack(cols)
+    return problem.quantities.stacked_contact_wrench_to_momentum_rate(problem.layout.active_contacts)
 
 
 @dataclass

@@ -1,0 +1,225 @@
+"""HierarchicalInverseDynamicsController as a Drake system (Drake's test style:
+build, FixValue the inputs, run the discrete update, Eval the outputs) and
+against Drake's CalcInverseDynamics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.tree import MultibodyForces
+
+from hid_drake.robots import load_robot_description, make_robot_plant, standing_state
+from hid_drake.systems import ControllerStatus, HierarchicalInverseDynamicsController
+
+SOLE_FRAMES = {"left_foot": "l_sole", "right_foot": "r_sole"}
+
+
+@pytest.fixture(scope="module")
+def setup():
+    description = load_robot_description("sarcos_lower_body")
+    plant, _ = make_robot_plant(description)
+    names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
+    nominal = np.array([description.standing_joint_positions[n] for n in names])
+    return description, plant, nominal
+
+
+def make_controller(setup, **kwargs):
+    description, plant, nominal = setup
+    kwargs.setdefault("hierarchy", "table2_balance")
+    return HierarchicalInverseDynamicsController(
+        plant, description.contacts, nominal_joint_positions=nominal, **kwargs)
+
+
+def tick(controller, context):
+    """One periodic discrete update, applied to the context (as a Simulator would)."""
+    state = controller.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(state)
+
+
+def fixed_context(controller, x, com_reference, contact_state=None, time=0.0):
+    context = controller.CreateDefaultContext()
+    context.SetTime(time)
+    controller.GetInputPort("estimated_state").FixValue(context, x)
+    controller.GetInputPort("com_reference").FixValue(context, com_reference)
+    if contact_state is not None:
+        controller.GetInputPort("contact_state").FixValue(context, contact_state)
+    return context
+
+
+def com_of(plant, x):
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x)
+    return plant.CalcCenterOfMassPositionInWorld(context)
+
+
+def residual_of_inverse_dynamics(plant, x, qdd, wrenches_sole, tau, contact_names, active):
+    """Drake ID with the predicted wrenches as external forces, minus B τ (should be 0)."""
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x)
+    forces = MultibodyForces(plant)
+    plant.CalcForceElementsContribution(context, forces)
+    for i, name in enumerate(contact_names):
+        if name not in active:
+            continue
+        frame = plant.GetFrameByName(SOLE_FRAMES[name])
+        X_WS = plant.CalcRelativeTransform(context, plant.world_frame(), frame)
+        R = X_WS.rotation().matrix()
+        f_W, m_W = R @ wrenches_sole[6 * i:6 * i + 3], R @ wrenches_sole[6 * i + 3:6 * i + 6]
+        X_WB = plant.EvalBodyPoseInWorld(context, frame.body())
+        frame.body().AddInForce(context, X_WS.translation() - X_WB.translation(),
+                                SpatialForce(m_W, f_W), plant.world_frame(), forces)
+    tau_id = plant.CalcInverseDynamics(context, qdd, forces)
+    return tau_id - plant.MakeActuationMatrix() @ tau
+
+
+def test_ports_by_name(setup):
+    controller = make_controller(setup)
+    description, plant, _ = setup
+    n = plant.num_actuators()
+    for name in ("estimated_state", "com_reference", "contact_state", "swing_foot_reference"):
+        controller.GetInputPort(name)
+    assert controller.GetOutputPort("joint_torque_command").size() == n
+    assert controller.GetOutputPort("diagnostics").size() == controller.diagnostics_layout.size
+    assert controller.GetOutputPort("predicted_centers_of_pressure").size() == 4
+
+
+@pytest.mark.parametrize("formulation", ["decomposed", "full"])
+def test_torque_qdd_and_wrenches_satisfy_drake_inverse_dynamics(setup, formulation):
+    description, plant, _ = setup
+    controller = make_controller(setup, formulation=formulation)
+    rng = np.random.default_rng(0)
+    x = standing_state(plant, description)
+    x[plant.num_positions():] = rng.normal(scale=0.05, size=plant.num_velocities())
+    com_ref = np.concatenate([com_of(plant, x) + [0.02, -0.01, -0.01], np.zeros(6)])
+    context = fixed_context(controller, x, com_ref)
+    tick(controller, context)
+    tau = controller.GetOutputPort("joint_torque_command").Eval(context)
+    diag = controller.GetOutputPort("diagnostics").Eval(context)
+    layout = controller.diagnostics_layout
+    assert diag[layout["status"]][0] == ControllerStatus.OK
+    qdd = diag[layout["qdd"]]
+    wrenches = diag[layout["contact_wrenches"]]
+    residual = residual_of_inverse_dynamics(plant, x, qdd, wrenches, tau, controller.contact_names,
+                                            controller.contact_names)
+    assert np.max(np.abs(residual)) < 1e-3, residual
+    # The prediction is a physical one: positive normal forces, CoP inside the soles.
+    assert np.all(wrenches[2::6] > 0)
+    cops = diag[layout["centers_of_pressure"]]
+    assert np.all(np.abs(cops[0::2]) <= 0.125) and np.all(np.abs(cops[1::2]) <= 0.045)
+    assert np.all(np.abs(tau) <= controller.whole_body_model.torque_limit + 1e-9)
+
+
+def test_single_support_puts_no_wrench_on_the_swing_foot(setup):
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x = standing_state(plant, description)
+    com_ref = np.concatenate([com_of(plant, x), np.zeros(6)])
+    context = fixed_context(controller, x, com_ref, contact_state=[1.0, 0.0])
+    tick(controller, context)
+    diag = controller.GetOutputPort("diagnostics").Eval(context)
+    layout = controller.diagnostics_layout
+    wrenches = diag[layout["contact_wrenches"]]
+    np.testing.assert_array_equal(wrenches[6:12], 0.0)
+    assert np.all(np.isnan(diag[layout["centers_of_pressure"]][2:4]))
+    np.testing.assert_array_equal(diag[layout["contact_active"]], [1.0, 0.0])
+    tau = controller.GetOutputPort("joint_torque_command").Eval(context)
+    residual = residual_of_inverse_dynamics(plant, x, diag[layout["qdd"]], wrenches, tau,
+                                            controller.contact_names, ("left_foot",))
+    assert np.max(np.abs(residual)) < 1e-3
+
+
+def test_nan_state_gives_hold_then_safe_damping(setup):
+    description, plant, _ = setup
+    controller = make_controller(setup, hold_time=0.002)
+    x = standing_state(plant, description)
+    com_ref = np.concatenate([com_of(plant, x), np.zeros(6)])
+    layout = controller.diagnostics_layout
+    limit = controller.whole_body_model.torque_limit
+
+    # NaN from the very start: nothing valid to hold -> damping, finite, within limits.
+    bad = x.copy()
+    bad[0] = np.nan
+    context = fixed_context(controller, bad, com_ref)
+    tick(controller, context)
+    tau = controller.GetOutputPort("joint_torque_command").Eval(context)
+    status = controller.GetOutputPort("diagnostics").Eval(context)[layout["status"]][0]
+    assert status == ControllerStatus.DAMPING
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= limit)
+
+    # A valid tick, then NaN: the last valid torque is held for hold_time, then damping.
+    context = fixed_context(controller, x, com_ref)
+    tick(controller, context)
+    valid_tau = controller.GetOutputPort("joint_torque_command").Eval(context).copy()
+    moving = bad.copy()
+    moving[plant.num_positions():] = 0.3
+    controller.GetInputPort("estimated_state").FixValue(context, moving)
+    statuses = []
+    for k in range(1, 5):
+        context.SetTime(k * 1e-3)
+        tick(controller, context)
+        statuses.append(controller.GetOutputPort("diagnostics").Eval(context)[layout["status"]][0])
+        tau = controller.GetOutputPort("joint_torque_command").Eval(context)
+        assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= limit)
+        if statuses[-1] == ControllerStatus.HOLDING:
+            np.testing.assert_array_equal(tau, valid_tau)
+        else:
+            np.testing.assert_allclose(tau, np.clip(-5.0 * 0.3 * np.ones(len(tau)), -limit, limit))
+    assert statuses == [ControllerStatus.HOLDING, ControllerStatus.HOLDING,
+                        ControllerStatus.DAMPING, ControllerStatus.DAMPING]
+
+
+def test_nan_reference_is_not_a_torque(setup):
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x = standing_state(plant, description)
+    context = fixed_context(controller, x, np.full(9, np.nan))
+    tick(controller, context)
+    tau = controller.GetOutputPort("joint_torque_command").Eval(context)
+    assert np.all(np.isfinite(tau))
+    status = controller.GetOutputPort("diagnostics").Eval(context)[controller.diagnostics_layout["status"]][0]
+    assert status == ControllerStatus.DAMPING
+
+
+def test_unreachable_reference_keeps_torques_within_limits(setup):
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x = standing_state(plant, description)
+    com_ref = np.concatenate([com_of(plant, x) + [0.5, 0.3, -0.4], np.zeros(6)])
+    context = fixed_context(controller, x, com_ref)
+    tick(controller, context)
+    tau = controller.GetOutputPort("joint_torque_command").Eval(context)
+    assert np.all(np.abs(tau) <= controller.whole_body_model.torque_limit + 1e-9)
+    diag = controller.GetOutputPort("diagnostics").Eval(context)
+    layout = controller.diagnostics_layout
+    # The physics level still holds (its slacks stay ~0); the balance level absorbs the conflict.
+    assert diag[layout["inequality_slack_norm"]][0] < 1e-6
+    assert diag[layout["equality_residual_norm"]][0] < 1e-6
+    assert diag[layout["equality_residual_norm"]][1] > 1.0
+
+
+def test_output_is_sample_and_hold(setup):
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x = standing_state(plant, description)
+    context = fixed_context(controller, x, np.concatenate([com_of(plant, x), np.zeros(6)]))
+    tau0 = controller.GetOutputPort("joint_torque_command").Eval(context).copy()
+    np.testing.assert_array_equal(tau0, 0.0)  # nothing computed before the first tick
+    tick(controller, context)
+    tau1 = controller.GetOutputPort("joint_torque_command").Eval(context).copy()
+    controller.GetInputPort("com_reference").FixValue(context, np.full(9, 1.0))
+    np.testing.assert_array_equal(controller.GetOutputPort("joint_torque_command").Eval(context), tau1)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(formulation="sparse"), "formulation"),
+    (dict(hierarchy="table9"), "hierarchy"),
+    (dict(control_period=0.0), "control_period"),
+    (dict(nominal_joint_positions=np.zeros(3)), "nominal_joint_positions"),
+])
+def test_bad_configuration_raises(setup, kwargs, match):
+    description, plant, nominal = setup
+    kwargs.setdefault("hierarchy", "table2_balance")
+    kwargs.setdefault("nominal_joint_positions", nominal)
+    with pytest.raises(ValueError, match=match):
+        HierarchicalInverseDynamicsController(plant, description.contacts, **kwargs)

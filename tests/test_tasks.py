@@ -1,0 +1,305 @@
+"""Tasks and constraints (hid_drake.tasks) against independent computations.
+
+* Eq. 13 and Eq. 14 (the torque map of the decomposed layout) and Eq. 12
+  against Drake's CalcInverseDynamics with the contact wrenches applied as
+  external body forces;
+* Eq. 2 against Drake's CalcSpatialAccelerationsFromVdot;
+* CoP and friction rows against the CoP / tangential force computed directly
+  from the sole-frame wrench, with the sole pose from Drake;
+* the kinematic (Eq. 18) and force (Eq. 19) forms of the momentum and CoM
+  tasks agree whenever Eq. 13 holds;
+* the joint acceleration limit formula stops the joint at its limit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.tree import MultibodyForces
+
+from hid_drake.formulation import DecisionLayout
+from hid_drake.model import WholeBodyModel
+from hid_drake.robots import load_robot_description, make_robot_plant, standing_positions
+from hid_drake.tasks import (
+    ActuatedDynamics,
+    CenterOfMass,
+    CenterOfPressure,
+    ContactConstraint,
+    ContactWrenchRegularizer,
+    ControlReferences,
+    FrictionCone,
+    JointAccelerationLimits,
+    Momentum,
+    NewtonEuler,
+    Posture,
+    TaskProblem,
+    TorqueLimits,
+    rotation_error,
+)
+
+CONTACT_NAMES = ("left_foot", "right_foot")
+
+
+@pytest.fixture(scope="module")
+def robot():
+    description = load_robot_description("sarcos_lower_body")
+    plant, instance = make_robot_plant(description)
+    model = WholeBodyModel(plant, description.contacts)
+    return description, plant, model
+
+
+def random_state(plant, description, rng, scale=0.2):
+    q = standing_positions(plant, description)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    base = plant.GetBodyByName(description.floating_base_body)
+    X = plant.EvalBodyPoseInWorld(context, base)
+    rpy = RollPitchYaw(rng.uniform(-0.3, 0.3, 3))
+    plant.SetFreeBodyPose(context, base, RigidTransform(rpy, X.translation() + rng.uniform(-0.1, 0.1, 3)))
+    q = plant.GetPositions(context).copy()
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    q[finite] = np.clip(q[finite] + rng.uniform(-scale, scale, finite.sum()), lower[finite], upper[finite])
+    v = rng.uniform(-1.0, 1.0, plant.num_velocities())
+    return q, v
+
+
+def make_problem(model, q, v, formulation="decomposed", contacts=CONTACT_NAMES, references=None):
+    qty = model.compute(q, v)
+    layout = DecisionLayout(formulation, model.nv, model.num_actuators, tuple(contacts))
+    if references is None:
+        references = ControlReferences(
+            com_position=qty.com + [0.01, -0.02, 0.005], com_velocity=np.zeros(3),
+            com_acceleration=np.zeros(3), joint_positions=np.zeros(model.num_actuators),
+            base_rotation=np.eye(3), base_position=np.zeros(3))
+    s = model.floating_joint.position_start()
+    quat = q[s:s + 4] / np.linalg.norm(q[s:s + 4])
+    from pydrake.common.eigen_geometry import Quaternion
+    R = RotationMatrix(Quaternion(quat)).matrix()
+    return TaskProblem(qty, model, layout, references, q[s + 4:s + 7].copy(), R)
+
+
+def inverse_dynamics_with_wrenches(plant, model, q, v, qdd, wrenches):
+    """Drake's generalized force residual M qdd + C v − τ_g + D v − Σ Jᵀ λ (independent of Eq. 12-14).
+
+    Each wrench [f; m] (world, at the contact frame origin) is applied to the
+    contact frame's body with Body.AddInForce.
+    """
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, v)
+    forces = MultibodyForces(plant)
+    for i, name in enumerate(CONTACT_NAMES):
+        spec = [c for c in model.contact_names].index(name)
+        frame = plant.GetFrameByName({"left_foot": "l_sole", "right_foot": "r_sole"}[name])
+        f, m = wrenches[6 * i:6 * i + 3], wrenches[6 * i + 3:6 * i + 6]
+        p_BoCo_B = frame.GetFixedPoseInBodyFrame().translation()
+        X_WB = plant.EvalBodyPoseInWorld(context, frame.body())
+        frame.body().AddInForce(context, X_WB.rotation().matrix() @ p_BoCo_B,
+                                SpatialForce(m, f), plant.world_frame(), forces)
+        del spec
+    # Gravity enters through CalcInverseDynamics' force elements? No: add it explicitly.
+    forces.mutable_generalized_forces()[:] += plant.CalcGravityGeneralizedForces(context)
+    forces.mutable_generalized_forces()[:] -= model.joint_damping * v
+    return plant.CalcInverseDynamics(context, qdd, forces)
+
+
+def test_eq13_eq14_match_inverse_dynamics(robot):
+    description, plant, model = robot
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        q, v = random_state(plant, description, rng)
+        qdd = rng.normal(size=model.nv)
+        wrenches = rng.normal(scale=[30, 30, 200, 5, 5, 2] * 2)
+        tau_id = inverse_dynamics_with_wrenches(plant, model, q, v, qdd, wrenches)
+        problem = make_problem(model, q, v)
+        y = np.concatenate([qdd, wrenches])
+        B, b = NewtonEuler().rows(problem)
+        np.testing.assert_allclose(B @ y + b, tau_id[model.floating_base_rows], atol=1e-8, rtol=1e-9)
+        T, t0 = problem.torque_map
+        np.testing.assert_allclose(T @ y + t0, tau_id[model.actuated_rows], atol=1e-8, rtol=1e-9)
+        # Full layout: Eq. 12 holds exactly at τ = the actuated rows of ID.
+        full = make_problem(model, q, v, formulation="full")
+        y_full = np.concatenate([qdd, wrenches, tau_id[model.actuated_rows]])
+        B12, b12 = ActuatedDynamics().rows(full)
+        np.testing.assert_allclose(B12 @ y_full + b12, 0.0, atol=1e-8)
+        T_full, t0_full = full.torque_map
+        np.testing.assert_allclose(T_full @ y_full + t0_full, tau_id[model.actuated_rows], atol=1e-12)
+        assert not ActuatedDynamics().applies_to(problem.layout)
+
+
+def test_contact_constraint_is_sole_spatial_acceleration(robot):
+    description, plant, model = robot
+    rng = np.random.default_rng(1)
+    context = plant.CreateDefaultContext()
+    for _ in range(5):
+        q, v = random_state(plant, description, rng)
+        qdd = rng.normal(size=model.nv)
+        plant.SetPositions(context, q)
+        plant.SetVelocities(context, v)
+        accelerations = plant.CalcSpatialAccelerationsFromVdot(context, qdd)
+        expected = []
+        for frame_name in ("l_sole", "r_sole"):
+            body = plant.GetBodyByName(frame_name)
+            A = accelerations[int(body.mobod_index())] if hasattr(body, "mobod_index") else \
+                accelerations[int(body.index())]
+            expected.append(np.concatenate([A.translational(), A.rotational()]))
+        problem = make_problem(model, q, v)
+        B, b = ContactConstraint().rows(problem)
+        y = np.concatenate([qdd, np.zeros(12)])
+        np.testing.assert_allclose(B @ y + b, np.concatenate(expected), atol=1e-9)
+
+
+def sole_frame_wrench(plant, q, frame_name, f_W, m_W):
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    R_WS = plant.CalcRelativeTransform(context, plant.world_frame(), plant.GetFrameByName(frame_name)).rotation()
+    return R_WS.inverse() @ f_W, R_WS.inverse() @ m_W
+
+
+def test_cop_and_friction_rows_against_direct_computation(robot):
+    description, plant, model = robot
+    rng = np.random.default_rng(2)
+    q, v = random_state(plant, description, rng)   # tilted soles: the frame change matters
+    problem = make_problem(model, q, v)
+    margin, mu = 0.01, 0.6
+    cop_task, friction_task = CenterOfPressure(margin=margin), FrictionCone(friction_coefficient=mu,
+                                                                             min_normal_force=5.0)
+    A_cop, a_cop = cop_task.rows(problem)
+    A_fr, a_fr = friction_task.rows(problem)
+    assert A_cop.shape[0] == 8 and A_fr.shape[0] == 10
+    polygon = np.asarray(description.contact("left_foot").support_polygon)
+    x_max, y_max = polygon[:, 0].max() - margin, polygon[:, 1].max() - margin
+    agree_cop = agree_fr = 0
+    for _ in range(400):
+        wrench = rng.normal(scale=[60, 60, 150, 12, 6, 3] * 2) + [0, 0, 150, 0, 0, 0] * 2
+        y = np.concatenate([np.zeros(model.nv), wrench])
+        cop_ok = fr_ok = True
+        for i, frame in enumerate(("l_sole", "r_sole")):
+            f_S, m_S = sole_frame_wrench(plant, q, frame, wrench[6 * i:6 * i + 3], wrench[6 * i + 3:6 * i + 6])
+            if f_S[2] <= 0:
+                cop_ok = False
+            else:
+                cop = np.array([-m_S[1] / f_S[2], m_S[0] / f_S[2]])
+                cop_ok &= abs(cop[0]) <= x_max and abs(cop[1]) <= y_max
+            fr_ok &= abs(f_S[0]) <= mu * f_S[2] and abs(f_S[1]) <= mu * f_S[2] and f_S[2] >= 5.0
+        agree_cop += bool(np.all(A_cop @ y + a_cop <= 1e-9)) == cop_ok
+        agree_fr += bool(np.all(A_fr @ y + a_fr <= 1e-9)) == fr_ok
+    assert agree_cop == 400 and agree_fr == 400
+
+
+def test_momentum_and_com_forms_agree_when_newton_euler_holds(robot):
+    description, plant, model = robot
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, v = random_state(plant, description, rng)
+        problem = make_problem(model, q, v)
+        qdd = rng.normal(size=model.nv)
+        # Choose λ with Eq. 13 satisfied: B_λ λ = −(B_q qdd + b).
+        B, b = NewtonEuler().rows(problem)
+        wrench = np.linalg.lstsq(B[:, model.nv:], -(B[:, :model.nv] @ qdd + b), rcond=None)[0]
+        y = np.concatenate([qdd, wrench])
+        assert np.allclose(B @ y + b, 0.0, atol=1e-8)
+        for make in (lambda form: Momentum(form=form), lambda form: CenterOfMass(form=form)):
+            Bk, bk = make("kinematic").rows(problem)
+            Bf, bf = make("force").rows(problem)
+            np.testing.assert_allclose(Bk @ y + bk, Bf @ y + bf, atol=1e-7, rtol=1e-7)
+
+
+def test_momentum_reference_is_eq17(robot):
+    description, plant, model = robot
+    q = standing_positions(plant, description)
+    v = np.zeros(model.nv)
+    problem = make_problem(model, q, v)
+    task = Momentum(kp_linear=[10, 20, 30], kd_linear=1.0, kd_angular=2.0)
+    m = model.total_mass
+    error = problem.references.com_position - problem.quantities.com
+    expected = np.concatenate([m * np.array([10, 20, 30]) * error, np.zeros(3)])
+    np.testing.assert_allclose(task.momentum_rate_reference(problem), expected, rtol=1e-12)
+
+
+def test_joint_acceleration_limit_stops_at_the_limit(robot):
+    description, plant, model = robot
+    rng = np.random.default_rng(4)
+    q, v = random_state(plant, description, rng)
+    problem = make_problem(model, q, v)
+    task = JointAccelerationLimits(time_horizon=0.05)
+    qdd_min, qdd_max = task.bounds(problem)
+    qj, vj, h = q[model.actuated_position_indices], v[model.actuated_rows], 0.05
+    np.testing.assert_allclose(qj + vj * h + 0.5 * qdd_max * h**2, model.joint_position_upper, atol=1e-12)
+    np.testing.assert_allclose(qj + vj * h + 0.5 * qdd_min * h**2, model.joint_position_lower, atol=1e-12)
+    assert np.all(qdd_min < qdd_max)
+    clipped = JointAccelerationLimits(time_horizon=0.05, max_acceleration=10.0)
+    lo, hi = clipped.bounds(problem)
+    assert np.all(lo <= hi) and np.all(np.abs(lo) <= 10) and np.all(np.abs(hi) <= 10)
+    A, a = task.rows(problem)
+    y = np.zeros(problem.layout.size)
+    y[model.actuated_rows] = 0.5 * (qdd_min + qdd_max)
+    assert np.all(A @ y + a < 0)
+
+
+def test_torque_limit_rows(robot):
+    description, plant, model = robot
+    q, v = random_state(plant, description, np.random.default_rng(5))
+    problem = make_problem(model, q, v, formulation="full")
+    A, a = TorqueLimits(limit_fraction=0.5).rows(problem)
+    y = np.zeros(problem.layout.size)
+    y[problem.layout.tau] = 0.49 * model.torque_limit
+    assert np.all(A @ y + a <= 0)
+    y[problem.layout.tau][0] = 0.51 * model.torque_limit[0]
+    y[problem.layout.tau.start] = 0.51 * model.torque_limit[0]
+    assert (A @ y + a)[0] > 0
+
+
+def test_rotation_error_sign_and_posture_restores(robot):
+    R = RotationMatrix.MakeXRotation(0.1).matrix()
+    np.testing.assert_allclose(rotation_error(np.eye(3), R), [-0.1, 0, 0], atol=1e-12)
+    description, plant, model = robot
+    q = standing_positions(plant, description)
+    v = np.zeros(model.nv)
+    problem = make_problem(model, q, v)
+    problem.base_rotation = R
+    posture = Posture(kp_joint=10.0, kd_joint=0.0, kp_base_rotation=5.0, kd_base_rotation=0.0)
+    B, b = posture.rows(problem)
+    # The posture rows hold for qdd = its PD reference: solve B y = −b for the qdd part.
+    qdd = np.linalg.lstsq(B[:, :model.nv], -b, rcond=None)[0]
+    np.testing.assert_allclose(qdd[model.floating_base_rows[0:3]], [-0.5, 0, 0], atol=1e-12)
+    joint_error = -q[model.actuated_position_indices]
+    np.testing.assert_allclose(qdd[model.actuated_rows], 10.0 * joint_error, atol=1e-12)
+
+
+def test_wrench_regularizer_targets_even_weight_share(robot):
+    description, plant, model = robot
+    q = standing_positions(plant, description)
+    problem = make_problem(model, q, np.zeros(model.nv))
+    B, b = ContactWrenchRegularizer().rows(problem)
+    weight = model.total_mass * 9.81
+    y = np.zeros(problem.layout.size)
+    y[model.nv + 2] = y[model.nv + 8] = weight / 2   # soles level: world z = sole z
+    np.testing.assert_allclose(B @ y + b, 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("bad", [
+    lambda: CenterOfPressure(margin=-0.1),
+    lambda: FrictionCone(friction_coefficient=0.0),
+    lambda: FrictionCone(min_normal_force=-1.0),
+    lambda: JointAccelerationLimits(time_horizon=0.0),
+    lambda: TorqueLimits(limit_fraction=1.5),
+    lambda: Momentum(form="dynamic"),
+    lambda: Momentum(kp_linear=[1.0, 2.0]),
+    lambda: CenterOfMass(kp=float("nan")),
+    lambda: ContactConstraint(velocity_gain=float("inf")),
+])
+def test_bad_task_parameters_raise(bad):
+    with pytest.raises(ValueError):
+        bad()
+
+
+def test_cop_margin_larger_than_sole_raises(robot):
+    description, plant, model = robot
+    q = standing_positions(plant, description)
+    problem = make_problem(model, q, np.zeros(model.nv))
+    with pytest.raises(ValueError, match="margin"):
+        CenterOfPressure(margin=0.05).rows(problem)
