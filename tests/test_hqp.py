@@ -113,7 +113,7 @@ def _costs(result):
 
 
 # ----------------------------------------------------------------------------- tests
-@pytest.mark.parametrize("backend", ["clarabel", "osqp"])
+@pytest.mark.parametrize("backend", ["clarabel", "osqp", "active_set"])
 def test_matches_bruteforce_reference_on_random_hierarchies(backend):
     rng = np.random.default_rng(1234)
     solvers = {}
@@ -250,12 +250,15 @@ def test_lower_levels_do_not_degrade_higher_levels_beyond_tolerance():
             assert lv.cost_drift <= 1e-6 * (1 + lv.optimal_cost), res.summary()
 
 
-@pytest.mark.parametrize("backend", ["clarabel", "osqp"])
+@pytest.mark.parametrize("backend", ["clarabel", "osqp", "active_set"])
 def test_warm_start_same_answer_and_programs_built_once(backend):
     rng = np.random.default_rng(3)
     n, levels = random_hierarchy(rng, n=6, num_levels=4)
     solver = HierarchicalQpSolver(n, backend=backend, warm_start=True)
     first = solver.solve(levels)
+    if backend == "active_set":
+        # its equality-QP programs are first needed on the second (warm) call
+        first = solver.solve(levels)
     builds = solver.num_program_builds
     assert builds >= 1
     second = solver.solve(levels)
@@ -353,3 +356,25 @@ def test_stats_and_summary():
             "solve_time", "cost_drift"} <= set(stats[0])
     assert "sum" in res.summary()
     assert res.solve_time > 0 and all(lv.solve_time >= 0 for lv in res.levels)
+
+
+def test_active_set_backend_warm_path_matches_reference():
+    """After a cold (fallback) call, the active-set backend solves levels with Drake's
+    EqualityConstrainedQPSolver from the previous working sets; the KKT check keeps it exact."""
+    rng = np.random.default_rng(21)
+    used = 0
+    for trial in range(12):
+        n, levels = random_hierarchy(rng, n=6, num_levels=4)
+        solver = HierarchicalQpSolver(n, backend="active_set")
+        for t in range(3):
+            lv_t = [Level(A=lv.A, a=None if lv.a is None else lv.a + 1e-3 * t, B=lv.B,
+                          b=None if lv.b is None else lv.b + 1e-3 * t,
+                          inequality_weights=lv.inequality_weights,
+                          equality_weights=lv.equality_weights, name=lv.name)
+                    for lv in levels]
+            res = solver.solve(lv_t)
+            assert res.success
+            used += sum(lv.solver == "active_set" for lv in res.levels)
+        np.testing.assert_allclose(_costs(res), reference_costs(lv_t, n), rtol=2e-4,
+                                   atol=2e-5, err_msg=res.summary())
+    assert used > 10

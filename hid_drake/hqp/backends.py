@@ -53,6 +53,8 @@ BACKENDS: Dict[str, BackendSpec] = {
     "osqp": BackendSpec(OsqpSolver, {
         "eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": 1, "max_iter": 20000,
         "polish_refine_iter": 5, "warm_starting": 1, "verbose": 0,
+        # every level QP is bounded below (sum of squares): never report unboundedness
+        "eps_dual_inf": 1e-15,
     }, uses_initial_guess=True),
     "scs": BackendSpec(ScsSolver, {"eps_abs": 1e-7, "eps_rel": 1e-7},
                        uses_initial_guess=False),

@@ -23,6 +23,8 @@ class LevelResult:
     ``status`` is one of
 
     * ``"solved"``: the level's QP was solved by the backend;
+    * ``"solved_hard"``: solved by the backend without slacks (own inequalities hard),
+      which was verified to be the optimum (zero equality cost or no own row active);
     * ``"solved_equality_qp"``: the level has no inequality rows of its own and the
       unconstrained least-squares optimum (solved with Drake's EqualityConstrainedQPSolver)
       satisfied all carried inequalities, so it is the optimum;

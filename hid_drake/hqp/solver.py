@@ -20,37 +20,66 @@ from .result import HqpResult, LevelResult
 __all__ = ["HierarchicalQpSolver"]
 
 _perf = time.perf_counter
+_HARD_RETRY = 20  # calls to skip the hard attempt of a level after it was not optimal
 
 
 class _QpProgram:
-    """Program of one level with inequality rows: variables x = [u (z), v (m)].
+    """Program of one level with inequality rows.
 
-    cost        0.5 u' Qu u + bu' u + c  +  v' v                (Eq. 10)
-    constraint  [G  -I] x <= -h        own rows,     G = V A Zt (Eq. 11, first line)
-                [Cz  0] x <= ub_c      carried rows, Cz = C Zt  (Eq. 11, the rest)
+    With slacks (``slack=True``), variables x = [u (z), v (m)]::
+
+        cost        0.5 u' Qu u + bu' u + c  +  v' v                (Eq. 10)
+        constraint  [G  -I] x <= -h        own rows,     G = V A Zt (Eq. 11, first line)
+                    [Cz  0] x <= ub_c      carried rows, Cz = C Zt  (Eq. 11, the rest)
+
+    Without slacks (the "hard" attempt, see ``feasible_level_fast_path``), x = u and the
+    own rows are hard: G u <= -h.
     """
 
-    def __init__(self, z: int, m: int, mc: int):
-        self.z, self.m, self.mc = z, m, mc
+    def __init__(self, z: int, m: int, mc: int, slack: bool = True):
+        self.z, self.m, self.mc, self.slack = z, m, mc, slack
+        ms = m if slack else 0
         prog = MathematicalProgram()
         self.u = prog.NewContinuousVariables(z, "u")
-        self.v = prog.NewContinuousVariables(m, "v") if m else None
+        self.v = prog.NewContinuousVariables(ms, "v") if ms else None
         self.prog = prog
         self.cost_u = prog.AddQuadraticCost(np.zeros((z, z)), np.zeros(z), 0.0, self.u,
                                             is_convex=True)
-        if m:
-            prog.AddQuadraticCost(2.0 * np.eye(m), np.zeros(m), 0.0, self.v, is_convex=True)
+        if ms:
+            prog.AddQuadraticCost(2.0 * np.eye(ms), np.zeros(ms), 0.0, self.v,
+                                  is_convex=True)
         rows = m + mc
-        self.A = np.zeros((rows, z + m))
-        if m:
+        self.A = np.zeros((rows, z + ms))
+        if ms:
             self.A[:m, z:] = -np.eye(m)
         self.lb = np.full(rows, -np.inf)
         self.ub = np.zeros(rows)
-        self.x0 = np.zeros(z + m)
-        xs = np.concatenate([self.u, self.v]) if m else self.u
+        self.x0 = np.zeros(z + ms)
+        xs = np.concatenate([self.u, self.v]) if ms else self.u
         self.constraint = prog.AddLinearConstraint(self.A, self.lb, self.ub, xs)
         self.result = MathematicalProgramResult()
-        self.num_vars = z + m
+        self.num_vars = z + ms
+
+
+class _ActiveSetProgram:
+    """Equality-constrained QP over u used by the ``active_set`` backend.
+
+    cost       0.5 u' Q u + b' u   (Q, b from the equality rows and the violated own rows)
+    equality   Cz_K u = ub_K        (the carried rows in the working set K; the row count
+                                     changes in place with ``UpdateCoefficients``)
+    """
+
+    def __init__(self, z: int, constrained: bool):
+        prog = MathematicalProgram()
+        self.u = prog.NewContinuousVariables(z, "u")
+        self.prog = prog
+        self.cost = prog.AddQuadraticCost(np.eye(z), np.zeros(z), 0.0, self.u,
+                                          is_convex=True)
+        # Drake ignores a constraint added with zero rows even after it is resized, so
+        # the program without working-set rows is a separate one.
+        self.eq = (prog.AddLinearEqualityConstraint(np.eye(1, z), np.zeros(1), self.u)
+                   if constrained else None)
+        self.result = MathematicalProgramResult()
 
 
 class _EqProgram:
@@ -90,6 +119,21 @@ class HierarchicalQpSolver:
             least-squares program with Drake's EqualityConstrainedQPSolver and keep it when
             it satisfies every carried inequality (then it is the optimum); otherwise solve
             the full QP with the backend.
+        feasible_level_fast_path: for levels with inequality rows, first solve the QP
+            without slack variables (own rows hard, z instead of z + m variables).  Its
+            solution is kept when it is provably optimal for the slack QP: the equality
+            residual is ~0 (||w|| <= hard_tolerance (1 + ||w(u=0)||)), or no own row is
+            active (all V(Ay+a) < -hard_tolerance).  Typical for the physics level, which
+            is feasible.  When the attempt fails, the slack QP is solved and the attempt is
+            skipped for that level for the next 20 calls.
+        hard_tolerance: see ``feasible_level_fast_path``.
+        regularization: Tikhonov weight on u in every level's QP, relative to the
+            largest Hessian entry: cost + reg (1 + max H_ii) |u|^2 (default 1e-10).  It
+            picks the smallest change of y along directions no row of the level touches
+            (else a solver may return a huge point there) and shifts costs by ~reg |u|^2.
+        fallback_backend: QP backend of ``backend="active_set"`` for cold starts and
+            when the working-set guess does not verify.
+        active_set_max_iterations: working-set updates tried before falling back.
         max_cached_programs: LRU bound of the program cache.
 
     Programs are cached by their sizes (see the package docstring); ``num_program_builds``
@@ -100,6 +144,9 @@ class HierarchicalQpSolver:
                  backend_options: Optional[Dict[str, object]] = None,
                  rank_tolerance: float = 1e-9, slack_tolerance: float = 1e-8,
                  warm_start: bool = True, equality_fast_path: bool = True,
+                 feasible_level_fast_path: bool = True, hard_tolerance: float = 1e-8,
+                 fallback_backend: str = "clarabel", active_set_max_iterations: int = 4,
+                 regularization: float = 1e-10,
                  max_cached_programs: int = 256):
         n = int(num_variables)
         if n <= 0:
@@ -109,11 +156,23 @@ class HierarchicalQpSolver:
         if not (slack_tolerance >= 0 and np.isfinite(slack_tolerance)):
             raise ValueError(f"slack_tolerance must be >= 0, got {slack_tolerance}")
         self.num_variables = n
-        self.backend = Backend(backend, backend_options)
+        self._active_set = backend == "active_set"
+        if self._active_set:
+            self.backend = _ActiveSetBackend(fallback_backend, backend_options)
+            self._qp_backend = self.backend.fallback
+        else:
+            self.backend = Backend(backend, backend_options)
+            self._qp_backend = self.backend
+        self.active_set_max_iterations = int(active_set_max_iterations)
+        self.regularization = float(regularization)
+        self._working_sets: "OrderedDict[tuple, tuple]" = OrderedDict()
         self.rank_tolerance = float(rank_tolerance)
         self.slack_tolerance = float(slack_tolerance)
         self.warm_start = bool(warm_start)
         self.equality_fast_path = bool(equality_fast_path)
+        self.feasible_level_fast_path = bool(feasible_level_fast_path)
+        self.hard_tolerance = float(hard_tolerance)
+        self._hard_skip: Dict[tuple, int] = {}
         self.max_cached_programs = int(max_cached_programs)
         self._eq_solver = make_equality_qp_solver()
         self._programs: "OrderedDict[tuple, object]" = OrderedDict()
@@ -219,16 +278,29 @@ class HierarchicalQpSolver:
                         u = None  # an inequality of a higher level is active: full QP
                 if u is not None and failed_level is None:
                     info.update(status="solved_equality_qp", solver="EqConstrainedQP")
+            if u is None and failed_level is None and self._active_set:
+                u, iters = self._solve_active_set(structure, r, L, y, Zt, z, m, off, C, Cc,
+                                                  cb, d, g)
+                if u is not None:
+                    info.update(status="solved", solver="active_set", iterations=iters)
+            if (u is None and failed_level is None and m and self.feasible_level_fast_path
+                    and not self._active_set):
+                u = self._try_hard(structure, r, L, y, Zt, z, m, off, C, Cc, cb, d, g,
+                                   const, guess_y, r_eq if k else None)
+                if u is not None:
+                    info.update(status="solved_hard", solver=self._qp_backend.name)
             if u is None and failed_level is None:
                 u, msg, iters = self._solve_qp(L, y, Zt, z, m, off, C, Cc, cb, d, g, const,
                                                guess_y)
-                info.update(solver=self.backend.name, iterations=iters)
+                info.update(solver=self._qp_backend.name, iterations=iters)
                 if u is None:
                     failed_level = r
-                    status = self._fail_status(r, L, self.backend.name, msg)
+                    status = self._fail_status(r, L, self._qp_backend.name, msg)
                     info.update(status="failed", message=msg)
                 else:
                     info.update(status="solved")
+                    if self._active_set:
+                        self._seed_working_sets(structure, r, L, y, Zt, m, off, u)
             if failed_level == r:
                 info.update(time=_perf() - t0, z=z)
                 infos[r] = info
@@ -304,16 +376,175 @@ class HierarchicalQpSolver:
         u[:rank] = p
         return u, True, ""
 
-    def _solve_qp(self, L: ValidatedLevel, y, Zt, z, m, off, C, Cc, cb, d, g, const,
-                  guess_y):
-        qp = self._get_program(("qp", z, m, off), lambda: _QpProgram(z, m, off))
-        # cost on u: sum_i (d_i u_i + g_i)^2 = 0.5 u' diag(2 d^2) u + (2 d g)' u + |c|^2
-        if d is not None:
-            qp.cost_u.evaluator().UpdateCoefficients(np.diag(2.0 * d * d), 2.0 * d * g,
-                                                     const, True)
+    def _solve_active_set(self, structure, r, L, y, Zt, z, m, off, C, Cc, cb, d, g):
+        """Primal-dual active-set solution of the level's slack QP with Drake's
+        EqualityConstrainedQPSolver; returns (u, iterations) or (None, iterations).
+
+        Eliminating the slacks, the level's QP (Eqs. 10, 11) is
+            min_u ||D u + g||^2 + sum_i max(0, G_i u + h_i)^2   s.t.  Cz u <= ub.
+        With a guess S of the violated own rows and K of the active carried rows this is
+        the equality-constrained QP
+            min_u ||D u + g||^2 + ||G_S u + h_S||^2             s.t.  Cz_K u = ub_K,
+        whose solution is the optimum iff its KKT conditions hold for the inequality
+        problem: G_i u + h_i >= 0 on S and <= 0 off S, Cz u <= ub off K, and the
+        multipliers on K have the sign of an active upper bound.  Otherwise S is reset to
+        the violated rows (semi-smooth Newton step), the most violated carried row joins
+        K and the multiplier of the wrong sign leaves it; after
+        ``active_set_max_iterations`` the caller falls back to the QP backend.  The sets of
+        the previous call (same sizes) are the warm start.
+        """
+        tol = self.hard_tolerance * 1e-1
+        G = L.VA @ Zt if m else None
+        h = L.VA @ y + L.Va if m else None
+        if off:
+            Cz = C[:off] @ Zt
+            ub = np.maximum(cb[:off] - (C[:off] @ y + Cc[:off]), 0.0)
+        key = (structure, r)
+        prev = self._working_sets.get(key)
+        if prev is not None:
+            S, K = prev[0].copy(), prev[1].copy()
+        elif m == 0 and off == 0:
+            S, K = np.zeros(0, bool), np.zeros(0, bool)
         else:
-            qp.cost_u.evaluator().UpdateCoefficients(np.zeros((z, z)), np.zeros(z), 0.0,
-                                                     True)
+            return None, 0  # cold: the backend solves it and seeds the working sets
+        if d is not None:
+            Q0 = np.diag(2.0 * d * d)
+            b0 = 2.0 * d * g
+        else:
+            Q0 = np.zeros((z, z))
+            b0 = np.zeros(z)
+        for it in range(1, self.active_set_max_iterations + 1):
+            if m and S.any():
+                GS = G[S]
+                Q = Q0 + 2.0 * GS.T @ GS
+                b = b0 + 2.0 * GS.T @ h[S]
+            else:
+                Q, b = Q0.copy(), b0
+            # Drake's EqualityConstrainedQPSolver is unreliable on a singular Hessian (it
+            # returned |u| ~ 1e15 along flat directions): a tiny Tikhonov term picks the
+            # minimum-change point there and changes the level cost by ~reg |u|^2.
+            Q[np.diag_indices(z)] += self.regularization * (1.0 + Q.diagonal().max())
+            has_k = bool(off) and bool(K.any())
+            ap = self._get_program(("as", z, has_k), lambda: _ActiveSetProgram(z, has_k))
+            res = ap.result
+            ap.cost.evaluator().UpdateCoefficients(Q, b, 0.0, True)
+            if has_k:
+                ap.eq.evaluator().UpdateCoefficients(Cz[K], ub[K])
+            try:
+                self._eq_solver.Solve(ap.prog, None, None, res)
+            except RuntimeError:
+                return None, it
+            if not res.is_success():
+                return None, it
+            u = res.GetSolution(ap.u)
+            if not np.isfinite(u).all():
+                return None, it
+            if has_k:  # verify the working set really holds (else: fall back)
+                ek = Cz[K] @ u - ub[K]
+                if (np.abs(ek) > 1e-7 * (1.0 + np.abs(ub[K]))).any():
+                    return None, it
+            changed = False
+            if m:
+                rr = G @ u + h
+                scale = 1.0 + np.abs(h)
+                newS = np.where(S, rr >= -tol * scale, rr > tol * scale)
+                if (newS != S).any():
+                    S = newS
+                    changed = True
+            if off:
+                viol = Cz @ u - ub
+                viol[K] = -np.inf
+                add = viol > tol * (1.0 + ub)
+                if has_k:
+                    lam = res.GetDualSolution(ap.eq)
+                    # the shadow price of an active upper bound is <= 0
+                    drop = lam > tol * (1.0 + np.abs(lam).max())
+                    if drop.any():
+                        K[np.flatnonzero(K)[drop]] = False
+                        changed = True
+                if add.any():
+                    K |= add
+                    changed = True
+            if not changed:
+                self._store_working_sets(key, S, K)
+                return u, it
+        return None, self.active_set_max_iterations
+
+    def _store_working_sets(self, key, S, K):
+        self._working_sets[key] = (S, K)
+        self._working_sets.move_to_end(key)
+        while len(self._working_sets) > 256:
+            self._working_sets.popitem(last=False)
+
+    def _seed_working_sets(self, structure, r, L, y, Zt, m, off, u):
+        """Working sets for the next call from the backend's solution of this level:
+        S = own rows with a positive slack, K = carried rows with a nonzero multiplier."""
+        qp = self._last_qp
+        tol = self.hard_tolerance
+        if m:
+            rr = L.VA @ (y + Zt @ u) + L.Va
+            S = rr > tol * (1.0 + np.abs(L.Va))
+        else:
+            S = np.zeros(0, bool)
+        K = np.zeros(off, bool)
+        if off:
+            try:
+                lam = qp.result.GetDualSolution(qp.constraint)[m:]
+            except (RuntimeError, ValueError):
+                return
+            K = lam < -tol * (1.0 + np.abs(lam).max())
+        self._store_working_sets((structure, r), S, K)
+
+    def _try_hard(self, structure, r, L, y, Zt, z, m, off, C, Cc, cb, d, g, const,
+                  guess_y, r_eq):
+        """The level's QP without slacks (own rows hard); returns u if it is optimal.
+
+        The slack QP's optimum is the hard one (with v = 0) when (a) the hard QP reaches a
+        zero equality cost (a lower bound), or (b) none of the own rows is active at the
+        hard optimum (then they could be dropped, and the relaxation's optimum has v = 0).
+        Otherwise (or if the hard QP is infeasible) returns None and the slack QP is solved;
+        the attempt is then skipped for the next ``_HARD_RETRY`` calls of that level.
+        """
+        key = (structure, r)
+        skip = self._hard_skip.get(key, 0)
+        if skip > 0:
+            self._hard_skip[key] = skip - 1
+            return None
+        u, msg, _ = self._solve_qp(L, y, Zt, z, m, off, C, Cc, cb, d, g, const, guess_y,
+                                   slack=False)
+        if u is not None:
+            y_h = y + Zt @ u
+            rows = L.VA @ y_h + L.Va
+            feasible = (rows <= self.hard_tolerance * (1.0 + np.abs(L.Va))).all()
+            if off:  # do not trust the backend's status alone (Clarabel may report
+                # success on an infeasible problem): check the carried rows too
+                hc = C[:off] @ y_h + Cc[:off]
+                feasible &= bool((hc <= cb[:off] + self.hard_tolerance).all())
+            w = L.WB @ y_h + L.Wb
+            w0 = 0.0 if r_eq is None else float(np.linalg.norm(r_eq))
+            if feasible and np.linalg.norm(w) <= self.hard_tolerance * (1.0 + w0):
+                return u
+            if feasible and (rows < -self.hard_tolerance * (1.0 + np.abs(L.Va))).all():
+                return u
+        self._hard_skip[key] = _HARD_RETRY
+        return None
+
+    def _solve_qp(self, L: ValidatedLevel, y, Zt, z, m, off, C, Cc, cb, d, g, const,
+                  guess_y, slack=True):
+        kind = "qp" if slack else "hard"
+        qp = self._get_program((kind, z, m, off), lambda: _QpProgram(z, m, off, slack))
+        # cost on u: sum_i (d_i u_i + g_i)^2 = 0.5 u' diag(2 d^2) u + (2 d g)' u + |c|^2
+        # + reg |u|^2: without it the directions of u that no row of this level touches
+        # are flat and a solver may return any (even huge, ~1e5) point along them, which
+        # ruins the conditioning of every lower level.  The term picks the smallest change
+        # of y there and perturbs the level cost by reg |u|^2.
+        if d is not None:
+            q = 2.0 * d * d
+            q += self.regularization * (1.0 + q.max())
+            qp.cost_u.evaluator().UpdateCoefficients(np.diag(q), 2.0 * d * g, const, True)
+        else:
+            qp.cost_u.evaluator().UpdateCoefficients(
+                self.regularization * np.eye(z), np.zeros(z), 0.0, True)
         A, ub = qp.A, qp.ub
         if m:
             np.matmul(L.VA, Zt, out=A[:m, :z])
@@ -328,15 +559,16 @@ class HierarchicalQpSolver:
         qp.constraint.evaluator().UpdateCoefficients(A, qp.lb, ub)
 
         x0 = None
-        if guess_y is not None and self.backend.uses_initial_guess:
+        if guess_y is not None and self._qp_backend.uses_initial_guess:
             x0 = qp.x0
             u0 = Zt.T @ (guess_y - y)
             x0[:z] = u0
-            if m:
+            if m and slack:
                 x0[z:] = np.maximum(A[:m, :z] @ u0 + h, 0.0)
         res = qp.result
+        self._last_qp = qp
         try:
-            self.backend.solver.Solve(qp.prog, x0, self.backend.options, res)
+            self._qp_backend.solver.Solve(qp.prog, x0, self._qp_backend.options, res)
         except RuntimeError as exc:
             return None, str(exc), None
         iters = _iterations(res)
@@ -346,6 +578,18 @@ class HierarchicalQpSolver:
         if not np.isfinite(u).all():
             return None, "non-finite solution", iters
         return u, "", iters
+
+
+class _ActiveSetBackend:
+    """``backend="active_set"``: EqualityConstrainedQPSolver + a fallback QP backend."""
+
+    uses_initial_guess = False
+
+    def __init__(self, fallback: str, options):
+        if fallback == "active_set":
+            raise ValueError("fallback_backend must be a QP backend, not 'active_set'")
+        self.name = "active_set"
+        self.fallback = Backend(fallback, options)
 
 
 def _iterations(res) -> Optional[int]:
