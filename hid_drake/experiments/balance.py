@@ -40,6 +40,7 @@ def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False):
     context = simulator.get_mutable_context()
     plant_context = sim.plant.GetMyMutableContextFromRoot(context)
     sim.plant.SetPositionsAndVelocities(plant_context, sim.initial_state)
+    sim.controller.warm_up(sim.initial_state, sim.com_reference)
     simulator.set_target_realtime_rate(realtime_rate)
     if record and sim.visualizer is not None:
         sim.visualizer.start_recording()

@@ -215,6 +215,17 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         qdd, wrenches, tau = layout.split(result.y, quantities, self._model.actuated_rows)
         return tau, qdd, wrenches, layout, result, quantities
 
+    def warm_up(self, estimated_state, com_reference, active_contacts=None) -> None:
+        """Build the QP programs of a contact situation before the control loop
+        starts (the first solve of a structure builds them; later ticks only
+        update coefficients). Nothing of the solution is kept but the solver's
+        warm start."""
+        x = np.asarray(estimated_state, dtype=float)
+        nq = self._model.nq
+        references = self.default_references(com_reference)
+        references.base_position = self._base_pose(x[:nq])[1]
+        self.solve(x[:nq], x[nq:], references, active_contacts)
+
     def default_references(self, com_reference=None) -> ControlReferences:
         """References with the nominal posture; CoM from ``com_reference`` (9,)."""
         com = np.zeros(9) if com_reference is None else np.asarray(com_reference, float)
