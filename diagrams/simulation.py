@@ -21,7 +21,6 @@ sensor outputs and the controller's ``estimated_state``). The hardware
 diagram will expose the same station port names over LCM.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path

@@ -1,0 +1,109 @@
+"""Closed-loop balance experiments (Sect. IV-B) in simulation.
+
+Ground truth comes from the simulated plant (CoM, momentum, sole poses) and
+its contact results (measured CoPs), never from the controller's own
+predictions. The long runs are marked slow (`pytest -m "not slow"` skips them).
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hid_drake.cli import main as cli_main
+from hid_drake.diagrams.simulation import BalanceScenario, PushScenario, load_scenario, scenario_file
+from hid_drake.experiments.balance import run_balance
+
+
+def run(**kwargs):
+    kwargs.setdefault("meshcat", False)
+    return run_balance(BalanceScenario(**kwargs))
+
+
+def test_short_stand_holds_com_and_soles():
+    result = run(duration=1.0)
+    s = result.summary
+    assert s["survived"]
+    assert s["max_com_deviation_m"] < 0.005
+    assert s["max_sole_slip_m"] < 0.002 and s["max_sole_tilt_deg"] < 1.0
+    assert s["min_cop_margin_m"] > 0.0
+    assert s["max_abs_torque_ratio"] <= 1.0
+
+
+def test_cli_writes_summary_and_figures(tmp_path):
+    code = cli_main(["balance", "--no-meshcat", "--duration", "0.4", "--push-time", "0.1",
+                     "--push-force", "50", "--output-dir", str(tmp_path)])
+    assert code == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("survived", "max_com_deviation_m", "recovery_time_s", "min_cop_margin_m",
+                "max_sole_slip_m", "max_sole_tilt_deg", "max_abs_torque_ratio", "controller_tick_ms"):
+        assert key in summary
+    assert set(summary["controller_tick_ms"]) == {"median", "p99", "max"}
+    for name in ("fig4.png", "fig4_timeseries.png", "fig4_cops.png", "log.npz"):
+        assert (tmp_path / name).stat().st_size > 1000
+
+
+def test_cli_rejects_bad_options(tmp_path, capsys):
+    assert cli_main(["balance", "--no-meshcat", "--duration", "-1", "--output-dir", str(tmp_path)]) == 2
+    assert "duration" in capsys.readouterr().err
+
+
+def test_shipped_scenarios_load():
+    for name in ("balance_push", "balance_constant_push"):
+        scenario = load_scenario(scenario_file(name))
+        assert scenario.pushes
+
+
+@pytest.mark.slow
+def test_stands_still_for_10_s():
+    result = run(duration=10.0)
+    s = result.summary
+    assert s["survived"] and s["max_com_deviation_m"] < 0.005
+    assert s["max_sole_slip_m"] < 0.002 and s["max_sole_tilt_deg"] < 1.0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction_deg", [0.0, 180.0, 90.0, 270.0])
+def test_recovers_from_impulsive_pushes(direction_deg):
+    """100 N for 0.1 s at the pelvis from each side: back within 1 cm of the
+    CoM target within 2 s, momentum damped, soles neither slip nor tilt,
+    CoPs inside the soles."""
+    result = run(duration=3.0, pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0,
+                                                    direction_deg=direction_deg)])
+    s = result.summary
+    assert s["survived"]
+    assert s["recovery_time_s"] is not None and s["recovery_time_s"] < 2.0
+    assert s["max_sole_slip_m"] < 0.002 and s["max_sole_tilt_deg"] < 1.0
+    assert s["min_cop_margin_m"] > 0.0
+    log = result.log
+    late = log.time > 2.5
+    assert np.max(np.abs(log.momentum[late, 0:3])) < 0.5    # kg m/s, from ~5 during the push
+    assert np.max(np.abs(log.momentum[late, 3:6])) < 0.2    # kg m^2/s
+
+
+@pytest.mark.slow
+def test_constant_push_gives_way_and_stands():
+    push = PushScenario(start_time=0.5, duration=3.0, force=30.0, direction_deg=90.0)
+    result = run(duration=5.0, pushes=[push])
+    s = result.summary
+    assert s["survived"] and s["max_sole_slip_m"] < 0.002 and s["min_cop_margin_m"] > 0.0
+    log = result.log
+    error = log.com - log.com_reference
+    during = (log.time > 2.5) & (log.time < 3.5)
+    after = log.time > 4.5
+    # It yields in the push direction (PD on the CoM, no integral: ~F / (m kp)) ...
+    assert 0.005 < np.mean(error[during, 1]) < 0.05
+    # ... and comes back when the push ends.
+    assert np.max(np.abs(error[after, 1])) < 0.005
+
+
+@pytest.mark.slow
+def test_hid_survives_a_push_that_the_baseline_does_not():
+    """The paper's comparison with the inverse dynamics controller of [8]."""
+    push = [PushScenario(start_time=0.5, duration=0.1, force=185.0, direction_deg=0.0)]
+    hid = run(duration=3.0, pushes=push)
+    baseline = run(duration=3.0, pushes=push, controller="baseline")
+    assert hid.summary["survived"], hid.summary
+    assert not baseline.summary["survived"], baseline.summary
