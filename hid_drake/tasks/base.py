@@ -81,12 +81,24 @@ class TaskProblem:
         """(T, t₀) with τ = T y + t₀ (Eq. 14 in the decomposed layout)."""
         return self.layout.torque_map(self.quantities, self.model.actuated_rows)
 
+    @cached_property
+    def _sole_frame_maps(self) -> dict:
+        return {}
+
     def contact_wrench_in_sole_frame(self, name: str) -> np.ndarray:
         """(6, size) matrix E with E y = [f_C; m_C] expressed in contact frame C.
 
         λ holds world-frame wrenches; the sole-frame wrench is
-        blockdiag(R_WCᵀ, R_WCᵀ) λ_C.
+        blockdiag(R_WCᵀ, R_WCᵀ) λ_C. Computed once per problem (several tasks
+        use it); treat the returned array as read-only.
         """
+        E = self._sole_frame_maps.get(name)
+        if E is None:
+            E = self._sole_frame_map(name)
+            self._sole_frame_maps[name] = E
+        return E
+
+    def _sole_frame_map(self, name: str) -> np.ndarray:
         R_WC = self.quantities.contacts[name].rotation
         E = np.zeros((6, self.layout.size))
         cols = self.layout.contact_slice(name)
@@ -114,6 +126,25 @@ class Task:
     def applies_to(self, layout: DecisionLayout) -> bool:
         """Whether the task writes rows in this layout (e.g. Eq. 12 only in the full one)."""
         return True
+
+
+def cached(task, key, make):
+    """A per-task cache for data that depends only on configuration and sizes
+    (selection matrices, gain vectors), never on the state of a tick."""
+    cache = task.__dict__.setdefault("_config_cache", {})
+    value = cache.get(key)
+    if value is None:
+        value = make()
+        cache[key] = value
+    return value
+
+
+def selection_matrix(rows: np.ndarray, size: int) -> np.ndarray:
+    """S with S y = y[rows] (read-only)."""
+    S = np.zeros((len(rows), size))
+    S[np.arange(len(rows)), rows] = 1.0
+    S.setflags(write=False)
+    return S
 
 
 def as_vector(value, size: int, what: str) -> np.ndarray:

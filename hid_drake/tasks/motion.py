@@ -13,7 +13,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.math import RotationMatrix
 
-from hid_drake.tasks.base import EQUALITY, Task, TaskProblem, as_vector, check_fields_finite
+from hid_drake.tasks.base import (
+    EQUALITY,
+    Task,
+    TaskProblem,
+    as_vector,
+    cached,
+    check_fields_finite,
+    selection_matrix,
+)
 
 KINEMATIC = "kinematic"
 FORCE = "force"
@@ -163,13 +171,14 @@ class Posture(Task):
             raise ValueError("Posture.base_weight must be >= 0")
 
     def row_weights(self, problem: TaskProblem, num_rows: int) -> np.ndarray:
-        return np.concatenate([np.ones(num_rows - 6), np.full(6, self.base_weight)])
+        return cached(self, ("weights", num_rows), lambda: np.concatenate(
+            [np.ones(num_rows - 6), np.full(6, self.base_weight)]))
 
     def rows(self, problem: TaskProblem):
         model, qty, layout, ref = problem.model, problem.quantities, problem.layout, problem.references
         n = model.num_actuators
-        kp = as_vector(self.kp_joint, n, "Posture.kp_joint")
-        kd = as_vector(self.kd_joint, n, "Posture.kd_joint")
+        kp = cached(self, ("kp", n), lambda: as_vector(self.kp_joint, n, "Posture.kp_joint"))
+        kd = cached(self, ("kd", n), lambda: as_vector(self.kd_joint, n, "Posture.kd_joint"))
         q = qty.q[model.actuated_position_indices]
         v = qty.v[model.actuated_rows]
         qdd_joint = kp * (ref.joint_positions - q) - kd * v
@@ -180,10 +189,8 @@ class Posture(Task):
         v_B = qty.v[linear_rows]
         wdot = self._kp_rot * rotation_error(ref.base_rotation, problem.base_rotation) - self._kd_rot * w_B
         vdot = self._kp_pos * (ref.base_position - problem.base_position) - self._kd_pos * v_B
-        B = np.zeros((n + 6, layout.size))
-        B[np.arange(n), model.actuated_rows] = 1.0
-        B[n + np.arange(3), angular_rows] = 1.0
-        B[n + 3 + np.arange(3), linear_rows] = 1.0
+        B = cached(self, ("B", layout.size), lambda: selection_matrix(
+            np.concatenate([model.actuated_rows, angular_rows, linear_rows]), layout.size))
         return B, -np.concatenate([qdd_joint, wdot, vdot])
 
 
@@ -248,7 +255,8 @@ class ContactWrenchRegularizer(Task):
             raise ValueError("ContactWrenchRegularizer.moment_weight must be >= 0")
 
     def row_weights(self, problem: TaskProblem, num_rows: int) -> np.ndarray:
-        return np.tile([1, 1, 1] + [self.moment_weight] * 3, num_rows // 6).astype(float)
+        return cached(self, ("weights", num_rows), lambda: np.tile(
+            [1.0, 1.0, 1.0] + [self.moment_weight] * 3, num_rows // 6))
 
     def rows(self, problem: TaskProblem):
         layout, qty = problem.layout, problem.quantities

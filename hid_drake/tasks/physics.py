@@ -13,7 +13,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hid_drake.tasks.base import EQUALITY, INEQUALITY, Task, TaskProblem, check_fields_finite
+from hid_drake.tasks.base import (
+    EQUALITY,
+    INEQUALITY,
+    Task,
+    TaskProblem,
+    cached,
+    check_fields_finite,
+    selection_matrix,
+)
 
 
 @dataclass
@@ -147,22 +155,30 @@ class CenterOfPressure(Task):
     def rows(self, problem: TaskProblem):
         blocks_A = []
         for name in problem.layout.active_contacts:
-            polygon = problem.quantities.contacts[name].support_polygon_local
+            coeffs = self._sole_coefficients(name, problem.quantities.contacts[name].support_polygon_local)
+            blocks_A.append(coeffs @ problem.contact_wrench_in_sole_frame(name))
+        if not blocks_A:
+            return np.zeros((0, problem.layout.size)), np.zeros(0)
+        A = np.vstack(blocks_A)
+        return A, np.zeros(A.shape[0])
+
+    def _sole_coefficients(self, name: str, polygon: np.ndarray) -> np.ndarray:
+        """Rows over the sole-frame wrench [f; m], one per edge (constant per polygon)."""
+        cache = self.__dict__.setdefault("_coefficient_cache", {})
+        key = (name, polygon.tobytes())
+        coeffs = cache.get(key)
+        if coeffs is None:
             normals, offsets = polygon_halfspaces(polygon)
             if np.any(offsets - self.margin <= 0):
                 raise ValueError(
                     f"CenterOfPressure: margin {self.margin} m leaves no room inside the "
                     f"support polygon of {name!r}")
-            E = problem.contact_wrench_in_sole_frame(name)
             coeffs = np.zeros((len(offsets), 6))
             coeffs[:, 2] = -(offsets - self.margin)
             coeffs[:, 3] = normals[:, 1]
             coeffs[:, 4] = -normals[:, 0]
-            blocks_A.append(coeffs @ E)
-        if not blocks_A:
-            return np.zeros((0, problem.layout.size)), np.zeros(0)
-        A = np.vstack(blocks_A)
-        return A, np.zeros(A.shape[0])
+            cache[key] = coeffs
+        return coeffs
 
 
 def polygon_halfspaces(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -199,7 +215,8 @@ class FrictionCone(Task):
         if self.min_normal_force < 0:
             raise ValueError("FrictionCone.min_normal_force must be >= 0")
 
-    def rows(self, problem: TaskProblem):
+    def _pyramid(self) -> tuple[np.ndarray, np.ndarray]:
+        """Rows over one sole-frame wrench [f; m] and their offsets."""
         mu = self.friction_coefficient
         pyramid = np.array([
             [1, 0, -mu, 0, 0, 0],
@@ -211,6 +228,10 @@ class FrictionCone(Task):
         if self.min_normal_force > 0:
             pyramid = np.vstack([pyramid, [0, 0, -1, 0, 0, 0]])
             offsets = np.append(offsets, self.min_normal_force)
+        return pyramid, offsets
+
+    def rows(self, problem: TaskProblem):
+        pyramid, offsets = cached(self, "pyramid", self._pyramid)
         blocks_A, blocks_a = [], []
         for name in problem.layout.active_contacts:
             blocks_A.append(pyramid @ problem.contact_wrench_in_sole_frame(name))
@@ -265,8 +286,8 @@ class JointAccelerationLimits(Task):
 
     def rows(self, problem: TaskProblem):
         model, layout = problem.model, problem.layout
-        n = model.num_actuators
         qdd_min, qdd_max = self.bounds(problem)
-        select = np.zeros((n, layout.size))
-        select[np.arange(n), model.actuated_rows] = 1.0
-        return np.vstack([select, -select]), np.concatenate([-qdd_max, qdd_min])
+        A = cached(self, ("A", layout.size), lambda: np.vstack([
+            selection_matrix(model.actuated_rows, layout.size),
+            -selection_matrix(model.actuated_rows, layout.size)]))
+        return A, np.concatenate([-qdd_max, qdd_min])
