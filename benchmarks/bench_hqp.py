@@ -233,7 +233,7 @@ def accuracy(hierarchy, backend, samples=50, seed=0, reference="clarabel_tight")
 def check_warm_start():
     """Iterations of each backend with and without the previous solution as guess."""
     robot = FakeBiped(3)
-    for backend in ("osqp", "clarabel", "scs", "clp"):
+    for backend in ("osqp", "clarabel"):
         s_cold = HierarchicalQpSolver(N, backend=backend, warm_start=False)
         s_warm = HierarchicalQpSolver(N, backend=backend, warm_start=True)
         it_c, it_w = [], []

@@ -46,9 +46,44 @@ Implementation notes
   the current nullspace, u0 = Zt^T (y_prev_r - y*_{r-1}), and passed as initial guess.
   Drake 1.51.1's OSQP wrapper uses it; Clarabel (interior point) ignores it.
 
-Backend choice
---------------
-See ``benchmarks/bench_hqp.py``.  BACKEND_CHOICE_NOTES below records the measurement.
+* Regularisation: every level QP gets + 1e-10 (1 + max H_ii) |u|^2.  Without it the
+  directions no row of a level touches are flat and Clarabel returned |y| ~ 1e5 along them,
+  after which the lower levels' tolerances were meaningless (found by the reference test).
+* ``backend="active_set"`` (experimental): solves a level as an equality-constrained QP
+  (Drake's EqualityConstrainedQPSolver) on the previous call's working sets (violated own
+  rows, active carried rows), accepts it only when the KKT conditions of the slack QP hold,
+  and otherwise falls back to ``fallback_backend`` (Clarabel), whose solution seeds the
+  working sets of the next call.
+
+Backend choice (default ``"clarabel"``)
+---------------------------------------
+Measured with ``benchmarks/bench_hqp.py --accuracy`` (2-core machine, Drake 1.51.1) on
+hierarchies with the sizes of the paper's Tables II and III (n = 32):
+
+============  ======  =============  ==============  ==================================
+backend       table   median cold/   max rel. cost   failures (300 solves)
+                      warm [ms]      error vs tight
+============  ======  =============  ==============  ==================================
+clarabel      II      2.5 / 2.4      5e-9            0
+clarabel      III     3.0 / 3.0      2.5e-6          0 (3 before the retry with looser
+                                                     tolerances)
+osqp          II      13.5 / 3.5     1.4e-4          0
+osqp          III     21-30 / 36-115 --              135-189 (iteration limit)
+scs           II      3.5 / 3.5      6e-8            0
+scs           III     253 / 305      7e-5            0
+active_set    II      2.9 / 3.2      2e-9            0
+active_set    III     2.9 / 2.7      2.7e-6          0
+============  ======  =============  ==============  ==================================
+
+Clarabel (interior point) is the only backend that is both accurate (the carried slacks
+need it) and robust on these problems; OSQP is fast only when warm started (its Drake
+wrapper does use the initial guess: iterations drop ~3x), but at the accuracy the cascade
+needs it hits its iteration limit on the lower levels of Table III.  SCS is inaccurate and
+slow on the 5-level problem; CLP (QP is unsupported officially), IPOPT and SNOPT are 2-10x
+slower.  Time is dominated by the backend's ``Solve`` (~75-85 %: Clarabel spends
+~0.17 ms in setup and ~0.1 ms per iteration on a level with 32+44 variables; 5-13
+iterations); numpy (SVD, products) and the Drake call/update overhead are the rest.  The
+paper's targets (Table II <= 0.3 ms, Table III <= 0.7 ms) are NOT met: ~8x and ~4x off.
 """
 
 from .level import Level

@@ -7,10 +7,11 @@ Each backend is a persistent ``pydrake.solvers`` solver instance plus a prebuilt
 Warm starting (checked on Drake 1.51.1 by comparing iteration counts with and without an
 initial guess, see ``benchmarks/bench_hqp.py --check-warm-start``):
 
-* ``osqp``: uses the primal initial guess (iterations drop, e.g. 75 -> 25 on a random QP).
-* ``clarabel``: interior point method, ignores the initial guess.
-* ``scs``, ``clp``: ignore it in Drake's wrapper.
-* ``snopt``, ``ipopt``: use it (they are NLP solvers; slow for this use).
+* ``osqp``: uses the primal initial guess (iterations per Table II cascade on a slowly
+  varying trajectory: 2150 cold -> 614 warm; 75 -> 25 on a single random QP).
+* ``clarabel``: interior point method, ignores it (13.9 iterations either way).
+* ``scs``, ``clp``: not measured to use it.  ``snopt``, ``ipopt``: NLP solvers, they use
+  it, but are far too slow for this use.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ class BackendSpec:
     factory: Callable
     default_options: Dict[str, object] = field(default_factory=dict)
     uses_initial_guess: bool = False
+    # options of a second attempt when the first fails (looser tolerances)
+    retry_options: Dict[str, object] = field(default_factory=dict)
 
 
 # Tolerances are tightened from the solvers' defaults because the optimal slacks of each
@@ -49,13 +52,15 @@ BACKENDS: Dict[str, BackendSpec] = {
     "clarabel": BackendSpec(ClarabelSolver, {
         "tol_gap_abs": 1e-9, "tol_gap_rel": 1e-9, "tol_feas": 1e-9,
         "tol_ktratio": 1e-8,
-    }, uses_initial_guess=False),
+    }, uses_initial_guess=False, retry_options={
+        "tol_gap_abs": 1e-8, "tol_gap_rel": 1e-8, "tol_feas": 1e-8, "tol_ktratio": 1e-6}),
     "osqp": BackendSpec(OsqpSolver, {
         "eps_abs": 1e-7, "eps_rel": 1e-7, "polishing": 1, "max_iter": 20000,
         "polish_refine_iter": 5, "warm_starting": 1, "verbose": 0,
         # every level QP is bounded below (sum of squares): never report unboundedness
         "eps_dual_inf": 1e-15,
-    }, uses_initial_guess=True),
+    }, uses_initial_guess=True, retry_options={"eps_abs": 1e-5, "eps_rel": 1e-5,
+                                               "max_iter": 50000}),
     "scs": BackendSpec(ScsSolver, {"eps_abs": 1e-7, "eps_rel": 1e-7},
                        uses_initial_guess=False),
     "clp": BackendSpec(ClpSolver, {}, uses_initial_guess=False),
@@ -80,12 +85,21 @@ class Backend:
         merged = dict(spec.default_options)
         merged.update(options or {})
         self.option_values = merged
-        self.options = SolverOptions()
+        self.options = self._make_options(merged)
+        self.retry_options = None
+        if spec.retry_options:
+            retry = dict(merged)
+            retry.update(spec.retry_options)
+            self.retry_options = self._make_options(retry)
+
+    def _make_options(self, values):
+        options = SolverOptions()
         sid = self.solver.solver_id()
-        for key, value in merged.items():
+        for key, value in values.items():
             if isinstance(value, bool):
                 value = int(value)
-            self.options.SetOption(sid, key, value)
+            options.SetOption(sid, key, value)
+        return options
 
 
 def make_equality_qp_solver():

@@ -567,8 +567,13 @@ class HierarchicalQpSolver:
                 x0[z:] = np.maximum(A[:m, :z] @ u0 + h, 0.0)
         res = qp.result
         self._last_qp = qp
+        be = self._qp_backend
         try:
-            self._qp_backend.solver.Solve(qp.prog, x0, self._qp_backend.options, res)
+            be.solver.Solve(qp.prog, x0, be.options, res)
+            if not res.is_success() and be.retry_options is not None and slack:
+                # second attempt with looser tolerances (the carried slacks are
+                # recomputed from y anyway, so a less accurate optimum stays consistent)
+                be.solver.Solve(qp.prog, x0, be.retry_options, res)
         except RuntimeError as exc:
             return None, str(exc), None
         iters = _iterations(res)
