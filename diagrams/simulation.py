@@ -126,19 +126,6 @@ class Simulation:
     meshcat: object = None
 
 
-def _scale_masses(plant, model_instance, scale: float) -> None:
-    """Scale every body mass and rotational inertia of a model instance (before Finalize)."""
-    if scale == 1.0:
-        return
-    for index in plant.GetBodyIndices(model_instance):
-        body = plant.get_body(index)
-        inertia = body.default_spatial_inertia()
-        if inertia.get_mass() > 0:
-            body.SetSpatialInertiaInBodyFrame(
-                type(inertia)(inertia.get_mass() * scale, inertia.get_com(),
-                              inertia.get_unit_inertia(), skip_validity_check=False))
-
-
 def build_station(builder: DiagramBuilder, scenario: BalanceScenario, description):
     """Add the simulated robot; returns (plant, scene_graph, station port map).
 
@@ -183,8 +170,7 @@ def make_controller(scenario: BalanceScenario, description) -> HierarchicalInver
     """The HID controller on its own model of the robot (masses scaled as asked)."""
     from pydrake.multibody.plant import MultibodyPlant
     plant = MultibodyPlant(0.0)
-    instance = add_robot(plant, description)
-    _scale_masses(plant, instance, scenario.model_mass_scale)
+    add_robot(plant, description, mass_scale=scenario.model_mass_scale)
     plant.Finalize()
     names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
     nominal = np.array([description.standing_joint_positions.get(n, 0.0) for n in names])

@@ -287,13 +287,37 @@ def _validate_against_urdf(d: RobotDescription, where: str) -> None:
 
 # -------------------------------------------------------------- plant building
 
+def scaled_mass_urdf(urdf_path: str, mass_scale: float) -> str:
+    """The URDF text with every link mass and inertia multiplied by ``mass_scale``.
+
+    Used to give a controller a wrong model of the robot (the paper's model
+    errors: hoses, electronics and friction missing from the CAD model).
+    """
+    import xml.etree.ElementTree as ET
+    if not (np.isfinite(mass_scale) and mass_scale > 0):
+        raise ValueError(f"mass_scale must be a positive number, got {mass_scale}")
+    tree = ET.parse(urdf_path)
+    for inertial in tree.getroot().iter("inertial"):
+        mass = inertial.find("mass")
+        if mass is not None:
+            mass.set("value", repr(float(mass.get("value")) * mass_scale))
+        inertia = inertial.find("inertia")
+        if inertia is not None:
+            for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+                if inertia.get(key) is not None:
+                    inertia.set(key, repr(float(inertia.get(key)) * mass_scale))
+    return ET.tostring(tree.getroot(), encoding="unicode")
+
+
 def add_robot(plant: MultibodyPlant, description: RobotDescription,
-              model_instance_name: str | None = None) -> ModelInstanceIndex:
+              model_instance_name: str | None = None,
+              mass_scale: float = 1.0) -> ModelInstanceIndex:
     """Parse the robot's URDF into ``plant``; returns its model instance.
 
     Only parses (with ``package://hid_drake_models`` resolvable); the caller
     finalizes.  With ``model_instance_name`` the instance is renamed, e.g. to
-    add the same robot twice.
+    add the same robot twice. ``mass_scale`` ≠ 1 scales every link's mass and
+    inertia (see `scaled_mass_urdf`).
     """
     parser = Parser(plant)
     add_models_package(parser)
@@ -302,7 +326,10 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription,
             raise ValueError(f"the plant already has a model instance named "
                              f"'{model_instance_name}'")
         parser.SetAutoRenaming(True)
-    instances = parser.AddModels(file_name=description.urdf)
+    if mass_scale == 1.0:
+        instances = parser.AddModels(file_name=description.urdf)
+    else:
+        instances = parser.AddModelsFromString(scaled_mass_urdf(description.urdf, mass_scale), "urdf")
     if len(instances) != 1:
         raise ValueError(f"{description.urdf}: expected exactly one model, "
                          f"got {len(instances)}")

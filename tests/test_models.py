@@ -538,3 +538,23 @@ def test_bad_base_position(tmp_path):
     data["standing_pose"]["base_position"] = [0.0, 0.0]
     with pytest.raises(ValueError, match="base_position"):
         load_robot_description(_write(tmp_path, data))
+
+
+def test_mass_scaled_model_for_controller_model_errors():
+    """A controller's wrong model: every mass and inertia scaled, geometry unchanged."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from hid_drake.robots import add_robot, load_robot_description
+
+    description = load_robot_description("sarcos_lower_body")
+    plants = {}
+    for scale in (1.0, 0.8):
+        plant = MultibodyPlant(0.0)
+        add_robot(plant, description, mass_scale=scale)
+        plant.Finalize()
+        plants[scale] = plant
+    c1, c2 = plants[1.0].CreateDefaultContext(), plants[0.8].CreateDefaultContext()
+    assert plants[0.8].CalcTotalMass(c2) == pytest.approx(0.8 * plants[1.0].CalcTotalMass(c1), rel=1e-12)
+    M1, M2 = plants[1.0].CalcMassMatrix(c1), plants[0.8].CalcMassMatrix(c2)
+    np.testing.assert_allclose(M2, 0.8 * M1, rtol=1e-10, atol=1e-12)
+    with pytest.raises(ValueError, match="mass_scale"):
+        add_robot(MultibodyPlant(0.0), description, mass_scale=-1.0)
