@@ -256,9 +256,9 @@ def test_warm_start_same_answer_and_programs_built_once(backend):
     n, levels = random_hierarchy(rng, n=6, num_levels=4)
     solver = HierarchicalQpSolver(n, backend=backend, warm_start=True)
     first = solver.solve(levels)
-    if backend == "active_set":
-        # its equality-QP programs are first needed on the second (warm) call
-        first = solver.solve(levels)
+    # the active-set paths (the default fast path, the active_set backend) pick their
+    # working sets on the first call: their programs are first needed on the second one
+    first = solver.solve(levels)
     builds = solver.num_program_builds
     assert builds >= 1
     second = solver.solve(levels)
@@ -314,7 +314,9 @@ def test_backend_failure_keeps_higher_levels_solution():
               Level(A=[[0.0, 1.0, 1.0], [0.0, -1.0, 2.0]], a=[1.0, 1.0],
                     B=[[0.0, 1.0, -1.0]], b=[3.0], name="hard"),
               Level(B=np.eye(3), b=np.ones(3), name="ref")]
-    solver = HierarchicalQpSolver(3, backend="clarabel", backend_options={"max_iter": 1})
+    # without the active-set fast path, which solves this level without the backend
+    solver = HierarchicalQpSolver(3, backend="clarabel", backend_options={"max_iter": 1},
+                                  active_set_fast_path=False)
     res = solver.solve(levels)
     assert not res.success
     assert res.failed_level == 1

@@ -28,6 +28,10 @@ class LevelResult:
     * ``"solved_equality_qp"``: the level has no inequality rows of its own and the
       unconstrained least-squares optimum (solved with Drake's EqualityConstrainedQPSolver)
       satisfied all carried inequalities, so it is the optimum;
+    * ``"solved_active_set"``: solved without the backend by the warm-started active-set
+      method on the level's hard QP (numpy, ``active_set_fast_path``), whose KKT point
+      was verified to be the level's optimum (zero equality residual or non-binding own
+      rows); ``solver`` is ``"active_set_hard"``;
     * ``"trivial"``: nothing to optimise (no rows, or no row depends on the free nullspace);
     * ``"determined"``: the nullspace of the higher levels' equalities is empty, y is fully
       determined, the level was not solved and is reported at the final y;

@@ -145,9 +145,9 @@ class HierarchicalQpSolver:
                  rank_tolerance: float = 1e-9, slack_tolerance: float = 1e-8,
                  warm_start: bool = True, equality_fast_path: bool = True,
                  feasible_level_fast_path: bool = True, hard_tolerance: float = 1e-8,
-                 fallback_backend: str = "clarabel", active_set_max_iterations: int = 4,
+                 fallback_backend: str = "clarabel", active_set_max_iterations: int = 10,
                  regularization: float = 1e-10,
-                 max_cached_programs: int = 256):
+                 max_cached_programs: int = 256, active_set_fast_path: bool = True):
         n = int(num_variables)
         if n <= 0:
             raise ValueError(f"num_variables must be positive, got {num_variables}")
@@ -164,6 +164,10 @@ class HierarchicalQpSolver:
             self.backend = Backend(backend, backend_options)
             self._qp_backend = self.backend
         self.active_set_max_iterations = int(active_set_max_iterations)
+        self.active_set_fast_path = bool(active_set_fast_path)
+        self._hard_sets: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
+        self._slack_mode: Dict[tuple, bool] = {}
+        self.fast_path_counts: Dict[str, int] = {}
         self.regularization = float(regularization)
         self._working_sets: "OrderedDict[tuple, tuple]" = OrderedDict()
         self.rank_tolerance = float(rank_tolerance)
@@ -278,20 +282,34 @@ class HierarchicalQpSolver:
                         u = None  # an inequality of a higher level is active: full QP
                 if u is not None and failed_level is None:
                     info.update(status="solved_equality_qp", solver="EqConstrainedQP")
-            if u is None and failed_level is None and self._active_set:
+            key = (structure, r)
+            fast = self.active_set_fast_path and failed_level is None
+            if (u is None and fast and (m or off)
+                    and not self._slack_mode.get(key, False)):
+                u, iters, how = self._solve_hard_active_set(key, L, y, Zt, z, m, off, rank,
+                                                            C, Cc, cb, d, g, r_eq if k
+                                                            else None)
+                if u is not None:
+                    info.update(status="solved_active_set", solver="active_set_hard",
+                                iterations=iters)
+                self._count(how)
+            if u is None and failed_level is None and (
+                    self._active_set or (fast and m and self._slack_mode.get(key, False))):
                 u, iters = self._solve_active_set(structure, r, L, y, Zt, z, m, off, C, Cc,
-                                                  cb, d, g)
+                                                  cb, d, g, rank)
                 if u is not None:
                     info.update(status="solved", solver="active_set", iterations=iters)
+                if fast:
+                    self._count("slack_ok" if u is not None else "slack_fail")
             if (u is None and failed_level is None and m and self.feasible_level_fast_path
                     and not self._active_set):
                 u = self._try_hard(structure, r, L, y, Zt, z, m, off, C, Cc, cb, d, g,
-                                   const, guess_y, r_eq if k else None)
+                                   const, guess_y, r_eq if k else None, rank)
                 if u is not None:
                     info.update(status="solved_hard", solver=self._qp_backend.name)
             if u is None and failed_level is None:
                 u, msg, iters = self._solve_qp(L, y, Zt, z, m, off, C, Cc, cb, d, g, const,
-                                               guess_y)
+                                               guess_y, rank=rank)
                 info.update(solver=self._qp_backend.name, iterations=iters)
                 if u is None:
                     failed_level = r
@@ -299,8 +317,12 @@ class HierarchicalQpSolver:
                     info.update(status="failed", message=msg)
                 else:
                     info.update(status="solved")
-                    if self._active_set:
+                    if self._active_set or fast:
                         self._seed_working_sets(structure, r, L, y, Zt, m, off, u)
+            if fast and u is not None and (m or off) and info.get("solver") not in (
+                    "active_set_hard", "active_set"):
+                # the backend solved this level: seed the next call's working sets
+                self._seed_hard_set(key, L, y, Zt, u, m, off, C, Cc, cb)
             if failed_level == r:
                 info.update(time=_perf() - t0, z=z)
                 infos[r] = info
@@ -376,7 +398,8 @@ class HierarchicalQpSolver:
         u[:rank] = p
         return u, True, ""
 
-    def _solve_active_set(self, structure, r, L, y, Zt, z, m, off, C, Cc, cb, d, g):
+    def _solve_active_set(self, structure, r, L, y, Zt, z, m, off, C, Cc, cb, d, g,
+                          rank=0):
         """Primal-dual active-set solution of the level's slack QP with Drake's
         EqualityConstrainedQPSolver; returns (u, iterations) or (None, iterations).
 
@@ -408,10 +431,10 @@ class HierarchicalQpSolver:
         else:
             return None, 0  # cold: the backend solves it and seeds the working sets
         if d is not None:
-            Q0 = np.diag(2.0 * d * d)
+            Q0 = np.diag(self._hessian_diagonal(d, rank))
             b0 = 2.0 * d * g
         else:
-            Q0 = np.zeros((z, z))
+            Q0 = self.regularization * np.eye(z)
             b0 = np.zeros(z)
         for it in range(1, self.active_set_max_iterations + 1):
             if m and S.any():
@@ -421,9 +444,8 @@ class HierarchicalQpSolver:
             else:
                 Q, b = Q0.copy(), b0
             # Drake's EqualityConstrainedQPSolver is unreliable on a singular Hessian (it
-            # returned |u| ~ 1e15 along flat directions): a tiny Tikhonov term picks the
-            # minimum-change point there and changes the level cost by ~reg |u|^2.
-            Q[np.diag_indices(z)] += self.regularization * (1.0 + Q.diagonal().max())
+            # returned |u| ~ 1e15 along flat directions): Q0 holds the Tikhonov term on
+            # the directions no equality row touches (see _hessian_diagonal).
             has_k = bool(off) and bool(K.any())
             ap = self._get_program(("as", z, has_k), lambda: _ActiveSetProgram(z, has_k))
             res = ap.result
@@ -470,6 +492,132 @@ class HierarchicalQpSolver:
                 return u, it
         return None, self.active_set_max_iterations
 
+    def _hessian_diagonal(self, d, rank):
+        """Diagonal Hessian of the level's equality cost in the rotated basis, 2 d_i^2,
+        plus the Tikhonov term reg (1 + max 2 d^2) on the directions i >= rank only.
+
+        Those are the directions the level's equalities do not determine (they become the
+        nullspace Z_r); the term picks the smallest change of y along them.  On the ranked
+        directions it is NOT added: there it would bias the level's own optimum by
+        ~reg max(d^2) / d_i^2, i.e. by 1e-4 relative for the controller's physics level
+        (singular values spread over ~1e3), which left a 1e-3 N Newton-Euler residual.
+        """
+        q = 2.0 * d * d
+        q[rank:] += self.regularization * (1.0 + (q.max() if q.size else 0.0))
+        return q
+
+    def _count(self, how):
+        self.fast_path_counts[how] = self.fast_path_counts.get(how, 0) + 1
+
+    def _solve_hard_active_set(self, key, L, y, Zt, z, m, off, rank, C, Cc, cb, d, g,
+                               r_eq):
+        """Warm-started primal-dual active-set solution of the level's HARD QP
+        (own rows hard, no slack variables), in numpy; returns (u, iterations, how).
+
+        The QP is  min_u ||D u + g||^2 + reg |u_flat|^2  s.t.  G u <= -h (own),
+        Cz u <= ub (carried).  The working set W (rows held as equalities) starts from
+        the previous call of the same structure and level (empty when cold); each
+        iteration solves the equality-constrained QP (Schur complement of the diagonal
+        Hessian, ``_eqp``), then adds the most violated row and drops the most negative
+        multiplier.  It stops at a KKT point: every row feasible within
+        1e-3 hard_tolerance (1 + |bound|) (rounding only: the controller's lower level is
+        so sensitive to the physics rows that 1e-9 relative violations moved tau by 0.05 N m
+        between the full and decomposed formulations), every multiplier >= 0.
+
+        That point is the optimum of the level's slack QP (Eqs. 10, 11) with v = 0 when
+        (a) its equality residual is ~0 (||w|| <= hard_tolerance (1 + ||w(u=0)||): a lower
+        bound of the cost) or (b) the multipliers mu of the own rows are ~0: by weak
+        duality every point of the slack QP costs at least f_hard - ||mu||^2 / 4, and the
+        slack optimum moves by O(mu); the hard point is accepted when
+        max |mu| <= hard_tolerance (1 + sqrt(f_hard)).  (A looser bound, ||mu||^2 / 4 <=
+        hard_tolerance (1 + f_hard), let the two controller formulations settle 0.05 N m
+        apart on a weakly penalised direction.)
+        Otherwise (or after ``active_set_max_iterations`` EQP solves, or on a singular
+        working set) it returns u = None and the caller uses the slack paths.
+        """
+        A = self._stack_rows(L, Zt, m, off, C)
+        h = L.VA @ y + L.Va if m else np.zeros(0)
+        bound = np.empty(m + off)
+        bound[:m] = -h
+        if off:
+            hc = C[:off] @ y + Cc[:off]
+            np.maximum(cb[:off] - hc, 0.0, out=bound[m:])
+        if d is not None:
+            q = self._hessian_diagonal(d, rank)
+            b = 2.0 * d * g
+        else:
+            q = np.full(z, self.regularization)
+            b = np.zeros(z)
+        W = self._hard_sets.get(key)
+        W = np.zeros(m + off, bool) if W is None or W.shape != (m + off,) else W.copy()
+        # exact arithmetic: only rounding errors are tolerated (a looser tolerance lets
+        # the lower levels exploit violations of this row, see the docstring)
+        tol = 1e-3 * self.hard_tolerance * (1.0 + np.abs(bound))
+        for it in range(1, self.active_set_max_iterations + 1):
+            u, lam = _eqp(q, b, A[W], bound[W], rank)
+            if u is None:
+                return None, it, "hard_singular"
+            viol = A @ u - bound - tol
+            viol[W] = -np.inf
+            i_add = int(np.argmax(viol)) if viol.size else -1
+            add = i_add >= 0 and viol[i_add] > 0.0
+            drop = False
+            if lam.size:
+                j = int(np.argmin(lam))
+                if lam[j] < -1e-8 * np.abs(lam).max():
+                    W[np.flatnonzero(W)[j]] = False
+                    drop = True
+            if add:
+                W[i_add] = True
+            if add or drop:
+                continue
+            self._hard_sets[key] = W
+            self._hard_sets.move_to_end(key)
+            while len(self._hard_sets) > 256:
+                self._hard_sets.popitem(last=False)
+            # (a) zero equality cost reached
+            if L.k:
+                w = L.WB @ (y + Zt @ u) + L.Wb
+                w0 = float(np.linalg.norm(r_eq))
+                if np.linalg.norm(w) <= self.hard_tolerance * (1.0 + w0):
+                    return u, it, "hard_ok"
+                f_hard = float(w @ w)
+            else:
+                f_hard = 0.0
+            # (b) the own rows do not bind
+            mu = lam[:int(np.count_nonzero(W[:m]))]
+            if not mu.size or np.abs(mu).max() <= self.hard_tolerance * (1.0 + np.sqrt(f_hard)):
+                return u, it, "hard_ok"
+            self._slack_mode[key] = True  # own rows bind: the slack QP is needed
+            return None, it, "hard_binding"
+        return None, self.active_set_max_iterations, "hard_iterations"
+
+    def _stack_rows(self, L, Zt, m, off, C):
+        A = np.empty((m + off, Zt.shape[1]))
+        if m:
+            np.matmul(L.VA, Zt, out=A[:m])
+        if off:
+            np.matmul(C[:off], Zt, out=A[m:])
+        return A
+
+    def _seed_hard_set(self, key, L, y, Zt, u, m, off, C, Cc, cb):
+        """After a backend solve: working set of the next call = rows active at u; the
+        slack paths are used next time iff an own row has a positive slack."""
+        yn = y + Zt @ u
+        tol = self.hard_tolerance
+        W = np.zeros(m + off, bool)
+        slack = False
+        if m:
+            rr = L.VA @ yn + L.Va
+            sc = tol * (1.0 + np.abs(L.Va))
+            W[:m] = np.abs(rr) <= sc
+            slack = bool((rr > sc).any())
+        if off:
+            hc = C[:off] @ yn + Cc[:off]
+            W[m:] = hc >= cb[:off] - tol * (1.0 + np.abs(cb[:off]))
+        self._hard_sets[key] = W
+        self._slack_mode[key] = slack
+
     def _store_working_sets(self, key, S, K):
         self._working_sets[key] = (S, K)
         self._working_sets.move_to_end(key)
@@ -496,7 +644,7 @@ class HierarchicalQpSolver:
         self._store_working_sets((structure, r), S, K)
 
     def _try_hard(self, structure, r, L, y, Zt, z, m, off, C, Cc, cb, d, g, const,
-                  guess_y, r_eq):
+                  guess_y, r_eq, rank=0):
         """The level's QP without slacks (own rows hard); returns u if it is optimal.
 
         The slack QP's optimum is the hard one (with v = 0) when (a) the hard QP reaches a
@@ -511,7 +659,7 @@ class HierarchicalQpSolver:
             self._hard_skip[key] = skip - 1
             return None
         u, msg, _ = self._solve_qp(L, y, Zt, z, m, off, C, Cc, cb, d, g, const, guess_y,
-                                   slack=False)
+                                   slack=False, rank=rank)
         if u is not None:
             y_h = y + Zt @ u
             rows = L.VA @ y_h + L.Va
@@ -530,7 +678,7 @@ class HierarchicalQpSolver:
         return None
 
     def _solve_qp(self, L: ValidatedLevel, y, Zt, z, m, off, C, Cc, cb, d, g, const,
-                  guess_y, slack=True):
+                  guess_y, slack=True, rank=0):
         kind = "qp" if slack else "hard"
         qp = self._get_program((kind, z, m, off), lambda: _QpProgram(z, m, off, slack))
         # cost on u: sum_i (d_i u_i + g_i)^2 = 0.5 u' diag(2 d^2) u + (2 d g)' u + |c|^2
@@ -539,8 +687,7 @@ class HierarchicalQpSolver:
         # ruins the conditioning of every lower level.  The term picks the smallest change
         # of y there and perturbs the level cost by reg |u|^2.
         if d is not None:
-            q = 2.0 * d * d
-            q += self.regularization * (1.0 + q.max())
+            q = self._hessian_diagonal(d, rank)
             qp.cost_u.evaluator().UpdateCoefficients(np.diag(q), 2.0 * d * g, const, True)
         else:
             qp.cost_u.evaluator().UpdateCoefficients(
@@ -595,6 +742,66 @@ class _ActiveSetBackend:
             raise ValueError("fallback_backend must be a QP backend, not 'active_set'")
         self.name = "active_set"
         self.fallback = Backend(fallback, options)
+
+
+def _eqp_lexicographic(q, b, A, c, rank):
+    """The reg -> 0 limit of ``_eqp`` when the Tikhonov term sits on u[rank:] only.
+
+    With a finite term the equality-constrained QP trades the level's equality residual
+    against reg |u_flat|^2 (a bias ~reg / min d_i^2, 1e-4 relative on the controller's
+    physics level).  When the working-set rows restricted to the flat coordinates, A_f,
+    have full row rank, the limit is exact and cheap: the ranked coordinates take their
+    unconstrained optimum p = -b_p / q_p, and the flat ones the minimum-norm solution of
+    A_f f = c - A_p p.  The multipliers are those of the regularised problem at that
+    point (reg f + A_f' lam = 0).  Returns None when A_f is (nearly) rank deficient.
+    """
+    Af = A[:, rank:]
+    Sf = Af @ Af.T
+    try:
+        # cond check: a working-set row that (nearly) misses the flat directions
+        if np.linalg.cond(Sf) > 1e10:
+            return None
+    except np.linalg.LinAlgError:
+        return None
+    u = np.empty(q.size)
+    u[:rank] = -b[:rank] / q[:rank]
+    r = c - A[:, :rank] @ u[:rank] - Af @ (-b[rank:] / q[rank:])
+    mu = np.linalg.solve(Sf, r)
+    u[rank:] = -b[rank:] / q[rank:] + Af.T @ mu
+    lam = -q[rank:].max() * mu  # reg f + Af' lam = 0 for the flat part (q_flat = reg)
+    if not (np.isfinite(u).all() and np.isfinite(lam).all()):
+        return None
+    return u, lam
+
+
+def _eqp(q, b, A, c, rank=None):
+    """min 0.5 u' diag(q) u + b' u  s.t.  A u = c  (q > 0), by the Schur complement.
+
+    Returns (u, lam) with diag(q) u + b + A' lam = 0 (lam >= 0 at the optimum of the
+    inequality QP for rows A u <= c), or (None, None) when the working set is singular
+    (dependent or inconsistent rows) or the solution is not finite.
+    """
+    qi = 1.0 / q
+    if A.shape[0] == 0:
+        return -qi * b, np.zeros(0)
+    if rank is not None and rank < q.size:
+        out = _eqp_lexicographic(q, b, A, c, rank)
+        if out is not None:
+            return out
+    AH = A * qi
+    S = AH @ A.T
+    rhs = -(c + AH @ b)
+    try:
+        lam = np.linalg.solve(S, rhs)
+    except np.linalg.LinAlgError:
+        return None, None
+    u = -qi * (b + A.T @ lam)
+    if not (np.isfinite(u).all() and np.isfinite(lam).all()):
+        return None, None
+    # a nearly singular S (dependent rows) gives a point off the working set: refuse it
+    if (np.abs(A @ u - c) > 1e-9 * (1.0 + np.abs(c))).any():
+        return None, None
+    return u, lam
 
 
 def _iterations(res) -> Optional[int]:
