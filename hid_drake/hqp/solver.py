@@ -167,6 +167,7 @@ class HierarchicalQpSolver:
         self.active_set_fast_path = bool(active_set_fast_path)
         self._hard_sets: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
         self._slack_mode: Dict[tuple, bool] = {}
+        self._slack_skip: Dict[tuple, int] = {}
         self.fast_path_counts: Dict[str, int] = {}
         self.regularization = float(regularization)
         self._working_sets: "OrderedDict[tuple, tuple]" = OrderedDict()
@@ -203,7 +204,12 @@ class HierarchicalQpSolver:
         return prog
 
     def clear_warm_start(self) -> None:
+        """Forgets the previous solutions and the active-set working sets."""
         self._previous.clear()
+        self._hard_sets.clear()
+        self._slack_mode.clear()
+        self._slack_skip.clear()
+        self._working_sets.clear()
 
     # ------------------------------------------------------------------ solve
     def solve(self, levels: Sequence[Level]) -> HqpResult:
@@ -293,14 +299,22 @@ class HierarchicalQpSolver:
                     info.update(status="solved_active_set", solver="active_set_hard",
                                 iterations=iters)
                 self._count(how)
+            else:
+                how = ""
+            slack_skip = self._slack_skip.get(key, 0)
+            if slack_skip:
+                self._slack_skip[key] = slack_skip - 1
             if u is None and failed_level is None and (
-                    self._active_set or (fast and m and self._slack_mode.get(key, False))):
+                    self._active_set or (fast and m and self._slack_mode.get(key, False)
+                                         and not slack_skip)):
                 u, iters = self._solve_active_set(structure, r, L, y, Zt, z, m, off, C, Cc,
                                                   cb, d, g, rank)
                 if u is not None:
                     info.update(status="solved", solver="active_set", iterations=iters)
-                if fast:
+                if fast and not self._active_set:
                     self._count("slack_ok" if u is not None else "slack_fail")
+                    if u is None:  # do not pay for a failing guess on every call
+                        self._slack_skip[key] = _HARD_RETRY
             if (u is None and failed_level is None and m and self.feasible_level_fast_path
                     and not self._active_set):
                 u = self._try_hard(structure, r, L, y, Zt, z, m, off, C, Cc, cb, d, g,
@@ -322,7 +336,8 @@ class HierarchicalQpSolver:
             if fast and u is not None and (m or off) and info.get("solver") not in (
                     "active_set_hard", "active_set"):
                 # the backend solved this level: seed the next call's working sets
-                self._seed_hard_set(key, L, y, Zt, u, m, off, C, Cc, cb)
+                self._seed_hard_set(key, L, y, Zt, u, m, off, C, Cc, cb,
+                                    keep=how == "hard_iterations")
             if failed_level == r:
                 info.update(time=_perf() - t0, z=z)
                 infos[r] = info
@@ -549,11 +564,18 @@ class HierarchicalQpSolver:
             q = np.full(z, self.regularization)
             b = np.zeros(z)
         W = self._hard_sets.get(key)
-        W = np.zeros(m + off, bool) if W is None or W.shape != (m + off,) else W.copy()
+        max_it = self.active_set_max_iterations
+        if W is None or W.shape != (m + off,):
+            # cold: a cheap probe only (the unconstrained optimum, a few rows added); the
+            # set reached is kept, so the next (warm) calls continue from it
+            W = np.zeros(m + off, bool)
+            max_it = min(max_it, 3)
+        else:
+            W = W.copy()
         # exact arithmetic: only rounding errors are tolerated (a looser tolerance lets
         # the lower levels exploit violations of this row, see the docstring)
         tol = 1e-3 * self.hard_tolerance * (1.0 + np.abs(bound))
-        for it in range(1, self.active_set_max_iterations + 1):
+        for it in range(1, max_it + 1):
             u, lam = _eqp(q, b, A[W], bound[W], rank)
             if u is None:
                 return None, it, "hard_singular"
@@ -561,15 +583,23 @@ class HierarchicalQpSolver:
             viol[W] = -np.inf
             i_add = int(np.argmax(viol)) if viol.size else -1
             add = i_add >= 0 and viol[i_add] > 0.0
-            drop = False
+            j_drop = -1
             if lam.size:
                 j = int(np.argmin(lam))
                 if lam[j] < -1e-8 * np.abs(lam).max():
-                    W[np.flatnonzero(W)[j]] = False
-                    drop = True
+                    j_drop = int(np.flatnonzero(W)[j])
+            if j_drop >= 0 and not add and L.k:
+                # primal feasible with a zero equality residual: optimal whatever the
+                # multipliers (the cost's lower bound is reached); they would only
+                # refine the tie-break along the flat directions
+                w = L.WB @ (y + Zt @ u) + L.Wb
+                if np.linalg.norm(w) <= self.hard_tolerance * (1.0 + np.linalg.norm(r_eq)):
+                    j_drop = -1
             if add:
                 W[i_add] = True
-            if add or drop:
+            if j_drop >= 0:
+                W[j_drop] = False
+            if add or j_drop >= 0:
                 continue
             self._hard_sets[key] = W
             self._hard_sets.move_to_end(key)
@@ -590,7 +620,10 @@ class HierarchicalQpSolver:
                 return u, it, "hard_ok"
             self._slack_mode[key] = True  # own rows bind: the slack QP is needed
             return None, it, "hard_binding"
-        return None, self.active_set_max_iterations, "hard_iterations"
+        # keep the progress: the next call (nearly the same problem) continues from W
+        # (an interior-point backend's point is no good guess along flat directions)
+        self._hard_sets[key] = W
+        return None, max_it, "hard_iterations"
 
     def _stack_rows(self, L, Zt, m, off, C):
         A = np.empty((m + off, Zt.shape[1]))
@@ -600,11 +633,11 @@ class HierarchicalQpSolver:
             np.matmul(C[:off], Zt, out=A[m:])
         return A
 
-    def _seed_hard_set(self, key, L, y, Zt, u, m, off, C, Cc, cb):
+    def _seed_hard_set(self, key, L, y, Zt, u, m, off, C, Cc, cb, keep=False):
         """After a backend solve: working set of the next call = rows active at u; the
         slack paths are used next time iff an own row has a positive slack."""
         yn = y + Zt @ u
-        tol = self.hard_tolerance
+        tol = 1e-6  # backend accuracy (Clarabel's points violate active rows by ~1e-7)
         W = np.zeros(m + off, bool)
         slack = False
         if m:
@@ -615,7 +648,8 @@ class HierarchicalQpSolver:
         if off:
             hc = C[:off] @ yn + Cc[:off]
             W[m:] = hc >= cb[:off] - tol * (1.0 + np.abs(cb[:off]))
-        self._hard_sets[key] = W
+        if not keep or key not in self._hard_sets:
+            self._hard_sets[key] = W
         self._slack_mode[key] = slack
 
     def _store_working_sets(self, key, S, K):
