@@ -22,7 +22,12 @@ fresh solver state (programs already built, no warm start); "warm" = consecutive
 slowly varying trajectory (1 kHz control loop) with warm start.
 
 Timings: median, p99 and max over the ticks, in milliseconds, of ``solver.solve`` (which
-includes input validation, numpy and Drake call overhead).
+includes input validation, numpy and Drake call overhead).  Each row also prints how the
+active-set fast path ended (``hard_ok`` = solved without the backend; the others fell
+back to it); ``--no-active-set`` measures the backend alone.  The fake task levels ask for
+accelerations beyond the limits on every tick, so their own rows bind and their slack QP
+goes to the backend: this benchmark is the slow case.  The real controller's ticks
+(``benchmarks/bench_controller.py``) take the fast path on every level.
 """
 
 from __future__ import annotations
@@ -209,13 +214,14 @@ def run(hierarchy, backend, ticks, warm, seed=0, **opts):
     return times, fails, solver
 
 
-def accuracy(hierarchy, backend, samples=50, seed=0, reference="clarabel_tight"):
+def accuracy(hierarchy, backend, samples=50, seed=0, reference="clarabel_tight", **opts):
     """Per-level cost error vs a tight-tolerance reference cascade, and the max drift."""
     make = HIERARCHIES[hierarchy]
     ref = HierarchicalQpSolver(N, backend="clarabel", warm_start=False,
+                               active_set_fast_path=False,
                                backend_options={"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11,
                                                 "tol_feas": 1e-11})
-    sol = HierarchicalQpSolver(N, backend=backend, warm_start=False)
+    sol = HierarchicalQpSolver(N, backend=backend, warm_start=False, **opts)
     robot = FakeBiped(seed)
     rng = np.random.default_rng(seed + 7)
     err, drift = 0.0, 0.0
@@ -256,8 +262,11 @@ def main(argv=None):
     p.add_argument("--accuracy", action="store_true")
     p.add_argument("--check-warm-start", action="store_true")
     p.add_argument("--no-fast-path", action="store_true")
+    p.add_argument("--no-active-set", action="store_true",
+                   help="disable the warm-started active-set fast path (backend only)")
     args = p.parse_args(argv)
-    opts = dict(equality_fast_path=not args.no_fast_path)
+    opts = dict(equality_fast_path=not args.no_fast_path,
+                active_set_fast_path=not args.no_active_set)
     if args.check_warm_start:
         check_warm_start()
         return 0
@@ -268,13 +277,14 @@ def main(argv=None):
         for be in backends:
             acc = ""
             if args.accuracy:
-                e, d = accuracy(h, be)
+                e, d = accuracy(h, be, **opts)
                 acc = f"  {e:8.1e} {d:6.0e}"
             for warm in (False, True):
                 times, fails, solver = run(h, be, args.ticks, warm, **opts)
                 med, p99, mx = _stats(times)
                 print(f"{h:<8} {be:<9} {'warm' if warm else 'cold':<5} {med:8.3f} {p99:8.3f}"
-                      f" {mx:8.3f} {fails:>5}" + (acc if warm else ""))
+                      f" {mx:8.3f} {fails:>5}" + (acc if warm else "")
+                      + f"  fast path: {solver.fast_path_counts}")
                 sys.stdout.flush()
     if args.profile:
         for h in args.hierarchies.split(","):

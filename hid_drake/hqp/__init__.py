@@ -46,9 +46,39 @@ Implementation notes
   the current nullspace, u0 = Zt^T (y_prev_r - y*_{r-1}), and passed as initial guess.
   Drake 1.51.1's OSQP wrapper uses it; Clarabel (interior point) ignores it.
 
-* Regularisation: every level QP gets + 1e-10 (1 + max H_ii) |u|^2.  Without it the
-  directions no row of a level touches are flat and Clarabel returned |y| ~ 1e5 along them,
-  after which the lower levels' tolerances were meaningless (found by the reference test).
+* Regularisation: every level QP gets + 1e-10 (1 + max H_ii) |u_i|^2 on the directions
+  i >= rank its equalities do not determine (the next nullspace).  Without it those
+  directions are flat and Clarabel returned |y| ~ 1e5 along them, after which the lower
+  levels' tolerances were meaningless (found by the reference test).  It is NOT put on
+  the ranked directions: there it biased the level's own optimum by ~reg max(s)^2/s_i^2
+  (1e-4 relative with the controller's physics level, singular values 0.06 .. 53), the
+  cause of its 1e-3 N Newton-Euler residual.  The active-set fast path takes the
+  reg -> 0 limit exactly (the physics residual is now ~1e-12).
+
+Default path: warm-started active set (``active_set_fast_path=True``)
+--------------------------------------------------------------------
+For every level with inequality rows (own or carried), before any backend: a primal-dual
+active-set method on the level's HARD QP (own rows hard, no slack variables), in numpy
+(Schur complement of the diagonal Hessian; measured 15 us per equality-constrained solve
+against 50 us through a MathematicalProgram with Drake's EqualityConstrainedQPSolver).
+The working set is the previous call's (same structure, same level), so on a control
+loop one solve usually verifies it.  The KKT point is accepted as the level's optimum
+only if it is (a) feasible with a zero equality residual (then optimal whatever its
+multipliers: the cost's lower bound is reached) or (b) a KKT point whose own-row
+multipliers are ~0 (then the slack QP's optimum has v = 0).  Otherwise the level falls
+back to the previous machinery: the semi-smooth active set on the slack QP when the last
+solution had positive own slacks, then Clarabel (hard attempt, slack QP, retry with looser
+tolerances), whose solution seeds the next working set.  Failure reporting is unchanged
+(a level can only fail in the backend).
+
+Measured (2-core shared machine, same run each): the real controller's HQP
+(``benchmarks/bench_controller.py``, push scenario, replayed states) takes the fast path
+on 100 % of the levels of 1001 ticks for both formulations: median 2.8 -> 0.43 ms
+(decomposed) and 3.3 -> 0.48 ms (full), with per-level costs equal to or below those
+of a tight-tolerance Clarabel cascade.  On the benchmark's fake biped the task levels
+bind (accelerations beyond the limits), their slack QP goes to Clarabel: Table II warm
+2.6 -> 1.3 ms, Table III warm 2.9 -> 2.7 ms; cold (independent random instances, no
+working set) the cheap 3-iteration probe costs +10-20 % (2.5 -> 2.8 ms, 3.0 -> 3.6 ms).
 * ``backend="active_set"`` (experimental): solves a level as an equality-constrained QP
   (Drake's EqualityConstrainedQPSolver) on the previous call's working sets (violated own
   rows, active carried rows), accepts it only when the KKT conditions of the slack QP hold,
@@ -83,7 +113,8 @@ slow on the 5-level problem; CLP (QP is unsupported officially), IPOPT and SNOPT
 slower.  Time is dominated by the backend's ``Solve`` (~75-85 %: Clarabel spends
 ~0.17 ms in setup and ~0.1 ms per iteration on a level with 32+44 variables; 5-13
 iterations); numpy (SVD, products) and the Drake call/update overhead are the rest.  The
-paper's targets (Table II <= 0.3 ms, Table III <= 0.7 ms) are NOT met: ~8x and ~4x off.
+paper's targets (Table II <= 0.3 ms, Table III <= 0.7 ms) are NOT met by the backend
+alone (~8x and ~4x off); the table above is measured with ``active_set_fast_path=False``.
 """
 
 from .level import Level

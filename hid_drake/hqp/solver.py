@@ -168,6 +168,7 @@ class HierarchicalQpSolver:
         self._hard_sets: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
         self._slack_mode: Dict[tuple, bool] = {}
         self._slack_skip: Dict[tuple, int] = {}
+        self._hard_as_skip: Dict[tuple, int] = {}
         self.fast_path_counts: Dict[str, int] = {}
         self.regularization = float(regularization)
         self._working_sets: "OrderedDict[tuple, tuple]" = OrderedDict()
@@ -209,6 +210,7 @@ class HierarchicalQpSolver:
         self._hard_sets.clear()
         self._slack_mode.clear()
         self._slack_skip.clear()
+        self._hard_as_skip.clear()
         self._working_sets.clear()
 
     # ------------------------------------------------------------------ solve
@@ -290,7 +292,10 @@ class HierarchicalQpSolver:
                     info.update(status="solved_equality_qp", solver="EqConstrainedQP")
             key = (structure, r)
             fast = self.active_set_fast_path and failed_level is None
-            if (u is None and fast and (m or off)
+            as_skip = self._hard_as_skip.get(key, 0)
+            if as_skip:
+                self._hard_as_skip[key] = as_skip - 1
+            if (u is None and fast and (m or off) and not as_skip
                     and not self._slack_mode.get(key, False)):
                 u, iters, how = self._solve_hard_active_set(key, L, y, Zt, z, m, off, rank,
                                                             C, Cc, cb, d, g, r_eq if k
@@ -299,6 +304,8 @@ class HierarchicalQpSolver:
                     info.update(status="solved_active_set", solver="active_set_hard",
                                 iterations=iters)
                 self._count(how)
+                if how == "hard_singular":  # dependent working-set rows: retry later
+                    self._hard_as_skip[key] = _HARD_RETRY
             else:
                 how = ""
             slack_skip = self._slack_skip.get(key, 0)

@@ -1,0 +1,112 @@
+"""Tests of the warm-started active-set fast path of the HQP cascade (the default).
+
+Its answers are compared with the Clarabel-only cascade (``active_set_fast_path=False``)
+and the brute-force reference of ``tests/test_hqp.py``, on random hierarchies, on slowly
+varying sequences (the controller's situation), and with a deliberately wrong working set.
+"""
+
+import numpy as np
+import pytest
+
+from hid_drake.hqp import HierarchicalQpSolver, Level
+from tests.test_hqp import _costs, random_hierarchy, reference_costs
+
+
+def _shifted(levels, t, scale=1e-3):
+    return [Level(A=lv.A, a=None if lv.a is None else lv.a + scale * t, B=lv.B,
+                  b=None if lv.b is None else lv.b + scale * t,
+                  inequality_weights=lv.inequality_weights,
+                  equality_weights=lv.equality_weights, name=lv.name) for lv in levels]
+
+
+def _feasible_hierarchy(rng, n=8):
+    """A physics-like first level (exactly satisfiable equalities, feasible inequalities,
+    some active at the optimum) above conflicting task levels."""
+    y0 = rng.standard_normal(n)
+    B1 = rng.standard_normal((3, n))
+    A1 = rng.standard_normal((6, n))
+    a1 = -A1 @ y0 - rng.uniform(0.0, 0.3, 6)
+    a1[:2] = -A1[:2] @ y0  # active at y0
+    A2 = rng.standard_normal((3, n))
+    return [Level(A=A1, a=a1, B=B1, b=-B1 @ y0, name="physics"),
+            Level(A=A2, a=rng.standard_normal(3) - 1.0, B=rng.standard_normal((4, n)),
+                  b=rng.standard_normal(4), name="tasks"),
+            Level(B=np.eye(n), b=rng.standard_normal(n), name="regulariser")]
+
+
+def test_fast_path_matches_clarabel_and_reference_on_random_hierarchies():
+    rng = np.random.default_rng(101)
+    used = 0
+    for trial in range(25):
+        n, levels = random_hierarchy(rng, n=6, num_levels=4)
+        fast = HierarchicalQpSolver(n)
+        slow = HierarchicalQpSolver(n, active_set_fast_path=False)
+        for t in range(4):
+            lv_t = _shifted(levels, t)
+            res, ref = fast.solve(lv_t), slow.solve(lv_t)
+            assert res.success, res.status
+            used += sum(lv.status == "solved_active_set" for lv in res.levels)
+            np.testing.assert_allclose(_costs(res), _costs(ref), rtol=2e-4, atol=2e-5,
+                                       err_msg=f"{trial} {t}\n{res.summary()}\n"
+                                               f"{ref.summary()}")
+        np.testing.assert_allclose(_costs(res), reference_costs(lv_t, n), rtol=2e-4,
+                                   atol=2e-5, err_msg=res.summary())
+    assert used > 20
+
+
+def test_fast_path_on_a_slowly_varying_feasible_hierarchy():
+    """The controller's situation: the first level is feasible with zero cost, and the
+    fast path solves every level after the first call, with the optimal costs."""
+    rng = np.random.default_rng(5)
+    levels = _feasible_hierarchy(rng)
+    n = 8
+    fast = HierarchicalQpSolver(n)
+    slow = HierarchicalQpSolver(n, active_set_fast_path=False)
+    statuses = []
+    for t in range(30):
+        lv_t = _shifted(levels, t, 1e-4)
+        res, ref = fast.solve(lv_t), slow.solve(lv_t)
+        statuses.append([lv.status for lv in res.levels])
+        np.testing.assert_allclose(_costs(res), _costs(ref), rtol=1e-6, atol=1e-8)
+        # the zero-cost physics level is met exactly, not within the backend tolerance
+        assert res.levels[0].equality_residual_norm < 1e-9
+        assert res.levels[0].max_inequality_slack <= 1e-7
+    assert all(s[0] == "solved_active_set" for s in statuses[1:])
+    np.testing.assert_allclose(_costs(res), reference_costs(lv_t, n), rtol=2e-4, atol=2e-5)
+
+
+@pytest.mark.parametrize("guess", ["all", "random"])
+def test_wrong_working_set_falls_back_to_the_optimum(guess):
+    rng = np.random.default_rng(9)
+    for trial in range(10):
+        n, levels = random_hierarchy(rng, n=6, num_levels=4)
+        fast = HierarchicalQpSolver(n)
+        fast.solve(levels)
+        for key, W in list(fast._hard_sets.items()):  # corrupt every stored set
+            fast._hard_sets[key] = (np.ones_like(W) if guess == "all"
+                                    else rng.uniform(size=W.shape) < 0.5)
+        res = fast.solve(levels)
+        ref = HierarchicalQpSolver(n, active_set_fast_path=False).solve(levels)
+        assert res.success
+        np.testing.assert_allclose(_costs(res), _costs(ref), rtol=2e-4, atol=2e-5,
+                                   err_msg=res.summary())
+
+
+def test_spread_singular_values_leave_no_residual_at_an_active_row():
+    """Exactly satisfiable equalities with singular values spread over 1e4 and an active
+    inequality: the regularisation must not trade the residual for a smaller |y| (it gave
+    1e-3 N on the controller's physics level)."""
+    rng = np.random.default_rng(3)
+    n = 10
+    U, _ = np.linalg.qr(rng.standard_normal((4, 4)))
+    V, _ = np.linalg.qr(rng.standard_normal((n, n)))
+    B = U @ np.diag([300.0, 10.0, 0.3, 0.03]) @ V[:4]
+    y0 = 50.0 * rng.standard_normal(n)
+    A = rng.standard_normal((3, n))
+    a = -A @ y0 + np.array([5.0, -1.0, -2.0])  # row 0 cuts off the minimum-norm point
+    level = Level(A=A, a=a, B=B, b=-B @ y0, name="physics")
+    for solver in (HierarchicalQpSolver(n), HierarchicalQpSolver(n)):
+        for _ in range(2):  # cold, then warm
+            res = solver.solve([level])
+            assert res.levels[0].equality_residual_norm < 1e-9, res.summary()
+            assert res.levels[0].max_inequality_slack < 1e-8
