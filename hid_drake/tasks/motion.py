@@ -58,6 +58,9 @@ class Momentum(Task):
         kp_linear, kd_linear: CoM gains (1/s², 1/s), scalar or 3 values.
         kd_angular: angular momentum damping (1/s), scalar or 3 values.
         angular_weight: weight of the 3 angular rows relative to the linear rows.
+        vertical_weight: weight of the vertical linear row relative to the
+            horizontal ones (raising it keeps the solver from trading height
+            for horizontal momentum when the CoPs saturate).
     """
     kind = EQUALITY
     form: str = KINEMATIC
@@ -65,6 +68,7 @@ class Momentum(Task):
     kd_linear: object = 12.0
     kd_angular: object = 5.0
     angular_weight: float = 1.0
+    vertical_weight: float = 1.0
 
     def __post_init__(self):
         _check_form(self, self.form)
@@ -72,11 +76,11 @@ class Momentum(Task):
         self._kp = as_vector(self.kp_linear, 3, "Momentum.kp_linear")
         self._kd = as_vector(self.kd_linear, 3, "Momentum.kd_linear")
         self._kd_ang = as_vector(self.kd_angular, 3, "Momentum.kd_angular")
-        if self.angular_weight < 0:
-            raise ValueError("Momentum.angular_weight must be >= 0")
+        if self.angular_weight < 0 or self.vertical_weight < 0:
+            raise ValueError("Momentum.angular_weight and vertical_weight must be >= 0")
 
     def row_weights(self, problem: TaskProblem, num_rows: int) -> np.ndarray:
-        return np.array([1, 1, 1] + [self.angular_weight] * 3, dtype=float)
+        return np.array([1.0, 1.0, self.vertical_weight] + [self.angular_weight] * 3)
 
     def momentum_rate_reference(self, problem: TaskProblem) -> np.ndarray:
         """ḣ_ref of Eq. (17), [linear; angular]."""
