@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hid_drake.hqp import HierarchicalQpSolver, Level
-from tests.test_hqp import _costs, random_hierarchy, reference_costs
+from test_hqp import _costs, random_hierarchy, reference_costs  # tests/ is on sys.path
 
 
 def _shifted(levels, t, scale=1e-3):
