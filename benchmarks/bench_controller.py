@@ -2,9 +2,22 @@
 
 Runs the same push scenario (Table II hierarchy, 14-DoF biped, 100 N for
 0.1 s) once per formulation in one process, reads each tick's wall-clock
-time from the controller's diagnostics, and then replays the logged states
-through the controller's pieces to say what dominates: the whole-body model
-update, writing the task rows, and the hierarchical QP solve.
+time from the controller's diagnostics (``tick_time``: the whole body of the
+controller's periodic update), and then replays the logged states through
+the controller, as one Drake discrete update and stage by stage, to say
+where the whole tick goes:
+
+    drake      the LeafSystem dispatch around ``_update`` (event, state copy):
+               Drake-measured update time minus the tick_time diagnostic
+    inputs     port Evals, contact state, references, base pose
+    model      ``WholeBodyModel.compute``
+    rows       ``build_levels`` (every task writing its rows into the levels)
+    validate   the solver's per-tick input check of those levels (the
+               controller's trusted path: finiteness only)
+    hqp        the rest of ``HierarchicalQpSolver.solve`` (svd: its SVDs)
+    split      τ from Eq. (14) (``DecisionLayout.split``)
+    diag       ``_write_solution_diagnostics``
+    glue       tick_time minus the stages above (the rest of ``_update``)
 
     python benchmarks/bench_controller.py [--duration 2.0] [--hierarchy table2_balance]
 
@@ -21,7 +34,11 @@ import numpy as np
 from hid_drake.diagrams.simulation import BalanceScenario, PushScenario, build_simulation
 from hid_drake.experiments.balance import simulate
 from hid_drake.hierarchy import build_levels
+from hid_drake.hqp import solver as hqp_solver_module
 from hid_drake.tasks import TaskProblem
+
+_perf = time.perf_counter
+STAGES = ("drake", "inputs", "model", "rows", "validate", "hqp", "split", "diag", "glue")
 
 
 def stats_ms(seconds) -> str:
@@ -29,29 +46,95 @@ def stats_ms(seconds) -> str:
     return f"median {np.median(ms):7.3f}  p99 {np.percentile(ms, 99):7.3f}  max {np.max(ms):7.3f}"
 
 
-def breakdown(sim, context, samples: int = 300):
-    """Median time of each stage at logged states (same controller, warm)."""
+class _SvdTimer:
+    """Counts the time of ``np.linalg.svd`` calls made by the HQP solver module."""
+
+    def __init__(self):
+        self.total = 0.0
+        self._svd = np.linalg.svd
+
+    def __call__(self, *args, **kwargs):
+        t0 = _perf()
+        out = self._svd(*args, **kwargs)
+        self.total += _perf() - t0
+        return out
+
+
+def _validate(solver, levels):
+    """The controller's per-tick check of its levels (the solver's trusted path
+    when it has one, else full validation)."""
+    check = getattr(solver, "check_levels", None)
+    if check is not None:
+        return check(levels)
+    n = solver.num_variables
+    return [hqp_solver_module.validate_level(lv, i, n) for i, lv in enumerate(levels)]
+
+
+def breakdown(sim, context, samples: int = 400):
+    """Per-stage time at logged states: one Drake discrete update of the
+    controller (through its ports), then each stage alone at the same state."""
     controller = sim.controller
     model = controller.whole_body_model
     log = sim.loggers["robot_state"].FindLog(context)
     X = log.data().T[:: max(1, log.num_samples() // samples)]
     nq = model.nq
-    t_model, t_rows, t_solve = [], [], []
-    for x in X:
-        q, v = x[:nq], x[nq:]
-        t0 = time.perf_counter()
+    ctx = controller.CreateDefaultContext()
+    state_port = controller.GetInputPort("estimated_state")
+    controller.GetInputPort("com_reference").FixValue(ctx, sim.com_reference)
+    diag_index = controller._diag_index
+    layout_d = controller.diagnostics_layout
+    svd_timer = _SvdTimer()
+    times = {name: [] for name in STAGES + ("tick", "update", "svd")}
+    for i, x in enumerate(X):
+        ctx.SetTime(1e-3 * (i + 1))
+        state_port.FixValue(ctx, x)
+        # the whole tick as the simulator runs it
+        t0 = _perf()
+        dstate = controller.EvalUniquePeriodicDiscreteUpdate(ctx)
+        t_update = _perf() - t0
+        tick = float(dstate.get_vector(diag_index).GetAtIndex(layout_d["tick_time"].start))
+        # the same tick, stage by stage
+        t0 = _perf()
+        xs = controller.get_input_port(0).Eval(ctx)
+        controller.get_input_port(1).Eval(ctx)
+        active = controller._active_contacts(ctx)
+        q, v = xs[:nq], xs[nq:]
+        R, p = controller._base_pose(q)
+        refs = controller._references(ctx, p)
+        refs.swing_feet = controller._swing_references(ctx, active)
+        t1 = _perf()
         qty = model.compute(q, v)
-        t1 = time.perf_counter()
-        layout = controller._layout(controller.contact_names)
-        R, p = controller._base_pose(qty.q)
-        refs = controller.default_references(sim.com_reference)
-        refs.base_position = p
+        t2 = _perf()
+        layout = controller._layout(active)
         levels = build_levels(controller.hierarchy, TaskProblem(qty, model, layout, refs, p, R))
-        t2 = time.perf_counter()
-        controller._solver_for(layout).solve(levels)
-        t3 = time.perf_counter()
-        t_model.append(t1 - t0), t_rows.append(t2 - t1), t_solve.append(t3 - t2)
-    return t_model, t_rows, t_solve
+        t3 = _perf()
+        solver = controller._solver_for(layout)
+        _validate(solver, levels)
+        t4 = _perf()
+        hqp_solver_module.np.linalg.svd = svd_timer
+        svd_timer.total = 0.0
+        try:
+            t_s0 = _perf()
+            result = solver.solve(levels)
+            t5 = _perf()
+        finally:
+            hqp_solver_module.np.linalg.svd = svd_timer._svd
+        qdd, wrenches, tau = layout.split(result.y, qty, model.actuated_rows)
+        t6 = _perf()
+        diag = np.zeros(layout_d.size)
+        controller._write_solution_diagnostics(diag, layout, result, qdd, wrenches, qty)
+        t7 = _perf()
+        stages = dict(inputs=t1 - t0, model=t2 - t1, rows=t3 - t2, validate=t4 - t3,
+                      hqp=max(0.0, (t5 - t_s0) - (t4 - t3)), split=t6 - t5, diag=t7 - t6)
+        stages["drake"] = t_update - tick
+        stages["glue"] = tick - sum(stages[k] for k in ("inputs", "model", "rows", "validate",
+                                                        "hqp", "split", "diag"))
+        for name, value in stages.items():
+            times[name].append(value)
+        times["tick"].append(tick)
+        times["update"].append(t_update)
+        times["svd"].append(svd_timer.total)
+    return {name: np.asarray(value) for name, value in times.items()}
 
 
 def main():
@@ -76,10 +159,15 @@ def main():
     for formulation, (ticks, solves, _) in rows.items():
         print(f"{formulation:12s} tick   {stats_ms(ticks)}")
         print(f"{'':12s} solve  {stats_ms(solves)}")
-    print("\nwhere the time goes (replayed states, warm):")
-    for formulation, (_, _, (tm, tr, ts)) in rows.items():
-        print(f"{formulation:12s} model {np.median(tm) * 1e3:6.3f} ms   task rows {np.median(tr) * 1e3:6.3f} ms"
-              f"   hqp solve {np.median(ts) * 1e3:6.3f} ms")
+    print("\nwhere the time goes (replayed states, warm; medians in ms):")
+    for formulation, (_, _, t) in rows.items():
+        print(f"{formulation:12s} drake update {np.median(t['update']) * 1e3:6.3f} = "
+              f"tick {np.median(t['tick']) * 1e3:6.3f} + dispatch")
+        print(f"{'':12s} " + "  ".join(f"{k} {np.median(t[k]) * 1e3:5.3f}" for k in STAGES[:5]))
+        print(f"{'':12s} " + "  ".join(f"{k} {np.median(t[k]) * 1e3:5.3f}" for k in STAGES[5:])
+              + f"   (hqp svd {np.median(t['svd']) * 1e3:5.3f})")
+        total = sum(np.median(t[k]) for k in STAGES)
+        print(f"{'':12s} sum of stage medians {total * 1e3:6.3f}")
     full, dec = np.median(rows["full"][0]), np.median(rows["decomposed"][0])
     worst_full, worst_dec = np.max(rows["full"][0]), np.max(rows["decomposed"][0])
     print(f"\ndecomposed / full: median {dec / full:.2f}, max {worst_dec / worst_full:.2f} "

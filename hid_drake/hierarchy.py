@@ -34,6 +34,7 @@ import yaml
 
 from hid_drake.hqp import Level
 from hid_drake.tasks import EQUALITY, TASK_TYPES, ActuatedDynamics, Task, TaskProblem
+from hid_drake.tasks.base import has_unit_row_weights, writes_in_place
 
 PRESETS = ("table1_stepping", "table2_balance", "table3_tracking", "baseline_righetti2012")
 
@@ -158,7 +159,16 @@ def load_hierarchy(name_or_path) -> Hierarchy:
     raise ValueError(f"unknown hierarchy {text!r}: give a preset name {PRESETS} or a YAML file path")
 
 
-def build_levels(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
+def _levels_spec(hierarchy: Hierarchy, layout) -> list[LevelSpec]:
+    levels_spec = hierarchy.levels
+    if layout.is_full and not hierarchy.find(ActuatedDynamics):
+        first = levels_spec[0]
+        levels_spec = [LevelSpec(first.name, [TaskEntry(ActuatedDynamics())] + list(first.tasks))] \
+            + list(levels_spec[1:])
+    return levels_spec
+
+
+def build_levels(hierarchy: Hierarchy, problem: TaskProblem, *, in_place: bool = True) -> list[Level]:
     """The `hid_drake.hqp.Level` stack of one control tick.
 
     Every task writes its rows for ``problem.layout``; tasks of one priority
@@ -168,15 +178,72 @@ def build_levels(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
     with no rows. In the full layout, a hierarchy without Eq. (12) gets it
     added to its first level: there τ is a variable and Eq. (12) is what ties
     it to q̈ and λ.
+
+    ``in_place`` (default): each level's matrices are allocated once (fresh
+    arrays every call) and the tasks that support it (`Task.write_rows`) write
+    their rows straight into them; the others' `Task.rows` are copied in.
+    ``in_place=False`` stacks every task's `Task.rows` (the straightforward
+    reference; both give the same levels to rounding, see the tests).
     """
+    if not in_place:
+        return _build_levels_stacked(hierarchy, problem)
     layout = problem.layout
-    levels_spec = hierarchy.levels
-    if layout.is_full and not hierarchy.find(ActuatedDynamics):
-        first = levels_spec[0]
-        levels_spec = [LevelSpec(first.name, [TaskEntry(ActuatedDynamics())] + list(first.tasks))] \
-            + list(levels_spec[1:])
+    size = layout.size
     levels = []
-    for spec in levels_spec:
+    for spec in _levels_spec(hierarchy, layout):
+        # (task, weight, num_rows, rows or None) per kind
+        parts = ([], [])  # inequality, equality
+        counts = [0, 0]
+        for entry in spec.tasks:
+            task = entry.task
+            if not task.applies_to(layout):
+                continue
+            if writes_in_place(task):
+                nr = task.num_rows(problem)
+                written = None
+            else:
+                written = task.rows(problem)
+                nr = written[0].shape[0]
+            if nr == 0:
+                continue
+            kind = 1 if task.kind == EQUALITY else 0
+            parts[kind].append((entry, nr, written))
+            counts[kind] += nr
+        if not counts[0] and not counts[1]:
+            continue
+        out = []
+        for kind in (0, 1):
+            if not counts[kind]:
+                out.append((None, None, None))
+                continue
+            M = np.zeros((counts[kind], size))
+            vec = np.zeros(counts[kind])
+            w = np.empty(counts[kind])
+            row = 0
+            for entry, nr, written in parts[kind]:
+                task = entry.task
+                sl = slice(row, row + nr)
+                if written is None:
+                    task.write_rows(problem, M[sl], vec[sl])
+                else:
+                    M[sl], vec[sl] = written
+                if has_unit_row_weights(task):
+                    w[sl] = entry.weight
+                else:
+                    w[sl] = entry.weight * task.row_weights(problem, nr)
+                row += nr
+            out.append((M, vec, w))
+        (A, a, wa), (B, b, wb) = out
+        levels.append(Level(A=A, a=a, B=B, b=b, inequality_weights=wa, equality_weights=wb,
+                            name=spec.name))
+    return levels
+
+
+def _build_levels_stacked(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
+    """`build_levels` by stacking every task's `Task.rows` (the reference path)."""
+    layout = problem.layout
+    levels = []
+    for spec in _levels_spec(hierarchy, layout):
         eq_rows, eq_vecs, eq_w = [], [], []
         in_rows, in_vecs, in_w = [], [], []
         for entry in spec.tasks:

@@ -136,3 +136,77 @@ def test_full_and_decomposed_give_the_same_solution(robot, hierarchy):
         for a, b, what, tol in zip(out["full"], out["decomposed"], ("tau", "qdd", "wrench"),
                                    (0.05, 2e-3, 0.05)):
             np.testing.assert_allclose(a, b, atol=tol, err_msg=f"{hierarchy} trial {trial}: {what}")
+
+
+def _perturbed_state(plant, description, rng):
+    x = standing_state(plant, description).copy()
+    nq = plant.num_positions()
+    x[nq:] = 0.3 * rng.standard_normal(plant.num_velocities())
+    x[7:nq] += 0.05 * rng.standard_normal(nq - 7)
+    x[0:4] += 0.02 * rng.standard_normal(4)  # tilted base (normalized by the model)
+    return x
+
+
+def _assert_levels_equal(fast, reference):
+    assert [lv.name for lv in fast] == [lv.name for lv in reference]
+    for a, b in zip(fast, reference):
+        for field in ("A", "a", "B", "b", "inequality_weights", "equality_weights"):
+            x, y = getattr(a, field), getattr(b, field)
+            assert (x is None) == (y is None), field
+            if x is not None:
+                assert x.shape == y.shape, field
+                np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * (1 + np.abs(y).max()))
+
+
+@pytest.mark.parametrize("formulation", ["decomposed", "full"])
+def test_in_place_levels_equal_the_stacked_reference(robot, formulation):
+    """build_levels (tasks write into preallocated level matrices) == stacking every
+    task's rows(), for every preset, contact situation and task option."""
+    from hid_drake.tasks import SwingFootReference, TaskProblem
+    description, plant, model = robot
+    rng = np.random.default_rng(3)
+    extra = Hierarchy.from_dict({"levels": [{"tasks": [
+        {"type": "contact_constraint", "velocity_gain": 2.0},
+        {"type": "friction_cone", "min_normal_force": 5.0, "weight": 3.0},
+        {"type": "torque_limits", "limit_fraction": 0.5}]}, {"tasks": [
+        {"type": "momentum", "form": "force", "vertical_weight": 2.0, "angular_weight": 0.5},
+        {"type": "center_of_mass", "form": "kinematic"}, {"type": "center_of_mass", "form": "force"},
+        {"type": "swing_foot"}, {"type": "joint_acceleration_limits", "max_acceleration": 10.0},
+        {"type": "contact_wrench_regularizer", "normal_share": False}]}]})
+    hierarchies = [load_hierarchy(name) for name in PRESETS] + [extra]
+    nq = plant.num_positions()
+    for contacts in [("left_foot", "right_foot"), ("right_foot",), ("left_foot",), ()]:
+        for _ in range(3):
+            x = _perturbed_state(plant, description, rng)
+            base = make_problem(model, x[:nq], x[nq:], formulation=formulation, contacts=contacts)
+            refs = base.references
+            refs.joint_positions = 0.1 * rng.standard_normal(model.num_actuators)
+            refs.base_position = base.base_position + 0.01
+            refs.swing_feet = {"left_foot": SwingFootReference(
+                position=np.array([0.0, 0.1, 0.05]), rotation=np.eye(3), velocity=np.ones(6))}
+            for hierarchy in hierarchies:
+                def problem():
+                    return TaskProblem(base.quantities, model, base.layout, refs,
+                                       base.base_position, base.base_rotation)
+                fast = build_levels(hierarchy, problem())
+                _assert_levels_equal(fast, build_levels(hierarchy, problem(), in_place=False))
+
+
+def test_task_overriding_only_rows_uses_its_rows(robot):
+    """A subclass that overrides rows() but not write_rows() keeps its own rows."""
+    from hid_drake.hierarchy import LevelSpec, TaskEntry
+    from hid_drake.tasks import NewtonEuler
+
+    class Scaled(NewtonEuler):
+        def rows(self, problem):
+            B, b = super().rows(problem)
+            return 2.0 * B, 2.0 * b
+
+    description, plant, model = robot
+    x = standing_state(plant, description)
+    problem = make_problem(model, x[:plant.num_positions()], x[plant.num_positions():])
+    hierarchy = Hierarchy("custom", [LevelSpec("l", [TaskEntry(Scaled())])])
+    level, = build_levels(hierarchy, problem)
+    B, b = NewtonEuler().rows(problem)
+    np.testing.assert_array_equal(level.B, 2.0 * B)
+    np.testing.assert_array_equal(level.b, 2.0 * b)

@@ -380,3 +380,43 @@ def test_active_set_backend_warm_path_matches_reference():
         np.testing.assert_allclose(_costs(res), reference_costs(lv_t, n), rtol=2e-4,
                                    atol=2e-5, err_msg=res.summary())
     assert used > 10
+
+
+@pytest.mark.parametrize("field, kwargs", [
+    ("A", dict(A=np.array([[np.nan, 0.0, 0.0]]), a=np.zeros(1))),
+    ("a", dict(A=np.array([[1.0, 0.0, 0.0]]), a=np.array([np.inf]))),
+    ("B", dict(B=np.array([[1.0, 0.0, np.inf]]), b=np.zeros(1))),
+    ("b", dict(B=np.array([[1.0, 0.0, 0.0]]), b=np.array([np.nan]))),
+    ("equality_weights", dict(B=np.eye(1, 3), b=np.zeros(1), equality_weights=np.array([np.nan]))),
+    ("inequality_weights", dict(A=np.eye(1, 3), a=np.zeros(1), inequality_weights=np.array([np.inf]))),
+])
+def test_trusted_path_still_rejects_non_finite_input(field, kwargs):
+    """solve(validate=False) skips shape checks, not the NaN/inf check: same error."""
+    good = Level(B=np.eye(3), b=np.zeros(3), name="fine")
+    bad = Level(name="broken", **kwargs)
+    with pytest.raises(ValueError) as err:
+        HierarchicalQpSolver(3).solve([good, bad], validate=False)
+    msg = str(err.value)
+    assert "level 1" in msg and "'broken'" in msg and f" {field} " in f" {msg} "
+
+
+def test_trusted_path_rejects_overflowing_weighted_rows():
+    level = Level(B=np.array([[1e300, 0.0, 0.0]]), b=np.zeros(1), equality_weights=np.array([1e300]))
+    with pytest.raises(ValueError, match="overflow"):
+        HierarchicalQpSolver(3).solve([level], validate=False)
+
+
+def test_trusted_path_equals_validated_path():
+    """validate=False only skips checks: identical cascades, bit for bit."""
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        n, levels = random_hierarchy(rng)
+        levels = [Level(**{f: (None if getattr(lv, f) is None else np.asarray(getattr(lv, f), float))
+                           for f in ("A", "a", "B", "b", "inequality_weights", "equality_weights")},
+                        name=lv.name) for lv in levels]
+        checked, trusted = HierarchicalQpSolver(n), HierarchicalQpSolver(n)
+        for _ in range(2):  # cold, then warm (working sets)
+            r1, r2 = checked.solve(levels), trusted.solve(levels, validate=False)
+            assert r1.success == r2.success
+            np.testing.assert_array_equal(r1.y, r2.y)
+            assert [lv.cost for lv in r1.levels] == [lv.cost for lv in r2.levels]

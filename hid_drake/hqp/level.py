@@ -22,7 +22,7 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["Level", "ValidatedLevel", "validate_level"]
+__all__ = ["Level", "ValidatedLevel", "validate_level", "trusted_level"]
 
 
 @dataclass
@@ -132,3 +132,48 @@ def validate_level(level: Level, index: int, n: int) -> ValidatedLevel:
     WB, Wb = _check_pair(level.B, level.b, level.equality_weights,
                          "B", "b", "equality_weights", n, where)
     return ValidatedLevel(name=name, index=index, VA=VA, Va=Va, WB=WB, Wb=Wb)
+
+
+_EMPTY: dict = {}
+
+
+def _empty(n: int):
+    pair = _EMPTY.get(n)
+    if pair is None:
+        M, v = np.zeros((0, n)), np.zeros(0)
+        M.setflags(write=False), v.setflags(write=False)
+        pair = _EMPTY[n] = (M, v)
+    return pair
+
+
+def _weighted(mat, vec, weights, n):
+    if mat is None:
+        return _empty(n)
+    if vec is None:
+        vec = np.zeros(mat.shape[0])
+    if weights is None:
+        return mat, vec
+    return weights[:, None] * mat, weights * vec
+
+
+def trusted_level(level: Level, index: int, n: int) -> ValidatedLevel:
+    """The cheap check of a level from a trusted builder (``solve(..., validate=False)``).
+
+    The level must be well formed (float arrays of the right shapes, vectors given
+    with their matrices, weights (m,) arrays >= 0, as `hid_drake.hierarchy.build_levels`
+    writes them); that is NOT checked.  Finiteness IS checked, on the weighted rows
+    (a NaN or inf anywhere makes them non-finite): bad values fall back to
+    :func:`validate_level`, so they raise the same ValueError naming the level and the
+    field.  (A finite level whose weighted rows overflow also gets the full check.)
+    """
+    VA, Va = _weighted(level.A, level.a, level.inequality_weights, n)
+    WB, Wb = _weighted(level.B, level.b, level.equality_weights, n)
+    total = VA.sum() + Va.sum() + WB.sum() + Wb.sum()
+    if not np.isfinite(total):
+        checked = validate_level(level, index, n)  # raises on NaN/inf with the field
+        if not all(np.isfinite(a).all() for a in (checked.VA, checked.Va, checked.WB, checked.Wb)):
+            raise ValueError(f"level {index} ({checked.name!r}): weighted rows overflow")
+        return checked
+    name = level.name
+    return ValidatedLevel(name=f"level {index}" if name is None else str(name), index=index,
+                          VA=VA, Va=Va, WB=WB, Wb=Wb)

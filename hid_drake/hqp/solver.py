@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
 
 from .backends import Backend, make_equality_qp_solver
-from .level import Level, ValidatedLevel, validate_level
+from .level import Level, ValidatedLevel, trusted_level, validate_level
 from .result import HqpResult, LevelResult
 
 __all__ = ["HierarchicalQpSolver"]
@@ -214,11 +214,18 @@ class HierarchicalQpSolver:
         self._working_sets.clear()
 
     # ------------------------------------------------------------------ solve
-    def solve(self, levels: Sequence[Level]) -> HqpResult:
-        """Solves the cascade; ``levels`` are ordered highest priority first."""
+    def solve(self, levels: Sequence[Level], validate: bool = True) -> HqpResult:
+        """Solves the cascade; ``levels`` are ordered highest priority first.
+
+        ``validate=False`` is the path of a trusted builder (the controller's
+        `hid_drake.hierarchy.build_levels`): shapes, types and weight signs are not
+        checked (see :func:`hid_drake.hqp.level.trusted_level`), but NaN / inf still
+        raise the same ValueError as with full validation.
+        """
         t_start = _perf()
         n = self.num_variables
-        vls = [validate_level(lv, i, n) for i, lv in enumerate(levels)]
+        check = validate_level if validate else trusted_level
+        vls = [check(lv, i, n) for i, lv in enumerate(levels)]
         num_levels = len(vls)
         structure = (n,) + tuple((L.m, L.k) for L in vls)
         previous = self._previous.get(structure) if self.warm_start else None

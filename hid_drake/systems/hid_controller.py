@@ -149,6 +149,8 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         self._base_translation = slice(q_start + 4, q_start + 7)
         level_names = [level.name for level in self._hierarchy.levels]
         self._level_names = level_names
+        self._level_index = {name: i for i, name in enumerate(level_names)}
+        self._contact_index = {name: i for i, name in enumerate(model.contact_names)}
         self.diagnostics_layout = _make_diagnostics_layout(level_names, nv, self._contact_names)
         c = len(self._contact_names)
 
@@ -211,8 +213,16 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         base_rotation, base_position = self._base_pose(quantities.q)
         problem = TaskProblem(quantities, self._model, layout, references, base_position, base_rotation)
         levels = build_levels(self._hierarchy, problem)
-        result = self._solver_for(layout).solve(levels)
-        qdd, wrenches, tau = layout.split(result.y, quantities, self._model.actuated_rows)
+        # build_levels writes well-formed levels: the solver only checks them for
+        # NaN/inf (which still raises ValueError -> the safe fallback of _update)
+        result = self._solver_for(layout).solve(levels, validate=False)
+        y = result.y
+        qdd, wrenches = y[layout.qdd], y[layout.wrench]
+        if layout.is_full:
+            tau = y[layout.tau]
+        else:  # Eq. (14) with the problem's torque map (as DecisionLayout.split)
+            T, t0 = problem.torque_map
+            tau = T @ y + t0
         return tau, qdd, wrenches, layout, result, quantities
 
     def warm_up(self, estimated_state, com_reference, active_contacts=None) -> None:
@@ -307,7 +317,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         tau, status = None, ControllerStatus.OK
         if np.all(np.isfinite(x)) and np.all(np.isfinite(com)):
             try:
-                _, base_position = self._base_pose(q)
+                base_position = q[self._base_translation].copy()
                 references = self._references(context, base_position)
                 references.swing_feet = self._swing_references(context, active)
                 tau, qdd, wrenches, layout, result, quantities = self.solve(q, v, references, active)
@@ -338,25 +348,29 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         layout_d = self.diagnostics_layout
         diag[layout_d["solve_time"]] = result.solve_time
         diag[layout_d["num_levels_solved"]] = sum(1 for lv in result.levels if lv.success)
-        ineq = np.full(len(self._level_names), np.nan)
-        eq = np.full(len(self._level_names), np.nan)
+        ineq = diag[layout_d["inequality_slack_norm"]]
+        eq = diag[layout_d["equality_residual_norm"]]
+        ineq[:] = np.nan
+        eq[:] = np.nan
         for lv in result.levels:
-            if lv.name in self._level_names:
-                i = self._level_names.index(lv.name)
-                ineq[i] = np.linalg.norm(lv.inequality_slack)
+            i = self._level_index.get(lv.name)
+            if i is not None:
+                slack = lv.inequality_slack
+                ineq[i] = float(np.sqrt(slack @ slack))
                 eq[i] = lv.equality_residual_norm
-        diag[layout_d["inequality_slack_norm"]] = ineq
-        diag[layout_d["equality_residual_norm"]] = eq
         diag[layout_d["qdd"]] = qdd
-        wrench_all = np.zeros(6 * len(self._contact_names))
-        cop_all = np.full(2 * len(self._contact_names), np.nan)
+        wrench_all = diag[layout_d["contact_wrenches"]]
+        wrench_all[:] = 0.0
+        cop_all = diag[layout_d["centers_of_pressure"]]
+        cop_all[:] = np.nan
+        w0 = layout.wrench.start
         for name in layout.active_contacts:
-            i = self._contact_names.index(name)
-            R = quantities.contacts[name].rotation
-            w = wrenches[layout.contact_slice(name).start - layout.wrench.start:][:6]
-            f_s, m_s = R.T @ w[0:3], R.T @ w[3:6]
-            wrench_all[6 * i:6 * i + 6] = np.concatenate([f_s, m_s])
-            if f_s[2] > 1.0:
-                cop_all[2 * i:2 * i + 2] = [-m_s[1] / f_s[2], m_s[0] / f_s[2]]
-        diag[layout_d["contact_wrenches"]] = wrench_all
-        diag[layout_d["centers_of_pressure"]] = cop_all
+            i = self._contact_index[name]
+            start = layout.contact_slice(name).start - w0
+            # [f; m] of the sole frame: R_WCᵀ applied to both halves
+            ws = wrenches[start:start + 6].reshape(2, 3) @ quantities.contacts[name].rotation
+            wrench_all[6 * i:6 * i + 6] = ws.ravel()
+            fz = ws[0, 2]
+            if fz > 1.0:
+                cop_all[2 * i] = -ws[1, 1] / fz
+                cop_all[2 * i + 1] = ws[1, 0] / fz

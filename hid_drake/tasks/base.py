@@ -85,6 +85,17 @@ class TaskProblem:
     def _sole_frame_maps(self) -> dict:
         return {}
 
+    @cached_property
+    def active_contact_jacobian(self) -> np.ndarray:
+        """J_c (6c, nv) of the active contacts, in layout order (computed once per
+        problem; treat as read-only)."""
+        return self.quantities.stacked_contact_jacobian(self.layout.active_contacts)
+
+    @cached_property
+    def active_contact_bias(self) -> np.ndarray:
+        """J̇_c v (6c,) of the active contacts, in layout order (read-only)."""
+        return self.quantities.stacked_contact_bias(self.layout.active_contacts)
+
     def contact_wrench_in_sole_frame(self, name: str) -> np.ndarray:
         """(6, size) matrix E with E y = [f_C; m_C] expressed in contact frame C.
 
@@ -126,6 +137,45 @@ class Task:
     def applies_to(self, layout: DecisionLayout) -> bool:
         """Whether the task writes rows in this layout (e.g. Eq. 12 only in the full one)."""
         return True
+
+    # In-place row writing (the controller's per-tick path, `build_levels`).
+    # `rows` stays the straightforward reference; a task that also implements
+    # `num_rows` and `write_rows` lets `build_levels` write its rows straight
+    # into the level matrices (tested equal to `rows` to rounding).
+    def num_rows(self, problem: TaskProblem):
+        """How many rows `write_rows` writes for ``problem``; None: not supported
+        (then `rows` is used)."""
+        return None
+
+    def write_rows(self, problem: TaskProblem, matrix: np.ndarray, vector: np.ndarray) -> None:
+        """Write the rows of `rows` into ``matrix`` (num_rows, layout.size) and
+        ``vector`` (num_rows,), both zero on entry (views into a level)."""
+        M, v = self.rows(problem)
+        matrix[...] = M
+        vector[...] = v
+
+
+_IN_PLACE: dict = {}
+
+
+def writes_in_place(task: Task) -> bool:
+    """Whether ``task``'s `write_rows` is the in-place twin of its `rows`: both are
+    defined by the same class (a subclass that overrides only `rows` falls back
+    to `rows`)."""
+    cls = type(task)
+    ok = _IN_PLACE.get(cls)
+    if ok is None:
+        def owner(name):
+            return next(k for k in cls.__mro__ if name in k.__dict__)
+        ok = owner("write_rows") is not Task and owner("num_rows") is not Task \
+            and issubclass(owner("write_rows"), owner("rows"))
+        _IN_PLACE[cls] = ok
+    return ok
+
+
+def has_unit_row_weights(task: Task) -> bool:
+    """Whether ``task`` keeps the default row weights (all ones)."""
+    return type(task).row_weights is Task.row_weights
 
 
 def cached(task, key, make):

@@ -35,6 +35,11 @@ def rotation_error(R_desired: np.ndarray, R_actual: np.ndarray) -> np.ndarray:
     return angle_axis.angle() * angle_axis.axis()
 
 
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
 def _check_form(task, form: str) -> None:
     if form not in TASK_FORMS:
         raise ValueError(f"{type(task).__name__}.form must be one of {TASK_FORMS}, got {form!r}")
@@ -80,7 +85,21 @@ class Momentum(Task):
             raise ValueError("Momentum.angular_weight and vertical_weight must be >= 0")
 
     def row_weights(self, problem: TaskProblem, num_rows: int) -> np.ndarray:
-        return np.array([1.0, 1.0, self.vertical_weight] + [self.angular_weight] * 3)
+        return cached(self, "weights", lambda: _readonly(
+            np.array([1.0, 1.0, self.vertical_weight] + [self.angular_weight] * 3)))
+
+    def num_rows(self, problem: TaskProblem) -> int:
+        return 6
+
+    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
+        qty, layout = problem.quantities, problem.layout
+        hdot_ref = self.momentum_rate_reference(problem)
+        if self.form == KINEMATIC:
+            B[:, layout.qdd] = qty.H_G
+            np.subtract(qty.Hdot_G_v, hdot_ref, out=b)
+        else:
+            B[:, layout.wrench] = momentum_rate_columns(problem)
+            np.subtract(qty.gravity_wrench, hdot_ref, out=b)
 
     def momentum_rate_reference(self, problem: TaskProblem) -> np.ndarray:
         """ḣ_ref of Eq. (17), [linear; angular]."""
@@ -143,6 +162,12 @@ class CenterOfMass(Task):
         B[:, layout.wrench] = momentum_rate_columns(problem)[0:3] / qty.total_mass
         return B, problem.model.gravity_vector - xdd_ref
 
+    def num_rows(self, problem: TaskProblem) -> int:
+        return 3
+
+    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
+        B[...], b[...] = self.rows(problem)
+
 
 @dataclass
 class Posture(Task):
@@ -197,6 +222,27 @@ class Posture(Task):
             np.concatenate([model.actuated_rows, angular_rows, linear_rows]), layout.size))
         return B, -np.concatenate([qdd_joint, wdot, vdot])
 
+    def num_rows(self, problem: TaskProblem) -> int:
+        return problem.model.num_actuators + 6
+
+    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
+        model, qty, ref = problem.model, problem.quantities, problem.references
+        n = model.num_actuators
+        kp = cached(self, ("kp", n), lambda: as_vector(self.kp_joint, n, "Posture.kp_joint"))
+        kd = cached(self, ("kd", n), lambda: as_vector(self.kd_joint, n, "Posture.kd_joint"))
+        cols = cached(self, ("cols", model.actuated_rows.tobytes(), model.floating_base_rows.tobytes()),
+                      lambda: np.concatenate([model.actuated_rows, model.floating_base_rows]))
+        B[np.arange(n + 6), cols] = 1.0
+        q = qty.q[model.actuated_position_indices]
+        v = qty.v
+        v_joint = v[model._act]
+        # b = -[Kp (q_des - q) - Kd v;  Kp_rot e_R - Kd_rot w_B;  Kp_pos (p_des - p_B) - Kd_pos v_B]
+        np.multiply(kd, v_joint, out=b[:n])
+        b[:n] -= kp * (ref.joint_positions - q)
+        w_B, v_B = v[model._fw], v[model._fv]
+        b[n:n + 3] = self._kd_rot * w_B - self._kp_rot * rotation_error(ref.base_rotation, problem.base_rotation)
+        b[n + 3:n + 6] = self._kd_pos * v_B - self._kp_pos * (ref.base_position - problem.base_position)
+
 
 @dataclass
 class SwingFoot(Task):
@@ -239,6 +285,13 @@ class SwingFoot(Task):
             b[6 * i:6 * i + 6] = kin.Jdot_v - a_ref
         return B, b
 
+    def num_rows(self, problem: TaskProblem) -> int:
+        return 6 * (len(problem.model.contact_names) - problem.layout.num_contacts)
+
+    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
+        if B.shape[0]:
+            B[...], b[...] = self.rows(problem)
+
 
 @dataclass
 class ContactWrenchRegularizer(Task):
@@ -273,3 +326,18 @@ class ContactWrenchRegularizer(Task):
             weight = qty.total_mass * abs(problem.model.gravity_vector[2])
             b[2::6] = -weight / c
         return B, b
+
+    def num_rows(self, problem: TaskProblem) -> int:
+        return 6 * problem.layout.num_contacts
+
+    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
+        layout, qty = problem.layout, problem.quantities
+        c = layout.num_contacts
+        for i, name in enumerate(layout.active_contacts):
+            c0 = layout.contact_slice(name).start
+            RT = qty.contacts[name].rotation.T
+            B[6 * i:6 * i + 3, c0:c0 + 3] = RT
+            B[6 * i + 3:6 * i + 6, c0 + 3:c0 + 6] = RT
+        if c and self.normal_share:
+            weight = qty.total_mass * abs(problem.model.gravity_vector[2])
+            b[2::6] = -weight / c

@@ -44,6 +44,16 @@ class NewtonEuler(Task):
             B[:, layout.wrench] = -Jc[:, model.floating_base_rows].T
         return B, qty.N_floating.copy()
 
+    def num_rows(self, problem: TaskProblem) -> int:
+        return 6
+
+    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
+        qty, layout = problem.quantities, problem.layout
+        B[:, layout.qdd] = qty.M_floating
+        if layout.num_contacts:
+            np.negative(problem.active_contact_jacobian[:, problem.model._fb].T, out=B[:, layout.wrench])
+        b[:] = qty.N_floating
+
 
 @dataclass
 class ActuatedDynamics(Task):
@@ -69,6 +79,18 @@ class ActuatedDynamics(Task):
             B[:, layout.wrench] = -Jc[:, model.actuated_rows].T
         B[:, layout.tau] = -np.eye(n)
         return B, qty.N_actuated.copy()
+
+    def num_rows(self, problem: TaskProblem) -> int:
+        return problem.model.num_actuators
+
+    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
+        qty, layout = problem.quantities, problem.layout
+        n = problem.model.num_actuators
+        B[:, layout.qdd] = qty.M_actuated
+        if layout.num_contacts:
+            np.negative(problem.active_contact_jacobian[:, problem.model._act].T, out=B[:, layout.wrench])
+        B[np.arange(n), layout.tau.start + np.arange(n)] = -1.0
+        b[:] = qty.N_actuated
 
 
 @dataclass
@@ -96,6 +118,18 @@ class TorqueLimits(Task):
         A = np.vstack([T, -T])
         a = np.concatenate([t0 - limit, -t0 - limit])
         return A, a
+
+    def num_rows(self, problem: TaskProblem) -> int:
+        return 2 * problem.model.num_actuators
+
+    def write_rows(self, problem: TaskProblem, A: np.ndarray, a: np.ndarray) -> None:
+        T, t0 = problem.torque_map
+        n = T.shape[0]
+        limit = self.limit_fraction * problem.model.torque_limit
+        A[:n] = T
+        np.negative(T, out=A[n:])
+        np.subtract(t0, limit, out=a[:n])
+        np.subtract(-t0, limit, out=a[n:])
 
 
 @dataclass
@@ -126,6 +160,19 @@ class ContactConstraint(Task):
         if self.velocity_gain:
             b = b + self.velocity_gain * (J @ qty.v)
         return B, b
+
+    def num_rows(self, problem: TaskProblem) -> int:
+        return 6 * problem.layout.num_contacts
+
+    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
+        if not problem.layout.num_contacts:
+            return
+        J = problem.active_contact_jacobian
+        B[:, problem.layout.qdd] = J
+        if self.velocity_gain:
+            b[:] = problem.active_contact_bias + self.velocity_gain * (J @ problem.quantities.v)
+        else:
+            b[:] = problem.active_contact_bias
 
 
 @dataclass
@@ -161,6 +208,24 @@ class CenterOfPressure(Task):
             return np.zeros((0, problem.layout.size)), np.zeros(0)
         A = np.vstack(blocks_A)
         return A, np.zeros(A.shape[0])
+
+    def num_rows(self, problem: TaskProblem) -> int:
+        contacts = problem.quantities.contacts
+        return sum(contacts[name].support_polygon_local.shape[0]
+                   for name in problem.layout.active_contacts)
+
+    def write_rows(self, problem: TaskProblem, A: np.ndarray, a: np.ndarray) -> None:
+        # coeffs @ blockdiag(R_WCᵀ, R_WCᵀ) on the contact's 6 columns (the rest is 0)
+        row = 0
+        contacts, layout = problem.quantities.contacts, problem.layout
+        for name in layout.active_contacts:
+            kin = contacts[name]
+            coeffs = self._sole_coefficients(name, kin.support_polygon_local)
+            k, c0 = coeffs.shape[0], layout.contact_slice(name).start
+            RT = kin.rotation.T
+            np.matmul(coeffs[:, 0:3], RT, out=A[row:row + k, c0:c0 + 3])
+            np.matmul(coeffs[:, 3:6], RT, out=A[row:row + k, c0 + 3:c0 + 6])
+            row += k
 
     def _sole_coefficients(self, name: str, polygon: np.ndarray) -> np.ndarray:
         """Rows over the sole-frame wrench [f; m], one per edge (constant per polygon)."""
@@ -240,6 +305,19 @@ class FrictionCone(Task):
             return np.zeros((0, problem.layout.size)), np.zeros(0)
         return np.vstack(blocks_A), np.concatenate(blocks_a)
 
+    def num_rows(self, problem: TaskProblem) -> int:
+        return (5 if self.min_normal_force > 0 else 4) * problem.layout.num_contacts
+
+    def write_rows(self, problem: TaskProblem, A: np.ndarray, a: np.ndarray) -> None:
+        pyramid, offsets = cached(self, "pyramid", self._pyramid)
+        k = pyramid.shape[0]
+        contacts, layout = problem.quantities.contacts, problem.layout
+        for i, name in enumerate(layout.active_contacts):
+            c0 = layout.contact_slice(name).start
+            RT = contacts[name].rotation.T
+            np.matmul(pyramid[:, 0:3], RT, out=A[k * i:k * i + k, c0:c0 + 3])
+            a[k * i:k * i + k] = offsets
+
 
 @dataclass
 class JointAccelerationLimits(Task):
@@ -291,3 +369,17 @@ class JointAccelerationLimits(Task):
             selection_matrix(model.actuated_rows, layout.size),
             -selection_matrix(model.actuated_rows, layout.size)]))
         return A, np.concatenate([-qdd_max, qdd_min])
+
+    def num_rows(self, problem: TaskProblem) -> int:
+        return 2 * problem.model.num_actuators
+
+    def write_rows(self, problem: TaskProblem, A: np.ndarray, a: np.ndarray) -> None:
+        model = problem.model
+        n = model.num_actuators
+        rows, cols, values = cached(self, ("A_entries", model.actuated_rows.tobytes()), lambda: (
+            np.arange(2 * n), np.concatenate([model.actuated_rows, model.actuated_rows]),
+            np.concatenate([np.ones(n), -np.ones(n)])))
+        A[rows, cols] = values
+        qdd_min, qdd_max = self.bounds(problem)
+        np.negative(qdd_max, out=a[:n])
+        a[n:] = qdd_min
