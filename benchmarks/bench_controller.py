@@ -15,7 +15,7 @@ where the whole tick goes:
     validate   the solver's per-tick input check of those levels (the
                controller's trusted path: finiteness only)
     hqp        the rest of ``HierarchicalQpSolver.solve`` (svd: its SVDs)
-    split      τ from Eq. (14) (``DecisionLayout.split``)
+    split      τ from Eq. (14) (the torque map T y + t₀)
     diag       ``_write_solution_diagnostics``
     glue       tick_time minus the stages above (the rest of ``_update``)
 
@@ -35,6 +35,7 @@ from hid_drake.diagrams.simulation import BalanceScenario, PushScenario, build_s
 from hid_drake.experiments.balance import simulate
 from hid_drake.hierarchy import build_levels
 from hid_drake.hqp import solver as hqp_solver_module
+from hid_drake.hqp.level import trusted_level
 from hid_drake.tasks import TaskProblem
 
 _perf = time.perf_counter
@@ -61,13 +62,10 @@ class _SvdTimer:
 
 
 def _validate(solver, levels):
-    """The controller's per-tick check of its levels (the solver's trusted path
-    when it has one, else full validation)."""
-    check = getattr(solver, "check_levels", None)
-    if check is not None:
-        return check(levels)
+    """The controller's per-tick check of its levels (``solve(validate=False)``:
+    finiteness only)."""
     n = solver.num_variables
-    return [hqp_solver_module.validate_level(lv, i, n) for i, lv in enumerate(levels)]
+    return [trusted_level(lv, i, n) for i, lv in enumerate(levels)]
 
 
 def breakdown(sim, context, samples: int = 400):
@@ -115,11 +113,15 @@ def breakdown(sim, context, samples: int = 400):
         svd_timer.total = 0.0
         try:
             t_s0 = _perf()
-            result = solver.solve(levels)
+            result = solver.solve(levels, validate=False)
             t5 = _perf()
         finally:
             hqp_solver_module.np.linalg.svd = svd_timer._svd
-        qdd, wrenches, tau = layout.split(result.y, qty, model.actuated_rows)
+        problem = TaskProblem(qty, model, layout, refs, p, R)
+        qdd, wrenches = result.y[layout.qdd], result.y[layout.wrench]
+        if not layout.is_full:  # as the controller: Eq. (14) with the problem's torque map
+            T, t0_ = problem.torque_map
+            tau = T @ result.y + t0_
         t6 = _perf()
         diag = np.zeros(layout_d.size)
         controller._write_solution_diagnostics(diag, layout, result, qdd, wrenches, qty)
