@@ -34,7 +34,7 @@ import yaml
 
 from hid_drake.hqp import Level
 from hid_drake.tasks import EQUALITY, TASK_TYPES, ActuatedDynamics, Task, TaskProblem
-from hid_drake.tasks.base import has_unit_row_weights, writes_in_place
+from hid_drake.tasks.base import has_unit_row_weights
 
 PRESETS = ("table1_stepping", "table2_balance", "table3_tracking", "baseline_righetti2012")
 
@@ -168,7 +168,7 @@ def _levels_spec(hierarchy: Hierarchy, layout) -> list[LevelSpec]:
     return levels_spec
 
 
-def build_levels(hierarchy: Hierarchy, problem: TaskProblem, *, in_place: bool = True) -> list[Level]:
+def build_levels(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
     """The `hid_drake.hqp.Level` stack of one control tick.
 
     Every task writes its rows for ``problem.layout``; tasks of one priority
@@ -179,14 +179,10 @@ def build_levels(hierarchy: Hierarchy, problem: TaskProblem, *, in_place: bool =
     added to its first level: there τ is a variable and Eq. (12) is what ties
     it to q̈ and λ.
 
-    ``in_place`` (default): each level's matrices are allocated once (fresh
-    arrays every call) and the tasks that support it (`Task.write_rows`) write
-    their rows straight into them; the others' `Task.rows` are copied in.
-    ``in_place=False`` stacks every task's `Task.rows` (the straightforward
-    reference; both give the same levels to rounding, see the tests).
+    Each level's matrices are allocated once per call and the tasks write
+    their rows straight into them (`Task.write_rows`); a task that only
+    implements `Task.rows` has its rows copied in.
     """
-    if not in_place:
-        return _build_levels_stacked(hierarchy, problem)
     layout = problem.layout
     size = layout.size
     levels = []
@@ -198,10 +194,11 @@ def build_levels(hierarchy: Hierarchy, problem: TaskProblem, *, in_place: bool =
             task = entry.task
             if not task.applies_to(layout):
                 continue
-            if writes_in_place(task):
-                nr = task.num_rows(problem)
-                written = None
-            else:
+            # A task whose class overrides rows() (e.g. a user's subclass of a
+            # built-in task) is taken by its rows(); the others write in place.
+            nr = task.num_rows(problem) if type(task).rows is Task.rows else None
+            written = None
+            if nr is None:
                 written = task.rows(problem)
                 nr = written[0].shape[0]
             if nr == 0:
@@ -236,37 +233,4 @@ def build_levels(hierarchy: Hierarchy, problem: TaskProblem, *, in_place: bool =
         (A, a, wa), (B, b, wb) = out
         levels.append(Level(A=A, a=a, B=B, b=b, inequality_weights=wa, equality_weights=wb,
                             name=spec.name))
-    return levels
-
-
-def _build_levels_stacked(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
-    """`build_levels` by stacking every task's `Task.rows` (the reference path)."""
-    layout = problem.layout
-    levels = []
-    for spec in _levels_spec(hierarchy, layout):
-        eq_rows, eq_vecs, eq_w = [], [], []
-        in_rows, in_vecs, in_w = [], [], []
-        for entry in spec.tasks:
-            task = entry.task
-            if not task.applies_to(layout):
-                continue
-            matrix, vector = task.rows(problem)
-            if matrix.shape[0] == 0:
-                continue
-            weights = entry.weight * task.row_weights(problem, matrix.shape[0])
-            if task.kind == EQUALITY:
-                eq_rows.append(matrix), eq_vecs.append(vector), eq_w.append(weights)
-            else:
-                in_rows.append(matrix), in_vecs.append(vector), in_w.append(weights)
-        if not eq_rows and not in_rows:
-            continue
-        levels.append(Level(
-            A=np.vstack(in_rows) if in_rows else None,
-            a=np.concatenate(in_vecs) if in_rows else None,
-            B=np.vstack(eq_rows) if eq_rows else None,
-            b=np.concatenate(eq_vecs) if eq_rows else None,
-            inequality_weights=np.concatenate(in_w) if in_rows else None,
-            equality_weights=np.concatenate(eq_w) if eq_rows else None,
-            name=spec.name,
-        ))
     return levels

@@ -158,10 +158,37 @@ def _assert_levels_equal(fast, reference):
                 np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * (1 + np.abs(y).max()))
 
 
+def stacked_levels(hierarchy, problem):
+    """Reference assembly: stack every task's rows() with its weights (no in-place writing)."""
+    from hid_drake.hierarchy import _levels_spec
+    from hid_drake.hqp import Level
+    from hid_drake.tasks import EQUALITY
+    levels = []
+    for spec in _levels_spec(hierarchy, problem.layout):
+        parts = {True: ([], [], []), False: ([], [], [])}
+        for entry in spec.tasks:
+            if not entry.task.applies_to(problem.layout):
+                continue
+            M, v = entry.task.rows(problem)
+            if M.shape[0]:
+                rows, vecs, weights = parts[entry.task.kind == EQUALITY]
+                rows.append(M), vecs.append(v)
+                weights.append(entry.weight * entry.task.row_weights(problem, M.shape[0]))
+        (Ar, av, aw), (Br, bv, bw) = parts[False], parts[True]
+        if not Ar and not Br:
+            continue
+        stack = lambda xs, f: f(xs) if xs else None  # noqa: E731
+        levels.append(Level(A=stack(Ar, np.vstack), a=stack(av, np.concatenate),
+                            B=stack(Br, np.vstack), b=stack(bv, np.concatenate),
+                            inequality_weights=stack(aw, np.concatenate),
+                            equality_weights=stack(bw, np.concatenate), name=spec.name))
+    return levels
+
+
 @pytest.mark.parametrize("formulation", ["decomposed", "full"])
 def test_in_place_levels_equal_the_stacked_reference(robot, formulation):
     """build_levels (tasks write into preallocated level matrices) == stacking every
-    task's rows(), for every preset, contact situation and task option."""
+    task's rows() in the test, for every preset, contact situation and task option."""
     from hid_drake.tasks import SwingFootReference, TaskProblem
     description, plant, model = robot
     rng = np.random.default_rng(3)
@@ -189,7 +216,7 @@ def test_in_place_levels_equal_the_stacked_reference(robot, formulation):
                     return TaskProblem(base.quantities, model, base.layout, refs,
                                        base.base_position, base.base_rotation)
                 fast = build_levels(hierarchy, problem())
-                _assert_levels_equal(fast, build_levels(hierarchy, problem(), in_place=False))
+                _assert_levels_equal(fast, stacked_levels(hierarchy, problem()))
 
 
 def test_task_overriding_only_rows_uses_its_rows(robot):

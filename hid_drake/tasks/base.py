@@ -122,13 +122,36 @@ class Task:
     """Base class: a named group of rows with one weight.
 
     Subclasses are dataclasses whose fields are the task's parameters (gains,
-    limits), set from a hierarchy description. They implement `rows`.
+    limits), set from a hierarchy description. A task implements EITHER
+
+    * `num_rows` and `write_rows` (every built-in task: `build_levels` lets it
+      write straight into the level matrices, the fast per-tick path), OR
+    * just `rows` (the simplest way to write a task of your own).
+
+    `rows` of a task that implements `write_rows` is derived from it, so each
+    task has exactly one implementation of its rows.
     """
     kind: str = EQUALITY
 
+    def num_rows(self, problem: TaskProblem):
+        """How many rows `write_rows` writes for ``problem``; None when the task
+        implements `rows` instead."""
+        return None
+
+    def write_rows(self, problem: TaskProblem, matrix: np.ndarray, vector: np.ndarray) -> None:
+        """Write the rows into ``matrix`` (num_rows, layout.size) and ``vector``
+        (num_rows,), both zero on entry (views into a level's arrays)."""
+        raise NotImplementedError(f"{type(self).__name__} implements neither write_rows nor rows")
+
     def rows(self, problem: TaskProblem) -> tuple[np.ndarray, np.ndarray]:
         """(matrix, vector): (A, a) for an inequality, (B, b) for an equality."""
-        raise NotImplementedError
+        count = self.num_rows(problem)
+        if count is None:
+            raise NotImplementedError(f"{type(self).__name__} implements neither rows nor num_rows")
+        matrix = np.zeros((count, problem.layout.size))
+        vector = np.zeros(count)
+        self.write_rows(problem, matrix, vector)
+        return matrix, vector
 
     def row_weights(self, problem: TaskProblem, num_rows: int) -> np.ndarray:
         """Relative weights of the task's rows (multiplied by the task weight)."""
@@ -137,40 +160,6 @@ class Task:
     def applies_to(self, layout: DecisionLayout) -> bool:
         """Whether the task writes rows in this layout (e.g. Eq. 12 only in the full one)."""
         return True
-
-    # In-place row writing (the controller's per-tick path, `build_levels`).
-    # `rows` stays the straightforward reference; a task that also implements
-    # `num_rows` and `write_rows` lets `build_levels` write its rows straight
-    # into the level matrices (tested equal to `rows` to rounding).
-    def num_rows(self, problem: TaskProblem):
-        """How many rows `write_rows` writes for ``problem``; None: not supported
-        (then `rows` is used)."""
-        return None
-
-    def write_rows(self, problem: TaskProblem, matrix: np.ndarray, vector: np.ndarray) -> None:
-        """Write the rows of `rows` into ``matrix`` (num_rows, layout.size) and
-        ``vector`` (num_rows,), both zero on entry (views into a level)."""
-        M, v = self.rows(problem)
-        matrix[...] = M
-        vector[...] = v
-
-
-_IN_PLACE: dict = {}
-
-
-def writes_in_place(task: Task) -> bool:
-    """Whether ``task``'s `write_rows` is the in-place twin of its `rows`: both are
-    defined by the same class (a subclass that overrides only `rows` falls back
-    to `rows`)."""
-    cls = type(task)
-    ok = _IN_PLACE.get(cls)
-    if ok is None:
-        def owner(name):
-            return next(k for k in cls.__mro__ if name in k.__dict__)
-        ok = owner("write_rows") is not Task and owner("num_rows") is not Task \
-            and issubclass(owner("write_rows"), owner("rows"))
-        _IN_PLACE[cls] = ok
-    return ok
 
 
 def has_unit_row_weights(task: Task) -> bool:

@@ -111,17 +111,6 @@ class Momentum(Task):
         angular = -self._kd_ang * qty.h[3:6]
         return np.concatenate([linear, angular])
 
-    def rows(self, problem: TaskProblem):
-        qty, layout = problem.quantities, problem.layout
-        hdot_ref = self.momentum_rate_reference(problem)
-        B = np.zeros((6, layout.size))
-        if self.form == KINEMATIC:
-            B[:, layout.qdd] = qty.H_G
-            return B, qty.Hdot_G_v - hdot_ref
-        B[:, layout.wrench] = momentum_rate_columns(problem)
-        return B, qty.gravity_wrench - hdot_ref
-
-
 def momentum_rate_columns(problem: TaskProblem) -> np.ndarray:
     """The columns of the Eq. (19) matrix for the active contacts, (6, 6c)."""
     return problem.quantities.stacked_contact_wrench_to_momentum_rate(problem.layout.active_contacts)
@@ -152,21 +141,18 @@ class CenterOfMass(Task):
         return (ref.com_acceleration + self._kp * (ref.com_position - qty.com)
                 + self._kd * (ref.com_velocity - qty.com_velocity))
 
-    def rows(self, problem: TaskProblem):
-        qty, layout = problem.quantities, problem.layout
-        xdd_ref = self.acceleration_reference(problem)
-        B = np.zeros((3, layout.size))
-        if self.form == KINEMATIC:
-            B[:, layout.qdd] = qty.J_com
-            return B, qty.Jdot_v_com - xdd_ref
-        B[:, layout.wrench] = momentum_rate_columns(problem)[0:3] / qty.total_mass
-        return B, problem.model.gravity_vector - xdd_ref
-
     def num_rows(self, problem: TaskProblem) -> int:
         return 3
 
     def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
-        B[...], b[...] = self.rows(problem)
+        qty, layout = problem.quantities, problem.layout
+        xdd_ref = self.acceleration_reference(problem)
+        if self.form == KINEMATIC:
+            B[:, layout.qdd] = qty.J_com
+            np.subtract(qty.Jdot_v_com, xdd_ref, out=b)
+        else:
+            B[:, layout.wrench] = momentum_rate_columns(problem)[0:3] / qty.total_mass
+            np.subtract(problem.model.gravity_vector, xdd_ref, out=b)
 
 
 @dataclass
@@ -202,25 +188,6 @@ class Posture(Task):
     def row_weights(self, problem: TaskProblem, num_rows: int) -> np.ndarray:
         return cached(self, ("weights", num_rows), lambda: np.concatenate(
             [np.ones(num_rows - 6), np.full(6, self.base_weight)]))
-
-    def rows(self, problem: TaskProblem):
-        model, qty, layout, ref = problem.model, problem.quantities, problem.layout, problem.references
-        n = model.num_actuators
-        kp = cached(self, ("kp", n), lambda: as_vector(self.kp_joint, n, "Posture.kp_joint"))
-        kd = cached(self, ("kd", n), lambda: as_vector(self.kd_joint, n, "Posture.kd_joint"))
-        q = qty.q[model.actuated_position_indices]
-        v = qty.v[model.actuated_rows]
-        qdd_joint = kp * (ref.joint_positions - q) - kd * v
-        # Drake's floating joint orders its velocities [ω_WB; v_WB], both in world.
-        angular_rows = model.floating_base_rows[0:3]
-        linear_rows = model.floating_base_rows[3:6]
-        w_B = qty.v[angular_rows]
-        v_B = qty.v[linear_rows]
-        wdot = self._kp_rot * rotation_error(ref.base_rotation, problem.base_rotation) - self._kd_rot * w_B
-        vdot = self._kp_pos * (ref.base_position - problem.base_position) - self._kd_pos * v_B
-        B = cached(self, ("B", layout.size), lambda: selection_matrix(
-            np.concatenate([model.actuated_rows, angular_rows, linear_rows]), layout.size))
-        return B, -np.concatenate([qdd_joint, wdot, vdot])
 
     def num_rows(self, problem: TaskProblem) -> int:
         return problem.model.num_actuators + 6
@@ -261,11 +228,12 @@ class SwingFoot(Task):
         self._kp = as_vector(self.kp, 6, "SwingFoot.kp")
         self._kd = as_vector(self.kd, 6, "SwingFoot.kd")
 
-    def rows(self, problem: TaskProblem):
+    def num_rows(self, problem: TaskProblem) -> int:
+        return 6 * (len(problem.model.contact_names) - problem.layout.num_contacts)
+
+    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
         qty, layout = problem.quantities, problem.layout
         swing = [n for n in problem.model.contact_names if n not in layout.active_contacts]
-        B = np.zeros((6 * len(swing), layout.size))
-        b = np.zeros(6 * len(swing))
         for i, name in enumerate(swing):
             kin = qty.contacts[name]
             reference = problem.references.swing_feet.get(name)
@@ -283,14 +251,6 @@ class SwingFoot(Task):
             a_ref = a_des + self._kp * pose_error + self._kd * (V_des - V)
             B[6 * i:6 * i + 6, layout.qdd] = kin.J
             b[6 * i:6 * i + 6] = kin.Jdot_v - a_ref
-        return B, b
-
-    def num_rows(self, problem: TaskProblem) -> int:
-        return 6 * (len(problem.model.contact_names) - problem.layout.num_contacts)
-
-    def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
-        if B.shape[0]:
-            B[...], b[...] = self.rows(problem)
 
 
 @dataclass
@@ -314,18 +274,6 @@ class ContactWrenchRegularizer(Task):
     def row_weights(self, problem: TaskProblem, num_rows: int) -> np.ndarray:
         return cached(self, ("weights", num_rows), lambda: np.tile(
             [1.0, 1.0, 1.0] + [self.moment_weight] * 3, num_rows // 6))
-
-    def rows(self, problem: TaskProblem):
-        layout, qty = problem.layout, problem.quantities
-        c = layout.num_contacts
-        if c == 0:
-            return np.zeros((0, layout.size)), np.zeros(0)
-        B = np.vstack([problem.contact_wrench_in_sole_frame(n) for n in layout.active_contacts])
-        b = np.zeros(6 * c)
-        if self.normal_share:
-            weight = qty.total_mass * abs(problem.model.gravity_vector[2])
-            b[2::6] = -weight / c
-        return B, b
 
     def num_rows(self, problem: TaskProblem) -> int:
         return 6 * problem.layout.num_contacts

@@ -35,15 +35,6 @@ class NewtonEuler(Task):
     """
     kind = EQUALITY
 
-    def rows(self, problem: TaskProblem):
-        qty, layout, model = problem.quantities, problem.layout, problem.model
-        B = np.zeros((6, layout.size))
-        B[:, layout.qdd] = qty.M_floating
-        if layout.num_contacts:
-            Jc = qty.stacked_contact_jacobian(layout.active_contacts)
-            B[:, layout.wrench] = -Jc[:, model.floating_base_rows].T
-        return B, qty.N_floating.copy()
-
     def num_rows(self, problem: TaskProblem) -> int:
         return 6
 
@@ -68,17 +59,6 @@ class ActuatedDynamics(Task):
 
     def applies_to(self, layout) -> bool:
         return layout.is_full
-
-    def rows(self, problem: TaskProblem):
-        qty, layout, model = problem.quantities, problem.layout, problem.model
-        n = model.num_actuators
-        B = np.zeros((n, layout.size))
-        B[:, layout.qdd] = qty.M_actuated
-        if layout.num_contacts:
-            Jc = qty.stacked_contact_jacobian(layout.active_contacts)
-            B[:, layout.wrench] = -Jc[:, model.actuated_rows].T
-        B[:, layout.tau] = -np.eye(n)
-        return B, qty.N_actuated.copy()
 
     def num_rows(self, problem: TaskProblem) -> int:
         return problem.model.num_actuators
@@ -112,13 +92,6 @@ class TorqueLimits(Task):
         if not 0.0 < self.limit_fraction <= 1.0:
             raise ValueError(f"TorqueLimits.limit_fraction must be in (0, 1], got {self.limit_fraction}")
 
-    def rows(self, problem: TaskProblem):
-        T, t0 = problem.torque_map
-        limit = self.limit_fraction * problem.model.torque_limit
-        A = np.vstack([T, -T])
-        a = np.concatenate([t0 - limit, -t0 - limit])
-        return A, a
-
     def num_rows(self, problem: TaskProblem) -> int:
         return 2 * problem.model.num_actuators
 
@@ -147,19 +120,6 @@ class ContactConstraint(Task):
         check_fields_finite(self)
         if self.velocity_gain < 0:
             raise ValueError("ContactConstraint.velocity_gain must be >= 0")
-
-    def rows(self, problem: TaskProblem):
-        qty, layout = problem.quantities, problem.layout
-        names = layout.active_contacts
-        B = np.zeros((6 * len(names), layout.size))
-        if not names:
-            return B, np.zeros(0)
-        J = qty.stacked_contact_jacobian(names)
-        B[:, layout.qdd] = J
-        b = qty.stacked_contact_bias(names)
-        if self.velocity_gain:
-            b = b + self.velocity_gain * (J @ qty.v)
-        return B, b
 
     def num_rows(self, problem: TaskProblem) -> int:
         return 6 * problem.layout.num_contacts
@@ -198,16 +158,6 @@ class CenterOfPressure(Task):
         check_fields_finite(self)
         if self.margin < 0:
             raise ValueError("CenterOfPressure.margin must be >= 0")
-
-    def rows(self, problem: TaskProblem):
-        blocks_A = []
-        for name in problem.layout.active_contacts:
-            coeffs = self._sole_coefficients(name, problem.quantities.contacts[name].support_polygon_local)
-            blocks_A.append(coeffs @ problem.contact_wrench_in_sole_frame(name))
-        if not blocks_A:
-            return np.zeros((0, problem.layout.size)), np.zeros(0)
-        A = np.vstack(blocks_A)
-        return A, np.zeros(A.shape[0])
 
     def num_rows(self, problem: TaskProblem) -> int:
         contacts = problem.quantities.contacts
@@ -295,16 +245,6 @@ class FrictionCone(Task):
             offsets = np.append(offsets, self.min_normal_force)
         return pyramid, offsets
 
-    def rows(self, problem: TaskProblem):
-        pyramid, offsets = cached(self, "pyramid", self._pyramid)
-        blocks_A, blocks_a = [], []
-        for name in problem.layout.active_contacts:
-            blocks_A.append(pyramid @ problem.contact_wrench_in_sole_frame(name))
-            blocks_a.append(offsets)
-        if not blocks_A:
-            return np.zeros((0, problem.layout.size)), np.zeros(0)
-        return np.vstack(blocks_A), np.concatenate(blocks_a)
-
     def num_rows(self, problem: TaskProblem) -> int:
         return (5 if self.min_normal_force > 0 else 4) * problem.layout.num_contacts
 
@@ -361,14 +301,6 @@ class JointAccelerationLimits(Task):
             qdd_max = np.clip(qdd_max, -self.max_acceleration, self.max_acceleration)
             qdd_min = np.clip(qdd_min, -self.max_acceleration, self.max_acceleration)
         return qdd_min, qdd_max
-
-    def rows(self, problem: TaskProblem):
-        model, layout = problem.model, problem.layout
-        qdd_min, qdd_max = self.bounds(problem)
-        A = cached(self, ("A", layout.size), lambda: np.vstack([
-            selection_matrix(model.actuated_rows, layout.size),
-            -selection_matrix(model.actuated_rows, layout.size)]))
-        return A, np.concatenate([-qdd_max, qdd_min])
 
     def num_rows(self, problem: TaskProblem) -> int:
         return 2 * problem.model.num_actuators
