@@ -376,13 +376,13 @@ class HierarchicalQpSolver:
             v = np.maximum(L.VA @ y + L.Va, 0.0)
             w = L.WB @ y + L.Wb
             cost = float(v @ v + w @ w)
-            if level_y[r] is not None and info["status"] not in ("determined",):
+            if info["status"] == "determined" or level_y[r] is y:
+                opt = cost
+            elif level_y[r] is not None:
                 ys = level_y[r]
                 vs = np.maximum(L.VA @ ys + L.Va, 0.0)
                 ws = L.WB @ ys + L.Wb
                 opt = float(vs @ vs + ws @ ws)
-            elif info["status"] == "determined":
-                opt = cost
             else:
                 opt = float("nan")
             results.append(LevelResult(
@@ -589,7 +589,9 @@ class HierarchicalQpSolver:
         # exact arithmetic: only rounding errors are tolerated (a looser tolerance lets
         # the lower levels exploit violations of this row, see the docstring)
         tol = 1e-3 * self.hard_tolerance * (1.0 + np.abs(bound))
+        w_ok = self.hard_tolerance * (1.0 + np.linalg.norm(r_eq)) if L.k else 0.0
         for it in range(1, max_it + 1):
+            w = None
             u, lam = _eqp(q, b, A[W], bound[W], rank)
             if u is None:
                 return None, it, "hard_singular"
@@ -607,7 +609,7 @@ class HierarchicalQpSolver:
                 # multipliers (the cost's lower bound is reached); they would only
                 # refine the tie-break along the flat directions
                 w = L.WB @ (y + Zt @ u) + L.Wb
-                if np.linalg.norm(w) <= self.hard_tolerance * (1.0 + np.linalg.norm(r_eq)):
+                if np.linalg.norm(w) <= w_ok:
                     j_drop = -1
             if add:
                 W[i_add] = True
@@ -621,9 +623,9 @@ class HierarchicalQpSolver:
                 self._hard_sets.popitem(last=False)
             # (a) zero equality cost reached
             if L.k:
-                w = L.WB @ (y + Zt @ u) + L.Wb
-                w0 = float(np.linalg.norm(r_eq))
-                if np.linalg.norm(w) <= self.hard_tolerance * (1.0 + w0):
+                if w is None:
+                    w = L.WB @ (y + Zt @ u) + L.Wb
+                if np.linalg.norm(w) <= w_ok:
                     return u, it, "hard_ok"
                 f_hard = float(w @ w)
             else:
@@ -806,16 +808,19 @@ def _eqp_lexicographic(q, b, A, c, rank):
     Af = A[:, rank:]
     Sf = Af @ Af.T
     try:
-        # cond check: a working-set row that (nearly) misses the flat directions
-        if np.linalg.cond(Sf) > 1e10:
-            return None
+        # condition number check (Sf is a Gram matrix: cond = largest / smallest
+        # eigenvalue): a working-set row that (nearly) misses the flat directions
+        ev = np.linalg.eigvalsh(Sf)
     except np.linalg.LinAlgError:
+        return None
+    if not ev[0] * 1e10 >= ev[-1]:
         return None
     u = np.empty(q.size)
     u[:rank] = -b[:rank] / q[:rank]
-    r = c - A[:, :rank] @ u[:rank] - Af @ (-b[rank:] / q[rank:])
+    f0 = -b[rank:] / q[rank:]
+    r = c - A[:, :rank] @ u[:rank] - Af @ f0
     mu = np.linalg.solve(Sf, r)
-    u[rank:] = -b[rank:] / q[rank:] + Af.T @ mu
+    u[rank:] = f0 + Af.T @ mu
     lam = -q[rank:].max() * mu  # reg f + Af' lam = 0 for the flat part (q_flat = reg)
     if not (np.isfinite(u).all() and np.isfinite(lam).all()):
         return None
