@@ -180,6 +180,12 @@ def test_quantities_are_new_immutable_objects(biped):
     with pytest.raises(Exception):
         a.contacts["left_foot"].J[0, 0] = 1.0
     assert isinstance(a, WholeBodyQuantities)
+    # every array held is read-only (views of read-only arrays included)
+    arrays = [getattr(a, f) for f in WholeBodyQuantities.__dataclass_fields__]
+    for kin in a.contacts.values():
+        arrays += [getattr(kin, f) for f in type(kin).__dataclass_fields__]
+    arrays = [x for x in arrays if isinstance(x, np.ndarray)]
+    assert len(arrays) > 20 and not any(x.flags.writeable for x in arrays)
 
 
 # ---------------------------------------------------------------- momentum, CoM

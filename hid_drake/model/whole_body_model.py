@@ -357,6 +357,12 @@ class WholeBodyModel:
         M = plant.CalcMassMatrix(ctx)
         N_cg = plant.CalcBiasTerm(ctx) - plant.CalcGravityGeneralizedForces(ctx)
         N = N_cg + self.joint_damping * v if self._has_damping else N_cg.copy()
+        # Read-only before the row views below are taken (views of a read-only
+        # array are read-only; only fresh arrays need the flag).
+        M.setflags(write=False)
+        N.setflags(write=False)
+        q.setflags(write=False)
+        v.setflags(write=False)
 
         # Eq. 16: H_G from the floating rows of M (see module docstring).
         m = self.total_mass
@@ -364,12 +370,12 @@ class WholeBodyModel:
         M_fl = M[fb]                               # (6, nv) [L_Bo; P] rows
         A = M_fl[0:3, self._fv].tolist()           # m [p_G - p_Bo]x
         s = 0.5 / m
-        c = np.array([A[2][1] - A[1][2], A[0][2] - A[2][0], A[1][0] - A[0][1]]) * s
-        com = q[self._trans] + c
-        c_x = skew(c)
+        cx, cy, cz = (A[2][1] - A[1][2]) * s, (A[0][2] - A[2][0]) * s, (A[1][0] - A[0][1]) * s
+        com = q[self._trans] + (cx, cy, cz)
+        c_x = np.array(((0.0, -cz, cy), (cz, 0.0, -cx), (-cy, cx, 0.0)))  # skew(c)
         H_G = np.empty((6, self.nv))
         H_G[0:3] = M_fl[3:6]
-        H_G[3:6] = M_fl[0:3] - c_x @ M_fl[3:6]
+        np.subtract(M_fl[0:3], c_x @ M_fl[3:6], out=H_G[3:6])
         h = H_G @ v
 
         # Eq. 18: Hdot_G v = [m g; 0] - H_G qdd0 for any free-fall qdd0, i.e.
@@ -390,9 +396,11 @@ class WholeBodyModel:
             J = plant.CalcJacobianSpatialVelocity(ctx, kV, frame, z3, W, W)[_SWAP]
             Jdv = plant.CalcBiasSpatialAcceleration(ctx, kV, frame, z3, W, W).get_coeffs()[_SWAP]
             X = frame.CalcPoseInWorld(ctx).GetAsMatrix34()
+            X.setflags(write=False)
             R = X[:, 0:3]
             p = X[:, 3]
-            dx, dy, dz = (p - com).tolist()   # [x_i - x_G]x (see Eq. 19 note)
+            px, py, pz = p.tolist()
+            dx, dy, dz = px - com[0], py - com[1], pz - com[2]  # [x_i - x_G]x (see Eq. 19 note)
             k = 6 * i
             E[3, k + 1] = -dz
             E[3, k + 2] = dy
@@ -400,30 +408,40 @@ class WholeBodyModel:
             E[4, k + 2] = -dx
             E[5, k] = -dy
             E[5, k + 1] = dx
-            contacts[name] = ContactKinematics(
-                name, frame_name, _ro(J), _ro(Jdv), _ro(p.copy()), _ro(R.copy()),
-                poly, _ro(poly3 @ R.T + p),
-            )
+            J.setflags(write=False)
+            Jdv.setflags(write=False)
+            world = poly3 @ R.T + p
+            world.setflags(write=False)
+            contacts[name] = ContactKinematics(name, frame_name, J, Jdv, p, R, poly, world)
 
+        for a in (com, H_G, h, Hdot_G_v, E):
+            a.setflags(write=False)
+        M_act, N_act = M[self._act], N[self._act]
+        if type(self._act) is not slice:  # fancy index: fresh copies
+            M_act.setflags(write=False)
+            N_act.setflags(write=False)
+        com_velocity, J_com, Jdot_v_com = h[0:3] / m, H_G[0:3] / m, Hdot_G_v[0:3] / m
+        for a in (com_velocity, J_com, Jdot_v_com):
+            a.setflags(write=False)
         return WholeBodyQuantities(
-            q=_ro(q),
-            v=_ro(v),
-            M=_ro(M),
-            N=_ro(N),
-            M_actuated=_ro(M[self._act]),
-            N_actuated=_ro(N[self._act]),
-            M_floating=_ro(M_fl),
-            N_floating=_ro(N[fb]),
+            q=q,
+            v=v,
+            M=M,
+            N=N,
+            M_actuated=M_act,
+            N_actuated=N_act,
+            M_floating=M_fl,
+            N_floating=N[fb],
             contact_names=self.contact_names,
             contacts=_readonly_mapping(contacts),
             total_mass=m,
-            com=_ro(com),
-            com_velocity=_ro(h[0:3] / m),
-            J_com=_ro(H_G[0:3] / m),
-            Jdot_v_com=_ro(Hdot_G_v[0:3] / m),
-            H_G=_ro(H_G),
-            h=_ro(h),
-            Hdot_G_v=_ro(Hdot_G_v),
-            contact_wrench_to_momentum_rate=_ro(E),
+            com=com,
+            com_velocity=com_velocity,
+            J_com=J_com,
+            Jdot_v_com=Jdot_v_com,
+            H_G=H_G,
+            h=h,
+            Hdot_G_v=Hdot_G_v,
+            contact_wrench_to_momentum_rate=E,
             gravity_wrench=self._gravity_wrench,
         )
