@@ -18,6 +18,7 @@ known, so that the error message can name both the level and the field.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import Optional
 
 import numpy as np
@@ -156,6 +157,9 @@ def _weighted(mat, vec, weights, n):
     return weights[:, None] * mat, weights * vec
 
 
+_sum = np.add.reduce  # ndarray.sum without its Python wrapper
+
+
 def trusted_level(level: Level, index: int, n: int) -> ValidatedLevel:
     """The cheap check of a level from a trusted builder (``solve(..., validate=False)``).
 
@@ -168,8 +172,8 @@ def trusted_level(level: Level, index: int, n: int) -> ValidatedLevel:
     """
     VA, Va = _weighted(level.A, level.a, level.inequality_weights, n)
     WB, Wb = _weighted(level.B, level.b, level.equality_weights, n)
-    total = VA.sum() + Va.sum() + WB.sum() + Wb.sum()
-    if not np.isfinite(total):
+    total = _sum(VA, None) + _sum(Va) + _sum(WB, None) + _sum(Wb)
+    if not math.isfinite(total):
         checked = validate_level(level, index, n)  # raises on NaN/inf with the field
         if not all(np.isfinite(a).all() for a in (checked.VA, checked.Va, checked.WB, checked.Wb)):
             raise ValueError(f"level {index} ({checked.name!r}): weighted rows overflow")

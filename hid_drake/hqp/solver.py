@@ -6,6 +6,7 @@ the backend choice.
 
 from __future__ import annotations
 
+import math
 import time
 from collections import OrderedDict
 from typing import Dict, List, Optional, Sequence
@@ -232,7 +233,9 @@ class HierarchicalQpSolver:
 
         # Carried inequalities of all levels, stacked once: rows of level j are
         # C[off_j:off_j+m_j]; cb holds their bounds v_j* + tol once level j is solved.
-        offsets = np.cumsum([0] + [L.m for L in vls])
+        offsets = [0]
+        for L in vls:
+            offsets.append(offsets[-1] + L.m)
         C = np.vstack([L.VA for L in vls]) if num_levels else np.zeros((0, n))
         Cc = np.concatenate([L.Va for L in vls]) if num_levels else np.zeros(0)
         cb = np.zeros(C.shape[0])
@@ -254,7 +257,7 @@ class HierarchicalQpSolver:
                 infos[r] = dict(status="determined", time=0.0, rank=0, z=0)
                 level_y[r] = y
                 continue
-            off = int(offsets[r])
+            off = offsets[r]
             m, k = L.m, L.k
             # --- Eq. (8): rotate the nullspace basis by the SVD of W_r B_r Z_{r-1}.
             if k:
@@ -589,7 +592,7 @@ class HierarchicalQpSolver:
         # exact arithmetic: only rounding errors are tolerated (a looser tolerance lets
         # the lower levels exploit violations of this row, see the docstring)
         tol = 1e-3 * self.hard_tolerance * (1.0 + np.abs(bound))
-        w_ok = self.hard_tolerance * (1.0 + np.linalg.norm(r_eq)) if L.k else 0.0
+        w_ok = self.hard_tolerance * (1.0 + math.sqrt(r_eq @ r_eq)) if L.k else 0.0
         for it in range(1, max_it + 1):
             w = None
             u, lam = _eqp(q, b, A[W], bound[W], rank)
@@ -597,11 +600,11 @@ class HierarchicalQpSolver:
                 return None, it, "hard_singular"
             viol = A @ u - bound - tol
             viol[W] = -np.inf
-            i_add = int(np.argmax(viol)) if viol.size else -1
+            i_add = int(viol.argmax()) if viol.size else -1
             add = i_add >= 0 and viol[i_add] > 0.0
             j_drop = -1
             if lam.size:
-                j = int(np.argmin(lam))
+                j = int(lam.argmin())
                 if lam[j] < -1e-8 * np.abs(lam).max():
                     j_drop = int(np.flatnonzero(W)[j])
             if j_drop >= 0 and not add and L.k:
@@ -609,7 +612,7 @@ class HierarchicalQpSolver:
                 # multipliers (the cost's lower bound is reached); they would only
                 # refine the tie-break along the flat directions
                 w = L.WB @ (y + Zt @ u) + L.Wb
-                if np.linalg.norm(w) <= w_ok:
+                if math.sqrt(w @ w) <= w_ok:
                     j_drop = -1
             if add:
                 W[i_add] = True
@@ -625,7 +628,7 @@ class HierarchicalQpSolver:
             if L.k:
                 if w is None:
                     w = L.WB @ (y + Zt @ u) + L.Wb
-                if np.linalg.norm(w) <= w_ok:
+                if math.sqrt(w @ w) <= w_ok:
                     return u, it, "hard_ok"
                 f_hard = float(w @ w)
             else:
