@@ -104,7 +104,8 @@ def breakdown(sim, context, samples: int = 400):
         qty = model.compute(q, v)
         t2 = _perf()
         layout = controller._layout(active)
-        levels = build_levels(controller.hierarchy, TaskProblem(qty, model, layout, refs, p, R))
+        problem = TaskProblem(qty, model, layout, refs, p, R)
+        levels = build_levels(controller.hierarchy, problem)
         t3 = _perf()
         solver = controller._solver_for(layout)
         _validate(solver, levels)
@@ -117,9 +118,9 @@ def breakdown(sim, context, samples: int = 400):
             t5 = _perf()
         finally:
             hqp_solver_module.np.linalg.svd = svd_timer._svd
-        problem = TaskProblem(qty, model, layout, refs, p, R)
         qdd, wrenches = result.y[layout.qdd], result.y[layout.wrench]
         if not layout.is_full:  # as the controller: Eq. (14) with the problem's torque map
+            # (computed once per tick, by TorqueLimits while writing its rows)
             T, t0_ = problem.torque_map
             tau = T @ result.y + t0_
         t6 = _perf()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import List, Optional
 
@@ -64,7 +65,8 @@ class LevelResult:
 
     @property
     def equality_residual_norm(self) -> float:
-        return float(np.linalg.norm(self.equality_residual))
+        w = self.equality_residual
+        return math.sqrt(w @ w)  # np.linalg.norm's formula without its wrapper
 
     @property
     def cost_drift(self) -> float:

@@ -318,7 +318,8 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         if np.all(np.isfinite(x)) and np.all(np.isfinite(com)):
             try:
                 base_position = q[self._base_translation].copy()
-                references = self._references(context, base_position)
+                references = self.default_references(com)  # com: the port read above
+                references.base_position = base_position
                 references.swing_feet = self._swing_references(context, active)
                 tau, qdd, wrenches, layout, result, quantities = self.solve(q, v, references, active)
                 self._write_solution_diagnostics(diag, layout, result, qdd, wrenches, quantities)
