@@ -102,15 +102,14 @@ def test_constant_push_gives_way_and_stands():
 
 
 @pytest.mark.slow
-def test_hid_contains_a_hard_push_better_than_the_baseline():
+def test_hid_survives_a_push_that_the_baseline_does_not():
     """The paper's comparison with the inverse dynamics controller of [8]
-    (one QP, joint-space posture PD, no momentum task), at 185 N for 0.1 s
-    from behind, just below where both fall in this simulation: the HID keeps
-    the CoM excursion under a third of the baseline's and recovers faster."""
-    push = [PushScenario(start_time=0.5, duration=0.1, force=185.0, direction_deg=0.0)]
+    (one QP, joint-space posture PD, no momentum task): 210 N for 0.1 s at
+    the pelvis from behind. The HID recovers; the baseline falls."""
+    push = [PushScenario(start_time=0.5, duration=0.1, force=210.0, direction_deg=0.0)]
     hid = run(duration=3.0, pushes=push).summary
     baseline = run(duration=3.0, pushes=push, controller="baseline").summary
-    assert hid["survived"] and baseline["survived"]
-    assert hid["max_com_deviation_m"] < baseline["max_com_deviation_m"] / 3.0
-    assert hid["recovery_time_s"] is not None
-    assert baseline["recovery_time_s"] is None or hid["recovery_time_s"] < baseline["recovery_time_s"] / 2.0
+    assert hid["survived"], hid
+    assert hid["recovery_time_s"] is not None and hid["recovery_time_s"] < 2.0
+    assert hid["max_sole_tilt_deg"] < 1.0 and hid["max_sole_slip_m"] < 0.002
+    assert not baseline["survived"], baseline
