@@ -72,11 +72,14 @@ class DecisionLayout:
         """Columns of y that hold the wrench [f; m] of contact ``name``."""
         return self._contact_slices[name]
 
-    def torque_map(self, quantities, actuated_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def torque_map(self, quantities, actuated_rows: np.ndarray,
+                   contact_jacobian: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(T, t₀) with τ = T y + t₀.
 
         Full layout: τ is a variable, T = [0 0 I], t₀ = 0.
         Decomposed layout: Eq. (14), T = [M_u, −J_{c,u}ᵀ], t₀ = N_u.
+        ``contact_jacobian``: J_c of ``active_contacts`` when the caller has it
+        stacked already (else it is stacked here).
         """
         n = self.num_actuators
         T = np.zeros((n, self.size))
@@ -85,8 +88,10 @@ class DecisionLayout:
             return T, np.zeros(n)
         T[:, self.qdd] = quantities.M_actuated
         if self.num_contacts:
-            Jc = quantities.stacked_contact_jacobian(self.active_contacts)
-            T[:, self.wrench] = -Jc[:, actuated_rows].T
+            Jc = contact_jacobian
+            if Jc is None:
+                Jc = quantities.stacked_contact_jacobian(self.active_contacts)
+            np.negative(Jc[:, actuated_rows].T, out=T[:, self.wrench])
         return T, quantities.N_actuated.copy()
 
     def split(self, y: np.ndarray, quantities,

@@ -79,7 +79,9 @@ class TaskProblem:
     @cached_property
     def torque_map(self) -> tuple[np.ndarray, np.ndarray]:
         """(T, t₀) with τ = T y + t₀ (Eq. 14 in the decomposed layout)."""
-        return self.layout.torque_map(self.quantities, self.model.actuated_rows)
+        layout = self.layout
+        return layout.torque_map(self.quantities, self.model.actuated_rows,
+                                 self.active_contact_jacobian if layout.num_contacts else None)
 
     @cached_property
     def _sole_frame_maps(self) -> dict:

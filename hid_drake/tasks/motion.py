@@ -195,11 +195,12 @@ class Posture(Task):
     def write_rows(self, problem: TaskProblem, B: np.ndarray, b: np.ndarray) -> None:
         model, qty, ref = problem.model, problem.quantities, problem.references
         n = model.num_actuators
-        kp = cached(self, ("kp", n), lambda: as_vector(self.kp_joint, n, "Posture.kp_joint"))
-        kd = cached(self, ("kd", n), lambda: as_vector(self.kd_joint, n, "Posture.kd_joint"))
-        cols = cached(self, ("cols", model.actuated_rows.tobytes(), model.floating_base_rows.tobytes()),
-                      lambda: np.concatenate([model.actuated_rows, model.floating_base_rows]))
-        B[np.arange(n + 6), cols] = 1.0
+        kp, kd, rows, cols = cached(
+            self, ("rows", n, model.actuated_rows.tobytes(), model.floating_base_rows.tobytes()),
+            lambda: (as_vector(self.kp_joint, n, "Posture.kp_joint"),
+                     as_vector(self.kd_joint, n, "Posture.kd_joint"), np.arange(n + 6),
+                     np.concatenate([model.actuated_rows, model.floating_base_rows])))
+        B[rows, cols] = 1.0
         q = qty.q[model.actuated_position_indices]
         v = qty.v
         v_joint = v[model._act]
