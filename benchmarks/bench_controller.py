@@ -22,6 +22,8 @@ where the whole tick goes:
     python benchmarks/bench_controller.py [--duration 2.0] [--hierarchy table2_balance]
 
 Targets (the paper's 1 kHz budget): Table II median ≤ 0.4 ms, max ≤ 1.0 ms.
+A speed change must keep the per-tick results: ``benchmarks/replay_check.py``
+records them on replayed states (``--record``) and compares (``--check``).
 """
 
 from __future__ import annotations
