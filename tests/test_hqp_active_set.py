@@ -110,3 +110,33 @@ def test_spread_singular_values_leave_no_residual_at_an_active_row():
             res = solver.solve([level])
             assert res.levels[0].equality_residual_norm < 1e-9, res.summary()
             assert res.levels[0].max_inequality_slack < 1e-8
+
+
+def _perturbed(levels, rng, eps):
+    out = []
+    for L in levels:
+        fields = {f: None if getattr(L, f) is None else getattr(L, f) + eps * rng.standard_normal(np.shape(getattr(L, f)))
+                  for f in ("A", "a", "B", "b")}
+        out.append(Level(**fields, inequality_weights=L.inequality_weights,
+                         equality_weights=L.equality_weights, name=L.name))
+    return out
+
+
+@pytest.mark.parametrize("seed", [20, 3, 11])
+def test_warm_solver_history_does_not_change_the_optimum(seed):
+    """A control-loop-like sequence of slowly varying hierarchies: the warm
+    solver (working sets, hard attempts, skips carried across calls) reaches the
+    same per-level optimal costs as a fresh solver at every step (found a 2 %
+    excess when a near-active row was taken as inactive)."""
+    rng = np.random.default_rng(seed)
+    n, levels = random_hierarchy(rng)
+    warm = HierarchicalQpSolver(n)
+    for step in range(40):
+        levels = _perturbed(levels, rng, 0.01)
+        a, b = warm.solve(levels), HierarchicalQpSolver(n).solve(levels)
+        if not (a.success and b.success):
+            continue
+        for ca, cb in zip(_costs(a), _costs(b)):
+            assert abs(ca - cb) <= 1e-4 * (1.0 + abs(cb)), (step, _costs(a), _costs(b))
+            if abs(ca - cb) > 1e-9 * (1.0 + abs(cb)):
+                break  # a different (tolerance-level) optimum above: lower levels are incomparable

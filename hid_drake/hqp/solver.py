@@ -22,6 +22,10 @@ __all__ = ["HierarchicalQpSolver"]
 
 _perf = time.perf_counter
 _HARD_RETRY = 20  # calls to skip the hard attempt of a level after it was not optimal
+# Own rows within this (relative) distance of their bound count as active when the
+# hard attempt decides whether the level's slacks are zero; must exceed the
+# backends' accuracy on active rows (Clarabel: ~1e-7..1e-6).
+_INACTIVE_MARGIN = 1e-5
 
 
 class _QpProgram:
@@ -725,7 +729,10 @@ class HierarchicalQpSolver:
             w0 = 0.0 if r_eq is None else float(np.linalg.norm(r_eq))
             if feasible and np.linalg.norm(w) <= self.hard_tolerance * (1.0 + w0):
                 return u
-            if feasible and (rows < -self.hard_tolerance * (1.0 + np.abs(L.Va))).all():
+            # (b) needs every own row CLEARLY inactive: interior-point backends return
+            # active rows ~1e-7..1e-6 inside their bound, so a row closer than
+            # _INACTIVE_MARGIN counts as active (then the slack QP decides).
+            if feasible and (rows < -_INACTIVE_MARGIN * (1.0 + np.abs(L.Va))).all():
                 return u
         self._hard_skip[key] = _HARD_RETRY
         return None
