@@ -220,16 +220,47 @@ def test_momentum_reference_is_eq17(robot):
     np.testing.assert_allclose(task.momentum_rate_reference(problem), expected, rtol=1e-12)
 
 
-def test_joint_acceleration_limit_stops_at_the_limit(robot):
+def _ride_the_bound(task, q0, v0, upper=1.0, lower=-1.0, dt=1e-3, steps=2000):
+    """Integrate one joint that always accelerates at its q̈_max (semi-implicit Euler)."""
+    from types import SimpleNamespace
+    model = SimpleNamespace(actuated_position_indices=np.array([0]), actuated_rows=np.array([0]),
+                            joint_position_upper=np.array([upper]), joint_position_lower=np.array([lower]))
+    q, v, trace = q0, v0, []
+    for _ in range(steps):
+        problem = SimpleNamespace(model=model, quantities=SimpleNamespace(q=np.array([q]), v=np.array([v])))
+        _, qdd_max = task.bounds(problem)
+        v += dt * qdd_max[0]
+        q += dt * v
+        trace.append(q)
+    return np.array(trace)
+
+
+def test_joint_acceleration_limit_stops_at_the_limit():
+    """A joint that rides its bound approaches the limit without passing it."""
+    task = JointAccelerationLimits(time_horizon=0.05)
+    omega = np.sqrt(2.0) / 0.05
+    for q0, v0 in [(0.9, 0.0), (0.0, 0.0), (0.5, 0.9 * omega * 0.5), (-0.9, 3.0)]:
+        trace = _ride_the_bound(task, q0, v0)
+        assert trace.max() <= 1.0 + 1e-3, (q0, v0, trace.max() - 1.0)
+        assert trace[-1] > 1.0 - 1e-3        # and it does get there
+    # The old (under-damped) bound 2 (q_max − q − v h) / h² would overshoot from rest:
+    h = 0.05
+    q, v = 0.9, 0.0
+    peak = q
+    for _ in range(2000):
+        v += 1e-3 * 2.0 * (1.0 - q - v * h) / h**2
+        q += 1e-3 * v
+        peak = max(peak, q)
+    assert peak > 1.0 + 1e-3
+
+
+def test_joint_acceleration_bounds_are_consistent(robot):
     description, plant, model = robot
     rng = np.random.default_rng(4)
     q, v = random_state(plant, description, rng)
     problem = make_problem(model, q, v)
     task = JointAccelerationLimits(time_horizon=0.05)
     qdd_min, qdd_max = task.bounds(problem)
-    qj, vj, h = q[model.actuated_position_indices], v[model.actuated_rows], 0.05
-    np.testing.assert_allclose(qj + vj * h + 0.5 * qdd_max * h**2, model.joint_position_upper, atol=1e-12)
-    np.testing.assert_allclose(qj + vj * h + 0.5 * qdd_min * h**2, model.joint_position_lower, atol=1e-12)
     assert np.all(qdd_min < qdd_max)
     clipped = JointAccelerationLimits(time_horizon=0.05, max_acceleration=10.0)
     lo, hi = clipped.bounds(problem)
@@ -238,6 +269,8 @@ def test_joint_acceleration_limit_stops_at_the_limit(robot):
     y = np.zeros(problem.layout.size)
     y[model.actuated_rows] = 0.5 * (qdd_min + qdd_max)
     assert np.all(A @ y + a < 0)
+    y[model.actuated_rows[0]] = qdd_max[0] + 1.0
+    assert (A @ y + a)[0] > 0
 
 
 def test_torque_limit_rows(robot):

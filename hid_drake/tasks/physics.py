@@ -264,13 +264,16 @@ class JointAccelerationLimits(Task):
     """Joint accelerations that keep q inside its limits (2n inequalities).
 
     The paper computes q̈_min, q̈_max "from the distance of q to the joint
-    limits at each instant". We bound the acceleration so that, held constant
-    over the horizon h, it stops the joint at the limit:
+    limits at each instant". Applied at every tick, the bound acts on the
+    joint like a critically damped spring-damper towards the limit with
+    natural frequency ω = √2 / h:
 
-        q + v h + ½ q̈ h² ≤ q_max   ⇒   q̈_max = 2 (q_max − q − v h) / h²
-        q̈_min = 2 (q_min − q − v h) / h²
+        q̈_max = 2 (q_max − q) / h² − 2√2 v / h
+        q̈_min = 2 (q_min − q) / h² − 2√2 v / h
 
-    (q̈_max − q̈_min = 2 (q_max − q_min) / h² > 0, so the pair is never
+    so a joint that rides its bound approaches the limit without overshoot
+    (from rest, or from any speed below ω times its distance to the limit).
+    (q̈_max − q̈_min = 2 (q_max − q_min) / h² > 0: the pair is never
     contradictory.) Optionally both bounds are clipped to ±max_acceleration.
 
     Args:
@@ -294,8 +297,9 @@ class JointAccelerationLimits(Task):
         q = qty.q[model.actuated_position_indices]
         v = qty.v[model.actuated_rows]
         h = self.time_horizon
-        qdd_max = 2.0 * (model.joint_position_upper - q - v * h) / h**2
-        qdd_min = 2.0 * (model.joint_position_lower - q - v * h) / h**2
+        damping = 2.0 * np.sqrt(2.0) * v / h
+        qdd_max = 2.0 * (model.joint_position_upper - q) / h**2 - damping
+        qdd_min = 2.0 * (model.joint_position_lower - q) / h**2 - damping
         if self.max_acceleration:
             # Clipping both keeps q̈_min ≤ q̈_max (clip is monotone).
             qdd_max = np.clip(qdd_max, -self.max_acceleration, self.max_acceleration)
