@@ -96,11 +96,11 @@ def breakdown(sim, context, samples: int = 400):
         # the same tick, stage by stage
         t0 = _perf()
         xs = controller.get_input_port(0).Eval(ctx)
-        controller.get_input_port(1).Eval(ctx)
+        com = controller.get_input_port(1).Eval(ctx)
         active = controller._active_contacts(ctx)
         q, v = xs[:nq], xs[nq:]
         R, p = controller._base_pose(q)
-        refs = controller._references(ctx, p)
+        refs = controller.default_references(com, q)
         refs.swing_feet = controller._swing_references(ctx, active)
         t1 = _perf()
         qty = model.compute(q, v)

@@ -177,7 +177,8 @@ def make_controller(scenario: BalanceScenario, description) -> HierarchicalInver
     controller = HierarchicalInverseDynamicsController(
         plant, description.contacts, load_hierarchy(scenario.hierarchy_name),
         formulation=scenario.formulation, control_period=scenario.control_period,
-        nominal_joint_positions=nominal, nominal_base_rpy=description.standing_base_rpy)
+        nominal_joint_positions=nominal, nominal_base_rpy=description.standing_base_rpy,
+        nominal_base_position=description.standing_base_position)
     controller.set_name("hid_controller")
     return controller
 

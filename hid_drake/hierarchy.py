@@ -66,6 +66,13 @@ class Hierarchy:
     name: str
     levels: list[LevelSpec]
 
+    def __post_init__(self):
+        names = [level.name for level in self.levels]
+        duplicates = sorted({n for n in names if names.count(n) > 1})
+        if duplicates:
+            raise ValueError(f"hierarchy {self.name!r}: level names must be unique (diagnostics are "
+                             f"reported by name), repeated: {duplicates}")
+
     def task_names(self) -> list[str]:
         return [entry.name for level in self.levels for entry in level.tasks]
 

@@ -224,3 +224,95 @@ def test_bad_configuration_raises(setup, kwargs, match):
     kwargs.setdefault("nominal_joint_positions", nominal)
     with pytest.raises(ValueError, match=match):
         HierarchicalInverseDynamicsController(plant, description.contacts, **kwargs)
+
+
+def _force_failure_at(monkeypatch, level):
+    """Make every HQP solve report a backend failure at ``level`` (keeping the levels above)."""
+    import dataclasses
+    import hid_drake.hqp.solver as solver_module
+    original = solver_module.HierarchicalQpSolver.solve
+
+    def failing(self, levels, *args, **kwargs):
+        result = original(self, levels[:level] if level else levels[:1], *args, **kwargs)
+        return dataclasses.replace(result, success=False, failed_level=level,
+                                   status=f"level {level} failed (forced by the test)")
+    monkeypatch.setattr(solver_module.HierarchicalQpSolver, "solve", failing)
+
+
+@pytest.mark.parametrize("hierarchy, failed_level, expected", [
+    ("table3_tracking", 3, ControllerStatus.LOWER_LEVEL_FAILED),   # below the required 2
+    ("table3_tracking", 1, ControllerStatus.HOLDING),
+    ("table2_balance", 1, ControllerStatus.HOLDING),               # its only task level
+])
+def test_level_failures(setup, monkeypatch, hierarchy, failed_level, expected):
+    description, plant, _ = setup
+    controller = make_controller(setup, hierarchy=hierarchy)
+    x = standing_state(plant, description)
+    context = fixed_context(controller, x, np.concatenate([com_of(plant, x), np.zeros(6)]))
+    tick(controller, context)                       # one valid tick to hold
+    valid_tau = controller.GetOutputPort("joint_torque_command").Eval(context).copy()
+    _force_failure_at(monkeypatch, failed_level)
+    context.SetTime(1e-3)
+    tick(controller, context)
+    status = controller.GetOutputPort("diagnostics").Eval(context)[controller.diagnostics_layout["status"]][0]
+    tau = controller.GetOutputPort("joint_torque_command").Eval(context)
+    assert status == expected
+    assert np.all(np.isfinite(tau)) and np.all(np.abs(tau) <= controller.whole_body_model.torque_limit)
+    if expected == ControllerStatus.HOLDING:
+        np.testing.assert_array_equal(tau, valid_tau)
+
+
+def test_nan_contact_state_is_not_a_torque(setup):
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x = standing_state(plant, description)
+    context = fixed_context(controller, x, np.concatenate([com_of(plant, x), np.zeros(6)]),
+                            contact_state=[np.nan, 1.0])
+    tick(controller, context)
+    status = controller.GetOutputPort("diagnostics").Eval(context)[controller.diagnostics_layout["status"]][0]
+    assert status == ControllerStatus.DAMPING
+    assert np.all(np.isfinite(controller.GetOutputPort("joint_torque_command").Eval(context)))
+
+
+def test_missing_effort_limit_is_a_configuration_error(setup):
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+    from hid_drake.resources import add_models_package, models_dir
+    description, _, nominal = setup
+    text = (models_dir() / "sarcos_lower_body.urdf").read_text()
+    start = text.index('name="l_knee_flexion"')
+    limit_start = text.index("<limit", start)
+    limit_end = text.index("/>", limit_start)
+    limit = text[limit_start:limit_end]
+    no_effort = " ".join(p for p in limit.split() if not p.startswith("effort="))
+    plant = MultibodyPlant(0.0)
+    parser = Parser(plant)
+    add_models_package(parser)
+    parser.AddModelsFromString(text[:limit_start] + no_effort + text[limit_end:], "urdf")
+    plant.Finalize()
+    with pytest.raises(ValueError, match="l_knee_flexion"):
+        HierarchicalInverseDynamicsController(plant, description.contacts, "table2_balance",
+                                              nominal_joint_positions=nominal)
+
+
+def test_base_position_gain_needs_and_uses_a_reference(setup):
+    from hid_drake.hierarchy import Hierarchy
+    description, plant, nominal = setup
+    def hierarchy(kp):
+        return Hierarchy.from_dict({"name": "h", "levels": [
+            {"name": "physics", "tasks": [{"type": "newton_euler"}, {"type": "contact_constraint"}]},
+            {"name": "posture", "tasks": [{"type": "posture", "kp_base_position": kp}]}]})
+    with pytest.raises(ValueError, match="nominal_base_position"):
+        HierarchicalInverseDynamicsController(plant, description.contacts, hierarchy(100.0),
+                                              nominal_joint_positions=nominal)
+    x = standing_state(plant, description)
+    reference = x[plant.GetBodyByName("pelvis").floating_positions_start() + 4:][:3] + [0.0, 0.05, 0.0]
+    torques = []
+    for kp in (0.0, 100.0):
+        controller = HierarchicalInverseDynamicsController(
+            plant, description.contacts, hierarchy(kp), nominal_joint_positions=nominal,
+            nominal_base_position=reference)
+        context = fixed_context(controller, x, np.concatenate([com_of(plant, x), np.zeros(6)]))
+        tick(controller, context)
+        torques.append(controller.GetOutputPort("joint_torque_command").Eval(context).copy())
+    assert np.max(np.abs(torques[0] - torques[1])) > 1.0

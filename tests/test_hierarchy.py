@@ -237,3 +237,9 @@ def test_task_overriding_only_rows_uses_its_rows(robot):
     B, b = NewtonEuler().rows(problem)
     np.testing.assert_array_equal(level.B, 2.0 * B)
     np.testing.assert_array_equal(level.b, 2.0 * b)
+
+
+def test_duplicate_level_names_raise():
+    with pytest.raises(ValueError, match="unique"):
+        Hierarchy.from_dict({"levels": [{"name": "a", "tasks": [{"type": "posture"}]},
+                                        {"name": "a", "tasks": [{"type": "posture"}]}]})

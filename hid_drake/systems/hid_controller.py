@@ -30,17 +30,27 @@ from hid_drake.formulation import DECOMPOSED, DecisionLayout
 from hid_drake.hierarchy import Hierarchy, build_levels, load_hierarchy
 from hid_drake.hqp import HierarchicalQpSolver
 from hid_drake.model import WholeBodyModel
-from hid_drake.tasks import ControlReferences, SwingFootReference, TaskProblem
+from hid_drake.tasks import (
+    ControlReferences,
+    JointAccelerationLimits,
+    Posture,
+    SwingFootReference,
+    TaskProblem,
+    TorqueLimits,
+)
 
 
 class ControllerStatus(enum.IntEnum):
     """What the controller did at its last tick (the ``status`` diagnostic).
 
     OK: every level solved; τ is the hierarchical solution.
-    LOWER_LEVEL_FAILED: a level below the first failed in the QP backend; the
-        solution of the levels above it is applied (strict priorities).
-    HOLDING: the first (physics) level failed or the input was not finite;
-        the last valid torque is held (for at most ``hold_time``).
+    LOWER_LEVEL_FAILED: a level below the first ``required_levels`` failed in
+        the QP backend; the solution of the levels above it is applied
+        (strict priorities).
+    HOLDING: one of the first ``required_levels`` levels failed (the physics
+        level, or the first task level whose solution alone would not
+        balance) or the input was not finite; the last valid torque is held
+        (for at most ``hold_time``).
     DAMPING: no valid solution for longer than ``hold_time``; the safe
         command τ = −K_d v_joint (clipped to the limits) is applied.
     """
@@ -61,6 +71,26 @@ class DiagnosticsLayout:
 
     def read(self, vector: np.ndarray, name: str) -> np.ndarray:
         return np.asarray(vector)[..., self.slices[name]]
+
+
+def _check_hierarchy_against_model(hierarchy, model, nominal_base_position) -> None:
+    """Configuration-time errors for tasks whose data the model lacks."""
+    actuated = [model.plant.get_joint_actuator(i).joint().name()
+                for i in model.plant.GetJointActuatorIndices()]
+    if hierarchy.find(TorqueLimits) and not np.all(np.isfinite(model.torque_limit)):
+        bad = [j for j, lim in zip(actuated, model.torque_limit) if not np.isfinite(lim)]
+        raise ValueError(f"hierarchy {hierarchy.name!r} has torque limits but the model has no finite "
+                         f"effort limit for {bad}")
+    if hierarchy.find(JointAccelerationLimits):
+        finite = np.isfinite(model.joint_position_lower) & np.isfinite(model.joint_position_upper)
+        if not np.all(finite):
+            bad = [j for j, ok in zip(actuated, finite) if not ok]
+            raise ValueError(f"hierarchy {hierarchy.name!r} has joint acceleration limits but the model "
+                             f"has no finite position limits for {bad}")
+    for entry in hierarchy.find(Posture):
+        if np.any(np.asarray(entry.task.kp_base_position, dtype=float) != 0) and nominal_base_position is None:
+            raise ValueError(f"task {entry.name!r} has a base position gain but the controller got no "
+                             f"nominal_base_position")
 
 
 def _make_diagnostics_layout(level_names, nv, contact_names) -> DiagnosticsLayout:
@@ -110,20 +140,33 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         control_period: s (1 ms default).
         nominal_joint_positions: posture reference (n,), actuator order.
         nominal_base_rpy: base orientation reference.
+        nominal_base_position: base position reference (3,), needed only by a
+            posture task with a non-zero base position gain.
         hold_time: how long the last valid τ is held before damping (s).
         damping_gain: K_d of the safe command (N m s / rad).
+        required_levels: how many of the highest priorities must solve for a
+            solution to be applied (default 2: the physics level and the
+            first task level; with Table II that is every level).
         solver_options: keyword arguments of `HierarchicalQpSolver`.
+
+    Raises ValueError at construction for a bad formulation, hierarchy or
+    period, and for a hierarchy whose tasks need limits the model lacks
+    (torque limits, joint position limits must be finite).
     """
 
     def __init__(self, plant, contacts, hierarchy, formulation: str = DECOMPOSED,
                  control_period: float = 1e-3, nominal_joint_positions=None,
-                 nominal_base_rpy=(0.0, 0.0, 0.0), hold_time: float = 0.02,
-                 damping_gain: float = 5.0, solver_options: dict | None = None):
+                 nominal_base_rpy=(0.0, 0.0, 0.0), nominal_base_position=None,
+                 hold_time: float = 0.02, damping_gain: float = 5.0, required_levels: int = 2,
+                 solver_options: dict | None = None):
         super().__init__()
         if not control_period > 0:
             raise ValueError(f"control_period must be > 0, got {control_period}")
         if not hold_time >= 0:
             raise ValueError(f"hold_time must be >= 0, got {hold_time}")
+        if int(required_levels) < 1:
+            raise ValueError(f"required_levels must be >= 1, got {required_levels}")
+        self._required_levels = int(required_levels)
         self._model = WholeBodyModel(plant, contacts)
         self._hierarchy: Hierarchy = load_hierarchy(hierarchy)
         self._formulation = formulation
@@ -140,6 +183,12 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             raise ValueError(f"nominal_joint_positions must be {n} finite values")
         self._nominal_joint_positions = nominal
         self._nominal_base_rotation = RollPitchYaw(np.asarray(nominal_base_rpy, float)).ToRotationMatrix().matrix()
+        self._nominal_base_position = None
+        if nominal_base_position is not None:
+            self._nominal_base_position = np.asarray(nominal_base_position, dtype=float)
+            if self._nominal_base_position.shape != (3,) or not np.all(np.isfinite(self._nominal_base_position)):
+                raise ValueError("nominal_base_position must be 3 finite values")
+        _check_hierarchy_against_model(self._hierarchy, model, self._nominal_base_position)
         self._contact_names = model.contact_names
         self._solver_options = dict(solver_options or {})
         self._solvers: dict = {}
@@ -232,18 +281,28 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         warm start."""
         x = np.asarray(estimated_state, dtype=float)
         nq = self._model.nq
-        references = self.default_references(com_reference)
-        references.base_position = self._base_pose(x[:nq])[1]
+        references = self.default_references(com_reference, x[:nq])
         self.solve(x[:nq], x[nq:], references, active_contacts)
 
-    def default_references(self, com_reference=None) -> ControlReferences:
-        """References with the nominal posture; CoM from ``com_reference`` (9,)."""
+    def default_references(self, com_reference=None, q=None) -> ControlReferences:
+        """References with the nominal posture; CoM from ``com_reference`` (9,).
+
+        The base position reference is ``nominal_base_position``; without one it
+        is the measured base position of ``q`` (the posture's base position
+        gains are then zero, checked at construction: its rows only damp).
+        """
         com = np.zeros(9) if com_reference is None else np.asarray(com_reference, float)
+        if self._nominal_base_position is not None:
+            base_position = self._nominal_base_position
+        elif q is not None:
+            base_position = np.asarray(q)[self._base_translation].copy()
+        else:
+            base_position = np.zeros(3)
         return ControlReferences(
             com_position=com[0:3], com_velocity=com[3:6], com_acceleration=com[6:9],
             joint_positions=self._nominal_joint_positions,
             base_rotation=self._nominal_base_rotation,
-            base_position=np.zeros(3))
+            base_position=base_position)
 
     # --------------------------------------------------------------- internal
     def _calc_predicted_cops(self, context, output):
@@ -273,16 +332,13 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         R = RotationMatrix(Quaternion(quaternion / np.linalg.norm(quaternion))).matrix()
         return R, q[self._base_translation].copy()
 
-    def _references(self, context, base_position) -> ControlReferences:
-        com = self._com_port.Eval(context)
-        references = self.default_references(com)
-        references.base_position = base_position
-        return references
-
-    def _active_contacts(self, context) -> tuple:
+    def _active_contacts(self, context):
+        """The contacts in contact, or None when the contact_state input is not finite."""
         if not self._contact_port.HasValue(context):
             return self._contact_names
         flags = self._contact_port.Eval(context)
+        if not np.all(np.isfinite(flags)):
+            return None
         return tuple(name for name, flag in zip(self._contact_names, flags) if flag > 0.5)
 
     def _swing_references(self, context, active) -> dict:
@@ -310,20 +366,20 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         q, v = x[:model.nq], x[model.nq:]
         com = self._com_port.Eval(context)
         active = self._active_contacts(context)
-        diag[layout_d["contact_active"]] = [1.0 if n in active else 0.0 for n in self._contact_names]
+        diag[layout_d["contact_active"]] = [1.0 if active and n in active else 0.0
+                                            for n in self._contact_names]
         last_valid_time = discrete_state.get_value(self._last_valid_index)[0]
         previous_tau = discrete_state.get_value(self._tau_index).copy()
 
         tau, status = None, ControllerStatus.OK
-        if np.all(np.isfinite(x)) and np.all(np.isfinite(com)):
+        if active is not None and np.all(np.isfinite(x)) and np.all(np.isfinite(com)):
             try:
-                base_position = q[self._base_translation].copy()
-                references = self.default_references(com)  # com: the port read above
-                references.base_position = base_position
+                references = self.default_references(com, q)  # com: the port read above
                 references.swing_feet = self._swing_references(context, active)
                 tau, qdd, wrenches, layout, result, quantities = self.solve(q, v, references, active)
                 self._write_solution_diagnostics(diag, layout, result, qdd, wrenches, quantities)
-                if result.failed_level == 0 or not np.all(np.isfinite(tau)):
+                failed = result.failed_level
+                if (failed is not None and failed < self._required_levels) or not np.all(np.isfinite(tau)):
                     tau = None
                 elif not result.success:
                     status = ControllerStatus.LOWER_LEVEL_FAILED
