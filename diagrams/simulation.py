@@ -36,7 +36,6 @@ from hid_drake.robots import (
     add_ground,
     add_robot,
     load_robot_description,
-    make_robot_plant,
     standing_state,
 )
 from hid_drake.systems.foot_wrench_sensor import FootWrenchSensor

@@ -94,15 +94,12 @@ class DecisionLayout:
             np.negative(Jc[:, actuated_rows].T, out=T[:, self.wrench])
         return T, quantities.N_actuated.copy()
 
-    def split(self, y: np.ndarray, quantities,
-              actuated_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(q̈, λ, τ) from a solution y; τ from Eq. (14) in the decomposed layout."""
-        qdd = y[self.qdd]
-        wrenches = y[self.wrench]
+    def split(self, y: np.ndarray, torque_map) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q̈, λ, τ) from a solution y; ``torque_map`` is `torque_map`'s (T, t₀)
+        (τ = T y + t₀, Eq. 14 in the decomposed layout)."""
         if self.is_full:
             tau = y[self.tau]
         else:
-            T, t0 = self.torque_map(quantities, actuated_rows)
+            T, t0 = torque_map
             tau = T @ y + t0
-        return qdd, wrenches, tau
-
+        return y[self.qdd], y[self.wrench], tau

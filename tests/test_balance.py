@@ -22,9 +22,15 @@ def run(**kwargs):
     return run_balance(BalanceScenario(**kwargs))
 
 
+def only_ok_ticks(summary) -> bool:
+    counts = summary["controller_status_counts"]
+    return counts["OK"] > 0 and all(n == 0 for k, n in counts.items() if k != "OK")
+
+
 def test_short_stand_holds_com_and_soles():
     result = run(duration=1.0)
     s = result.summary
+    assert only_ok_ticks(s), s["controller_status_counts"]
     assert s["survived"]
     assert s["max_com_deviation_m"] < 0.005
     assert s["max_sole_slip_m"] < 0.002 and s["max_sole_tilt_deg"] < 1.0
@@ -79,6 +85,12 @@ def test_recovers_from_impulsive_pushes(direction_deg):
     # Inside the soles; a point contact's reported point sits mid-penetration,
     # so a CoP at an edge may read a few micrometres outside it.
     assert s["min_cop_margin_m"] > -1e-4
+    assert only_ok_ticks(s), s["controller_status_counts"]
+    # The controller's predicted CoPs match the simulated ones (the paper: within
+    # 2 cm, for its sagittal pushes; a lateral push nearly unloads one foot, whose
+    # CoP is then ill-defined — 12 cm apart at a few newtons).
+    if direction_deg in (0.0, 180.0):
+        assert s["max_cop_prediction_error_m"] < 0.02
     log = result.log
     late = log.time > 2.5
     assert np.max(np.abs(log.momentum[late, 0:3])) < 0.5    # kg m/s, from ~5 during the push

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
-from pydrake.geometry import Role, SceneGraph, Sphere
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.geometry import SceneGraph, Sphere
+from pydrake.math import RollPitchYaw
 from pydrake.multibody.plant import (
     AddMultibodyPlantSceneGraph,
     DiscreteContactApproximation,

@@ -1,7 +1,6 @@
 """Fig. 4 plots: the PNGs exist, are non-trivial, and the toe line is where the paper puts it."""
 
 import numpy as np
-import pytest
 
 from hid_drake.experiments.log import BalanceLog
 from hid_drake.experiments.plots import plot_balance, toe_line_in_sole

@@ -209,15 +209,33 @@ def test_momentum_and_com_forms_agree_when_newton_euler_holds(robot):
 
 
 def test_momentum_reference_is_eq17(robot):
+    """ḣ_ref of Eq. (17) against Drake's CoM velocity and spatial momentum at a moving state."""
     description, plant, model = robot
-    q = standing_positions(plant, description)
-    v = np.zeros(model.nv)
+    q, v = random_state(plant, description, np.random.default_rng(8))
     problem = make_problem(model, q, v)
-    task = Momentum(kp_linear=[10, 20, 30], kd_linear=1.0, kd_angular=2.0)
-    m = model.total_mass
-    error = problem.references.com_position - problem.quantities.com
-    expected = np.concatenate([m * np.array([10, 20, 30]) * error, np.zeros(3)])
-    np.testing.assert_allclose(task.momentum_rate_reference(problem), expected, rtol=1e-12)
+    problem.references.com_velocity = np.array([0.1, -0.2, 0.05])
+    problem.references.com_acceleration = np.array([0.3, 0.0, -0.1])
+    kp, kd, kd_ang = np.array([10.0, 20.0, 30.0]), np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0])
+    task = Momentum(kp_linear=kp, kd_linear=kd, kd_angular=kd_ang)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, v)
+    com = plant.CalcCenterOfMassPositionInWorld(context)
+    com_velocity = plant.CalcCenterOfMassTranslationalVelocityInWorld(context)
+    L_G = plant.CalcSpatialMomentumInWorldAboutPoint(context, com).rotational()
+    m = plant.CalcTotalMass(context)
+    ref = problem.references
+    expected = np.concatenate([
+        m * (kp * (ref.com_position - com) + kd * (ref.com_velocity - com_velocity) + ref.com_acceleration),
+        -kd_ang * L_G])
+    np.testing.assert_allclose(task.momentum_rate_reference(problem), expected, rtol=1e-10, atol=1e-10)
+
+
+def test_tasks_are_immutable():
+    import dataclasses
+    task = Momentum()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        task.kp_linear = 400.0
 
 
 def _ride_the_bound(task, q0, v0, upper=1.0, lower=-1.0, dt=1e-3, steps=2000):

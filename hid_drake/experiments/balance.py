@@ -103,6 +103,14 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
         controller_tick_s=ticks, pushes=pushes, contact_names=names)
 
 
+def controller_status_counts(sim: Simulation, context) -> dict:
+    """How many controller ticks ended in each `ControllerStatus` (t = 0 holds no tick)."""
+    from hid_drake.systems.hid_controller import ControllerStatus
+    log = sim.loggers["diagnostics"].FindLog(context)
+    status = log.data()[sim.controller.diagnostics_layout["status"]].ravel()[log.sample_times() > 0]
+    return {s.name: int(np.sum(status == s.value)) for s in ControllerStatus}
+
+
 def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 0.0) -> BalanceRun:
     """Build, simulate and evaluate one balance scenario."""
     sim = build_simulation(scenario, meshcat=meshcat)
@@ -111,6 +119,7 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 
     wall = time.perf_counter() - start
     log = extract_log(sim, context)
     summary = compute_balance_metrics(log)
+    summary["controller_status_counts"] = controller_status_counts(sim, context)
     summary["scenario"] = {
         "controller": scenario.controller, "hierarchy": scenario.hierarchy_name,
         "formulation": scenario.formulation, "duration_s": scenario.duration,

@@ -33,7 +33,7 @@ from pydrake.solvers import (
     MakeSolver,
 )
 
-__all__ = ["BACKENDS", "Backend", "make_backend", "make_equality_qp_solver"]
+__all__ = ["BACKENDS", "Backend", "make_equality_qp_solver"]
 
 
 @dataclass
@@ -114,7 +114,3 @@ def make_equality_qp_solver():
     sid = ChooseBestSolver(prog)
     solver = MakeSolver(sid)
     return solver
-
-
-def make_backend(name: str, options=None) -> Backend:
-    return Backend(name, options)

@@ -54,7 +54,7 @@ The paper prints the angular block of the force of contact i as
 
 from __future__ import annotations
 
-from typing import Iterable, Sequence
+from typing import Sequence
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant

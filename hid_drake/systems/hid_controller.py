@@ -265,13 +265,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         # build_levels writes well-formed levels: the solver only checks them for
         # NaN/inf (which still raises ValueError -> the safe fallback of _update)
         result = self._solver_for(layout).solve(levels, validate=False)
-        y = result.y
-        qdd, wrenches = y[layout.qdd], y[layout.wrench]
-        if layout.is_full:
-            tau = y[layout.tau]
-        else:  # Eq. (14) with the problem's torque map (as DecisionLayout.split)
-            T, t0 = problem.torque_map
-            tau = T @ y + t0
+        qdd, wrenches, tau = layout.split(result.y, problem.torque_map)
         return tau, qdd, wrenches, layout, result, quantities
 
     def warm_up(self, estimated_state, com_reference, active_contacts=None) -> None:

@@ -84,10 +84,6 @@ class TaskProblem:
                                  self.active_contact_jacobian if layout.num_contacts else None)
 
     @cached_property
-    def _sole_frame_maps(self) -> dict:
-        return {}
-
-    @cached_property
     def active_contact_jacobian(self) -> np.ndarray:
         """J_c (6c, nv) of the active contacts, in layout order (computed once per
         problem; treat as read-only)."""
@@ -98,33 +94,14 @@ class TaskProblem:
         """J̇_c v (6c,) of the active contacts, in layout order (read-only)."""
         return self.quantities.stacked_contact_bias(self.layout.active_contacts)
 
-    def contact_wrench_in_sole_frame(self, name: str) -> np.ndarray:
-        """(6, size) matrix E with E y = [f_C; m_C] expressed in contact frame C.
-
-        λ holds world-frame wrenches; the sole-frame wrench is
-        blockdiag(R_WCᵀ, R_WCᵀ) λ_C. Computed once per problem (several tasks
-        use it); treat the returned array as read-only.
-        """
-        E = self._sole_frame_maps.get(name)
-        if E is None:
-            E = self._sole_frame_map(name)
-            self._sole_frame_maps[name] = E
-        return E
-
-    def _sole_frame_map(self, name: str) -> np.ndarray:
-        R_WC = self.quantities.contacts[name].rotation
-        E = np.zeros((6, self.layout.size))
-        cols = self.layout.contact_slice(name)
-        E[0:3, cols.start:cols.start + 3] = R_WC.T
-        E[3:6, cols.start + 3:cols.stop] = R_WC.T
-        return E
-
 
 class Task:
     """Base class: a named group of rows with one weight.
 
-    Subclasses are dataclasses whose fields are the task's parameters (gains,
-    limits), set from a hierarchy description. A task implements EITHER
+    Subclasses are frozen dataclasses whose fields are the task's parameters
+    (gains, limits), set from a hierarchy description (frozen: derived data
+    such as gain vectors is computed once and cannot go stale; make a new task
+    to change a gain). A task implements EITHER
 
     * `num_rows` and `write_rows` (every built-in task: `build_levels` lets it
       write straight into the level matrices, the fast per-tick path), OR
@@ -178,14 +155,6 @@ def cached(task, key, make):
         value = make()
         cache[key] = value
     return value
-
-
-def selection_matrix(rows: np.ndarray, size: int) -> np.ndarray:
-    """S with S y = y[rows] (read-only)."""
-    S = np.zeros((len(rows), size))
-    S[np.arange(len(rows)), rows] = 1.0
-    S.setflags(write=False)
-    return S
 
 
 def as_vector(value, size: int, what: str) -> np.ndarray:

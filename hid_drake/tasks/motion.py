@@ -8,7 +8,7 @@ given as a scalar applies to every axis.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RotationMatrix
@@ -20,7 +20,6 @@ from hid_drake.tasks.base import (
     as_vector,
     cached,
     check_fields_finite,
-    selection_matrix,
 )
 
 KINEMATIC = "kinematic"
@@ -45,7 +44,7 @@ def _check_form(task, form: str) -> None:
         raise ValueError(f"{type(task).__name__}.form must be one of {TASK_FORMS}, got {form!r}")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Momentum(Task):
     """PD control on the system momentum, Eq. (17), about the CoM.
 
@@ -78,9 +77,9 @@ class Momentum(Task):
     def __post_init__(self):
         _check_form(self, self.form)
         check_fields_finite(self)
-        self._kp = as_vector(self.kp_linear, 3, "Momentum.kp_linear")
-        self._kd = as_vector(self.kd_linear, 3, "Momentum.kd_linear")
-        self._kd_ang = as_vector(self.kd_angular, 3, "Momentum.kd_angular")
+        object.__setattr__(self, "_kp", as_vector(self.kp_linear, 3, "Momentum.kp_linear"))
+        object.__setattr__(self, "_kd", as_vector(self.kd_linear, 3, "Momentum.kd_linear"))
+        object.__setattr__(self, "_kd_ang", as_vector(self.kd_angular, 3, "Momentum.kd_angular"))
         if self.angular_weight < 0 or self.vertical_weight < 0:
             raise ValueError("Momentum.angular_weight and vertical_weight must be >= 0")
 
@@ -116,7 +115,7 @@ def momentum_rate_columns(problem: TaskProblem) -> np.ndarray:
     return problem.quantities.stacked_contact_wrench_to_momentum_rate(problem.layout.active_contacts)
 
 
-@dataclass
+@dataclass(frozen=True)
 class CenterOfMass(Task):
     """PD control on the CoM (3 equalities).
 
@@ -133,8 +132,8 @@ class CenterOfMass(Task):
 
     def __post_init__(self):
         _check_form(self, self.form)
-        self._kp = as_vector(self.kp, 3, "CenterOfMass.kp")
-        self._kd = as_vector(self.kd, 3, "CenterOfMass.kd")
+        object.__setattr__(self, "_kp", as_vector(self.kp, 3, "CenterOfMass.kp"))
+        object.__setattr__(self, "_kd", as_vector(self.kd, 3, "CenterOfMass.kd"))
 
     def acceleration_reference(self, problem: TaskProblem) -> np.ndarray:
         qty, ref = problem.quantities, problem.references
@@ -155,7 +154,7 @@ class CenterOfMass(Task):
             np.subtract(problem.model.gravity_vector, xdd_ref, out=b)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Posture(Task):
     """PD control on posture: actuated joints and floating base (n + 6 equalities).
 
@@ -178,10 +177,10 @@ class Posture(Task):
 
     def __post_init__(self):
         check_fields_finite(self)
-        self._kp_rot = as_vector(self.kp_base_rotation, 3, "Posture.kp_base_rotation")
-        self._kd_rot = as_vector(self.kd_base_rotation, 3, "Posture.kd_base_rotation")
-        self._kp_pos = as_vector(self.kp_base_position, 3, "Posture.kp_base_position")
-        self._kd_pos = as_vector(self.kd_base_position, 3, "Posture.kd_base_position")
+        object.__setattr__(self, "_kp_rot", as_vector(self.kp_base_rotation, 3, "Posture.kp_base_rotation"))
+        object.__setattr__(self, "_kd_rot", as_vector(self.kd_base_rotation, 3, "Posture.kd_base_rotation"))
+        object.__setattr__(self, "_kp_pos", as_vector(self.kp_base_position, 3, "Posture.kp_base_position"))
+        object.__setattr__(self, "_kd_pos", as_vector(self.kd_base_position, 3, "Posture.kd_base_position"))
         if self.base_weight < 0:
             raise ValueError("Posture.base_weight must be >= 0")
 
@@ -212,7 +211,7 @@ class Posture(Task):
         b[n + 3:n + 6] = self._kd_pos * v_B - self._kp_pos * (ref.base_position - problem.base_position)
 
 
-@dataclass
+@dataclass(frozen=True)
 class SwingFoot(Task):
     """PD control on the contact frames that are NOT in contact (6 rows each).
 
@@ -226,8 +225,8 @@ class SwingFoot(Task):
     kd: object = 20.0
 
     def __post_init__(self):
-        self._kp = as_vector(self.kp, 6, "SwingFoot.kp")
-        self._kd = as_vector(self.kd, 6, "SwingFoot.kd")
+        object.__setattr__(self, "_kp", as_vector(self.kp, 6, "SwingFoot.kp"))
+        object.__setattr__(self, "_kd", as_vector(self.kd, 6, "SwingFoot.kd"))
 
     def num_rows(self, problem: TaskProblem) -> int:
         return 6 * (len(problem.model.contact_names) - problem.layout.num_contacts)
@@ -254,7 +253,7 @@ class SwingFoot(Task):
             b[6 * i:6 * i + 6] = kin.Jdot_v - a_ref
 
 
-@dataclass
+@dataclass(frozen=True)
 class ContactWrenchRegularizer(Task):
     """Regularizer on the ground reaction wrenches (6 rows per contact).
 

@@ -2,9 +2,8 @@
 
 Every class writes rows in y for the active `DecisionLayout`; see
 `hid_drake.tasks.base` for the sign conventions (A y + a ≤ 0, B y + b = 0).
-Wrenches λ_C = [f; m] are world-frame at the contact-frame origin; the
-contact-frame ("sole") components are obtained with
-`TaskProblem.contact_wrench_in_sole_frame`.
+Wrenches λ_C = [f; m] are world-frame at the contact-frame origin; rows on
+contact-frame ("sole") components multiply them by R_WCᵀ.
 """
 
 from __future__ import annotations
@@ -20,11 +19,10 @@ from hid_drake.tasks.base import (
     TaskProblem,
     cached,
     check_fields_finite,
-    selection_matrix,
 )
 
 
-@dataclass
+@dataclass(frozen=True)
 class NewtonEuler(Task):
     """The floating-base rows of the equations of motion, Eq. (13).
 
@@ -46,7 +44,7 @@ class NewtonEuler(Task):
         b[:] = qty.N_floating
 
 
-@dataclass
+@dataclass(frozen=True)
 class ActuatedDynamics(Task):
     """The actuated rows of the equations of motion, Eq. (12) (full layout only).
 
@@ -73,7 +71,7 @@ class ActuatedDynamics(Task):
         b[:] = qty.N_actuated
 
 
-@dataclass
+@dataclass(frozen=True)
 class TorqueLimits(Task):
     """τ_min ≤ τ ≤ τ_max with the limits read from the model (2n inequalities).
 
@@ -105,7 +103,7 @@ class TorqueLimits(Task):
         np.subtract(-t0, limit, out=a[n:])
 
 
-@dataclass
+@dataclass(frozen=True)
 class ContactConstraint(Task):
     """Feet in contact do not move, Eq. (2): J_c q̈ + J̇_c v = 0 (6 rows per contact).
 
@@ -135,7 +133,7 @@ class ContactConstraint(Task):
             b[:] = problem.active_contact_bias
 
 
-@dataclass
+@dataclass(frozen=True)
 class CenterOfPressure(Task):
     """Each CoP stays inside its support polygon (one row per polygon edge).
 
@@ -206,7 +204,7 @@ def polygon_halfspaces(polygon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return normals, offsets
 
 
-@dataclass
+@dataclass(frozen=True)
 class FrictionCone(Task):
     """Ground reaction forces inside linearized friction pyramids.
 
@@ -259,7 +257,7 @@ class FrictionCone(Task):
             a[k * i:k * i + k] = offsets
 
 
-@dataclass
+@dataclass(frozen=True)
 class JointAccelerationLimits(Task):
     """Joint accelerations that keep q inside its limits (2n inequalities).
 
