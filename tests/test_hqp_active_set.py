@@ -140,3 +140,38 @@ def test_warm_solver_history_does_not_change_the_optimum(seed):
             assert abs(ca - cb) <= 1e-4 * (1.0 + abs(cb)), (step, _costs(a), _costs(b))
             if abs(ca - cb) > 1e-9 * (1.0 + abs(cb)):
                 break  # a different (tolerance-level) optimum above: lower levels are incomparable
+
+
+@pytest.mark.parametrize("seed", [1, 20])
+def test_prepare_builds_every_program_up_front(seed, monkeypatch):
+    """After prepare(), a control loop over the same structure builds no new
+    backend program (the expensive first builds, ~0.1 s), and prepare leaves no
+    warm-start state that changes results."""
+    import hid_drake.hqp.solver as solver_module
+    built = []
+    original = solver_module.HierarchicalQpSolver._get_program
+
+    def traced(self, key, factory):
+        before = self.num_program_builds
+        program = original(self, key, factory)
+        if self.num_program_builds != before and key[0] in ("hard", "qp"):
+            built.append(key)
+        return program
+    monkeypatch.setattr(solver_module.HierarchicalQpSolver, "_get_program", traced)
+    rng = np.random.default_rng(seed)
+    n, levels = random_hierarchy(rng)
+    solver = HierarchicalQpSolver(n)
+    solver.prepare(levels)
+    built.clear()
+    first = solver.solve(levels)
+    assert built == []
+    fresh = HierarchicalQpSolver(n).solve(levels)
+    np.testing.assert_array_equal(_costs(first), _costs(fresh))
+    built.clear()  # (the fresh solver's own builds)
+    for _ in range(30):   # new right-hand sides: same ranks, so same structure
+        levels = [Level(A=L.A, a=None if L.a is None else L.a + 0.2 * rng.standard_normal(L.a.shape),
+                        B=L.B, b=None if L.b is None else L.b + 0.2 * rng.standard_normal(L.b.shape),
+                        inequality_weights=L.inequality_weights, equality_weights=L.equality_weights,
+                        name=L.name) for L in levels]
+        solver.solve(levels)
+    assert built == []

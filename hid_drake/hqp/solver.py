@@ -217,6 +217,25 @@ class HierarchicalQpSolver:
         self._slack_skip.clear()
         self._hard_as_skip.clear()
         self._working_sets.clear()
+        self._hard_skip.clear()
+
+    def prepare(self, levels: Sequence[Level]) -> None:
+        """Build every program the cascade can need for the structure of ``levels``
+        and run each backend path once, so that no later call pays for a first
+        build or a backend's first-use initialisation (~0.1 s measured) — call it
+        before a control loop starts. Leaves a cold warm start behind, so results
+        do not depend on having prepared."""
+        saved = (self.active_set_fast_path, self.feasible_level_fast_path, self.equality_fast_path)
+        try:
+            # each pass forces one path for every level: the hard attempt, then the
+            # slack QP, then the default (active-set) path
+            for flags in ((False, True, False), (False, False, False), saved):
+                self.active_set_fast_path, self.feasible_level_fast_path, self.equality_fast_path = flags
+                self.clear_warm_start()
+                self.solve(levels)
+        finally:
+            self.active_set_fast_path, self.feasible_level_fast_path, self.equality_fast_path = saved
+            self.clear_warm_start()
 
     # ------------------------------------------------------------------ solve
     def solve(self, levels: Sequence[Level], validate: bool = True) -> HqpResult:

@@ -270,13 +270,19 @@ class HierarchicalInverseDynamicsController(LeafSystem):
 
     def warm_up(self, estimated_state, com_reference, active_contacts=None) -> None:
         """Build the QP programs of a contact situation before the control loop
-        starts (the first solve of a structure builds them; later ticks only
-        update coefficients). Nothing of the solution is kept but the solver's
-        warm start."""
+        starts (`HierarchicalQpSolver.prepare`: every program and backend path
+        the cascade can need, so no tick pays a first build; later ticks only
+        update coefficients). The solver is left cold: results do not depend on
+        having warmed up."""
         x = np.asarray(estimated_state, dtype=float)
-        nq = self._model.nq
-        references = self.default_references(com_reference, x[:nq])
-        self.solve(x[:nq], x[nq:], references, active_contacts)
+        q, v = x[:self._model.nq], x[self._model.nq:]
+        active = self._contact_names if active_contacts is None else tuple(active_contacts)
+        quantities = self._model.compute(q, v)
+        layout = self._layout(active)
+        base_rotation, base_position = self._base_pose(quantities.q)
+        problem = TaskProblem(quantities, self._model, layout, self.default_references(com_reference, q),
+                              base_position, base_rotation)
+        self._solver_for(layout).prepare(build_levels(self._hierarchy, problem))
 
     def default_references(self, com_reference=None, q=None) -> ControlReferences:
         """References with the nominal posture; CoM from ``com_reference`` (9,).
