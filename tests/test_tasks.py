@@ -354,3 +354,32 @@ def test_cop_margin_larger_than_sole_raises(robot):
     problem = make_problem(model, q, np.zeros(model.nv))
     with pytest.raises(ValueError, match="margin"):
         CenterOfPressure(margin=0.05).rows(problem)
+
+
+def test_swing_foot_rows_against_drake_accelerations(robot):
+    """Swing-foot PD rows: J q̈ + J̇ v − a_ref with J q̈ + J̇ v the sole's spatial
+    acceleration from Drake and a_ref the PD on Drake's sole pose and velocity."""
+    from hid_drake.tasks import SwingFoot, SwingFootReference
+    description, plant, model = robot
+    rng = np.random.default_rng(9)
+    q, v = random_state(plant, description, rng)
+    qdd = rng.normal(size=model.nv)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, v)
+    sole = plant.GetBodyByName("r_sole")
+    X = plant.EvalBodyPoseInWorld(context, sole)
+    V = plant.EvalBodySpatialVelocityInWorld(context, sole)
+    accelerations = plant.CalcSpatialAccelerationsFromVdot(context, qdd)
+    A = accelerations[int(sole.mobod_index())] if hasattr(sole, "mobod_index") else accelerations[int(sole.index())]
+    acceleration = np.concatenate([A.translational(), A.rotational()])
+    velocity = np.concatenate([V.translational(), V.rotational()])
+    target_p = X.translation() + [0.02, -0.01, 0.05]
+    target_R = RotationMatrix.MakeZRotation(0.1).multiply(X.rotation()).matrix()
+    problem = make_problem(model, q, v, contacts=("left_foot",))
+    problem.references.swing_feet = {"right_foot": SwingFootReference(position=target_p, rotation=target_R)}
+    task = SwingFoot(kp=100.0, kd=20.0)
+    B, b = task.rows(problem)
+    y = np.concatenate([qdd, rng.normal(size=6)])
+    a_ref = 100.0 * np.concatenate([target_p - X.translation(), [0.0, 0.0, 0.1]]) - 20.0 * velocity
+    np.testing.assert_allclose(B @ y + b, acceleration - a_ref, atol=1e-8)
