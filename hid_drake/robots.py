@@ -253,6 +253,17 @@ def load_robot_description(name_or_path: str) -> RobotDescription:
     return description
 
 
+def _single_dof_joint(plant, name: str, mi, where: str):
+    """The joint ``name`` of model instance ``mi``; ValueError unless it exists with one position."""
+    if not plant.HasJointNamed(name, mi):
+        raise ValueError(f"{where}: joint '{name}' does not exist in model instance "
+                         f"'{plant.GetModelInstanceName(mi)}'")
+    joint = plant.GetJointByName(name, mi)
+    if joint.num_positions() != 1:
+        raise ValueError(f"{where}: joint '{name}' has {joint.num_positions()} positions, expected 1")
+    return joint
+
+
 def _validate_against_urdf(d: RobotDescription, where: str) -> None:
     plant = MultibodyPlant(0.0)
     try:
@@ -267,13 +278,7 @@ def _validate_against_urdf(d: RobotDescription, where: str) -> None:
             raise ValueError(f"{where}: contact '{c.name}': frame '{c.frame}' "
                              f"does not exist in {d.urdf}")
     for j, val in d.standing_joint_positions.items():
-        if not plant.HasJointNamed(j, mi):
-            raise ValueError(f"{where}: standing_pose joint_positions: joint '{j}' "
-                             f"does not exist in {d.urdf}")
-        joint = plant.GetJointByName(j, mi)
-        if joint.num_positions() != 1:
-            raise ValueError(f"{where}: standing_pose joint_positions: joint '{j}' "
-                             f"has {joint.num_positions()} positions, expected 1")
+        joint = _single_dof_joint(plant, j, mi, f"{where}: standing_pose joint_positions ({d.urdf})")
         lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
         if not lo <= val <= hi:
             raise ValueError(f"{where}: standing_pose joint_positions: joint '{j}' "
@@ -432,14 +437,7 @@ def standing_positions(plant: MultibodyPlant, description: RobotDescription,
     plant.SetFreeBodyPose(context, base, X_WB)
     q = plant.GetPositions(context).copy()
     for name, value in description.standing_joint_positions.items():
-        if not plant.HasJointNamed(name, mi):
-            raise ValueError(f"standing_positions: joint '{name}' not in model "
-                             f"instance '{plant.GetModelInstanceName(mi)}'")
-        joint = plant.GetJointByName(name, mi)
-        if joint.num_positions() != 1:
-            raise ValueError(f"standing_positions: joint '{name}' has "
-                             f"{joint.num_positions()} positions, expected 1")
-        q[joint.position_start()] = value
+        q[_single_dof_joint(plant, name, mi, "standing_positions").position_start()] = value
     return q
 
 
