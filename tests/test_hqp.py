@@ -254,14 +254,14 @@ def test_lower_levels_do_not_degrade_higher_levels_beyond_tolerance():
 def test_warm_start_same_answer_and_programs_built_once(backend):
     rng = np.random.default_rng(3)
     n, levels = random_hierarchy(rng, n=6, num_levels=4)
-    solver = HierarchicalQpSolver(n, backend=backend, warm_start=True)
+    solver = HierarchicalQpSolver(n, backend=backend)
     first = solver.solve(levels)
     # the active-set paths (the default fast path, the active_set backend) pick their
     # working sets on the first call: their programs are first needed on the second one
-    first = solver.solve(levels)
+    first = solver.solve(levels, first.warm_start)
     builds = solver.num_program_builds
     assert builds >= 1
-    second = solver.solve(levels)
+    second = solver.solve(levels, first.warm_start)
     assert solver.num_program_builds == builds  # programs reused, only coefficients
     np.testing.assert_allclose(_costs(second), _costs(first), rtol=1e-6, atol=1e-8)
     np.testing.assert_allclose(second.y, first.y, atol=1e-4)
@@ -269,7 +269,7 @@ def test_warm_start_same_answer_and_programs_built_once(backend):
     levels2 = [Level(A=None if lv.A is None else lv.A * 1.1, a=lv.a,
                      B=lv.B, b=None if lv.b is None else lv.b + 0.1, name=lv.name)
                for lv in levels]
-    solver.solve(levels2)
+    solver.solve(levels2, second.warm_start)
     assert solver.num_program_builds == builds
 
 
@@ -299,14 +299,16 @@ def test_rank_change_builds_new_programs_and_switching_back_reuses_them():
 def test_warm_start_on_slowly_varying_data_matches_cold():
     rng = np.random.default_rng(5)
     n, levels = random_hierarchy(rng, n=8, num_levels=4)
-    warm = HierarchicalQpSolver(n, backend="osqp", warm_start=True)
-    cold = HierarchicalQpSolver(n, backend="clarabel", warm_start=False)
+    warm = HierarchicalQpSolver(n, backend="osqp")
+    cold = HierarchicalQpSolver(n, backend="clarabel")
+    warm_start = None
     for t in range(5):
         lv_t = [Level(A=lv.A, a=None if lv.a is None else lv.a + 0.01 * t, B=lv.B,
                       b=None if lv.b is None else lv.b + 0.01 * t, name=lv.name)
                 for lv in levels]
-        np.testing.assert_allclose(_costs(warm.solve(lv_t)), _costs(cold.solve(lv_t)),
-                                   rtol=1e-4, atol=1e-5)
+        res = warm.solve(lv_t, warm_start)
+        warm_start = res.warm_start
+        np.testing.assert_allclose(_costs(res), _costs(cold.solve(lv_t)), rtol=1e-4, atol=1e-5)
 
 
 def test_backend_failure_keeps_higher_levels_solution():
@@ -368,13 +370,15 @@ def test_active_set_backend_warm_path_matches_reference():
     for trial in range(12):
         n, levels = random_hierarchy(rng, n=6, num_levels=4)
         solver = HierarchicalQpSolver(n, backend="active_set")
+        warm = None
         for t in range(3):
             lv_t = [Level(A=lv.A, a=None if lv.a is None else lv.a + 1e-3 * t, B=lv.B,
                           b=None if lv.b is None else lv.b + 1e-3 * t,
                           inequality_weights=lv.inequality_weights,
                           equality_weights=lv.equality_weights, name=lv.name)
                     for lv in levels]
-            res = solver.solve(lv_t)
+            res = solver.solve(lv_t, warm)
+            warm = res.warm_start
             assert res.success
             used += sum(lv.solver == "active_set" for lv in res.levels)
         np.testing.assert_allclose(_costs(res), reference_costs(lv_t, n), rtol=2e-4,
@@ -415,8 +419,10 @@ def test_trusted_path_equals_validated_path():
                            for f in ("A", "a", "B", "b", "inequality_weights", "equality_weights")},
                         name=lv.name) for lv in levels]
         checked, trusted = HierarchicalQpSolver(n), HierarchicalQpSolver(n)
+        w1 = w2 = None
         for _ in range(2):  # cold, then warm (working sets)
-            r1, r2 = checked.solve(levels), trusted.solve(levels, validate=False)
+            r1, r2 = checked.solve(levels, w1), trusted.solve(levels, w2, validate=False)
+            w1, w2 = r1.warm_start, r2.warm_start
             assert r1.success == r2.success
             np.testing.assert_array_equal(r1.y, r2.y)
             assert [lv.cost for lv in r1.levels] == [lv.cost for lv in r2.levels]

@@ -5,6 +5,8 @@ and the brute-force reference of ``tests/test_hqp.py``, on random hierarchies, o
 varying sequences (the controller's situation), and with a deliberately wrong working set.
 """
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -41,9 +43,11 @@ def test_fast_path_matches_clarabel_and_reference_on_random_hierarchies():
         n, levels = random_hierarchy(rng, n=6, num_levels=4)
         fast = HierarchicalQpSolver(n)
         slow = HierarchicalQpSolver(n, active_set_fast_path=False)
+        warm = None
         for t in range(4):
             lv_t = _shifted(levels, t)
-            res, ref = fast.solve(lv_t), slow.solve(lv_t)
+            res, ref = fast.solve(lv_t, warm), slow.solve(lv_t)
+            warm = res.warm_start
             assert res.success, res.status
             used += sum(lv.status == "solved_active_set" for lv in res.levels)
             np.testing.assert_allclose(_costs(res), _costs(ref), rtol=2e-4, atol=2e-5,
@@ -63,9 +67,11 @@ def test_fast_path_on_a_slowly_varying_feasible_hierarchy():
     fast = HierarchicalQpSolver(n)
     slow = HierarchicalQpSolver(n, active_set_fast_path=False)
     statuses = []
+    warm = None
     for t in range(30):
         lv_t = _shifted(levels, t, 1e-4)
-        res, ref = fast.solve(lv_t), slow.solve(lv_t)
+        res, ref = fast.solve(lv_t, warm), slow.solve(lv_t)
+        warm = res.warm_start
         statuses.append([lv.status for lv in res.levels])
         np.testing.assert_allclose(_costs(res), _costs(ref), rtol=1e-6, atol=1e-8)
         # the zero-cost physics level is met exactly, not within the backend tolerance
@@ -81,11 +87,11 @@ def test_wrong_working_set_falls_back_to_the_optimum(guess):
     for trial in range(10):
         n, levels = random_hierarchy(rng, n=6, num_levels=4)
         fast = HierarchicalQpSolver(n)
-        fast.solve(levels)
-        for key, W in list(fast._hard_sets.items()):  # corrupt every stored set
-            fast._hard_sets[key] = (np.ones_like(W) if guess == "all"
-                                    else rng.uniform(size=W.shape) < 0.5)
-        res = fast.solve(levels)
+        warm = fast.solve(levels).warm_start
+        corrupted = dataclasses.replace(warm, hard_sets={  # corrupt every stored set
+            r: (np.ones_like(W) if guess == "all" else rng.uniform(size=W.shape) < 0.5)
+            for r, W in warm.hard_sets.items()})
+        res = fast.solve(levels, corrupted)
         ref = HierarchicalQpSolver(n, active_set_fast_path=False).solve(levels)
         assert res.success
         np.testing.assert_allclose(_costs(res), _costs(ref), rtol=2e-4, atol=2e-5,
@@ -106,8 +112,10 @@ def test_spread_singular_values_leave_no_residual_at_an_active_row():
     a = -A @ y0 + np.array([5.0, -1.0, -2.0])  # row 0 cuts off the minimum-norm point
     level = Level(A=A, a=a, B=B, b=-B @ y0, name="physics")
     for solver in (HierarchicalQpSolver(n), HierarchicalQpSolver(n)):
+        warm = None
         for _ in range(2):  # cold, then warm
-            res = solver.solve([level])
+            res = solver.solve([level], warm)
+            warm = res.warm_start
             assert res.levels[0].equality_residual_norm < 1e-9, res.summary()
             assert res.levels[0].max_inequality_slack < 1e-8
 
@@ -130,10 +138,11 @@ def test_warm_solver_history_does_not_change_the_optimum(seed):
     excess when a near-active row was taken as inactive)."""
     rng = np.random.default_rng(seed)
     n, levels = random_hierarchy(rng)
-    warm = HierarchicalQpSolver(n)
+    warm, warm_start = HierarchicalQpSolver(n), None
     for step in range(40):
         levels = _perturbed(levels, rng, 0.01)
-        a, b = warm.solve(levels), HierarchicalQpSolver(n).solve(levels)
+        a, b = warm.solve(levels, warm_start), HierarchicalQpSolver(n).solve(levels)
+        warm_start = a.warm_start
         if not (a.success and b.success):
             continue
         for ca, cb in zip(_costs(a), _costs(b)):
@@ -168,10 +177,40 @@ def test_prepare_builds_every_program_up_front(seed, monkeypatch):
     fresh = HierarchicalQpSolver(n).solve(levels)
     np.testing.assert_array_equal(_costs(first), _costs(fresh))
     built.clear()  # (the fresh solver's own builds)
+    warm = first.warm_start
     for _ in range(30):   # new right-hand sides: same ranks, so same structure
         levels = [Level(A=L.A, a=None if L.a is None else L.a + 0.2 * rng.standard_normal(L.a.shape),
                         B=L.B, b=None if L.b is None else L.b + 0.2 * rng.standard_normal(L.b.shape),
                         inequality_weights=L.inequality_weights, equality_weights=L.equality_weights,
                         name=L.name) for L in levels]
-        solver.solve(levels)
+        warm = solver.solve(levels, warm).warm_start
     assert built == []
+
+
+@pytest.mark.parametrize("seed", [4, 12])
+def test_solve_is_a_pure_function_of_its_arguments(seed):
+    """Same levels and warm start: bit-identical results, whatever the instance has
+    solved before (the warm start is the only history, and it is an argument)."""
+    rng = np.random.default_rng(seed)
+    n, levels = random_hierarchy(rng, n=7, num_levels=4)
+    used = HierarchicalQpSolver(n)
+    warm = None
+    for _ in range(15):  # an instance that has seen other problems
+        other = _perturbed(levels, rng, 0.05)
+        warm = used.solve(other, warm).warm_start
+    for start in (None, warm):
+        a = used.solve(levels, start)
+        b = HierarchicalQpSolver(n).solve(levels, start)
+        np.testing.assert_array_equal(a.y, b.y)
+        assert [lv.status for lv in a.levels] == [lv.status for lv in b.levels]
+
+
+def test_warm_start_of_another_structure_is_ignored_and_bad_type_rejected():
+    rng = np.random.default_rng(8)
+    n, levels = random_hierarchy(rng, n=6, num_levels=3)
+    _, other = random_hierarchy(rng, n=6, num_levels=4)
+    foreign = HierarchicalQpSolver(n).solve(other).warm_start
+    np.testing.assert_array_equal(HierarchicalQpSolver(n).solve(levels, foreign).y,
+                                  HierarchicalQpSolver(n).solve(levels).y)
+    with pytest.raises(ValueError, match="warm_start"):
+        HierarchicalQpSolver(n).solve(levels, warm_start={"hard_sets": {}})

@@ -119,7 +119,7 @@ alone (~8x and ~4x off); the table above is measured with ``active_set_fast_path
 
 from .level import Level
 from .result import HqpResult, LevelResult
-from .solver import HierarchicalQpSolver
+from .solver import HierarchicalQpSolver, HqpWarmStart
 from .backends import BACKENDS
 
-__all__ = ["Level", "HierarchicalQpSolver", "HqpResult", "LevelResult", "BACKENDS"]
+__all__ = ["Level", "HierarchicalQpSolver", "HqpWarmStart", "HqpResult", "LevelResult", "BACKENDS"]

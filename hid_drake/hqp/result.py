@@ -91,6 +91,10 @@ class HqpResult:
     backend: str = ""
     program_builds: int = 0
     timings: dict = field(default_factory=dict)
+    #: the working sets to pass as ``warm_start`` to the next call (`HqpWarmStart`)
+    warm_start: object = None
+    #: how often each active-set outcome occurred in this call (diagnostics)
+    fast_path_counts: dict = field(default_factory=dict)
 
     def stats(self) -> List[dict]:
         """Per-level residual/slack statistics as plain dicts (for logging/diagnostics)."""

@@ -9,7 +9,9 @@ from __future__ import annotations
 import math
 import time
 from collections import OrderedDict
-from typing import Dict, List, Optional, Sequence
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
@@ -18,14 +20,59 @@ from .backends import Backend, make_equality_qp_solver
 from .level import Level, ValidatedLevel, trusted_level, validate_level
 from .result import HqpResult, LevelResult
 
-__all__ = ["HierarchicalQpSolver"]
+__all__ = ["HierarchicalQpSolver", "HqpWarmStart"]
 
 _perf = time.perf_counter
-_HARD_RETRY = 20  # calls to skip the hard attempt of a level after it was not optimal
 # Own rows within this (relative) distance of their bound count as active when the
 # hard attempt decides whether the level's slacks are zero; must exceed the
 # backends' accuracy on active rows (Clarabel: ~1e-7..1e-6).
 _INACTIVE_MARGIN = 1e-5
+
+
+@dataclass(frozen=True)
+class HqpWarmStart:
+    """The working sets a cascade ended with (``HqpResult.warm_start``).
+
+    Per level index: the rows of the level's hard QP held active (``hard_sets``),
+    whether the level's own rows bound so that its slack QP was needed
+    (``slack_mode``), and the slack QP's working sets (``working_sets``).  It is
+    only a starting guess for the active-set iterations of the next call with the
+    same ``structure`` (number of variables and the level sizes); the answer is
+    the KKT point those iterations reach, whatever they started from.  Immutable:
+    each call returns a new one.
+    """
+
+    structure: tuple
+    hard_sets: Mapping[int, np.ndarray]
+    slack_mode: Mapping[int, bool]
+    working_sets: Mapping[int, tuple]
+
+
+@dataclass
+class _CallState:
+    """Scratch of one ``solve`` call: the working sets being updated, counters."""
+
+    hard_sets: dict
+    slack_mode: dict
+    working_sets: dict
+    counts: dict
+    last_qp: object = None
+
+    @staticmethod
+    def start(warm_start, structure) -> "_CallState":
+        if warm_start is None or warm_start.structure != structure:
+            return _CallState({}, {}, {}, {})
+        return _CallState({(structure, r): W.copy() for r, W in warm_start.hard_sets.items()},
+                          {(structure, r): v for r, v in warm_start.slack_mode.items()},
+                          {(structure, r): (S.copy(), K.copy())
+                           for r, (S, K) in warm_start.working_sets.items()}, {})
+
+    def finish(self, structure) -> HqpWarmStart:
+        return HqpWarmStart(
+            structure,
+            MappingProxyType({key[1]: W for key, W in self.hard_sets.items()}),
+            MappingProxyType({key[1]: v for key, v in self.slack_mode.items()}),
+            MappingProxyType({key[1]: SK for key, SK in self.working_sets.items()}))
 
 
 class _QpProgram:
@@ -118,8 +165,6 @@ class HierarchicalQpSolver:
             V_r(A_r y + a_r) <= v_r* + slack_tolerance * (1 + |V_r a_r|) (Eq. 9), so
             u = 0 is always feasible for the lower levels despite solver inaccuracy.  Each
             carried row of a higher level may therefore degrade by up to this amount.
-        warm_start: pass the previous call's per-level solutions (projected on the current
-            nullspace) as the initial guess; only backends that use it gain (``osqp``).
         equality_fast_path: for levels with only equalities, first solve the unconstrained
             least-squares program with Drake's EqualityConstrainedQPSolver and keep it when
             it satisfies every carried inequality (then it is the optimum); otherwise solve
@@ -148,7 +193,7 @@ class HierarchicalQpSolver:
     def __init__(self, num_variables: int, backend: str = "clarabel",
                  backend_options: Optional[Dict[str, object]] = None,
                  rank_tolerance: float = 1e-9, slack_tolerance: float = 1e-8,
-                 warm_start: bool = True, equality_fast_path: bool = True,
+                 equality_fast_path: bool = True,
                  feasible_level_fast_path: bool = True, hard_tolerance: float = 1e-8,
                  fallback_backend: str = "clarabel", active_set_max_iterations: int = 10,
                  regularization: float = 1e-10,
@@ -170,27 +215,18 @@ class HierarchicalQpSolver:
             self._qp_backend = self.backend
         self.active_set_max_iterations = int(active_set_max_iterations)
         self.active_set_fast_path = bool(active_set_fast_path)
-        self._hard_sets: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
-        self._slack_mode: Dict[tuple, bool] = {}
-        self._slack_skip: Dict[tuple, int] = {}
-        self._hard_as_skip: Dict[tuple, int] = {}
-        self.fast_path_counts: Dict[str, int] = {}
+        self._call: Optional[_CallState] = None  # per-call scratch, None between calls
         self.regularization = float(regularization)
-        self._working_sets: "OrderedDict[tuple, tuple]" = OrderedDict()
         self.rank_tolerance = float(rank_tolerance)
         self.slack_tolerance = float(slack_tolerance)
-        self.warm_start = bool(warm_start)
         self.equality_fast_path = bool(equality_fast_path)
         self.feasible_level_fast_path = bool(feasible_level_fast_path)
         self.hard_tolerance = float(hard_tolerance)
-        self._hard_skip: Dict[tuple, int] = {}
         self.max_cached_programs = int(max_cached_programs)
         self._eq_solver = make_equality_qp_solver()
         self._programs: "OrderedDict[tuple, object]" = OrderedDict()
-        self._previous: "OrderedDict[tuple, List[Optional[np.ndarray]]]" = OrderedDict()
         self._eye = np.eye(n)
         self.num_program_builds = 0
-        self.num_solves = 0
 
     # ------------------------------------------------------------------ programs
     @property
@@ -209,37 +245,32 @@ class HierarchicalQpSolver:
             self._programs.move_to_end(key)
         return prog
 
-    def clear_warm_start(self) -> None:
-        """Forgets the previous solutions and the active-set working sets."""
-        self._previous.clear()
-        self._hard_sets.clear()
-        self._slack_mode.clear()
-        self._slack_skip.clear()
-        self._hard_as_skip.clear()
-        self._working_sets.clear()
-        self._hard_skip.clear()
-
     def prepare(self, levels: Sequence[Level]) -> None:
         """Build every program the cascade can need for the structure of ``levels``
         and run each backend path once, so that no later call pays for a first
         build or a backend's first-use initialisation (~0.1 s measured) — call it
-        before a control loop starts. Leaves a cold warm start behind, so results
-        do not depend on having prepared."""
+        before a control loop starts. The programs are scratch (their coefficients
+        are overwritten before every use): results do not depend on having prepared."""
         saved = (self.active_set_fast_path, self.feasible_level_fast_path, self.equality_fast_path)
         try:
             # each pass forces one path for every level: the hard attempt, then the
             # slack QP, then the default (active-set) path
             for flags in ((False, True, False), (False, False, False), saved):
                 self.active_set_fast_path, self.feasible_level_fast_path, self.equality_fast_path = flags
-                self.clear_warm_start()
                 self.solve(levels)
         finally:
             self.active_set_fast_path, self.feasible_level_fast_path, self.equality_fast_path = saved
-            self.clear_warm_start()
 
     # ------------------------------------------------------------------ solve
-    def solve(self, levels: Sequence[Level], validate: bool = True) -> HqpResult:
+    def solve(self, levels: Sequence[Level], warm_start: Optional["HqpWarmStart"] = None,
+              validate: bool = True) -> HqpResult:
         """Solves the cascade; ``levels`` are ordered highest priority first.
+
+        A pure function of its arguments: ``warm_start`` (None = cold, or the
+        ``result.warm_start`` of an earlier call, of this or any other instance)
+        only seeds the active-set working sets; a warm start of another structure
+        (other level sizes) is ignored. The returned ``result.warm_start`` holds the
+        working sets this call ended with, and nothing else is remembered.
 
         ``validate=False`` is the path of a trusted builder (the controller's
         `hid_drake.hierarchy.build_levels`): shapes, types and weight signs are not
@@ -250,9 +281,22 @@ class HierarchicalQpSolver:
         n = self.num_variables
         check = validate_level if validate else trusted_level
         vls = [check(lv, i, n) for i, lv in enumerate(levels)]
-        num_levels = len(vls)
         structure = (n,) + tuple((L.m, L.k) for L in vls)
-        previous = self._previous.get(structure) if self.warm_start else None
+        if warm_start is not None and not isinstance(warm_start, HqpWarmStart):
+            raise ValueError(f"warm_start must be an HqpWarmStart or None, got "
+                             f"{type(warm_start).__name__}")
+        self._call = _CallState.start(warm_start, structure)
+        try:
+            result = self._solve(vls, structure, t_start)
+        finally:
+            call, self._call = self._call, None
+        result.warm_start = call.finish(structure)
+        result.fast_path_counts = call.counts
+        return result
+
+    def _solve(self, vls, structure, t_start) -> HqpResult:
+        n = self.num_variables
+        num_levels = len(vls)
 
         # Carried inequalities of all levels, stacked once: rows of level j are
         # C[off_j:off_j+m_j]; cb holds their bounds v_j* + tol once level j is solved.
@@ -303,7 +347,7 @@ class HierarchicalQpSolver:
                 d = g = None
                 const = 0.0
             info = dict(rank=rank)
-            guess_y = previous[r] if previous is not None else None
+            guess_y = None
 
             u = None
             if m == 0 and rank == 0:
@@ -325,11 +369,8 @@ class HierarchicalQpSolver:
                     info.update(status="solved_equality_qp", solver="EqConstrainedQP")
             key = (structure, r)
             fast = self.active_set_fast_path and failed_level is None
-            as_skip = self._hard_as_skip.get(key, 0)
-            if as_skip:
-                self._hard_as_skip[key] = as_skip - 1
-            if (u is None and fast and (m or off) and not as_skip
-                    and not self._slack_mode.get(key, False)):
+            if (u is None and fast and (m or off)
+                    and not self._call.slack_mode.get(key, False)):
                 u, iters, how = self._solve_hard_active_set(key, L, y, Zt, z, m, off, rank,
                                                             C, Cc, cb, d, g, r_eq if k
                                                             else None)
@@ -337,24 +378,16 @@ class HierarchicalQpSolver:
                     info.update(status="solved_active_set", solver="active_set_hard",
                                 iterations=iters)
                 self._count(how)
-                if how == "hard_singular":  # dependent working-set rows: retry later
-                    self._hard_as_skip[key] = _HARD_RETRY
             else:
                 how = ""
-            slack_skip = self._slack_skip.get(key, 0)
-            if slack_skip:
-                self._slack_skip[key] = slack_skip - 1
             if u is None and failed_level is None and (
-                    self._active_set or (fast and m and self._slack_mode.get(key, False)
-                                         and not slack_skip)):
+                    self._active_set or (fast and m and self._call.slack_mode.get(key, False))):
                 u, iters = self._solve_active_set(structure, r, L, y, Zt, z, m, off, C, Cc,
                                                   cb, d, g, rank)
                 if u is not None:
                     info.update(status="solved", solver="active_set", iterations=iters)
                 if fast and not self._active_set:
                     self._count("slack_ok" if u is not None else "slack_fail")
-                    if u is None:  # do not pay for a failing guess on every call
-                        self._slack_skip[key] = _HARD_RETRY
             if (u is None and failed_level is None and m and self.feasible_level_fast_path
                     and not self._active_set):
                 u = self._try_hard(structure, r, L, y, Zt, z, m, off, C, Cc, cb, d, g,
@@ -419,12 +452,6 @@ class HierarchicalQpSolver:
                 iterations=info.get("iterations"), message=info.get("message", "")))
 
         success = failed_level is None
-        if success and self.warm_start:
-            self._previous[structure] = level_y
-            self._previous.move_to_end(structure)
-            while len(self._previous) > 16:
-                self._previous.popitem(last=False)
-        self.num_solves += 1
         return HqpResult(y=y, levels=results, success=success, status=status,
                          solve_time=_perf() - t_start, failed_level=failed_level,
                          backend=self.backend.name, program_builds=self.num_program_builds)
@@ -478,7 +505,7 @@ class HierarchicalQpSolver:
             Cz = C[:off] @ Zt
             ub = np.maximum(cb[:off] - (C[:off] @ y + Cc[:off]), 0.0)
         key = (structure, r)
-        prev = self._working_sets.get(key)
+        prev = self._call.working_sets.get(key)
         if prev is not None:
             S, K = prev[0].copy(), prev[1].copy()
         elif m == 0 and off == 0:
@@ -562,7 +589,8 @@ class HierarchicalQpSolver:
         return q
 
     def _count(self, how):
-        self.fast_path_counts[how] = self.fast_path_counts.get(how, 0) + 1
+        counts = self._call.counts
+        counts[how] = counts.get(how, 0) + 1
 
     def _solve_hard_active_set(self, key, L, y, Zt, z, m, off, rank, C, Cc, cb, d, g,
                                r_eq):
@@ -603,13 +631,12 @@ class HierarchicalQpSolver:
         else:
             q = np.full(z, self.regularization)
             b = np.zeros(z)
-        W = self._hard_sets.get(key)
+        W = self._call.hard_sets.get(key)
         max_it = self.active_set_max_iterations
         if W is None or W.shape != (m + off,):
-            # cold: a cheap probe only (the unconstrained optimum, a few rows added); the
-            # set reached is kept, so the next (warm) calls continue from it
+            # cold: from the empty working set, with the same iteration budget as a warm
+            # start, so that cold and warm calls reach the same KKT point
             W = np.zeros(m + off, bool)
-            max_it = min(max_it, 3)
         else:
             W = W.copy()
         # exact arithmetic: only rounding errors are tolerated (a looser tolerance lets
@@ -643,10 +670,7 @@ class HierarchicalQpSolver:
                 W[j_drop] = False
             if add or j_drop >= 0:
                 continue
-            self._hard_sets[key] = W
-            self._hard_sets.move_to_end(key)
-            while len(self._hard_sets) > 256:
-                self._hard_sets.popitem(last=False)
+            self._call.hard_sets[key] = W
             # (a) zero equality cost reached
             if L.k:
                 if w is None:
@@ -660,11 +684,11 @@ class HierarchicalQpSolver:
             mu = lam[:int(np.count_nonzero(W[:m]))]
             if not mu.size or np.abs(mu).max() <= self.hard_tolerance * (1.0 + np.sqrt(f_hard)):
                 return u, it, "hard_ok"
-            self._slack_mode[key] = True  # own rows bind: the slack QP is needed
+            self._call.slack_mode[key] = True  # own rows bind: the slack QP is needed
             return None, it, "hard_binding"
         # keep the progress: the next call (nearly the same problem) continues from W
         # (an interior-point backend's point is no good guess along flat directions)
-        self._hard_sets[key] = W
+        self._call.hard_sets[key] = W
         return None, max_it, "hard_iterations"
 
     def _stack_rows(self, L, Zt, m, off, C):
@@ -690,20 +714,17 @@ class HierarchicalQpSolver:
         if off:
             hc = C[:off] @ yn + Cc[:off]
             W[m:] = hc >= cb[:off] - tol * (1.0 + np.abs(cb[:off]))
-        if not keep or key not in self._hard_sets:
-            self._hard_sets[key] = W
-        self._slack_mode[key] = slack
+        if not keep or key not in self._call.hard_sets:
+            self._call.hard_sets[key] = W
+        self._call.slack_mode[key] = slack
 
     def _store_working_sets(self, key, S, K):
-        self._working_sets[key] = (S, K)
-        self._working_sets.move_to_end(key)
-        while len(self._working_sets) > 256:
-            self._working_sets.popitem(last=False)
+        self._call.working_sets[key] = (S, K)
 
     def _seed_working_sets(self, structure, r, L, y, Zt, m, off, u):
         """Working sets for the next call from the backend's solution of this level:
         S = own rows with a positive slack, K = carried rows with a nonzero multiplier."""
-        qp = self._last_qp
+        qp = self._call.last_qp
         tol = self.hard_tolerance
         if m:
             rr = L.VA @ (y + Zt @ u) + L.Va
@@ -726,14 +747,8 @@ class HierarchicalQpSolver:
         The slack QP's optimum is the hard one (with v = 0) when (a) the hard QP reaches a
         zero equality cost (a lower bound), or (b) none of the own rows is active at the
         hard optimum (then they could be dropped, and the relaxation's optimum has v = 0).
-        Otherwise (or if the hard QP is infeasible) returns None and the slack QP is solved;
-        the attempt is then skipped for the next ``_HARD_RETRY`` calls of that level.
+        Otherwise (or if the hard QP is infeasible) returns None and the slack QP is solved.
         """
-        key = (structure, r)
-        skip = self._hard_skip.get(key, 0)
-        if skip > 0:
-            self._hard_skip[key] = skip - 1
-            return None
         u, msg, _ = self._solve_qp(L, y, Zt, z, m, off, C, Cc, cb, d, g, const, guess_y,
                                    slack=False, rank=rank)
         if u is not None:
@@ -753,7 +768,6 @@ class HierarchicalQpSolver:
             # _INACTIVE_MARGIN counts as active (then the slack QP decides).
             if feasible and (rows < -_INACTIVE_MARGIN * (1.0 + np.abs(L.Va))).all():
                 return u
-        self._hard_skip[key] = _HARD_RETRY
         return None
 
     def _solve_qp(self, L: ValidatedLevel, y, Zt, z, m, off, C, Cc, cb, d, g, const,
@@ -792,7 +806,7 @@ class HierarchicalQpSolver:
             if m and slack:
                 x0[z:] = np.maximum(A[:m, :z] @ u0 + h, 0.0)
         res = qp.result
-        self._last_qp = qp
+        self._call.last_qp = qp
         be = self._qp_backend
         try:
             be.solver.Solve(qp.prog, x0, be.options, res)
