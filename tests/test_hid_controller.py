@@ -32,9 +32,11 @@ def make_controller(setup, **kwargs):
 
 
 def tick(controller, context):
-    """One periodic discrete update, applied to the context (as a Simulator would)."""
-    state = controller.EvalUniquePeriodicDiscreteUpdate(context)
-    context.SetDiscreteState(state)
+    """One controller update (τ, diagnostics and warm start), applied to the context
+    as a Simulator would apply the periodic event."""
+    updated = context.Clone()
+    controller.CalcForcedUnrestrictedUpdate(context, updated.get_mutable_state())
+    context.SetTimeStateAndParametersFrom(updated)
 
 
 def fixed_context(controller, x, com_reference, contact_state=None, time=0.0):
@@ -316,3 +318,114 @@ def test_base_position_gain_needs_and_uses_a_reference(setup):
         tick(controller, context)
         torques.append(controller.GetOutputPort("joint_torque_command").Eval(context).copy())
     assert np.max(np.abs(torques[0] - torques[1])) > 1.0
+
+
+def _random_states(plant, x0, rng, count, scale=0.02):
+    """Perturbed standing states (actuated joint positions and all velocities)."""
+    states = []
+    nq = plant.num_positions()
+    q_joint = np.array([plant.get_joint_actuator(i).joint().position_start()
+                        for i in plant.GetJointActuatorIndices()])
+    for _ in range(count):
+        x = x0.copy()
+        x[nq:] += scale * rng.standard_normal(plant.num_velocities())
+        states.append(x)
+    return states
+
+
+def test_initialization_event_computes_a_balancing_first_torque(setup):
+    """Before the first step the command is the hierarchical solution, not zero:
+    it supports the robot's weight (Eq. 14 with the predicted wrenches)."""
+    from pydrake.systems.analysis import Simulator
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x = standing_state(plant, description)
+    context = fixed_context(controller, x, np.concatenate([com_of(plant, x), np.zeros(6)]))
+    simulator = Simulator(controller, context)
+    simulator.Initialize()
+    tau = controller.GetOutputPort("joint_torque_command").Eval(context)
+    assert context.get_time() == 0.0
+    assert np.abs(tau).max() > 10.0  # knees and hips carry the weight
+    # the same torque as an explicit solve at that state
+    expected = controller.solve(x[:plant.num_positions()], x[plant.num_positions():],
+                                controller.default_references(
+                                    np.concatenate([com_of(plant, x), np.zeros(6)]),
+                                    x[:plant.num_positions()]))[0]
+    np.testing.assert_allclose(tau, expected, rtol=1e-9, atol=1e-9)
+    layout = controller.diagnostics_layout
+    diag = controller.GetOutputPort("diagnostics").Eval(context)
+    assert diag[layout["status"]][0] == ControllerStatus.OK
+    wrenches = layout.read(diag, "contact_wrenches")
+    assert abs(wrenches[2] + wrenches[8] - 51.0 * 9.81) < 0.05 * 51.0 * 9.81
+
+
+def test_same_context_and_inputs_give_bit_identical_torques(setup):
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x = standing_state(plant, description)
+    com_ref = np.concatenate([com_of(plant, x) + [0.01, 0.0, 0.0], np.zeros(6)])
+    a, b = fixed_context(controller, x, com_ref), fixed_context(controller, x, com_ref)
+    tick(controller, a)
+    tick(controller, b)
+    out = controller.GetOutputPort("joint_torque_command")
+    np.testing.assert_array_equal(out.Eval(a), out.Eval(b))
+
+
+def test_history_does_not_change_the_torque(setup):
+    """A context that has ticked through 40 other states (its warm start comes from
+    them) gives the same torque as a fresh context on the same input."""
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x0 = standing_state(plant, description)
+    com_ref = np.concatenate([com_of(plant, x0), np.zeros(6)])
+    rng = np.random.default_rng(3)
+    states = _random_states(plant, x0, rng, 41)
+    used = fixed_context(controller, states[0], com_ref)
+    for x in states[1:]:
+        controller.GetInputPort("estimated_state").FixValue(used, x)
+        tick(controller, used)
+    target = _random_states(plant, x0, rng, 1)[0]
+    controller.GetInputPort("estimated_state").FixValue(used, target)
+    tick(controller, used)
+    fresh = fixed_context(controller, target, com_ref)
+    tick(controller, fresh)
+    out = controller.GetOutputPort("joint_torque_command")
+    tau_used, tau_fresh = out.Eval(used), out.Eval(fresh)
+    np.testing.assert_allclose(tau_used, tau_fresh, rtol=1e-8, atol=1e-8 * np.abs(tau_fresh).max())
+
+
+def test_cloned_context_steps_identically(setup):
+    """A cloned context stepped beside the original gives the identical sequence."""
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x0 = standing_state(plant, description)
+    com_ref = np.concatenate([com_of(plant, x0), np.zeros(6)])
+    rng = np.random.default_rng(5)
+    states = _random_states(plant, x0, rng, 10)
+    original = fixed_context(controller, states[0], com_ref)
+    tick(controller, original)
+    clone = original.Clone()
+    out = controller.GetOutputPort("joint_torque_command")
+    for x in states[1:]:
+        for context in (original, clone):
+            controller.GetInputPort("estimated_state").FixValue(context, x)
+            tick(controller, context)
+        np.testing.assert_array_equal(out.Eval(original), out.Eval(clone))
+
+
+def test_timings_are_not_state(setup):
+    """Two identical runs end in identical states; the tick times go to the profiler."""
+    description, plant, _ = setup
+    controller = make_controller(setup)
+    x = standing_state(plant, description)
+    com_ref = np.concatenate([com_of(plant, x), np.zeros(6)])
+    a, b = fixed_context(controller, x, com_ref), fixed_context(controller, x, com_ref)
+    controller.profiler.clear()
+    for context in (a, b):
+        tick(controller, context)
+        tick(controller, context)
+    for i in range(a.num_discrete_state_groups()):
+        np.testing.assert_array_equal(a.get_discrete_state(i).get_value(),
+                                      b.get_discrete_state(i).get_value())
+    assert controller.profiler.wall_times().size == 4
+    assert np.all(controller.profiler.cpu_times() > 0)

@@ -40,7 +40,7 @@ def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False):
     context = simulator.get_mutable_context()
     plant_context = sim.plant.GetMyMutableContextFromRoot(context)
     sim.plant.SetPositionsAndVelocities(plant_context, sim.initial_state)
-    sim.controller.warm_up(sim.initial_state, sim.com_reference)
+    sim.controller.profiler.clear()
     simulator.set_target_realtime_rate(realtime_rate)
     if record and sim.visualizer is not None:
         sim.visualizer.start_recording()
@@ -85,8 +85,7 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
     diag = resample("diagnostics")
     cop_pred = diag[:, layout["centers_of_pressure"]]
     tau = resample("joint_torque_command")
-    ticks = diag_log.data()[layout["tick_time"]].ravel()
-    ticks = ticks[diag_log.sample_times() > 0.0]  # t = 0 holds the initial state, no tick yet
+    ticks = sim.controller.profiler.wall_times()
     pushes = []
     for p in sim.scenario.pushes:
         push = push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)
@@ -120,6 +119,11 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 
     log = extract_log(sim, context)
     summary = compute_balance_metrics(log)
     summary["controller_status_counts"] = controller_status_counts(sim, context)
+    cpu_ms = sim.controller.profiler.cpu_times() * 1e3
+    if cpu_ms.size:  # thread CPU time: what the code controls on a shared machine
+        summary["controller_tick_cpu_ms"] = {"median": float(np.median(cpu_ms)),
+                                             "p99": float(np.percentile(cpu_ms, 99)),
+                                             "max": float(cpu_ms.max())}
     summary["scenario"] = {
         "controller": scenario.controller, "hierarchy": scenario.hierarchy_name,
         "formulation": scenario.formulation, "duration_s": scenario.duration,

@@ -10,7 +10,6 @@ import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass
-from types import MappingProxyType
 from typing import Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
@@ -38,8 +37,9 @@ class HqpWarmStart:
     (``slack_mode``), and the slack QP's working sets (``working_sets``).  It is
     only a starting guess for the active-set iterations of the next call with the
     same ``structure`` (number of variables and the level sizes); the answer is
-    the KKT point those iterations reach, whatever they started from.  Immutable:
-    each call returns a new one.
+    the KKT point those iterations reach, whatever they started from.  Treat it as
+    immutable (``solve`` copies what it reads; each call returns a new one); it is
+    deep-copyable, so it can live in a Drake Context's abstract state.
     """
 
     structure: tuple
@@ -70,9 +70,9 @@ class _CallState:
     def finish(self, structure) -> HqpWarmStart:
         return HqpWarmStart(
             structure,
-            MappingProxyType({key[1]: W for key, W in self.hard_sets.items()}),
-            MappingProxyType({key[1]: v for key, v in self.slack_mode.items()}),
-            MappingProxyType({key[1]: SK for key, SK in self.working_sets.items()}))
+            {key[1]: W for key, W in self.hard_sets.items()},
+            {key[1]: v for key, v in self.slack_mode.items()},
+            {key[1]: SK for key, SK in self.working_sets.items()})
 
 
 class _QpProgram:

@@ -342,15 +342,40 @@ class WholeBodyModel:
             q[self._quat] = quat / n
         return x, q, v
 
-    def compute(self, q, v) -> WholeBodyQuantities:
+    def create_scratch_context(self):
+        """A plant context for `compute` (e.g. held in a Drake system's cache entry,
+        so that the system keeps no per-tick data of its own)."""
+        return self.plant.CreateDefaultContext()
+
+    # Public row indices (slices when contiguous): the floating-base rows of Eq. 13,
+    # the actuated rows of Eq. 12, and the base's angular / linear velocity rows.
+    @property
+    def floating_base_index(self):
+        return self._fb
+
+    @property
+    def actuated_index(self):
+        return self._act
+
+    @property
+    def base_angular_velocity_index(self):
+        return self._fw
+
+    @property
+    def base_linear_velocity_index(self):
+        return self._fv
+
+    def compute(self, q, v, context=None) -> WholeBodyQuantities:
         """All whole-body quantities at (q, v), as a new immutable object.
 
-        Raises ValueError on wrong sizes, non-finite values, or a quaternion
-        whose norm is off by more than 0.1 (smaller drift is normalized).
+        ``context``: a plant context to compute in (from `create_scratch_context`);
+        default: the model's own scratch context (then ``compute`` is not
+        re-entrant). Raises ValueError on wrong sizes, non-finite values, or a
+        quaternion whose norm is off by more than 0.1 (smaller drift is normalized).
         """
         x, q, v = self._check_state(q, v)
         plant = self.plant
-        ctx = self._context
+        ctx = self._context if context is None else context
         plant.SetPositionsAndVelocities(ctx, x)
 
         # Eq. 1: M, N = C v - tau_g (+ D v).

@@ -12,6 +12,14 @@ Each control tick (a periodic discrete update, 1 kHz by default) it
    state; the output ports read that state (sample and hold, as on the
    robot).
 
+Everything that changes from tick to tick is in the Context: τ, the
+diagnostics and the time of the last valid solution (discrete state), the
+cascade's active-set warm start (abstract state, written by the same update
+as τ), and the scratch plant context and QP programs (a per-context cache
+entry). Same context and inputs give bit-identical outputs; a cloned context
+can be stepped beside the original. Timings are not state: they go to
+`TickProfiler` (``controller.profiler``).
+
 Bad input never becomes a torque: see `ControllerStatus`.
 """
 
@@ -19,12 +27,13 @@ from __future__ import annotations
 
 import enum
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RollPitchYaw, RotationMatrix
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
 from hid_drake.formulation import DECOMPOSED, DecisionLayout
 from hid_drake.hierarchy import Hierarchy, build_levels, load_hierarchy
@@ -93,8 +102,50 @@ def _check_hierarchy_against_model(hierarchy, model, nominal_base_position) -> N
                              f"nominal_base_position")
 
 
+@dataclass
+class TickProfiler:
+    """Wall-clock and thread CPU time of every controller update (s).
+
+    Instrumentation, not state: it never influences an output. Clear it
+    between runs with `clear`; read it with `wall_times` / `cpu_times`.
+    """
+    wall: list = field(default_factory=list)
+    cpu: list = field(default_factory=list)
+    times: list = field(default_factory=list)
+
+    def record(self, sim_time: float, wall: float, cpu: float) -> None:
+        self.times.append(sim_time)
+        self.wall.append(wall)
+        self.cpu.append(cpu)
+
+    def clear(self) -> None:
+        self.wall.clear()
+        self.cpu.clear()
+        self.times.clear()
+
+    def wall_times(self) -> np.ndarray:
+        return np.asarray(self.wall)
+
+    def cpu_times(self) -> np.ndarray:
+        return np.asarray(self.cpu)
+
+
+class _Scratch:
+    """Per-context scratch of the controller: a plant context for the model and
+    one cascade solver (its QP programs) per contact situation. Every value is
+    overwritten before it is used; a cloned context gets fresh scratch."""
+
+    def __init__(self, model):
+        self.model = model
+        self.plant_context = model.create_scratch_context()
+        self.solvers = {}
+
+    def __deepcopy__(self, memo):
+        return _Scratch(self.model)
+
+
 def _make_diagnostics_layout(level_names, nv, contact_names) -> DiagnosticsLayout:
-    sizes = [("status", 1), ("solve_time", 1), ("tick_time", 1), ("num_levels_solved", 1),
+    sizes = [("status", 1), ("num_levels_solved", 1),
              ("inequality_slack_norm", len(level_names)),
              ("equality_residual_norm", len(level_names)),
              ("qdd", nv), ("contact_wrenches", 6 * len(contact_names)),
@@ -124,7 +175,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
       joint_torque_command (n): τ in actuator order, always finite and
         within the model's torque limits.
       diagnostics: see `diagnostics_layout` — status (`ControllerStatus`),
-        solve time and whole tick time (s, wall clock), levels solved, the
+        levels solved, the
         norm of each level's inequality slacks and equality residuals, the
         predicted q̈, the predicted contact wrenches [f; m] of every contact
         in its contact (sole) frame, the predicted CoPs in the sole frames
@@ -191,8 +242,9 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         _check_hierarchy_against_model(self._hierarchy, model, self._nominal_base_position)
         self._contact_names = model.contact_names
         self._solver_options = dict(solver_options or {})
-        self._solvers: dict = {}
-        self._layouts: dict = {}
+        HierarchicalQpSolver(1, **self._solver_options)  # bad options fail here, not in a tick
+        self._layouts: dict = {}  # constant per contact set (built on first use)
+        self.profiler = TickProfiler()
         q_start = model.floating_joint.position_start()
         self._base_quaternion = slice(q_start, q_start + 4)
         self._base_translation = slice(q_start + 4, q_start + 7)
@@ -214,7 +266,19 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         self._diag_index = self.DeclareDiscreteState(BasicVector(initial_diagnostics))
         # [time of the last valid solution]; −inf until the first one.
         self._last_valid_index = self.DeclareDiscreteState(BasicVector([-np.inf]))
-        self.DeclarePeriodicDiscreteUpdateEvent(self._control_period, 0.0, self._update)
+        # (active contacts, HqpWarmStart) of the last solve, or None: the only history
+        # of the cascade, written by the same update as τ.
+        self._warm_index = self.DeclareAbstractState(AbstractValue.Make(None))
+        self._scratch_entry = self.DeclareCacheEntry(
+            "scratch", ValueProducer(allocate=lambda: AbstractValue.Make(_Scratch(self._model)),
+                                     calc=lambda context, value: None),
+            {self.nothing_ticket()})
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._control_period, 0.0, self._update)
+        # The first command is computed before the first step (and every program the
+        # initial contact situation needs is built then, not in a tick).
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        # One tick on demand (``CalcForcedUnrestrictedUpdate``), as tests and replays use it.
+        self.DeclareForcedUnrestrictedUpdateEvent(self._update)
         self.DeclareStateOutputPort("joint_torque_command", self._tau_index)
         self.DeclareStateOutputPort("diagnostics", self._diag_index)
         self.DeclareVectorOutputPort(
@@ -248,41 +312,37 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         v_joint = np.nan_to_num(np.asarray(v)[model.actuated_rows], nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(-self._damping_gain * v_joint, -model.torque_limit, model.torque_limit)
 
-    def solve(self, q, v, references: ControlReferences, active_contacts=None):
-        """One hierarchical solve at (q, v), outside any diagram.
+    def solve(self, q, v, references: ControlReferences, active_contacts=None, warm_start=None,
+              scratch=None, prepare: bool = False):
+        """One hierarchical solve at (q, v), outside any diagram (a pure function
+        of its arguments; ``warm_start`` is an `HqpWarmStart` or None).
 
-        Returns (tau, qdd, wrenches (6c active, world frame), layout, hqp_result).
-        Used by the LeafSystem update and by tests and benchmarks.
+        Returns (tau, qdd, wrenches (6c active, world frame), layout, hqp_result,
+        quantities); ``hqp_result.warm_start`` seeds the next call. Used by the
+        LeafSystem update and by tests and benchmarks. ``prepare`` first builds
+        every QP program of this contact situation (`HierarchicalQpSolver.prepare`).
         """
         if active_contacts is None:
             active_contacts = self._contact_names
         active_contacts = tuple(active_contacts)
-        quantities = self._model.compute(q, v)
+        if scratch is None:
+            scratch = _Scratch(self._model)
+        quantities = self._model.compute(q, v, scratch.plant_context)
         layout = self._layout(active_contacts)
         base_rotation, base_position = self._base_pose(quantities.q)
         problem = TaskProblem(quantities, self._model, layout, references, base_position, base_rotation)
         levels = build_levels(self._hierarchy, problem)
+        solver = scratch.solvers.get(active_contacts)
+        if solver is None:
+            solver = scratch.solvers[active_contacts] = HierarchicalQpSolver(
+                num_variables=layout.size, **self._solver_options)
+        if prepare:
+            solver.prepare(levels)
         # build_levels writes well-formed levels: the solver only checks them for
         # NaN/inf (which still raises ValueError -> the safe fallback of _update)
-        result = self._solver_for(layout).solve(levels, validate=False)
+        result = solver.solve(levels, warm_start, validate=False)
         qdd, wrenches, tau = layout.split(result.y, problem.torque_map)
         return tau, qdd, wrenches, layout, result, quantities
-
-    def warm_up(self, estimated_state, com_reference, active_contacts=None) -> None:
-        """Build the QP programs of a contact situation before the control loop
-        starts (`HierarchicalQpSolver.prepare`: every program and backend path
-        the cascade can need, so no tick pays a first build; later ticks only
-        update coefficients). The solver is left cold: results do not depend on
-        having warmed up."""
-        x = np.asarray(estimated_state, dtype=float)
-        q, v = x[:self._model.nq], x[self._model.nq:]
-        active = self._contact_names if active_contacts is None else tuple(active_contacts)
-        quantities = self._model.compute(q, v)
-        layout = self._layout(active)
-        base_rotation, base_position = self._base_pose(quantities.q)
-        problem = TaskProblem(quantities, self._model, layout, self.default_references(com_reference, q),
-                              base_position, base_rotation)
-        self._solver_for(layout).prepare(build_levels(self._hierarchy, problem))
 
     def default_references(self, com_reference=None, q=None) -> ControlReferences:
         """References with the nominal posture; CoM from ``com_reference`` (9,).
@@ -317,16 +377,6 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             self._layouts[active_contacts] = layout
         return layout
 
-    def _solver_for(self, layout: DecisionLayout) -> HierarchicalQpSolver:
-        # One solver per contact situation: each keeps its programs built once
-        # (only coefficients change per tick) and warm-starts from its last
-        # solve. The warm start is a speed hint, not controller state.
-        solver = self._solvers.get(layout.active_contacts)
-        if solver is None:
-            solver = HierarchicalQpSolver(num_variables=layout.size, **self._solver_options)
-            self._solvers[layout.active_contacts] = solver
-        return solver
-
     def _base_pose(self, q: np.ndarray):
         quaternion = q[self._base_quaternion]
         R = RotationMatrix(Quaternion(quaternion / np.linalg.norm(quaternion))).matrix()
@@ -356,8 +406,12 @@ class HierarchicalInverseDynamicsController(LeafSystem):
                 velocity=block[6:12], acceleration=block[12:18])
         return refs
 
-    def _update(self, context, discrete_state):
-        tick_start = time.perf_counter()
+    def _initialize(self, context, state):
+        return self._update(context, state, prepare=True)
+
+    def _update(self, context, state, prepare: bool = False):
+        wall_start, cpu_start = time.perf_counter(), time.thread_time()
+        discrete_state = state.get_mutable_discrete_state()
         model = self._model
         layout_d = self.diagnostics_layout
         diag = np.zeros(layout_d.size)
@@ -376,7 +430,13 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             try:
                 references = self.default_references(com, q)  # com: the port read above
                 references.swing_feet = self._swing_references(context, active)
-                tau, qdd, wrenches, layout, result, quantities = self.solve(q, v, references, active)
+                warm = context.get_abstract_state(self._warm_index).get_value()
+                warm_start = warm[1] if warm is not None and warm[0] == active else None
+                scratch = self.get_cache_entry(self._scratch_entry.cache_index()) \
+                    .get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
+                tau, qdd, wrenches, layout, result, quantities = self.solve(
+                    q, v, references, active, warm_start, scratch, prepare=prepare)
+                state.get_mutable_abstract_state(self._warm_index).set_value((active, result.warm_start))
                 self._write_solution_diagnostics(diag, layout, result, qdd, wrenches, quantities)
                 failed = result.failed_level
                 if (failed is not None and failed < self._required_levels) or not np.all(np.isfinite(tau)):
@@ -396,14 +456,14 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             tau, status = self.safe_command(v), ControllerStatus.DAMPING
 
         diag[layout_d["status"]] = float(status)
-        diag[layout_d["tick_time"]] = time.perf_counter() - tick_start
         discrete_state.get_mutable_value(self._tau_index)[:] = tau
         discrete_state.get_mutable_value(self._diag_index)[:] = diag
+        if not prepare:
+            self.profiler.record(now, time.perf_counter() - wall_start, time.thread_time() - cpu_start)
         return EventStatus.Succeeded()
 
     def _write_solution_diagnostics(self, diag, layout, result, qdd, wrenches, quantities):
         layout_d = self.diagnostics_layout
-        diag[layout_d["solve_time"]] = result.solve_time
         diag[layout_d["num_levels_solved"]] = sum(1 for lv in result.levels if lv.success)
         ineq = diag[layout_d["inequality_slack_norm"]]
         eq = diag[layout_d["equality_residual_norm"]]

@@ -202,11 +202,11 @@ class Posture(Task):
         B[rows, cols] = 1.0
         q = qty.q[model.actuated_position_indices]
         v = qty.v
-        v_joint = v[model._act]
+        v_joint = v[model.actuated_index]
         # b = -[Kp (q_des - q) - Kd v;  Kp_rot e_R - Kd_rot w_B;  Kp_pos (p_des - p_B) - Kd_pos v_B]
         np.multiply(kd, v_joint, out=b[:n])
         b[:n] -= kp * (ref.joint_positions - q)
-        w_B, v_B = v[model._fw], v[model._fv]
+        w_B, v_B = v[model.base_angular_velocity_index], v[model.base_linear_velocity_index]
         b[n:n + 3] = self._kd_rot * w_B - self._kp_rot * rotation_error(ref.base_rotation, problem.base_rotation)
         b[n + 3:n + 6] = self._kd_pos * v_B - self._kp_pos * (ref.base_position - problem.base_position)
 

@@ -40,7 +40,7 @@ class NewtonEuler(Task):
         qty, layout = problem.quantities, problem.layout
         B[:, layout.qdd] = qty.M_floating
         if layout.num_contacts:
-            np.negative(problem.active_contact_jacobian[:, problem.model._fb].T, out=B[:, layout.wrench])
+            np.negative(problem.active_contact_jacobian[:, problem.model.floating_base_index].T, out=B[:, layout.wrench])
         b[:] = qty.N_floating
 
 
@@ -66,7 +66,7 @@ class ActuatedDynamics(Task):
         n = problem.model.num_actuators
         B[:, layout.qdd] = qty.M_actuated
         if layout.num_contacts:
-            np.negative(problem.active_contact_jacobian[:, problem.model._act].T, out=B[:, layout.wrench])
+            np.negative(problem.active_contact_jacobian[:, problem.model.actuated_index].T, out=B[:, layout.wrench])
         B[np.arange(n), layout.tau.start + np.arange(n)] = -1.0
         b[:] = qty.N_actuated
 
