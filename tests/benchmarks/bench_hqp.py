@@ -2,7 +2,7 @@
 
 Usage::
 
-    /work/venv/bin/python benchmarks/bench_hqp.py [--ticks 2000] [--backends clarabel,osqp]
+    python tests/benchmarks/bench_hqp.py [--ticks 2000] [--backends clarabel,osqp]
         [--profile] [--accuracy] [--check-warm-start]
 
 Hierarchies (decomposed layout y = [qdd (20), lambda (12)], 14-DoF biped, double support):
@@ -27,7 +27,7 @@ active-set fast path ended (``hard_ok`` = solved without the backend; the others
 back to it); ``--no-active-set`` measures the backend alone.  The fake task levels ask for
 accelerations beyond the limits on every tick, so their own rows bind and their slack QP
 goes to the backend: this benchmark is the slow case.  The real controller's ticks
-(``benchmarks/bench_controller.py``) take the fast path on every level.
+(``tests/benchmarks/bench_controller.py``) take the fast path on every level.
 """
 
 from __future__ import annotations
@@ -193,35 +193,34 @@ def _stats(times):
 
 def run(hierarchy, backend, ticks, warm, seed=0, **opts):
     make = HIERARCHIES[hierarchy]
-    solver = HierarchicalQpSolver(N, backend=backend, warm_start=warm, **opts)
+    solver = HierarchicalQpSolver(N, backend=backend, **opts)
     fails = 0
     times = []
+    counts = {}
     # prebuild the programs (first call builds; not timed)
     robot = FakeBiped(seed)
-    solver.solve(make(robot, 0.0))
+    warm_start = solver.solve(make(robot, 0.0)).warm_start if warm else None
     rng = np.random.default_rng(seed + 1)
     for i in range(ticks):
-        if warm:
-            levels = make(robot, 1e-3 * (i + 1))
-        else:
-            if not warm:
-                solver.clear_warm_start()
-            levels = make(robot, rng.uniform(0, 100.0))
+        levels = make(robot, 1e-3 * (i + 1)) if warm else make(robot, rng.uniform(0, 100.0))
         t0 = time.perf_counter()
-        res = solver.solve(levels)
+        res = solver.solve(levels, warm_start)
         times.append(time.perf_counter() - t0)
+        if warm:
+            warm_start = res.warm_start
+        for k, c in res.fast_path_counts.items():
+            counts[k] = counts.get(k, 0) + c
         fails += not res.success
-    return times, fails, solver
+    return times, fails, counts
 
 
 def accuracy(hierarchy, backend, samples=50, seed=0, reference="clarabel_tight", **opts):
     """Per-level cost error vs a tight-tolerance reference cascade, and the max drift."""
     make = HIERARCHIES[hierarchy]
-    ref = HierarchicalQpSolver(N, backend="clarabel", warm_start=False,
-                               active_set_fast_path=False,
+    ref = HierarchicalQpSolver(N, backend="clarabel", active_set_fast_path=False,
                                backend_options={"tol_gap_abs": 1e-11, "tol_gap_rel": 1e-11,
                                                 "tol_feas": 1e-11})
-    sol = HierarchicalQpSolver(N, backend=backend, warm_start=False, **opts)
+    sol = HierarchicalQpSolver(N, backend=backend, **opts)
     robot = FakeBiped(seed)
     rng = np.random.default_rng(seed + 7)
     err, drift = 0.0, 0.0
@@ -240,12 +239,14 @@ def check_warm_start():
     """Iterations of each backend with and without the previous solution as guess."""
     robot = FakeBiped(3)
     for backend in ("osqp", "clarabel"):
-        s_cold = HierarchicalQpSolver(N, backend=backend, warm_start=False)
-        s_warm = HierarchicalQpSolver(N, backend=backend, warm_start=True)
+        s_cold = HierarchicalQpSolver(N, backend=backend)
+        s_warm = HierarchicalQpSolver(N, backend=backend)
         it_c, it_w = [], []
+        warm_start = None
         for i in range(50):
             lv = table2_levels(robot, 1e-3 * i)
-            rc, rw = s_cold.solve(lv), s_warm.solve(lv)
+            rc, rw = s_cold.solve(lv), s_warm.solve(lv, warm_start)
+            warm_start = rw.warm_start
             if i:
                 it_c.append(sum(l.iterations or 0 for l in rc.levels))
                 it_w.append(sum(l.iterations or 0 for l in rw.levels))
@@ -280,11 +281,11 @@ def main(argv=None):
                 e, d = accuracy(h, be, **opts)
                 acc = f"  {e:8.1e} {d:6.0e}"
             for warm in (False, True):
-                times, fails, solver = run(h, be, args.ticks, warm, **opts)
+                times, fails, counts = run(h, be, args.ticks, warm, **opts)
                 med, p99, mx = _stats(times)
                 print(f"{h:<8} {be:<9} {'warm' if warm else 'cold':<5} {med:8.3f} {p99:8.3f}"
                       f" {mx:8.3f} {fails:>5}" + (acc if warm else "")
-                      + f"  fast path: {solver.fast_path_counts}")
+                      + f"  fast path: {counts}")
                 sys.stdout.flush()
     if args.profile:
         for h in args.hierarchies.split(","):

@@ -1,6 +1,6 @@
 """Benchmark of one full ``WholeBodyModel.compute(q, v)`` (all quantities).
 
-Run:  /work/venv/bin/python benchmarks/bench_model.py [--calls 5000]
+Run:  python tests/benchmarks/bench_model.py [--calls 5000]
 
 For each robot (sarcos_lower_body 14 DoF, humanoid25 25 DoF) it times
 ``compute`` over many varying random states (median, p99), then profiles a few
