@@ -113,14 +113,16 @@ def _costs(result):
 
 
 # ----------------------------------------------------------------------------- tests
-@pytest.mark.parametrize("backend", ["clarabel", "osqp", "active_set"])
-def test_matches_bruteforce_reference_on_random_hierarchies(backend):
+# max_iterations=1 sends every level with rows to the fallback (Clarabel on the
+# level's MathematicalProgram): both paths are checked against the reference.
+@pytest.mark.parametrize("options", [{}, {"max_iterations": 1}], ids=["active_set", "fallback"])
+def test_matches_bruteforce_reference_on_random_hierarchies(options):
     rng = np.random.default_rng(1234)
     solvers = {}
     checked = 0
     for trial in range(60):
         n, levels = random_hierarchy(rng)
-        solver = solvers.setdefault(n, HierarchicalQpSolver(n, backend=backend))
+        solver = solvers.setdefault(n, HierarchicalQpSolver(n, **options))
         res = solver.solve(levels)
         assert res.success, res.status
         ref = reference_costs(levels, n)
@@ -250,30 +252,26 @@ def test_lower_levels_do_not_degrade_higher_levels_beyond_tolerance():
             assert lv.cost_drift <= 1e-6 * (1 + lv.optimal_cost), res.summary()
 
 
-@pytest.mark.parametrize("backend", ["clarabel", "osqp", "active_set"])
-def test_warm_start_same_answer_and_programs_built_once(backend):
+def test_fallback_programs_are_built_once_per_shape():
+    """The fallback's MathematicalProgram of a level shape is built once; later
+    solves of the same shape only update its coefficients."""
     rng = np.random.default_rng(3)
     n, levels = random_hierarchy(rng, n=6, num_levels=4)
-    solver = HierarchicalQpSolver(n, backend=backend)
+    solver = HierarchicalQpSolver(n, max_iterations=1)  # every level with rows falls back
     first = solver.solve(levels)
-    # the active-set paths (the default fast path, the active_set backend) pick their
-    # working sets on the first call: their programs are first needed on the second one
-    first = solver.solve(levels, first.warm_start)
     builds = solver.num_program_builds
     assert builds >= 1
     second = solver.solve(levels, first.warm_start)
-    assert solver.num_program_builds == builds  # programs reused, only coefficients
-    np.testing.assert_allclose(_costs(second), _costs(first), rtol=1e-6, atol=1e-8)
-    np.testing.assert_allclose(second.y, first.y, atol=1e-4)
-    # same sizes, new data: still no rebuild
+    assert solver.num_program_builds == builds
+    np.testing.assert_allclose(_costs(second), _costs(first), rtol=1e-9, atol=1e-12)
     levels2 = [Level(A=None if lv.A is None else lv.A * 1.1, a=lv.a,
                      B=lv.B, b=None if lv.b is None else lv.b + 0.1, name=lv.name)
                for lv in levels]
-    solver.solve(levels2, second.warm_start)
-    assert solver.num_program_builds == builds
+    solver.solve(levels2)
+    assert solver.num_program_builds <= builds + 2  # (violated rows may change a shape)
 
 
-def test_rank_change_builds_new_programs_and_switching_back_reuses_them():
+def test_rank_change_is_reported():
     n = 4
     A3 = np.array([[1.0, 1, 1, 1]])
 
@@ -286,21 +284,17 @@ def test_rank_change_builds_new_programs_and_switching_back_reuses_them():
     deficient = np.array([[1.0, 0, 0, 0], [2.0, 0, 0, 0]])  # rank 1 with 2 rows
     solver = HierarchicalQpSolver(n)
     r1 = solver.solve(hierarchy(full))
-    b1 = solver.num_program_builds
     r2 = solver.solve(hierarchy(deficient))
-    b2 = solver.num_program_builds
-    assert b2 > b1  # the nullspace dimension changed: another program shape
-    solver.solve(hierarchy(full))
-    assert solver.num_program_builds == b2
     assert r1.levels[0].rank == 2 and r2.levels[0].rank == 1
+    assert r1.levels[0].nullspace_dim == 2 and r2.levels[0].nullspace_dim == 3
     assert r2.success and r2.levels[1].cost == pytest.approx(0, abs=1e-12)
 
 
 def test_warm_start_on_slowly_varying_data_matches_cold():
     rng = np.random.default_rng(5)
     n, levels = random_hierarchy(rng, n=8, num_levels=4)
-    warm = HierarchicalQpSolver(n, backend="osqp")
-    cold = HierarchicalQpSolver(n, backend="clarabel")
+    warm = HierarchicalQpSolver(n)
+    cold = HierarchicalQpSolver(n)
     warm_start = None
     for t in range(5):
         lv_t = [Level(A=lv.A, a=None if lv.a is None else lv.a + 0.01 * t, B=lv.B,
@@ -308,7 +302,7 @@ def test_warm_start_on_slowly_varying_data_matches_cold():
                 for lv in levels]
         res = warm.solve(lv_t, warm_start)
         warm_start = res.warm_start
-        np.testing.assert_allclose(_costs(res), _costs(cold.solve(lv_t)), rtol=1e-4, atol=1e-5)
+        np.testing.assert_allclose(_costs(res), _costs(cold.solve(lv_t)), rtol=1e-9, atol=1e-12)
 
 
 def test_backend_failure_keeps_higher_levels_solution():
@@ -316,9 +310,8 @@ def test_backend_failure_keeps_higher_levels_solution():
               Level(A=[[0.0, 1.0, 1.0], [0.0, -1.0, 2.0]], a=[1.0, 1.0],
                     B=[[0.0, 1.0, -1.0]], b=[3.0], name="hard"),
               Level(B=np.eye(3), b=np.ones(3), name="ref")]
-    # without the active-set fast path, which solves this level without the backend
-    solver = HierarchicalQpSolver(3, backend="clarabel", backend_options={"max_iter": 1},
-                                  active_set_fast_path=False)
+    # the active set gets one iteration, the fallback (Clarabel) one interior-point step
+    solver = HierarchicalQpSolver(3, max_iterations=1, fallback_options={"max_iter": 1})
     res = solver.solve(levels)
     assert not res.success
     assert res.failed_level == 1
@@ -360,30 +353,6 @@ def test_stats_and_summary():
             "solve_time", "cost_drift"} <= set(stats[0])
     assert "sum" in res.summary()
     assert res.solve_time > 0 and all(lv.solve_time >= 0 for lv in res.levels)
-
-
-def test_active_set_backend_warm_path_matches_reference():
-    """After a cold (fallback) call, the active-set backend solves levels with Drake's
-    EqualityConstrainedQPSolver from the previous working sets; the KKT check keeps it exact."""
-    rng = np.random.default_rng(21)
-    used = 0
-    for trial in range(12):
-        n, levels = random_hierarchy(rng, n=6, num_levels=4)
-        solver = HierarchicalQpSolver(n, backend="active_set")
-        warm = None
-        for t in range(3):
-            lv_t = [Level(A=lv.A, a=None if lv.a is None else lv.a + 1e-3 * t, B=lv.B,
-                          b=None if lv.b is None else lv.b + 1e-3 * t,
-                          inequality_weights=lv.inequality_weights,
-                          equality_weights=lv.equality_weights, name=lv.name)
-                    for lv in levels]
-            res = solver.solve(lv_t, warm)
-            warm = res.warm_start
-            assert res.success
-            used += sum(lv.solver == "active_set" for lv in res.levels)
-        np.testing.assert_allclose(_costs(res), reference_costs(lv_t, n), rtol=2e-4,
-                                   atol=2e-5, err_msg=res.summary())
-    assert used > 10
 
 
 @pytest.mark.parametrize("field, kwargs", [

@@ -1,107 +1,140 @@
-"""Tests of the warm-started active-set fast path of the HQP cascade (the default).
-
-Its answers are compared with the Clarabel-only cascade (``active_set_fast_path=False``)
-and the brute-force reference of ``tests/test_hqp.py``, on random hierarchies, on slowly
-varying sequences (the controller's situation), and with a deliberately wrong working set.
+"""The cascade's one QP algorithm per level (the primal-dual active-set method with
+its exact equality-constrained steps) against Drake's solvers on the SAME
+MathematicalPrograms, on recorded closed-loop cascades (tests/data, made by
+tests/benchmarks/record_cascades.py) and on random hierarchies; and its warm start.
 """
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
+from pydrake.solvers import ClarabelSolver, SolverOptions
 
-from hid_drake.hqp import HierarchicalQpSolver, Level
-from test_hqp import _costs, random_hierarchy, reference_costs  # tests/ is on sys.path
+from hid_drake.hqp import HierarchicalQpSolver, HqpWarmStart, Level
+from test_hqp import _costs, random_hierarchy, reference_costs
 
-
-def _shifted(levels, t, scale=1e-3):
-    return [Level(A=lv.A, a=None if lv.a is None else lv.a + scale * t, B=lv.B,
-                  b=None if lv.b is None else lv.b + scale * t,
-                  inequality_weights=lv.inequality_weights,
-                  equality_weights=lv.equality_weights, name=lv.name) for lv in levels]
+DATA = Path(__file__).parent / "data" / "recorded_cascades.npz"
+FIELDS = ("A", "a", "B", "b", "inequality_weights", "equality_weights")
+HIERARCHIES = ("table2_balance", "table3_tracking")
 
 
-def _feasible_hierarchy(rng, n=8):
-    """A physics-like first level (exactly satisfiable equalities, feasible inequalities,
-    some active at the optimum) above conflicting task levels."""
-    y0 = rng.standard_normal(n)
-    B1 = rng.standard_normal((3, n))
-    A1 = rng.standard_normal((6, n))
-    a1 = -A1 @ y0 - rng.uniform(0.0, 0.3, 6)
-    a1[:2] = -A1[:2] @ y0  # active at y0
-    A2 = rng.standard_normal((3, n))
-    return [Level(A=A1, a=a1, B=B1, b=-B1 @ y0, name="physics"),
-            Level(A=A2, a=rng.standard_normal(3) - 1.0, B=rng.standard_normal((4, n)),
-                  b=rng.standard_normal(4), name="tasks"),
-            Level(B=np.eye(n), b=rng.standard_normal(n), name="regulariser")]
+def load_stacks(hierarchy, part):
+    z = np.load(DATA)
+    stacks = []
+    for k in range(int(z[f"{hierarchy}/{part}/count"])):
+        levels = []
+        for j in range(int(z[f"{hierarchy}/{part}/{k}/levels"])):
+            key = f"{hierarchy}/{part}/{k}/{j}"
+            levels.append(Level(**{f: (z[f"{key}/{f}"] if f"{key}/{f}" in z else None)
+                                   for f in FIELDS}, name=str(z[f"{key}/name"])))
+        stacks.append(levels)
+    return stacks
 
 
-def test_fast_path_matches_clarabel_and_reference_on_random_hierarchies():
+def tight_clarabel():
+    solver, options = ClarabelSolver(), SolverOptions()
+    for key, value in {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
+                       "tol_ktratio": 1e-8, "max_iter": 500}.items():
+        options.SetOption(solver.solver_id(), key, value)
+    return solver, options
+
+
+def check_levels_against_clarabel(solver, result, rel=1e-7):
+    """Every level the active set solved: its cost equals Clarabel's optimum of the
+    level's own MathematicalProgram, and its point is feasible there."""
+    clarabel, options = tight_clarabel()
+    checked = 0
+    for lv in result.levels:
+        if lv.status != "solved" or lv.qp is None:
+            continue
+        qp = lv.qp
+        prog = solver.level_program(qp)
+        ref = clarabel.Solve(prog, None, options)
+        assert ref.is_success(), ref.get_solution_result()
+        x_ref = ref.GetSolution(prog.decision_variables())
+        ref_cost = qp.cost(x_ref)
+        # the active set's x on the same program
+        p = x_of(result, lv)
+        got = qp.cost(p)
+        scale = 1.0 + abs(ref_cost) + np.abs(qp.linear).max() * 1e-6
+        assert got <= ref_cost + rel * scale, (lv.name, got, ref_cost)
+        assert got >= ref_cost - rel * scale, (lv.name, got, ref_cost)
+        if qp.A.shape[0]:
+            assert (qp.A @ p - qp.c).max() <= 1e-8 * (1 + np.abs(qp.c).max())
+        checked += 1
+    return checked
+
+
+def x_of(result, lv):
+    return result.level_solutions[lv.index]
+
+
+@pytest.mark.parametrize("hierarchy", HIERARCHIES)
+def test_recorded_cascades_match_clarabel_on_the_same_programs(hierarchy):
+    stacks = load_stacks(hierarchy, "samples")
+    n = stacks[0][0].B.shape[1] if stacks[0][0].B is not None else stacks[0][0].A.shape[1]
+    solver = HierarchicalQpSolver(n)
+    checked = 0
+    for levels in stacks:
+        result = solver.solve(levels)
+        assert result.success, result.status
+        checked += check_levels_against_clarabel(solver, result)
+        # the physics level (feasible in a standing robot) is met exactly
+        assert result.levels[0].equality_residual_norm < 1e-8, result.summary()
+    assert checked >= len(stacks)
+
+
+def test_random_hierarchies_match_clarabel_on_the_same_programs():
     rng = np.random.default_rng(101)
-    used = 0
-    for trial in range(25):
+    checked = 0
+    for _ in range(30):
         n, levels = random_hierarchy(rng, n=6, num_levels=4)
-        fast = HierarchicalQpSolver(n)
-        slow = HierarchicalQpSolver(n, active_set_fast_path=False)
-        warm = None
-        for t in range(4):
-            lv_t = _shifted(levels, t)
-            res, ref = fast.solve(lv_t, warm), slow.solve(lv_t)
-            warm = res.warm_start
-            assert res.success, res.status
-            used += sum(lv.status == "solved_active_set" for lv in res.levels)
-            np.testing.assert_allclose(_costs(res), _costs(ref), rtol=2e-4, atol=2e-5,
-                                       err_msg=f"{trial} {t}\n{res.summary()}\n"
-                                               f"{ref.summary()}")
-        np.testing.assert_allclose(_costs(res), reference_costs(lv_t, n), rtol=2e-4,
-                                   atol=2e-5, err_msg=res.summary())
-    assert used > 20
+        solver = HierarchicalQpSolver(n)
+        result = solver.solve(levels)
+        assert result.success, result.status
+        checked += check_levels_against_clarabel(solver, result)
+    assert checked > 40
 
 
-def test_fast_path_on_a_slowly_varying_feasible_hierarchy():
-    """The controller's situation: the first level is feasible with zero cost, and the
-    fast path solves every level after the first call, with the optimal costs."""
-    rng = np.random.default_rng(5)
-    levels = _feasible_hierarchy(rng)
-    n = 8
-    fast = HierarchicalQpSolver(n)
-    slow = HierarchicalQpSolver(n, active_set_fast_path=False)
-    statuses = []
-    warm = None
-    for t in range(30):
-        lv_t = _shifted(levels, t, 1e-4)
-        res, ref = fast.solve(lv_t, warm), slow.solve(lv_t)
-        warm = res.warm_start
-        statuses.append([lv.status for lv in res.levels])
-        np.testing.assert_allclose(_costs(res), _costs(ref), rtol=1e-6, atol=1e-8)
-        # the zero-cost physics level is met exactly, not within the backend tolerance
-        assert res.levels[0].equality_residual_norm < 1e-9
-        assert res.levels[0].max_inequality_slack <= 1e-7
-    assert all(s[0] == "solved_active_set" for s in statuses[1:])
-    np.testing.assert_allclose(_costs(res), reference_costs(lv_t, n), rtol=2e-4, atol=2e-5)
+@pytest.mark.parametrize("hierarchy", HIERARCHIES)
+def test_warm_start_gives_the_cold_answer_on_a_recorded_sequence(hierarchy):
+    """Consecutive closed-loop ticks around the push: carrying the working sets from
+    tick to tick gives the cold answer (1e-8 relative) in fewer iterations."""
+    stacks = load_stacks(hierarchy, "sequence")
+    n = stacks[0][0].B.shape[1]
+    solver = HierarchicalQpSolver(n)
+    warm, iterations_warm, iterations_cold = None, 0, 0
+    for levels in stacks:
+        w = solver.solve(levels, warm)
+        c = HierarchicalQpSolver(n).solve(levels)
+        assert w.success and c.success
+        np.testing.assert_allclose(w.y, c.y, rtol=0, atol=1e-8 * (1 + np.abs(c.y).max()))
+        iterations_warm += sum(lv.iterations or 0 for lv in w.levels)
+        iterations_cold += sum(lv.iterations or 0 for lv in c.levels)
+        warm = w.warm_start
+    assert iterations_warm < iterations_cold
 
 
 @pytest.mark.parametrize("guess", ["all", "random"])
-def test_wrong_working_set_falls_back_to_the_optimum(guess):
+def test_a_wrong_warm_start_still_gives_the_optimum(guess):
     rng = np.random.default_rng(9)
-    for trial in range(10):
+    for _ in range(10):
         n, levels = random_hierarchy(rng, n=6, num_levels=4)
-        fast = HierarchicalQpSolver(n)
-        warm = fast.solve(levels).warm_start
-        corrupted = dataclasses.replace(warm, hard_sets={  # corrupt every stored set
+        solver = HierarchicalQpSolver(n)
+        cold = solver.solve(levels)
+        wrong = dataclasses.replace(cold.warm_start, working_sets={
             r: (np.ones_like(W) if guess == "all" else rng.uniform(size=W.shape) < 0.5)
-            for r, W in warm.hard_sets.items()})
-        res = fast.solve(levels, corrupted)
-        ref = HierarchicalQpSolver(n, active_set_fast_path=False).solve(levels)
+            for r, W in cold.warm_start.working_sets.items()})
+        res = solver.solve(levels, wrong)
         assert res.success
-        np.testing.assert_allclose(_costs(res), _costs(ref), rtol=2e-4, atol=2e-5,
-                                   err_msg=res.summary())
+        np.testing.assert_allclose(_costs(res), _costs(cold), rtol=1e-8, atol=1e-10)
 
 
 def test_spread_singular_values_leave_no_residual_at_an_active_row():
-    """Exactly satisfiable equalities with singular values spread over 1e4 and an active
-    inequality: the regularisation must not trade the residual for a smaller |y| (it gave
-    1e-3 N on the controller's physics level)."""
+    """Exactly satisfiable equalities with singular values spread over 1e4 and an
+    active inequality: the flat directions satisfy the row at no cost, so the
+    equalities hold exactly (a Tikhonov term traded them for a smaller |y|)."""
     rng = np.random.default_rng(3)
     n = 10
     U, _ = np.linalg.qr(rng.standard_normal((4, 4)))
@@ -111,80 +144,23 @@ def test_spread_singular_values_leave_no_residual_at_an_active_row():
     A = rng.standard_normal((3, n))
     a = -A @ y0 + np.array([5.0, -1.0, -2.0])  # row 0 cuts off the minimum-norm point
     level = Level(A=A, a=a, B=B, b=-B @ y0, name="physics")
-    for solver in (HierarchicalQpSolver(n), HierarchicalQpSolver(n)):
-        warm = None
-        for _ in range(2):  # cold, then warm
-            res = solver.solve([level], warm)
-            warm = res.warm_start
-            assert res.levels[0].equality_residual_norm < 1e-9, res.summary()
-            assert res.levels[0].max_inequality_slack < 1e-8
+    res = HierarchicalQpSolver(n).solve([level])
+    assert res.levels[0].equality_residual_norm < 1e-9, res.summary()
+    assert res.levels[0].max_inequality_slack < 1e-8
 
 
-def _perturbed(levels, rng, eps):
-    out = []
-    for L in levels:
-        fields = {f: None if getattr(L, f) is None else getattr(L, f) + eps * rng.standard_normal(np.shape(getattr(L, f)))
-                  for f in ("A", "a", "B", "b")}
-        out.append(Level(**fields, inequality_weights=L.inequality_weights,
-                         equality_weights=L.equality_weights, name=L.name))
-    return out
-
-
-@pytest.mark.parametrize("seed", [20, 3, 11])
-def test_warm_solver_history_does_not_change_the_optimum(seed):
-    """A control-loop-like sequence of slowly varying hierarchies: the warm
-    solver (working sets, hard attempts, skips carried across calls) reaches the
-    same per-level optimal costs as a fresh solver at every step (found a 2 %
-    excess when a near-active row was taken as inactive)."""
-    rng = np.random.default_rng(seed)
-    n, levels = random_hierarchy(rng)
-    warm, warm_start = HierarchicalQpSolver(n), None
-    for step in range(40):
-        levels = _perturbed(levels, rng, 0.01)
-        a, b = warm.solve(levels, warm_start), HierarchicalQpSolver(n).solve(levels)
-        warm_start = a.warm_start
-        if not (a.success and b.success):
-            continue
-        for ca, cb in zip(_costs(a), _costs(b)):
-            assert abs(ca - cb) <= 1e-4 * (1.0 + abs(cb)), (step, _costs(a), _costs(b))
-            if abs(ca - cb) > 1e-9 * (1.0 + abs(cb)):
-                break  # a different (tolerance-level) optimum above: lower levels are incomparable
-
-
-@pytest.mark.parametrize("seed", [1, 20])
-def test_prepare_builds_every_program_up_front(seed, monkeypatch):
-    """After prepare(), a control loop over the same structure builds no new
-    backend program (the expensive first builds, ~0.1 s), and prepare leaves no
-    warm-start state that changes results."""
-    import hid_drake.hqp.solver as solver_module
-    built = []
-    original = solver_module.HierarchicalQpSolver._get_program
-
-    def traced(self, key, factory):
-        before = self.num_program_builds
-        program = original(self, key, factory)
-        if self.num_program_builds != before and key[0] in ("hard", "qp"):
-            built.append(key)
-        return program
-    monkeypatch.setattr(solver_module.HierarchicalQpSolver, "_get_program", traced)
-    rng = np.random.default_rng(seed)
-    n, levels = random_hierarchy(rng)
-    solver = HierarchicalQpSolver(n)
-    solver.prepare(levels)
-    built.clear()
-    first = solver.solve(levels)
-    assert built == []
-    fresh = HierarchicalQpSolver(n).solve(levels)
-    np.testing.assert_array_equal(_costs(first), _costs(fresh))
-    built.clear()  # (the fresh solver's own builds)
-    warm = first.warm_start
-    for _ in range(30):   # new right-hand sides: same ranks, so same structure
-        levels = [Level(A=L.A, a=None if L.a is None else L.a + 0.2 * rng.standard_normal(L.a.shape),
-                        B=L.B, b=None if L.b is None else L.b + 0.2 * rng.standard_normal(L.b.shape),
-                        inequality_weights=L.inequality_weights, equality_weights=L.equality_weights,
-                        name=L.name) for L in levels]
-        warm = solver.solve(levels, warm).warm_start
-    assert built == []
+def test_dependent_violated_row_is_exchanged_not_a_fallback():
+    """From (3, 3) the heavily weighted rows x1 <= 1 and x2 <= 1 enter the working set
+    first; then x1 + x2 <= 1.5 is violated and is their combination: the ratio test
+    swaps a row out instead of failing on a singular working set."""
+    levels = [Level(A=[[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], a=[-1.0, -1.0, -1.5],
+                    inequality_weights=[10.0, 10.0, 1.0], name="box"),
+              Level(B=[[1.0, 0.0], [0.0, 1.0]], b=[-3.0, -3.0], name="target")]
+    res = HierarchicalQpSolver(2).solve(levels)
+    assert res.success and res.levels[1].status == "solved", res.summary()
+    # the optimum: the corner of x1 + x2 <= 1.5 closest to (3, 3): (0.75, 0.75)
+    np.testing.assert_allclose(res.y, [0.75, 0.75], atol=1e-12)
+    np.testing.assert_allclose(_costs(res), reference_costs(levels, 2), rtol=1e-6, atol=1e-8)
 
 
 @pytest.mark.parametrize("seed", [4, 12])
@@ -196,7 +172,9 @@ def test_solve_is_a_pure_function_of_its_arguments(seed):
     used = HierarchicalQpSolver(n)
     warm = None
     for _ in range(15):  # an instance that has seen other problems
-        other = _perturbed(levels, rng, 0.05)
+        other = [Level(A=L.A, a=None if L.a is None else L.a + 0.1 * rng.standard_normal(L.a.shape),
+                       B=L.B, b=None if L.b is None else L.b + 0.1 * rng.standard_normal(L.b.shape),
+                       name=L.name) for L in levels]
         warm = used.solve(other, warm).warm_start
     for start in (None, warm):
         a = used.solve(levels, start)
@@ -210,7 +188,30 @@ def test_warm_start_of_another_structure_is_ignored_and_bad_type_rejected():
     n, levels = random_hierarchy(rng, n=6, num_levels=3)
     _, other = random_hierarchy(rng, n=6, num_levels=4)
     foreign = HierarchicalQpSolver(n).solve(other).warm_start
+    assert isinstance(foreign, HqpWarmStart)
     np.testing.assert_array_equal(HierarchicalQpSolver(n).solve(levels, foreign).y,
                                   HierarchicalQpSolver(n).solve(levels).y)
     with pytest.raises(ValueError, match="warm_start"):
-        HierarchicalQpSolver(n).solve(levels, warm_start={"hard_sets": {}})
+        HierarchicalQpSolver(n).solve(levels, warm_start={"working_sets": {}})
+
+
+def test_prepare_builds_every_fallback_program_up_front():
+    rng = np.random.default_rng(1)
+    n, levels = random_hierarchy(rng, n=6, num_levels=4)
+    solver = HierarchicalQpSolver(n)
+    solver.prepare(levels)
+    builds = solver.num_program_builds
+    assert builds >= 1
+    result = solver.solve(levels)
+    for lv in result.levels:
+        if lv.qp is not None:
+            solver.level_program(lv.qp)
+    assert solver.num_program_builds == builds
+
+
+def test_bad_options_are_rejected():
+    for kwargs in ({"rank_tolerance": 0.0}, {"kkt_tolerance": -1.0},
+                   {"slack_tolerance": float("nan")}, {"max_iterations": 0},
+                   {"fallback": "nope"}):
+        with pytest.raises(ValueError):
+            HierarchicalQpSolver(3, **kwargs)

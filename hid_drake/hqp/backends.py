@@ -1,4 +1,4 @@
-"""QP backends of Drake's pip wheel that the cascade can use, with their default settings.
+"""QP backends of Drake's pip wheel for the cascade's fallback, with their default settings.
 
 Each backend is a persistent ``pydrake.solvers`` solver instance plus a prebuilt
 ``SolverOptions``; ``Solve(prog, initial_guess, options, result)`` is called on it directly
@@ -29,11 +29,9 @@ from pydrake.solvers import (
     ScsSolver,
     SnoptSolver,
     SolverOptions,
-    ChooseBestSolver,
-    MakeSolver,
 )
 
-__all__ = ["BACKENDS", "Backend", "make_equality_qp_solver"]
+__all__ = ["BACKENDS", "Backend"]
 
 
 @dataclass
@@ -100,17 +98,3 @@ class Backend:
                 value = int(value)
             options.SetOption(sid, key, value)
         return options
-
-
-def make_equality_qp_solver():
-    """Drake's EqualityConstrainedQPSolver (not exposed by name in pydrake).
-
-    It is obtained through ``ChooseBestSolver`` on a tiny equality-constrained QP, which
-    Drake maps to that solver.  Used for the levels whose program has no inequality rows.
-    """
-    prog = MathematicalProgram()
-    x = prog.NewContinuousVariables(1)
-    prog.AddQuadraticCost(np.eye(1), np.zeros(1), 0.0, x, is_convex=True)
-    sid = ChooseBestSolver(prog)
-    solver = MakeSolver(sid)
-    return solver

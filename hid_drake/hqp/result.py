@@ -8,7 +8,33 @@ from typing import List, Optional
 
 import numpy as np
 
-__all__ = ["LevelResult", "HqpResult"]
+__all__ = ["LevelQp", "LevelResult", "HqpResult"]
+
+
+@dataclass(frozen=True, eq=False)
+class LevelQp:
+    """One level's QP as solved (Eqs. 10, 11, in the rotated nullspace basis).
+
+    Over x = [p (num_p); v (num_v)]: minimise 0.5 x' diag(hessian_diagonal) x +
+    linear' x + constant subject to A x <= c. p are the coordinates of the free
+    directions (the first ``rank`` are fixed by the level's equalities, the rest
+    are flat: zero curvature), v the slacks of the level's own inequalities.
+    ``row_ids``: the global index (over all levels' inequality rows) of each row
+    of A. `HierarchicalQpSolver.level_program` makes it a MathematicalProgram.
+    """
+    hessian_diagonal: np.ndarray
+    linear: np.ndarray
+    constant: float
+    A: np.ndarray
+    c: np.ndarray
+    num_p: int
+    num_v: int
+    rank: int
+    row_ids: np.ndarray
+
+    def cost(self, x: np.ndarray) -> float:
+        """The level's cost ||v||^2 + ||w||^2 at x (the QP objective)."""
+        return float(0.5 * x @ (self.hessian_diagonal * x) + self.linear @ x + self.constant)
 
 
 @dataclass
@@ -23,20 +49,14 @@ class LevelResult:
 
     ``status`` is one of
 
-    * ``"solved"``: the level's QP was solved by the backend;
-    * ``"solved_hard"``: solved by the backend without slacks (own inequalities hard),
-      which was verified to be the optimum (zero equality cost or no own row active);
-    * ``"solved_equality_qp"``: the level has no inequality rows of its own and the
-      unconstrained least-squares optimum (solved with Drake's EqualityConstrainedQPSolver)
-      satisfied all carried inequalities, so it is the optimum;
-    * ``"solved_active_set"``: solved without the backend by the warm-started active-set
-      method on the level's hard QP (numpy, ``active_set_fast_path``), whose KKT point
-      was verified to be the level's optimum (zero equality residual or non-binding own
-      rows); ``solver`` is ``"active_set_hard"``;
+    * ``"solved"``: the active-set method reached a KKT point of the level's QP
+      (``solver`` is ``"active_set"``);
+    * ``"solved_fallback"``: it did not (iteration cap or a singular working set), and
+      the level's MathematicalProgram was solved by the fallback backend;
     * ``"trivial"``: nothing to optimise (no rows, or no row depends on the free nullspace);
     * ``"determined"``: the nullspace of the higher levels' equalities is empty, y is fully
       determined, the level was not solved and is reported at the final y;
-    * ``"failed"``: the backend failed at this level (see ``message``);
+    * ``"failed"``: the fallback backend failed at this level too (see ``message``);
     * ``"skipped"``: below a failed level; reported at the returned y.
     """
 
@@ -53,6 +73,7 @@ class LevelResult:
     solver: str = ""
     iterations: Optional[int] = None
     message: str = ""
+    qp: Optional[LevelQp] = None
 
     @property
     def success(self) -> bool:
@@ -93,8 +114,8 @@ class HqpResult:
     timings: dict = field(default_factory=dict)
     #: the working sets to pass as ``warm_start`` to the next call (`HqpWarmStart`)
     warm_start: object = None
-    #: how often each active-set outcome occurred in this call (diagnostics)
-    fast_path_counts: dict = field(default_factory=dict)
+    #: per level, the solution x = [p; v] of its QP (``levels[r].qp``), or None
+    level_solutions: list = field(default_factory=list)
 
     def stats(self) -> List[dict]:
         """Per-level residual/slack statistics as plain dicts (for logging/diagnostics)."""

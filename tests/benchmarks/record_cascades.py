@@ -1,0 +1,75 @@
+"""Record the controller's HQP level stacks on a closed-loop balance run.
+
+    python tests/benchmarks/record_cascades.py OUT.npz [--hierarchy table2_balance]
+        [--duration 1.0] [--every 25] [--sequence-start 560 --sequence-length 20]
+
+Writes the levels (A, a, B, b, weights) of every ``--every``-th tick plus one run of
+consecutive ticks around the push (a warm-start sequence) to an npz file, the format
+`tests/test_hqp_recorded.py` reads (``tests/data/recorded_cascades.npz`` was made
+with this script, Table II and Table III, 100 N push at t = 0.5 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from hid_drake.diagrams.simulation import BalanceScenario, PushScenario
+from hid_drake.experiments.balance import run_balance
+from hid_drake.hqp import solver as solver_module
+
+FIELDS = ("A", "a", "B", "b", "inequality_weights", "equality_weights")
+
+
+def record(hierarchy, duration, push_direction=0.0):
+    stacks = []
+    original = solver_module.HierarchicalQpSolver.solve
+
+    def recording(self, levels, warm_start=None, validate=True):
+        stacks.append([{f: getattr(lv, f) for f in FIELDS} | {"name": lv.name} for lv in levels])
+        return original(self, levels, warm_start, validate)
+
+    solver_module.HierarchicalQpSolver.solve = recording
+    try:
+        scenario = BalanceScenario(hierarchy=hierarchy, duration=duration, meshcat=False,
+                                   pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0,
+                                                        direction_deg=push_direction)])
+        run_balance(scenario)
+    finally:
+        solver_module.HierarchicalQpSolver.solve = original
+    return stacks
+
+
+def to_arrays(prefix, stacks, out):
+    out[f"{prefix}/count"] = np.array(len(stacks))
+    for k, levels in enumerate(stacks):
+        out[f"{prefix}/{k}/levels"] = np.array(len(levels))
+        for j, lv in enumerate(levels):
+            out[f"{prefix}/{k}/{j}/name"] = np.array(lv["name"])
+            for f in FIELDS:
+                if lv[f] is not None:
+                    out[f"{prefix}/{k}/{j}/{f}"] = np.asarray(lv[f], float)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("out")
+    p.add_argument("--hierarchies", default="table2_balance,table3_tracking")
+    p.add_argument("--duration", type=float, default=1.0)
+    p.add_argument("--every", type=int, default=50)
+    p.add_argument("--sequence-start", type=int, default=560)
+    p.add_argument("--sequence-length", type=int, default=20)
+    args = p.parse_args()
+    out = {}
+    for hierarchy in args.hierarchies.split(","):
+        stacks = record(hierarchy, args.duration)
+        to_arrays(f"{hierarchy}/samples", stacks[::args.every], out)
+        s0 = args.sequence_start
+        to_arrays(f"{hierarchy}/sequence", stacks[s0:s0 + args.sequence_length], out)
+    np.savez_compressed(args.out, **out)
+    print(f"wrote {args.out}: {len(out)} arrays")
+
+
+if __name__ == "__main__":
+    main()
