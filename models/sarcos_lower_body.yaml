@@ -13,12 +13,9 @@ contacts:
     # the 0.25 m x 0.09 m sole rectangle, counter-clockwise, sole frame (m)
     support_polygon: [[0.125, 0.045], [-0.125, 0.045], [-0.125, -0.045], [0.125, -0.045]]
 standing_pose:
-  # Pelvis origin from forward kinematics of the joint positions below, so that
-  # both sole origins are at z = 0 (before contact penetration) and the midpoint
-  # of the two sole centres is at the world origin; soles flat (pelvis level,
-  # ankle_flexion = knee_flexion - hip_flexion).
-  # CoM in this pose: 0.95 mm behind the support-polygon centre, 0.748 m high.
-  base_position: [-0.00875264409106, 0.0, 0.904342894869]
+  # The pelvis position is computed by forward kinematics (hid_drake/robots.py):
+  # sole origins on z = 0, their midpoint at the world origin; the soles are
+  # flat with a level pelvis because ankle_flexion = knee_flexion - hip_flexion.
   base_rpy: [0.0, 0.0, 0.0]
   joint_positions:
     l_hip_flexion: 0.15
@@ -35,6 +32,3 @@ standing_pose:
     r_ankle_rotation: 0.0
     r_ankle_flexion: 0.25
     r_ankle_adduction: 0.0
-joint_groups:
-  left_leg: [l_hip_flexion, l_hip_adduction, l_hip_rotation, l_knee_flexion, l_ankle_rotation, l_ankle_flexion, l_ankle_adduction]
-  right_leg: [r_hip_flexion, r_hip_adduction, r_hip_rotation, r_knee_flexion, r_ankle_rotation, r_ankle_flexion, r_ankle_adduction]

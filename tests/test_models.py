@@ -91,9 +91,7 @@ def test_biped_actuators_one_per_joint(biped):
     names = _actuated_joint_names(plant, mi)
     assert sorted(names) == sorted(biped_joint_names())
     assert len(set(names)) == 14
-    # joint groups list the legs in kinematic order
-    assert list(d.joint_groups["left_leg"]) == [f"l_{j}" for j in LEG_JOINTS]
-    assert list(d.joint_groups["right_leg"]) == [f"r_{j}" for j in LEG_JOINTS]
+    assert d.added_actuators == ()   # the URDF's transmissions give them
 
 
 def test_biped_kinematic_order_and_axes(biped):
@@ -247,6 +245,11 @@ def _check_standing_pose(d, plant):
     X_WB = plant.GetBodyByName(d.floating_base_body).EvalPoseInWorld(context)
     assert np.allclose(X_WB.translation(), d.standing_base_position)
     assert np.allclose(RollPitchYaw(X_WB.rotation()).vector(), d.standing_base_rpy)
+    # the base position was computed, not typed: the sole centres' midpoint is
+    # at the world origin (x, y) and both soles are on z = 0
+    centres = np.array([plant.GetFrameByName(c.frame).CalcPoseInWorld(context)
+                        @ np.r_[np.mean(c.support_polygon, axis=0), 0.0] for c in d.contacts])
+    assert np.allclose(centres.mean(axis=0), 0.0, atol=1e-9)
 
     corners_W = []
     for c in d.contacts:
@@ -297,8 +300,6 @@ def test_humanoid_actuators_and_mass(humanoid):
     d, plant, mi = humanoid
     assert plant.num_actuators() == 25
     assert sorted(_actuated_joint_names(plant, mi)) == sorted(humanoid_joint_names())
-    grouped = [j for g in d.joint_groups.values() for j in g]
-    assert sorted(grouped) == sorted(humanoid_joint_names())
     mass = plant.CalcTotalMass(plant.CreateDefaultContext())
     assert 70.0 <= mass <= 80.0
 
@@ -371,7 +372,6 @@ def test_description_types(biped):
     assert Path(d.urdf).is_absolute() and Path(d.urdf).is_file()
     assert d.standing_base_position.shape == (3,)
     assert d.standing_base_rpy.shape == (3,)
-    assert all(isinstance(g, tuple) for g in d.joint_groups.values())
     with pytest.raises(ValueError, match="no_such_contact"):
         d.contact("no_such_contact")
 
@@ -461,7 +461,7 @@ def test_unknown_robot_name():
 
 
 @pytest.mark.parametrize("key", ["name", "urdf", "floating_base_body", "contacts",
-                                 "standing_pose", "joint_groups"])
+                                 "standing_pose"])
 def test_missing_top_level_key(tmp_path, key):
     data = _with_abs_urdf(_yaml_data())
     del data[key]
@@ -469,18 +469,27 @@ def test_missing_top_level_key(tmp_path, key):
         load_robot_description(_write(tmp_path, data))
 
 
-@pytest.mark.parametrize("key", ["base_position", "base_rpy", "joint_positions"])
-def test_missing_standing_pose_key(tmp_path, key):
+def test_joint_groups_key_was_removed(tmp_path):
     data = _with_abs_urdf(_yaml_data())
-    del data["standing_pose"][key]
-    with pytest.raises(ValueError, match=f"'{key}'"):
+    data["joint_groups"] = {"left_leg": ["l_knee_flexion"]}
+    with pytest.raises(ValueError, match="joint_groups.*removed"):
         load_robot_description(_write(tmp_path, data))
+
+
+def test_joints_left_out_of_the_pose_stay_at_zero(tmp_path):
+    data = _with_abs_urdf(_yaml_data())
+    del data["standing_pose"]["joint_positions"]["l_hip_rotation"]
+    d = load_robot_description(_write(tmp_path, data))
+    plant, _ = make_robot_plant(d)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, standing_positions(plant, d))
+    assert plant.GetJointByName("l_hip_rotation").get_angle(context) == 0.0
 
 
 def test_missing_contact_key(tmp_path):
     data = _with_abs_urdf(_yaml_data())
     del data["contacts"][1]["support_polygon"]
-    with pytest.raises(ValueError, match="right_foot.*'support_polygon'"):
+    with pytest.raises(ValueError, match="right_foot.*no collision geometry.*support_polygon"):
         load_robot_description(_write(tmp_path, data))
 
 
@@ -488,13 +497,6 @@ def test_unknown_joint_in_pose(tmp_path):
     data = _with_abs_urdf(_yaml_data())
     data["standing_pose"]["joint_positions"]["l_wrist_flexion"] = 0.0
     with pytest.raises(ValueError, match="l_wrist_flexion"):
-        load_robot_description(_write(tmp_path, data))
-
-
-def test_unknown_joint_in_group(tmp_path):
-    data = _with_abs_urdf(_yaml_data())
-    data["joint_groups"]["left_leg"].append("l_toe_flexion")
-    with pytest.raises(ValueError, match="l_toe_flexion"):
         load_robot_description(_write(tmp_path, data))
 
 
@@ -537,6 +539,9 @@ def test_bad_base_position(tmp_path):
     data = _with_abs_urdf(_yaml_data())
     data["standing_pose"]["base_position"] = [0.0, 0.0]
     with pytest.raises(ValueError, match="base_position"):
+        load_robot_description(_write(tmp_path, data))
+    data["standing_pose"]["base_position"] = [0.0, 0.0, 0.95]   # 5 cm above the computed one
+    with pytest.raises(ValueError, match="base_position.*soles on the ground"):
         load_robot_description(_write(tmp_path, data))
 
 

@@ -1,0 +1,175 @@
+"""Loading YAML configuration files into dataclasses, with errors a user can act on.
+
+Drake's ``yaml_load_typed`` does the loading; before it runs, the file is read
+and checked against the dataclass schema here, so that every mistake is one
+`ConfigError` (a ``ValueError``) that names the file, the line and the key:
+
+- a file that does not exist or cannot be read: "file not found" / "cannot read",
+- a YAML syntax error: ``file:line: YAML syntax error: ...``,
+- an unknown key: ``file:line: unknown key 'durration' in scenario; did you mean
+  'duration'?`` (the closest valid key, by `difflib`),
+- a value of the wrong kind: ``file:line: pushes[0].force: expected a number,
+  got 'abc'``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import typing
+from pathlib import Path
+
+import yaml
+from pydrake.common.yaml import yaml_load_typed
+
+__all__ = ["ConfigError", "read_yaml_file", "check_node", "load_yaml_config", "closest"]
+
+
+class ConfigError(ValueError):
+    """A user error in a configuration file or option, located as precisely as known."""
+
+    def __init__(self, message: str, file: str | None = None, line: int | None = None):
+        self.file = None if file is None else str(file)
+        self.line = line
+        self.message = message
+        where = ""
+        if self.file is not None:
+            where = f"{self.file}:{line}: " if line is not None else f"{self.file}: "
+        super().__init__(where + message)
+
+
+def closest(word: str, candidates) -> str:
+    """' did you mean 'x'?' for the closest candidate, else the list of valid ones."""
+    candidates = sorted(str(c) for c in candidates)
+    match = difflib.get_close_matches(str(word), candidates, n=1, cutoff=0.5)
+    if match:
+        return f"; did you mean '{match[0]}'?"
+    return f"; valid: {', '.join(candidates)}" if candidates else ""
+
+
+def read_yaml_file(path, what: str = "file") -> tuple[str, yaml.Node | None]:
+    """The text of a YAML file and its node tree (for line numbers).
+
+    Raises `ConfigError` for a missing or unreadable file and for YAML syntax
+    errors (with the line of the error).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{what} file not found", path)
+    if path.is_dir():
+        raise ConfigError(f"{what} file is a directory", path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
+        raise ConfigError(f"cannot read {what} file: {e.__class__.__name__}: "
+                          f"{getattr(e, 'strerror', None) or e}", path) from None
+    try:
+        node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.MarkedYAMLError as e:
+        mark = e.problem_mark or e.context_mark
+        line = mark.line + 1 if mark is not None else None
+        problem = e.problem or e.context or "invalid YAML"
+        raise ConfigError(f"YAML syntax error: {problem}", path, line) from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"YAML syntax error: {e}", path) from None
+    return text, node
+
+
+_NULL_TAG = "tag:yaml.org,2002:null"
+
+
+def _line(node) -> int:
+    return node.start_mark.line + 1
+
+
+def _kind(node) -> str:
+    if isinstance(node, yaml.MappingNode):
+        return "a mapping"
+    if isinstance(node, yaml.SequenceNode):
+        return "a list"
+    return repr(node.value)
+
+
+def check_node(node, schema, key: str, file, removed: dict | None = None) -> None:
+    """Check a YAML node tree against a type (dataclass, list[T], dict[str, T],
+    Optional[T], float, int, bool, str); raise `ConfigError` at the first problem.
+
+    ``key`` is the dotted path of ``node`` (for messages); ``removed`` maps keys
+    that used to exist to an explanation.
+    """
+    origin = typing.get_origin(schema)
+    args = typing.get_args(schema)
+    if origin is typing.Union:
+        options = [a for a in args if a is not type(None)]
+        if type(None) in args and isinstance(node, yaml.ScalarNode) and node.tag == _NULL_TAG:
+            return
+        check_node(node, options[0], key, file, removed)
+        return
+    if dataclasses.is_dataclass(schema):
+        if not isinstance(node, yaml.MappingNode):
+            raise ConfigError(f"{key or 'top level'}: expected a mapping of keys, got {_kind(node)}", file, _line(node))
+        hints = typing.get_type_hints(schema)
+        names = [f.name for f in dataclasses.fields(schema)]
+        seen = set()
+        for key_node, value_node in node.value:
+            name = str(key_node.value)
+            where = f"{key}.{name}" if key else name
+            if name in seen:
+                raise ConfigError(f"duplicate key '{where}'", file, _line(key_node))
+            seen.add(name)
+            if name not in names:
+                hint = (removed or {}).get(name)
+                message = f"unknown key '{name}'" + (f" in {key}" if key else "")
+                message += f" ({hint})" if hint else closest(name, names)
+                raise ConfigError(message, file, _line(key_node))
+            check_node(value_node, hints[name], where, file, removed)
+        return
+    if origin is list:
+        if not isinstance(node, yaml.SequenceNode):
+            raise ConfigError(f"{key}: expected a list, got {_kind(node)}", file, _line(node))
+        for i, item in enumerate(node.value):
+            check_node(item, args[0], f"{key}[{i}]", file, removed)
+        return
+    if origin is dict:
+        if not isinstance(node, yaml.MappingNode):
+            raise ConfigError(f"{key}: expected a mapping, got {_kind(node)}", file, _line(node))
+        for key_node, value_node in node.value:
+            check_node(value_node, args[1], f"{key}.{key_node.value}", file, removed)
+        return
+    if not isinstance(node, yaml.ScalarNode) or node.tag == _NULL_TAG:
+        expected = {float: "a number", int: "an integer", bool: "true or false",
+                    str: "a string"}.get(schema, str(schema))
+        got = "nothing" if isinstance(node, yaml.ScalarNode) else _kind(node)
+        raise ConfigError(f"{key}: expected {expected}, got {got}", file, _line(node))
+    if schema is float:
+        try:
+            value = float(node.value)
+        except ValueError:
+            raise ConfigError(f"{key}: expected a number, got {node.value!r}", file, _line(node)) from None
+        if math.isnan(value):
+            raise ConfigError(f"{key}: expected a number, got {node.value!r}", file, _line(node))
+    elif schema is int:
+        try:
+            int(node.value)
+        except ValueError:
+            raise ConfigError(f"{key}: expected an integer, got {node.value!r}", file, _line(node)) from None
+    elif schema is bool:
+        if node.tag != "tag:yaml.org,2002:bool":
+            raise ConfigError(f"{key}: expected true or false, got {node.value!r}", file, _line(node))
+
+
+def load_yaml_config(path, schema, what: str, removed: dict | None = None):
+    """An instance of the dataclass ``schema`` from the YAML file ``path``.
+
+    Keys left out keep the dataclass defaults. Every problem is a `ConfigError`
+    naming the file (and line and key where there is one).
+    """
+    text, node = read_yaml_file(path, what)
+    if node is None:
+        raise ConfigError(f"{what} file is empty", path)
+    check_node(node, schema, "", path, removed)
+    try:
+        return yaml_load_typed(schema=schema, data=text)
+    except (RuntimeError, ValueError, TypeError) as e:  # anything the check above missed
+        raise ConfigError(str(e), path) from None
