@@ -26,7 +26,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.yaml import yaml_load_typed
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
@@ -66,6 +65,8 @@ class BalanceScenario:
     formulation: "decomposed" (Eq. 14) or "full".
     model_mass_scale: the controller's model has every link mass scaled by
         this (1 = perfect model); the simulated robot is unchanged.
+    robot: a shipped robot's name or a robot YAML path (hid_drake/robots.py).
+    packages: package name -> folder, for the robot URDF's package:// URIs.
     """
     robot: str = "sarcos_lower_body"
     controller: str = "hid"
@@ -80,6 +81,7 @@ class BalanceScenario:
     model_mass_scale: float = 1.0
     log_period: float = 2e-3
     meshcat: bool = True
+    packages: dict[str, str] = field(default_factory=dict)
 
     def validate(self) -> None:
         if self.controller not in CONTROLLER_HIERARCHIES:
@@ -91,6 +93,22 @@ class BalanceScenario:
                 raise ValueError(f"scenario.{name} must be a positive number, got {value}")
         if len(self.com_offset) != 3:
             raise ValueError("scenario.com_offset needs 3 values")
+        if not (np.isfinite(self.friction) and self.friction > 0):
+            raise ValueError(f"scenario.friction must be a positive number, got {self.friction}")
+        for i, p in enumerate(self.pushes):
+            where = f"scenario.pushes[{i}]"
+            for name in ("start_time", "duration", "force", "direction_deg", "height"):
+                if not np.isfinite(getattr(p, name)):
+                    raise ValueError(f"{where}.{name} must be a finite number, got {getattr(p, name)}")
+            if p.force < 0:
+                raise ValueError(f"{where}.force must be >= 0 (N; direction_deg sets the "
+                                 f"direction), got {p.force}")
+            if p.start_time < 0 or p.duration <= 0:
+                raise ValueError(f"{where}: start_time must be >= 0 and duration > 0, "
+                                 f"got {p.start_time} and {p.duration}")
+            if p.start_time >= self.duration:
+                raise ValueError(f"{where}.start_time ({p.start_time} s) is not before the end "
+                                 f"of the run (duration {self.duration} s)")
 
     @property
     def hierarchy_name(self) -> str:
@@ -98,9 +116,17 @@ class BalanceScenario:
 
 
 def load_scenario(path) -> BalanceScenario:
-    """A `BalanceScenario` from a YAML file (unknown keys are errors)."""
-    scenario = yaml_load_typed(schema=BalanceScenario, filename=str(path))
-    scenario.validate()
+    """A `BalanceScenario` from a YAML file (unknown keys are errors).
+
+    Every problem is a ValueError naming the file (and line and key where
+    there is one); see `hid_drake.yaml_config`.
+    """
+    from hid_drake.yaml_config import ConfigError, load_yaml_config
+    scenario = load_yaml_config(path, BalanceScenario, "scenario")
+    try:
+        scenario.validate()
+    except ValueError as e:
+        raise ConfigError(str(e), path) from None
     return scenario
 
 
@@ -186,7 +212,7 @@ def build_simulation(scenario: BalanceScenario, meshcat=None) -> Simulation:
     """The whole closed loop of one scenario, with loggers on every signal the
     experiment's metrics and figures need."""
     scenario.validate()
-    description = load_robot_description(scenario.robot)
+    description = load_robot_description(scenario.robot, packages=scenario.packages)
     builder = DiagramBuilder()
     plant, scene_graph, instance, station = build_station(builder, scenario, description)
 

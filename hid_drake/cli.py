@@ -1,54 +1,227 @@
-"""The ``hid-drake`` command line.
+"""The ``hid-drake`` command line: ``hid-drake balance`` and ``hid-drake robots``.
 
-    hid-drake balance [--no-meshcat] [--output-dir DIR] [--push-force N]
-                      [--push-duration S] [--push-direction DEG] [--push-time S]
-                      [--formulation full|decomposed] [--controller hid|baseline]
-                      [--duration S] [--scenario YAML] [--hierarchy NAME|YAML]
-
-``balance`` runs the balance experiment of Sect. IV-B in simulation: the
-biped stands, is pushed at the pelvis, and recovers. It prints a summary
-and writes Fig. 4-style plots, ``summary.json`` and ``log.npz`` into
-``--output-dir``. With Meshcat (the default) the run is recorded and can be
-replayed in the browser; in an interactive terminal the command waits for
-Enter before it closes the Meshcat server.
+Every user error (a bad flag value, a missing or broken file, an unknown key)
+is reported as one line on stderr naming the flag or the file and key, with
+exit code 2, before anything is simulated. ``main(argv)`` returns the exit
+code instead of exiting, so tests call it directly.
 """
-
-from __future__ import annotations
 
 import argparse
 import json
+import logging
+import math
 import sys
+import tempfile
+from pathlib import Path
+
+EXIT_SURVIVED, EXIT_FELL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+DESCRIPTION = """\
+Hierarchical inverse dynamics control of a torque-controlled biped on Drake
+(Herzog et al., ICRA 2014).
+
+  hid-drake balance   the balance experiment of Sect. IV-B in simulation: the
+                      robot stands, is pushed at the pelvis, and recovers.
+  hid-drake robots    list the shipped robots (or use your own: --robot FILE.yaml)
+"""
+
+BALANCE_DESCRIPTION = """\
+The balance experiment of Sect. IV-B in simulation: the robot stands on flat
+ground, is pushed horizontally at its floating base, and recovers. The
+simulation prints its progress (simulated time, real-time factor) on stderr,
+then a summary on stdout, and writes Fig. 4-style plots, summary.json and
+log.npz into --output-dir. With Meshcat (the default) the run is recorded;
+open the printed URL to replay it. In a terminal the command waits for Enter
+before it closes Meshcat (the recording ends with the process).
+
+The run is a scenario (diagrams/*.yaml; schema: BalanceScenario in
+hid_drake/diagrams/simulation.py); the flags below override the scenario's
+values. Without --scenario: sarcos_lower_body, the Table II hierarchy, one
+push of 100 N forward at t = 1 s for 0.1 s, 4 s simulated. Ctrl-C stops the
+simulation and still writes what was logged.
+"""
+
+EXIT_CODES = """\
+exit codes:
+  0    the robot stood (summary.json "survived": true)
+  1    the robot fell, or the simulation failed (e.g. a push so large that
+       the state overflows; summary.json "stopped" says when and why)
+  2    a user error: bad option, missing or invalid file (nothing simulated)
+  130  interrupted by Ctrl-C (what was logged is written)
+
+environment:
+  HID_DRAKE_PACKAGE_PATH  NAME=DIR[:NAME=DIR...] folders of URDF packages
+                          (package://NAME/...), like --package
+"""
+
+class UserError(Exception):
+    """A mistake of the user's: printed as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line (no usage block) and do not exit."""
+
+    def error(self, message):
+        raise UserError(f"{message} (see '{self.prog} --help')")
+
+
+class _HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    pass
+
+
+def _number(text: str, flag_check, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value) or not flag_check(value):
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text}")
+    return value
+
+
+def _positive(text):
+    return _number(text, lambda v: v > 0, "a positive number")
+
+
+def _nonnegative(text):
+    return _number(text, lambda v: v >= 0, "a number >= 0")
+
+
+def _finite(text):
+    return _number(text, lambda v: True, "a finite number")
+
+
+def _package(text):
+    name, sep, folder = text.partition("=")
+    if not sep or not name or not folder:
+        raise argparse.ArgumentTypeError(f"expected NAME=DIR, got {text!r}")
+    return name, folder
 
 
 def _balance_parser(sub) -> None:
-    p = sub.add_parser("balance", help="simulated balance experiment under pushes (Sect. IV-B)")
-    p.add_argument("--scenario", help="scenario YAML (BalanceScenario); flags below override it")
-    p.add_argument("--output-dir", default="hid_drake_output", help="where plots and summary.json go")
-    p.add_argument("--no-meshcat", action="store_true", help="run headless")
-    p.add_argument("--controller", choices=["hid", "baseline"], help="HID (Table II) or the one-QP baseline [8]")
-    p.add_argument("--hierarchy", help="hierarchy preset name or YAML file")
-    p.add_argument("--formulation", choices=["full", "decomposed"])
-    p.add_argument("--duration", type=float, help="simulated time (s)")
-    p.add_argument("--push-force", type=float, help="push magnitude (N); 0 = no push")
-    p.add_argument("--push-duration", type=float, help="push duration (s)")
-    p.add_argument("--push-direction", type=float, help="force direction (deg): 0 forward, 90 left")
-    p.add_argument("--push-time", type=float, help="push start time (s)")
-    p.add_argument("--realtime-rate", type=float, default=0.0, help="0 = as fast as possible")
+    p = sub.add_parser("balance", help="simulated balance experiment under pushes (Sect. IV-B)",
+                       description=BALANCE_DESCRIPTION, epilog=EXIT_CODES,
+                       formatter_class=_HelpFormatter)
+    p.add_argument("--scenario", metavar="NAME|YAML",
+                   help="a shipped scenario (balance_push, balance_constant_push) or a scenario "
+                        "YAML file; the flags below override its values")
+    p.add_argument("--robot", metavar="NAME|YAML",
+                   help="a shipped robot (see 'hid-drake robots') or your robot's YAML file "
+                        "(README: 'Your own robot'); default: the scenario's, sarcos_lower_body")
+    p.add_argument("--package", action="append", type=_package, default=[], metavar="NAME=DIR",
+                   help="folder of the URDF package NAME (package://NAME/...); repeatable")
+    p.add_argument("--controller", choices=["hid", "baseline"],
+                   help="hid: the Table II hierarchy; baseline: the one-QP inverse dynamics "
+                        "controller of Righetti & Schaal 2012 [8] (default: the scenario's, hid)")
+    p.add_argument("--hierarchy", metavar="NAME|YAML",
+                   help="a hierarchy preset (table2_balance, baseline_righetti2012, ...) or a "
+                        "hierarchy YAML file (default: the controller's)")
+    p.add_argument("--formulation", choices=["full", "decomposed"],
+                   help="full: y = [qdd, lambda, tau]; decomposed: tau eliminated by Eq. 14 "
+                        "(default: the scenario's, decomposed)")
+    p.add_argument("--duration", type=_positive, metavar="S",
+                   help="simulated time in s (default: the scenario's, 4); survival is judged "
+                        "only with >= 1.5 s after the last push")
+    p.add_argument("--push-force", type=_nonnegative, metavar="N",
+                   help="push magnitude in N, >= 0; 0 = no push (default: the scenario's, 100)")
+    p.add_argument("--push-duration", type=_positive, metavar="S",
+                   help="push duration in s (default: the scenario's, 0.1)")
+    p.add_argument("--push-direction", type=_finite, metavar="DEG",
+                   help="direction of the force in degrees: 0 forward, 90 left, 180 backward "
+                        "(default: the scenario's, 0)")
+    p.add_argument("--push-time", type=_nonnegative, metavar="S",
+                   help="push start time in s, before --duration (default: the scenario's, 1)")
+    p.add_argument("--realtime-rate", type=_nonnegative, default=0.0, metavar="RATE",
+                   help="target real-time rate; 0 = as fast as possible")
+    p.add_argument("--output-dir", default="hid_drake_output", metavar="DIR",
+                   help="where plots, summary.json and log.npz go (created; checked before "
+                        "the run)")
+    p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
+    p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
+
+
+def _robots_parser(sub) -> None:
+    sub.add_parser("robots", help="list the shipped robots",
+                   description="List the robots shipped with hid_drake (models/*.yaml), with "
+                               "their actuated joints, mass and contacts. A robot of your own "
+                               "is a URDF plus one YAML file: see the README, 'Your own robot'.",
+                   formatter_class=_HelpFormatter)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="hid-drake", description=DESCRIPTION, epilog=EXIT_CODES,
+                     formatter_class=_HelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{balance,robots}",
+                                parser_class=_Parser)
+    _balance_parser(sub)
+    _robots_parser(sub)
+    return parser
+
+
+# ------------------------------------------------------------------ checking
+
+def _shipped_scenarios() -> list[str]:
+    from hid_drake.resources import diagrams_dir
+    return sorted(p.stem for p in diagrams_dir().glob("*.yaml"))
+
+
+def _scenario_path(value: str) -> Path:
+    from hid_drake.diagrams.simulation import scenario_file
+    from hid_drake.yaml_config import closest
+    shipped = _shipped_scenarios()
+    if value in shipped:
+        return scenario_file(value)
+    path = Path(value).expanduser()
+    if not path.exists():
+        if path.suffix in (".yaml", ".yml") or path.parent != Path("."):
+            raise UserError(f"--scenario {value}: file not found")
+        raise UserError(f"--scenario {value}: no such file or shipped scenario"
+                        f"{closest(value, shipped)}")
+    return path
+
+
+def _check_hierarchy(value: str, flag: str) -> None:
+    """A preset name, or a hierarchy YAML file that exists and parses."""
+    from hid_drake.hierarchy import PRESETS, load_hierarchy
+    from hid_drake.yaml_config import ConfigError, closest, read_yaml_file
+    if value in PRESETS:
+        return
+    path = Path(value).expanduser()
+    if not path.exists():
+        if path.suffix in (".yaml", ".yml") or path.parent != Path("."):
+            raise UserError(f"{flag} {value}: file not found")
+        raise UserError(f"{flag} {value}: unknown hierarchy preset{closest(value, PRESETS)} "
+                        f"(or give a hierarchy YAML file)")
+    try:
+        read_yaml_file(path, "hierarchy")
+        if path.suffix not in (".yaml", ".yml"):
+            raise ConfigError("a hierarchy file must end in .yaml or .yml", path)
+        load_hierarchy(str(path))
+    except ValueError as e:
+        raise UserError(f"{flag}: {e}") from None
 
 
 def scenario_from_args(args):
-    """The BalanceScenario that the flags describe."""
+    """The BalanceScenario that the flags describe (checked: raises UserError)."""
     from hid_drake.diagrams.simulation import BalanceScenario, PushScenario, load_scenario
 
     if args.scenario:
-        scenario = load_scenario(args.scenario)
+        path = _scenario_path(args.scenario)
+        try:
+            scenario = load_scenario(path)
+        except ValueError as e:
+            raise UserError(f"--scenario: {e}") from None
     else:
         scenario = BalanceScenario(pushes=[PushScenario(start_time=1.0, duration=0.1, force=100.0)])
-    for flag, attr in (("controller", "controller"), ("hierarchy", "hierarchy"),
+    for flag, attr in (("robot", "robot"), ("controller", "controller"), ("hierarchy", "hierarchy"),
                        ("formulation", "formulation"), ("duration", "duration")):
         value = getattr(args, flag)
         if value is not None:
             setattr(scenario, attr, value)
+    if args.package:
+        scenario.packages = {**scenario.packages,
+                             **{name: str(Path(folder).expanduser().resolve())
+                                for name, folder in args.package}}
     push_flags = (args.push_force, args.push_duration, args.push_direction, args.push_time)
     if any(v is not None for v in push_flags):
         if not scenario.pushes:
@@ -64,49 +237,173 @@ def scenario_from_args(args):
             push.start_time = args.push_time
         if push.force == 0.0:
             scenario.pushes = []
+    for i, push in enumerate(scenario.pushes):
+        if push.start_time >= scenario.duration:
+            flag = "--push-time" if (args.push_time is not None and i == 0) else \
+                f"pushes[{i}].start_time"
+            raise UserError(f"{flag} {push.start_time:g}: the push starts after the run ends "
+                            f"(--duration {scenario.duration:g})")
     scenario.meshcat = not args.no_meshcat
-    scenario.validate()
+    try:
+        scenario.validate()
+    except ValueError as e:
+        raise UserError(str(e)) from None
+    _check_hierarchy(scenario.hierarchy_name, "--hierarchy" if args.hierarchy else
+                     "scenario hierarchy")
     return scenario
 
 
+def check_output_dir(value: str) -> Path:
+    """Create ``value`` if needed and prove it writable (before any run)."""
+    path = Path(value).expanduser()
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--output-dir {value}: is a file, not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as e:
+        raise UserError(f"--output-dir {value}: not writable ({e.strerror or e})") from None
+    return path
+
+
+# ------------------------------------------------------------------- running
+
+class _DropDrakeInfo(logging.Filter):
+    """Drops Drake's INFO records (e.g. "Meshcat listening ...", solver notes)."""
+
+    def filter(self, record) -> bool:
+        return record.levelno > logging.INFO
+
+
+class _Progress:
+    """One stderr line per call: simulated time and real-time factor (rewritten
+    in place on a terminal)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+        self.tty = stream.isatty() if hasattr(stream, "isatty") else False
+        self.printed = False
+
+    def __call__(self, t, duration, wall):
+        factor = t / wall if wall > 0 else float("nan")
+        text = f"simulated {t:6.2f} / {duration:.2f} s   real-time factor {factor:4.2f}x"
+        if self.tty:
+            self.stream.write("\r" + text)
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
+        self.printed = True
+
+    def done(self):
+        if self.tty and self.printed:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
 def run_balance_command(args) -> int:
-    from hid_drake.experiments.balance import run_balance, write_outputs
+    from hid_drake.diagrams.simulation import build_simulation
+    from hid_drake.experiments import balance
+    from hid_drake.robots import load_robot_description
 
     scenario = scenario_from_args(args)
-    meshcat = None
-    if scenario.meshcat:
-        from pydrake.geometry import Meshcat, MeshcatParams
-        params = MeshcatParams()
-        params.host = "localhost"
-        meshcat = Meshcat(params)
-        print(f"Meshcat: {meshcat.web_url()}", flush=True)
-    run = run_balance(scenario, meshcat=meshcat, realtime_rate=args.realtime_rate)
-    paths = write_outputs(run, args.output_dir)
+    try:
+        description = load_robot_description(scenario.robot, packages=scenario.packages)
+    except ValueError as e:
+        flag = "--robot" if args.robot else "scenario robot"
+        raise UserError(f"{flag} {scenario.robot}: {e}") from None
+    output_dir = check_output_dir(args.output_dir)
+
+    drake_logger = logging.getLogger("drake")
+    quiet_drake = _DropDrakeInfo()
+    drake_logger.addFilter(quiet_drake)
+    try:
+        meshcat = None
+        if scenario.meshcat:
+            from pydrake.geometry import Meshcat, MeshcatParams
+            params = MeshcatParams()
+            params.host = "localhost"
+            meshcat = Meshcat(params)
+        try:
+            sim = build_simulation(scenario, meshcat=meshcat)
+        except ValueError as e:  # the robot and hierarchy do not fit together
+            raise UserError(f"{scenario.robot} with hierarchy {scenario.hierarchy_name}: {e}") \
+                from None
+        if meshcat is not None:
+            print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
+        if description.unshown_visual_meshes:
+            shown = ", ".join(description.unshown_visual_meshes[:2])
+            print(f"note: Meshcat cannot show {len(description.unshown_visual_meshes)} visual "
+                  f"mesh(es) of {description.name} ({shown}...): only .obj, .gltf and .dae are "
+                  f"shown; convert them to see them", file=sys.stderr)
+        progress = None if args.quiet else _Progress(sys.stderr)
+        run = balance.run_balance(scenario, meshcat=meshcat, realtime_rate=args.realtime_rate,
+                                  progress=progress, sim=sim)
+        if progress is not None:
+            progress.done()
+    finally:
+        drake_logger.removeFilter(quiet_drake)
+    paths = balance.write_outputs(run, output_dir)
     s = run.summary
     tick = s["controller_tick_ms"]
     print(json.dumps({k: s[k] for k in (
-        "survived", "max_com_deviation_m", "recovery_time_s", "min_cop_margin_m",
-        "max_sole_slip_m", "max_sole_tilt_deg", "max_abs_torque_ratio")}, indent=2))
-    print(f"controller tick: median {tick['median']:.3f} ms, p99 {tick['p99']:.3f} ms, "
-          f"max {tick['max']:.3f} ms; simulated {scenario.duration:.2f} s in {run.wall_time_s:.1f} s")
+        "survived", "survival_judged", "max_com_deviation_m", "recovery_time_s",
+        "min_cop_margin_m", "max_sole_slip_m", "max_sole_tilt_deg", "max_abs_torque_ratio",
+        "stopped")}, indent=2))
+    failed = bool(s["stopped"]) and s["stopped"]["reason"] == "simulation_failed"
+    if failed:
+        print(f"note: the robot fell: the simulation failed at t = {s['stopped']['time_s']:.3f} s "
+              f"({s['stopped']['message']})", file=sys.stderr)
+    elif s["stopped"]:
+        print(f"note: interrupted at t = {s['stopped']['time_s']:.3f} s; wrote what was logged",
+              file=sys.stderr)
+    if not s["survival_judged"] and not failed:
+        print(f"note: survival not judged: the record ends {s['time_after_last_push_s']:.2f} s "
+              f"after the last push (< 1.5 s); a longer --duration tells whether the robot "
+              f"recovers", file=sys.stderr)
+    if tick["median"] is not None:
+        print(f"controller tick: median {tick['median']:.3f} ms, p99 {tick['p99']:.3f} ms, "
+              f"max {tick['max']:.3f} ms; simulated {s['simulated_time_s']:.2f} s in "
+              f"{run.wall_time_s:.1f} s")
     print("wrote: " + ", ".join(str(p) for p in paths))
-    if meshcat is not None and sys.stdin is not None and sys.stdin.isatty():
-        input("Replay the recording in Meshcat; press Enter to quit. ")
-    return 0 if s["survived"] else 1
+    if meshcat is not None:
+        if sys.stdin is not None and sys.stdin.isatty():
+            input("Replay the recording in Meshcat; press Enter to quit. ")
+        else:
+            print(f"note: stdin is not a terminal, so the command does not wait: the Meshcat "
+                  f"recording at {meshcat.web_url()} ends with the process", file=sys.stderr)
+    if s["stopped"] and s["stopped"]["reason"] == "interrupted":
+        return EXIT_INTERRUPTED
+    return EXIT_SURVIVED if s["survived"] else EXIT_FELL
+
+
+def run_robots_command(args) -> int:
+    from hid_drake.robots import load_robot_description, make_robot_plant, shipped_robots
+    for name in shipped_robots():
+        d = load_robot_description(name)
+        plant, _ = make_robot_plant(d)
+        mass = plant.CalcTotalMass(plant.CreateDefaultContext())
+        print(f"{name:20s} {plant.num_actuators():2d} actuated joints  {mass:5.1f} kg  "
+              f"contacts: {', '.join(d.contact_names)}  ({d.yaml_path})")
+    print("Your own robot: hid-drake balance --robot path/to/robot.yaml (README: 'Your own robot')")
+    return 0
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="hid-drake", description=__doc__.split("\n\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
-    _balance_parser(sub)
-    args = parser.parse_args(argv)
+    parser = build_parser()
     try:
+        args = parser.parse_args(argv)
         if args.command == "balance":
             return run_balance_command(args)
-    except ValueError as e:
-        print(f"hid-drake: error: {e}", file=sys.stderr)
-        return 2
-    return 2
+        return run_robots_command(args)
+    except SystemExit as e:  # --help
+        return e.code if isinstance(e.code, int) else 0
+    except UserError as e:
+        print(f"hid-drake: error: {' '.join(str(e).split())}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:  # before the simulation started: nothing to write
+        print("hid-drake: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -84,7 +84,6 @@ import logging
 import math
 import os
 import xml.etree.ElementTree as ET
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
@@ -815,19 +814,28 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription,
     return mi
 
 
-@contextmanager
-def _without_drake_message(text: str):
-    """Drop one known, harmless Drake log message while the block runs."""
+class _DropDrakeMessage(logging.Filter):
+    """Drops Drake log records that contain ``text`` (a known, harmless message)."""
+
+    def __init__(self, text: str):
+        super().__init__()
+        self.text = text
+
+    def filter(self, record) -> bool:
+        return self.text not in record.getMessage()
+
+
+#: Drake warns, when a context is made, that a rigid half space takes no part in
+#: deformable contact. No deformable body is ever added here, so `add_ground`
+#: (which registers the half space) installs this filter on the "drake" logger.
+HALF_SPACE_WARNING = "half spaces are not currently supported for deformable contact"
+
+
+def _drop_half_space_warning() -> None:
     logger = logging.getLogger("drake")
-
-    def keep(record):
-        return text not in record.getMessage()
-
-    logger.addFilter(keep)
-    try:
-        yield
-    finally:
-        logger.removeFilter(keep)
+    if not any(isinstance(f, _DropDrakeMessage) and f.text == HALF_SPACE_WARNING
+               for f in logger.filters):
+        logger.addFilter(_DropDrakeMessage(HALF_SPACE_WARNING))
 
 
 def add_ground(plant: MultibodyPlant, static_friction: float = 1.0,
@@ -852,11 +860,9 @@ def add_ground(plant: MultibodyPlant, static_friction: float = 1.0,
                        properties=props)
     props.AddProperty("material", "relaxation_time", p["relaxation_time"])
     X_WG = HalfSpace.MakePose(np.array([0.0, 0.0, 1.0]), np.zeros(3))
-    # Drake warns that a rigid half space takes no part in deformable contact;
-    # there is no deformable body here, so the warning says nothing.
-    with _without_drake_message("half spaces are not currently supported for deformable"):
-        plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(),
-                                        "ground_collision", props)
+    _drop_half_space_warning()
+    plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(),
+                                    "ground_collision", props)
     plant.RegisterVisualGeometry(plant.world_body(),
                                  RigidTransform([0.0, 0.0, -0.005]),
                                  Box(6.0, 6.0, 0.01), "ground_visual",

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
 
 from hid_drake.diagrams.simulation import BalanceScenario, Simulation, build_simulation
 from hid_drake.experiments.log import BalanceLog
@@ -34,18 +35,52 @@ class BalanceRun:
     simulation: Simulation
 
 
-def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False):
-    """Run the diagram from the robot's standing state; returns the root context."""
+#: Seconds of wall-clock time between two calls of a `simulate` progress callback.
+PROGRESS_PERIOD_S = 0.5
+
+
+def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False,
+             progress=None, stop: dict | None = None):
+    """Run the diagram from the robot's standing state; returns the root context.
+
+    ``progress(simulated_time, duration, wall_time)`` is called from a
+    Simulator monitor at most every `PROGRESS_PERIOD_S` of wall-clock time. The
+    run ends early, keeping what was logged, on Ctrl-C (``KeyboardInterrupt``)
+    or when the simulation itself fails (e.g. a push so large that the state or
+    the QP data overflow): then ``stop`` (if given) receives ``reason``
+    ("interrupted" or "simulation_failed"), ``time_s`` and ``message``.
+    """
     simulator = Simulator(sim.diagram)
     context = simulator.get_mutable_context()
     plant_context = sim.plant.GetMyMutableContextFromRoot(context)
     sim.plant.SetPositionsAndVelocities(plant_context, sim.initial_state)
     sim.controller.warm_up(sim.initial_state, sim.com_reference)
     simulator.set_target_realtime_rate(realtime_rate)
+    if progress is not None:
+        start, last = time.perf_counter(), [time.perf_counter()]
+
+        def monitor(root_context):
+            now = time.perf_counter()
+            if now - last[0] >= PROGRESS_PERIOD_S:
+                last[0] = now
+                progress(root_context.get_time(), sim.scenario.duration, now - start)
+            return EventStatus.Succeeded()
+
+        simulator.set_monitor(monitor)
     if record and sim.visualizer is not None:
         sim.visualizer.start_recording()
-    simulator.Initialize()
-    simulator.AdvanceTo(sim.scenario.duration)
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(sim.scenario.duration)
+    except KeyboardInterrupt:
+        if stop is not None:
+            stop.update(reason="interrupted", time_s=context.get_time(), message="Ctrl-C")
+    except (RuntimeError, ValueError) as e:
+        if stop is None:
+            raise
+        first_sentence = str(e).strip().splitlines()[0].split(". ")[0].rstrip(".")
+        stop.update(reason="simulation_failed", time_s=context.get_time(),
+                    message=f"{type(e).__name__}: {first_sentence}")
     if record and sim.visualizer is not None:
         sim.visualizer.publish_recording()
     return context
@@ -66,13 +101,23 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
     sole_R = {n: np.zeros((len(t), 3, 3)) for n in names}
     base_z = np.zeros(len(t))
     z_index = model.floating_joint.position_start() + 6
+    valid = len(t)
     for k, x in enumerate(X):
-        qty = model.compute(x[:nq], x[nq:])
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):
+                qty = model.compute(x[:nq], x[nq:])
+        except ValueError:  # a state that blew up (NaN, non-unit quaternion): keep what came before
+            valid = k
+            break
         com[k], momentum[k] = qty.com, qty.h
         base_z[k] = x[z_index]
         for n in names:
             sole_p[n][k] = qty.contacts[n].position
             sole_R[n][k] = qty.contacts[n].rotation
+    if valid < len(t):
+        t, com, momentum, base_z = t[:valid], com[:valid], momentum[:valid], base_z[:valid]
+        sole_p = {n: v[:valid] for n, v in sole_p.items()}
+        sole_R = {n: v[:valid] for n, v in sole_R.items()}
 
     def resample(logger_name):
         log = sim.loggers[logger_name].FindLog(context)
@@ -111,22 +156,37 @@ def controller_status_counts(sim: Simulation, context) -> dict:
     return {s.name: int(np.sum(status == s.value)) for s in ControllerStatus}
 
 
-def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 0.0) -> BalanceRun:
-    """Build, simulate and evaluate one balance scenario."""
-    sim = build_simulation(scenario, meshcat=meshcat)
+def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 0.0,
+                progress=None, sim: Simulation | None = None) -> BalanceRun:
+    """Build (unless ``sim`` is given), simulate and evaluate one balance scenario.
+
+    A run stopped early (Ctrl-C, or a simulation failure such as an
+    overflowing push) still returns its log and summary: ``summary["stopped"]``
+    says why and when, and a failed simulation counts as a fall.
+    """
+    if sim is None:
+        sim = build_simulation(scenario, meshcat=meshcat)
+    stop = {}
     start = time.perf_counter()
-    context = simulate(sim, realtime_rate=realtime_rate, record=meshcat is not None)
+    context = simulate(sim, realtime_rate=realtime_rate, record=meshcat is not None,
+                       progress=progress, stop=stop)
     wall = time.perf_counter() - start
     log = extract_log(sim, context)
     summary = compute_balance_metrics(log)
+    summary["stopped"] = stop or None
+    if stop.get("reason") == "simulation_failed":
+        summary["survived"] = False
     summary["controller_status_counts"] = controller_status_counts(sim, context)
     summary["scenario"] = {
         "controller": scenario.controller, "hierarchy": scenario.hierarchy_name,
-        "formulation": scenario.formulation, "duration_s": scenario.duration,
+        "robot": scenario.robot, "formulation": scenario.formulation,
+        "duration_s": scenario.duration,
         "pushes": [vars(p) for p in scenario.pushes],
     }
     summary["wall_time_s"] = wall
-    summary["realtime_factor"] = scenario.duration / wall if wall > 0 else None
+    simulated = float(context.get_time())
+    summary["simulated_time_s"] = simulated
+    summary["realtime_factor"] = simulated / wall if wall > 0 else None
     return BalanceRun(scenario, log, summary, wall, sim)
 
 

@@ -16,7 +16,7 @@ import numpy as np
 from hid_drake.experiments.log import BalanceLog
 
 __all__ = ["signed_distance_to_convex_polygon", "compute_balance_metrics",
-           "recovery_time", "SURVIVAL_CRITERIA"]
+           "recovery_time", "SURVIVAL_CRITERIA", "MIN_TIME_AFTER_PUSH_S"]
 
 #: survived ⇔ all of these hold at every sample (see compute_balance_metrics).
 SURVIVAL_CRITERIA = {
@@ -24,6 +24,11 @@ SURVIVAL_CRITERIA = {
     "max_sole_tilt_deg": 30.0,           # angle(sole z axis, world z) ≤ 30°
     "max_com_horizontal_deviation_m": 0.25,  # ‖(com − com_reference)_xy‖ < 0.25 m
 }
+
+#: A record that ends sooner than this after the last push (or, without a push,
+#: after its start) is too short to judge survival: a robot that is going to fall
+#: may still be upright then (``survival_judged`` is False).
+MIN_TIME_AFTER_PUSH_S = 1.5
 
 
 def _ccw_convex(polygon) -> np.ndarray:
@@ -116,10 +121,14 @@ def compute_balance_metrics(log: BalanceLog, recovery_tolerance: float = 0.01,
     """Metrics of one balance run, JSON-ready (floats or None, never NaN).
 
     Keys:
-      - ``survived`` (bool): at every sample the pelvis height ≥ min_pelvis_height_fraction
+      - ``survived`` (bool): at every sample the floating-base (pelvis) height ≥ min_pelvis_height_fraction
         (0.7) × its initial height, no sole tilted more than max_sole_tilt_deg (30°), and the
         horizontal CoM error ‖(com − com_reference)_xy‖ < max_com_horizontal_deviation_m
         (0.25 m).  ``survival_checks`` gives each criterion separately.
+      - ``survival_judged`` (bool): the record goes on for at least
+        MIN_TIME_AFTER_PUSH_S (1.5 s) after the end of the last push (without a
+        push, after its first sample); ``time_after_last_push_s`` is that time.
+        When False, ``survived`` only says the robot had not fallen yet.
       - ``max_com_deviation_m``: max_t ‖com − com_reference‖.
       - ``recovery_time_s``: time from the end of the last push until ‖com − com_reference‖
         enters and stays ≤ recovery_tolerance (see :func:`recovery_time`); None if never; with
@@ -189,6 +198,7 @@ def compute_balance_metrics(log: BalanceLog, recovery_tolerance: float = 0.01,
     else:
         tick = {"median": None, "p99": None, "max": None}
 
+    time_after_push = float(t[-1] - t_last)
     h0 = log.pelvis_height[0]
     height_fraction = float(np.min(log.pelvis_height) / h0) if h0 > 0 else float("nan")
     checks = {
@@ -199,6 +209,8 @@ def compute_balance_metrics(log: BalanceLog, recovery_tolerance: float = 0.01,
     return {
         "survived": all(checks.values()),
         "survival_checks": checks,
+        "survival_judged": bool(time_after_push >= MIN_TIME_AFTER_PUSH_S - 1e-9),
+        "time_after_last_push_s": _f(time_after_push),
         "max_com_deviation_m": _f(np.max(err)),
         "recovery_time_s": _f(rec),
         "min_cop_margin_m": _f(min(margins)) if margins else None,
