@@ -107,8 +107,8 @@ class BalanceScenario:
                 raise ValueError(f"{where}: start_time must be >= 0 and duration > 0, "
                                  f"got {p.start_time} and {p.duration}")
             if p.start_time >= self.duration:
-                raise ValueError(f"{where}.start_time ({p.start_time} s) is not before the end "
-                                 f"of the run (duration {self.duration} s)")
+                raise ValueError(f"{where}.start_time ({p.start_time} s): the push starts after "
+                                 f"the run ends (duration {self.duration} s)")
 
     @property
     def hierarchy_name(self) -> str:
