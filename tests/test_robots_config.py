@@ -1,0 +1,320 @@
+"""A user's own robot by configuration: a URDF as published plus one YAML.
+
+The third shipped robot, mini_biped, is such a URDF (no transmissions, no sole
+frames, package:// URIs of its own package, one .obj visual mesh). Expected
+values come from the URDF text itself (parsed here with ElementTree) or from
+the leg geometry by hand, never from the loader's output.
+"""
+
+import math
+import struct
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+import yaml
+
+from pydrake.geometry import Sphere
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+
+from hid_drake.diagrams.simulation import BalanceScenario, PushScenario
+from hid_drake.experiments.balance import run_balance
+from hid_drake.resources import models_dir
+from hid_drake.robots import (
+    PACKAGE_PATH_ENV,
+    SOLE_POINT_RADIUS,
+    add_robot,
+    load_robot_description,
+    make_robot_plant,
+    standing_positions,
+)
+
+URDF = models_dir() / "mini_biped" / "mini_biped.urdf"
+THIGH = SHANK = 0.30
+HIP_DROP, ANKLE_TO_SOLE = 0.08, 0.06       # pelvis origin -> hip axes; ankle axes -> sole plane
+FOOT_X, FOOT_Y = (-0.08, 0.12), 0.05       # sole extent in the foot frame
+
+
+def urdf_tree():
+    return ET.parse(URDF).getroot()
+
+
+def yaml_data():
+    data = yaml.safe_load((models_dir() / "mini_biped.yaml").read_text())
+    data["urdf"] = str(URDF)
+    data["packages"] = {"mini_biped": str(URDF.parent)}
+    return data
+
+
+def write(tmp_path, data, name="robot.yaml"):
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def mini():
+    d = load_robot_description("mini_biped")
+    plant, mi = make_robot_plant(d)
+    return d, plant, mi
+
+
+def test_the_urdf_is_a_published_style_urdf():
+    root = urdf_tree()
+    assert root.find("transmission") is None
+    assert not any("sole" in link.get("name") for link in root.iter("link"))
+    meshes = [m.get("filename") for m in root.iter("mesh")]
+    assert meshes == ["package://mini_biped/meshes/torso.obj"]
+
+
+def test_actuators_from_yaml_with_urdf_effort_limits(mini):
+    d, plant, mi = mini
+    efforts = {j.get("name"): float(j.find("limit").get("effort"))
+               for j in urdf_tree().iter("joint") if j.get("type") == "revolute"}
+    assert len(efforts) == 12
+    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(mi)]
+    assert {a.joint().name(): a.effort_limit() for a in actuators} == efforts
+    assert all(a.name() == a.joint().name() for a in actuators)
+
+
+def test_sole_frames_computed_from_the_foot_spheres(mini):
+    d, plant, mi = mini
+    context = plant.CreateDefaultContext()
+    for contact, side in zip(d.contacts, "lr"):
+        frame = plant.GetFrameByName(contact.frame)
+        assert frame.body().name() == f"{side}_foot"
+        X_FS = frame.CalcPose(context, plant.GetBodyByName(f"{side}_foot").body_frame())
+        # centre of the four sphere bottoms, on the sole plane, axes of the foot
+        np.testing.assert_allclose(X_FS.translation(), [np.mean(FOOT_X), 0.0, -ANKLE_TO_SOLE],
+                                   atol=1e-12)
+        np.testing.assert_allclose(X_FS.rotation().matrix(), np.eye(3), atol=1e-12)
+        half = (FOOT_X[1] - FOOT_X[0]) / 2
+        corners = {(sx * half, sy * FOOT_Y) for sx in (-1, 1) for sy in (-1, 1)}
+        got = {tuple(np.round(p, 12)) for p in contact.support_polygon}
+        assert got == corners
+        x, y = contact.support_polygon.T
+        assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0   # CCW
+
+
+def test_standing_base_position_by_forward_kinematics(mini):
+    """Pelvis level, hip -0.25, knee 0.5, ankle -0.25: the ankle is under the hip,
+    the sole plane 0.6 cos(0.25) + 0.08 + 0.06 below the pelvis origin."""
+    d, plant, _ = mini
+    expected_z = HIP_DROP + (THIGH + SHANK) * math.cos(0.25) + ANKLE_TO_SOLE
+    expected_x = -np.mean(FOOT_X)          # sole centres' midpoint at the origin
+    np.testing.assert_allclose(d.standing_base_position, [expected_x, 0.0, expected_z], atol=1e-12)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, standing_positions(plant, d))
+    for c in d.contacts:
+        X_WS = plant.GetFrameByName(c.frame).CalcPoseInWorld(context)
+        assert abs(X_WS.translation()[2]) < 1e-12
+        assert X_WS.rotation().matrix()[2, 2] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_base_position_override_is_checked(tmp_path, mini):
+    d, _, _ = mini
+    data = yaml_data()
+    data["standing_pose"]["base_position"] = (d.standing_base_position + [0, 0, 0.0005]).tolist()
+    assert load_robot_description(write(tmp_path, data)).standing_base_position[2] == \
+        pytest.approx(d.standing_base_position[2] + 0.0005)
+    data["standing_pose"]["base_position"] = [0.0, 0.0, 1.0]
+    with pytest.raises(ValueError, match="standing_pose.base_position.*soles on the ground"):
+        load_robot_description(write(tmp_path, data))
+
+
+def test_tilted_soles_are_rejected(tmp_path):
+    data = yaml_data()
+    data["standing_pose"]["joint_positions"]["l_ankle_pitch"] = 0.0
+    with pytest.raises(ValueError, match="left_foot.*tilted 14.3"):
+        load_robot_description(write(tmp_path, data))
+
+
+def test_missing_package_is_one_clear_error(tmp_path, monkeypatch):
+    monkeypatch.delenv(PACKAGE_PATH_ENV, raising=False)
+    data = yaml_data()
+    del data["packages"]
+    path = write(tmp_path, data)
+    with pytest.raises(ValueError, match=r"package 'mini_biped' \(package://mini_biped/meshes/"
+                                         r"torso.obj\).*--package mini_biped=.*HID_DRAKE_PACKAGE_PATH"):
+        load_robot_description(path)
+    # the same YAML with the package from the environment or the argument
+    monkeypatch.setenv(PACKAGE_PATH_ENV, f"mini_biped={URDF.parent}")
+    assert load_robot_description(path).package_paths["mini_biped"] == str(URDF.parent)
+    monkeypatch.delenv(PACKAGE_PATH_ENV)
+    d = load_robot_description(path, packages={"mini_biped": str(URDF.parent)})
+    assert make_robot_plant(d)[0].num_actuators() == 12
+
+
+def test_package_folder_must_exist(tmp_path):
+    data = yaml_data()
+    data["packages"] = {"mini_biped": str(tmp_path / "nowhere")}
+    with pytest.raises(ValueError, match="packages: package 'mini_biped'.*not a folder"):
+        load_robot_description(write(tmp_path, data))
+
+
+def test_effort_limits_override_and_default(tmp_path):
+    text = URDF.read_text().replace('effort="60"', 'effort="0"')   # the ankle rolls lose theirs
+    (tmp_path / "bot.urdf").write_text(text)
+    data = yaml_data()
+    data["urdf"] = "bot.urdf"
+    data["actuators"] = {"all_joints": True, "effort_limits": {"l_knee": 99.0}}
+    with pytest.raises(ValueError, match="'l_ankle_roll' has no effort limit.*default_effort_limit"):
+        load_robot_description(write(tmp_path, data))
+    data["actuators"]["default_effort_limit"] = 42.0
+    plant, mi = make_robot_plant(load_robot_description(write(tmp_path, data)))
+    limits = {plant.get_joint_actuator(i).joint().name(): plant.get_joint_actuator(i).effort_limit()
+              for i in plant.GetJointActuatorIndices(mi)}
+    assert limits["l_knee"] == 99.0 and limits["r_knee"] == 150.0
+    assert limits["l_ankle_roll"] == limits["r_ankle_roll"] == 42.0
+
+
+def test_actuator_joint_list_and_unknown_joint(tmp_path):
+    data = yaml_data()
+    data["actuators"] = {"joints": ["l_knee", "l_hip_pich"]}
+    with pytest.raises(ValueError, match="'l_hip_pich'.*did you mean 'l_hip_pitch'"):
+        load_robot_description(write(tmp_path, data))
+    data["actuators"] = {"joints": ["l_knee", "r_knee"]}
+    d = load_robot_description(write(tmp_path, data))
+    plant, mi = make_robot_plant(d)
+    assert [plant.get_joint_actuator(i).joint().name()
+            for i in plant.GetJointActuatorIndices(mi)] == ["l_knee", "r_knee"]
+
+
+def test_urdf_with_transmissions_keeps_its_actuators(tmp_path):
+    data = yaml.safe_load((models_dir() / "sarcos_lower_body.yaml").read_text())
+    data["urdf"] = str(models_dir() / data["urdf"])
+    data["actuators"] = {"all_joints": True}
+    plant, _ = make_robot_plant(load_robot_description(write(tmp_path, data)))
+    assert plant.num_actuators() == 14
+    assert sorted(plant.get_joint_actuator(i).effort_limit()
+                  for i in plant.GetJointActuatorIndices())[0] == 100.0   # the URDF's ankles
+
+
+def test_sole_frame_from_body_and_pose(tmp_path):
+    data = yaml_data()
+    data["contacts"][0] = {"name": "left_foot", "body": "l_foot", "frame": "l_sole",
+                           "pose": {"xyz": [0.02, 0.0, -0.06], "rpy": [0.0, 0.0, 0.0]},
+                           "support_polygon": [[0.1, 0.05], [-0.1, 0.05], [-0.1, -0.05],
+                                               [0.1, -0.05]]}
+    d = load_robot_description(write(tmp_path, data))
+    plant, _ = make_robot_plant(d)
+    frame = plant.GetFrameByName("l_sole")
+    X = frame.CalcPose(plant.CreateDefaultContext(), plant.GetBodyByName("l_foot").body_frame())
+    np.testing.assert_allclose(X.translation(), [0.02, 0.0, -0.06])
+    # the same frame as the computed one on the other foot, mirrored
+    np.testing.assert_allclose(d.standing_base_position,
+                               load_robot_description("mini_biped").standing_base_position,
+                               atol=1e-12)
+
+
+def test_unknown_robot_key_and_frame_suggest_closest(tmp_path):
+    data = yaml_data()
+    data["contact"] = data.pop("contacts")
+    with pytest.raises(ValueError, match=r"robot.yaml:\d+: unknown key 'contact'; did you mean "
+                                         r"'contacts'"):
+        load_robot_description(write(tmp_path, data))
+    data = yaml_data()
+    data["contacts"][0] = {"name": "left_foot", "body": "l_fot"}
+    with pytest.raises(ValueError, match="contacts\\[0\\].*'l_fot'.*did you mean 'l_foot'"):
+        load_robot_description(write(tmp_path, data))
+
+
+def write_stl(path, size=0.02):
+    """A binary STL tetrahedron."""
+    v = np.array([[0, 0, 0], [size, 0, 0], [0, size, 0], [0, 0, size]], dtype=float)
+    faces = [(0, 2, 1), (0, 1, 3), (0, 3, 2), (1, 2, 3)]
+    with open(path, "wb") as f:
+        f.write(b"\0" * 80 + struct.pack("<I", len(faces)))
+        for face in faces:
+            f.write(struct.pack("<3f", 0, 0, 0))
+            for i in face:
+                f.write(struct.pack("<3f", *v[i]))
+            f.write(b"\0\0")
+
+
+def stl_robot(tmp_path):
+    """mini_biped with STL collision meshes on the feet and an STL visual on the pelvis."""
+    (tmp_path / "meshes").mkdir()
+    write_stl(tmp_path / "meshes" / "foot.stl")
+    root = urdf_tree()
+    for link in root.iter("link"):
+        if link.get("name").endswith("_foot"):
+            for c in link.findall("collision"):
+                link.remove(c)
+            collision = ET.SubElement(link, "collision")
+            geometry = ET.SubElement(collision, "geometry")
+            ET.SubElement(geometry, "mesh", filename="package://my_stl_bot/meshes/foot.stl")
+        if link.get("name") == "pelvis":
+            visual = ET.SubElement(link, "visual")
+            geometry = ET.SubElement(visual, "geometry")
+            ET.SubElement(geometry, "mesh", filename="package://my_stl_bot/meshes/foot.stl")
+    (tmp_path / "bot.urdf").write_text(ET.tostring(root, encoding="unicode"))
+    data = yaml_data()
+    data["urdf"] = "bot.urdf"
+    data["packages"] = {"my_stl_bot": ".", "mini_biped": str(URDF.parent)}
+    return data
+
+
+def test_stl_collision_mesh_is_a_clear_error(tmp_path):
+    data = stl_robot(tmp_path)
+    with pytest.raises(ValueError, match="collision mesh 'package://my_stl_bot/meshes/foot.stl'"
+                                         ".*collision: sole_points"):
+        load_robot_description(write(tmp_path, data))
+
+
+def test_stl_collision_replaced_by_sole_points(tmp_path):
+    data = stl_robot(tmp_path)
+    data["collision"] = "sole_points"
+    polygon = [[0.1, 0.05], [-0.1, 0.05], [-0.1, -0.05], [0.1, -0.05]]
+    for contact, side in zip(data["contacts"], "lr"):
+        contact.update(frame=f"{side}_sole", pose={"xyz": [0.02, 0.0, -0.06]},
+                       support_polygon=polygon)
+    d = load_robot_description(write(tmp_path, data))
+    assert d.unshown_visual_meshes == ("package://my_stl_bot/meshes/foot.stl",)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.001)
+    add_robot(plant, d)
+    plant.Finalize()
+    inspector = scene_graph.model_inspector()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, standing_positions(plant, d))
+    colliding = {plant.get_body(b).name() for b in plant.GetBodyIndices(plant.GetModelInstanceByName("mini_biped"))
+                 if plant.GetCollisionGeometriesForBody(plant.get_body(b))}
+    assert colliding == {"l_foot", "r_foot"}       # the URDF's pelvis/torso boxes are gone too
+    for side in "lr":
+        foot = plant.GetBodyByName(f"{side}_foot")
+        X_WF = foot.EvalPoseInWorld(context)
+        bottoms = []
+        for g in plant.GetCollisionGeometriesForBody(foot):
+            shape = inspector.GetShape(g)
+            assert isinstance(shape, Sphere) and shape.radius() == SOLE_POINT_RADIUS
+            bottoms.append((X_WF @ inspector.GetPoseInFrame(g)).translation() - [0, 0, shape.radius()])
+        bottoms = np.array(bottoms)
+        np.testing.assert_allclose(bottoms[:, 2], 0.0, atol=1e-12)     # on the ground
+        np.testing.assert_allclose(np.ptp(bottoms[:, :2], axis=0), [0.2, 0.1], atol=1e-12)
+
+
+def test_mini_biped_balances_under_a_100_N_push():
+    """Table II, 100 N for 0.1 s at the pelvis from behind: back within 1 cm of the
+    CoM target within 2 s; soles neither slip nor tilt; every tick solved."""
+    result = run_balance(BalanceScenario(
+        robot="mini_biped", meshcat=False, duration=2.2,
+        pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=0.0)]))
+    s = result.summary
+    assert s["survived"] and s["survival_judged"]
+    assert s["recovery_time_s"] is not None and s["recovery_time_s"] < 1.5
+    assert s["max_com_deviation_m"] > 0.01          # the push did move it
+    assert s["max_sole_slip_m"] < 0.002 and s["max_sole_tilt_deg"] < 1.0
+    assert s["min_cop_margin_m"] > -1e-4
+    counts = s["controller_status_counts"]
+    assert counts["OK"] > 0 and all(n == 0 for k, n in counts.items() if k != "OK")
+
+
+def test_mini_biped_balances_under_a_lateral_100_N_push():
+    result = run_balance(BalanceScenario(
+        robot="mini_biped", meshcat=False, duration=2.5,
+        pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=90.0)]))
+    s = result.summary
+    assert s["survived"] and s["survival_judged"], s
+    assert s["recovery_time_s"] is not None and s["recovery_time_s"] < 2.0
