@@ -1,9 +1,10 @@
-"""Fig. 4 plots: the PNGs exist, are non-trivial, and the toe line is where the paper puts it."""
+"""Fig. 4 plots: the PNGs exist and are non-trivial; titles, view limits and off-sole marks."""
 
 import numpy as np
 
 from hid_drake.experiments.log import BalanceLog
-from hid_drake.experiments.plots import plot_balance, toe_line_in_sole
+from hid_drake.experiments.plots import (cop_view_limits, foot_in_place, off_sole_mask,
+                                         plot_balance, push_description)
 
 POLY = np.array([[0.125, 0.045], [-0.125, 0.045], [-0.125, -0.045], [0.125, -0.045]])
 MASS = 51.0
@@ -58,7 +59,39 @@ def test_plot_without_pushes_and_unloaded_foot(tmp_path):
     assert all(p.stat().st_size > 10_000 for p in paths)
 
 
-def test_toe_line():
-    line = toe_line_in_sole(POLY)
-    np.testing.assert_allclose(line, [[0.025, -0.045], [0.025, 0.045]])
-    assert toe_line_in_sole(POLY, from_tip=1.0) is None
+def test_push_description_names_size_direction_and_time():
+    log = push_response_log()
+    assert push_description(log) == "push: 150 N backward (180 deg) at t = 1.00 s for 0.10 s"
+    log.pushes = [(0.5, 3.0, [0.0, 30.0, 0.0])]
+    assert push_description(log) == "push: 30 N to the left (90 deg) at t = 0.50 s for 3.00 s"
+    log.pushes = []
+    assert push_description(log) == "no push"
+
+
+def test_cop_view_is_the_feet_plus_margin():
+    """Top view: horizontal −y_W, vertical x_W; feet at y = ±0.11, 0.25 x 0.09 soles."""
+    (h0, h1), (v0, v1) = cop_view_limits(push_response_log())
+    np.testing.assert_allclose([h0, h1], [-0.11 - 0.045 - 0.03, 0.11 + 0.045 + 0.03])
+    np.testing.assert_allclose([v0, v1], [-0.125 - 0.03, 0.125 + 0.03])
+
+
+def test_off_sole_and_in_place_masks():
+    log = push_response_log()
+    cop = log.cop_measured["left_foot"]
+    cop[:] = [0.0, 0.0]
+    cop[10] = [0.2, 0.0]          # 7.5 cm in front of the toe
+    cop[11] = [0.12505, 0.0]      # within 0.1 mm of the edge: a point contact's noise
+    cop[12] = np.nan              # unloaded
+    off = off_sole_mask(log, "left_foot")
+    assert np.flatnonzero(off).tolist() == [10]
+    log.sole_position["right_foot"][2000:] += [0.0, 0.0, 0.05]   # the foot lifts 5 cm
+    in_place = foot_in_place(log, "right_foot")
+    assert in_place[:2000].all() and not in_place[2000:].any()
+
+
+def test_plot_of_a_fall(tmp_path):
+    log = push_response_log()
+    log.sole_position["right_foot"][2000:] += [0.0, 0.0, 0.05]
+    log.cop_measured["left_foot"][1500:1600] = [0.3, 0.0]        # far off the sole: clipped
+    paths = plot_balance(log, tmp_path)
+    assert all(p.stat().st_size > 10_000 for p in paths)

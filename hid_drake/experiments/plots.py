@@ -2,8 +2,8 @@
 
 Fig. 4 (Herzog et al. 2014): "the recovery of desired CoG position, linear and angular
 momentum after a push from the front [...] The change in CoP for each leg is also plotted in
-the lower graph. The plot has the same ratio than the feet and the horizontal dashed line
-shows the position of the passive joint at the front of the foot."
+the lower graph. The plot has the same ratio than the feet [...]". (The paper's dashed line
+at the Sarcos foot's passive toe joint is not drawn: nothing here is specific to one robot.)
 
 Axis conventions: the time-series panels use Drake's world axes (x forward, y left, z up).
 The paper's figure uses X right, Y forward, Z up; the top view of the feet (d) is drawn the
@@ -23,10 +23,10 @@ import numpy as np  # noqa: E402
 
 from hid_drake.experiments.log import BalanceLog  # noqa: E402
 
-__all__ = ["plot_balance", "PASSIVE_TOE_FROM_TIP_M", "toe_line_in_sole"]
+__all__ = ["plot_balance", "push_description", "cop_view_limits", "off_sole_mask"]
 
-#: The Sarcos foot's passive toe joint sits 0.10 m behind the sole's front tip (Fig. 4).
-PASSIVE_TOE_FROM_TIP_M = 0.10
+#: Margin of the CoP view around the feet (m).
+COP_VIEW_MARGIN_M = 0.03
 
 _AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
 _CONVENTION = "Drake world axes: x forward, y left, z up (paper Fig. 4: X right, Y forward)"
@@ -38,12 +38,34 @@ def _shade_pushes(ax, log: BalanceLog, label: bool = False):
                    label="push" if (label and i == 0) else None)
 
 
+def _direction_name(deg: float) -> str:
+    names = {0: "forward", 90: "to the left", 180: "backward", 270: "to the right"}
+    key = int(round(deg)) % 360
+    return names.get(key, f"at {deg:.0f} deg")
+
+
+def push_description(log: BalanceLog) -> str:
+    """The pushes in words: size, direction (0 = forward +x, 90 = left +y), time."""
+    if not log.pushes:
+        return "no push"
+    parts = []
+    for start, duration, force in log.pushes:
+        size = float(np.linalg.norm(force[:2]))
+        deg = float(np.degrees(np.arctan2(force[1], force[0]))) % 360.0
+        parts.append(f"{size:.0f} N {_direction_name(deg)} ({deg:.0f} deg) at "
+                     f"t = {start:.2f} s for {duration:.2f} s")
+    return "push: " + "; ".join(parts)
+
+
 def _plot_com(ax, log: BalanceLog):
     origin = log.com_reference[0]
     for k, (axis, color) in enumerate(zip("xyz", _AXIS_COLORS)):
-        ax.plot(log.time, log.com[:, k] - origin[k], color=color, lw=1.4, label=f"{axis}")
-        ax.plot(log.time, log.com_reference[:, k] - origin[k], color=color, lw=1.0,
-                ls="--", label=f"{axis} desired")
+        ax.plot(log.time, log.com[:, k] - origin[k], color=color, lw=1.2, label=f"{axis}",
+                zorder=2)
+    for k, (axis, color) in enumerate(zip("xyz", _AXIS_COLORS)):
+        # on top of the measured lines, dashed and thicker, so that they stay visible
+        ax.plot(log.time, log.com_reference[:, k] - origin[k], color=color, lw=2.0,
+                ls=(0, (5, 3)), alpha=0.8, label=f"{axis} desired", zorder=3)
     ax.set_ylabel("CoG − desired$_0$ [m]")
     ax.set_title(f"(a) CoG position relative to the initial desired CoG "
                  f"({origin[0]:.3f}, {origin[1]:.3f}, {origin[2]:.3f}) m", fontsize=9,
@@ -62,33 +84,34 @@ def _plot_momentum(ax, log: BalanceLog, angular: bool):
         ax.set_title("(b) linear momentum", fontsize=9, loc="left")
 
 
+def _series_limits(values) -> tuple[float, float]:
+    finite = np.asarray(values, dtype=float)
+    finite = finite[np.isfinite(finite)]
+    if finite.size == 0:
+        return -1.0, 1.0
+    lo, hi = float(finite.min()), float(finite.max())
+    pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1e-3) * 0.5
+    return lo - pad, hi + pad
+
+
 def _timeseries(axes, log: BalanceLog):
     _plot_com(axes[0], log)
     _plot_momentum(axes[1], log, angular=False)
     _plot_momentum(axes[2], log, angular=True)
+    origin = log.com_reference[0]
+    limits = [_series_limits(np.concatenate([(log.com - origin).ravel(),
+                                             (log.com_reference - origin).ravel()])),
+              _series_limits(log.momentum[:, :3]), _series_limits(log.momentum[:, 3:])]
     for i, ax in enumerate(axes):
         _shade_pushes(ax, log, label=(i == 0))
         ax.grid(True, lw=0.4, alpha=0.6)
-        ax.axhline(0.0, color="0.3", lw=0.5)
+        if i > 0:
+            ax.axhline(0.0, color="0.3", lw=0.5, zorder=1)
+        ax.set_ylim(*limits[i])   # the same range in every figure that shows this panel
     for ax in axes:
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     axes[-1].set_xlabel("time [s]")
     axes[-1].set_xlim(log.time[0], log.time[-1])
-
-
-def toe_line_in_sole(polygon, from_tip: float = PASSIVE_TOE_FROM_TIP_M):
-    """Endpoints (2, 2) in the sole frame of the line x = x_tip − from_tip across the
-    (convex) support polygon, or None if it misses the polygon."""
-    poly = np.asarray(polygon, dtype=float)
-    x_line = poly[:, 0].max() - from_tip
-    ys = []
-    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
-        if (a[0] - x_line) * (b[0] - x_line) <= 0 and a[0] != b[0]:
-            s = (x_line - a[0]) / (b[0] - a[0])
-            ys.append(a[1] + s * (b[1] - a[1]))
-    if len(ys) < 2:
-        return None
-    return np.array([[x_line, min(ys)], [x_line, max(ys)]])
 
 
 def _to_view(p_W):
@@ -109,18 +132,55 @@ def _cop_trace_world(cop_S, p_WS, R_WS):
     return np.einsum("tij,tj->ti", R_WS, cop3) + p_WS
 
 
+#: A foot is "in place" while its sole origin is within this distance (m) and tilt (deg)
+#: of its first pose; CoP traces are drawn only then (after a fall they mean little).
+IN_PLACE_DISTANCE_M, IN_PLACE_TILT_DEG = 0.01, 3.0
+
+
+def foot_in_place(log: BalanceLog, name: str) -> np.ndarray:
+    """(T,) True while contact ``name``'s sole is near its first pose."""
+    p, R = log.sole_position[name], log.sole_rotation[name]
+    moved = np.linalg.norm(p - p[0], axis=1)
+    tilt = np.degrees(np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0)))
+    return (moved < IN_PLACE_DISTANCE_M) & (tilt < IN_PLACE_TILT_DEG)
+
+
+def off_sole_mask(log: BalanceLog, name: str) -> np.ndarray:
+    """(T,) True where contact ``name`` is loaded and its measured CoP lies outside its
+    support polygon (more than 0.1 mm: a point contact reports mid-penetration points)."""
+    from hid_drake.experiments.metrics import signed_distance_to_convex_polygon
+    cop = log.cop_measured[name]
+    loaded = np.all(np.isfinite(cop), axis=1)
+    mask = np.zeros(len(cop), dtype=bool)
+    if np.any(loaded):
+        mask[loaded] = signed_distance_to_convex_polygon(cop[loaded], log.support_polygon[name]) < -1e-4
+    return mask
+
+
+def cop_view_limits(log: BalanceLog) -> tuple[tuple[float, float], tuple[float, float]]:
+    """((h_min, h_max), (v_min, v_max)) of the top view: the feet at their initial
+    poses plus `COP_VIEW_MARGIN_M`, widened to equal scales (the plot has the
+    ratio of the feet). CoP excursions beyond it are clipped (and marked)."""
+    h, v = [], []
+    for name in log.contact_names:
+        outline = _sole_to_world(log.support_polygon[name], log.sole_position[name][0],
+                                 log.sole_rotation[name][0])
+        hh, vv = _to_view(outline)
+        h.extend(hh)
+        v.extend(vv)
+    m = COP_VIEW_MARGIN_M
+    return (min(h) - m, max(h) + m), (min(v) - m, max(v) + m)
+
+
 def _plot_cops(ax, log: BalanceLog):
+    off_labelled = False
+    left_place = []
     for i, name in enumerate(log.contact_names):
         p0, R0 = log.sole_position[name][0], log.sole_rotation[name][0]
         poly = log.support_polygon[name]
         outline = _sole_to_world(np.vstack([poly, poly[:1]]), p0, R0)
-        ax.plot(*_to_view(outline), color="k", lw=1.5,
+        ax.plot(*_to_view(outline), color="k", lw=1.5, zorder=2,
                 label="support polygon" if i == 0 else None)
-        toe = toe_line_in_sole(poly)
-        if toe is not None:
-            ax.plot(*_to_view(_sole_to_world(toe, p0, R0)), color="k", lw=1.0, ls="--",
-                    label=f"passive toe ({PASSIVE_TOE_FROM_TIP_M:.2f} m behind tip)"
-                    if i == 0 else None)
         heel = _sole_to_world([poly[:, 0].min(), poly[:, 1].mean()], p0, R0)
         hx, hy = _to_view(heel)
         ax.annotate(name.replace("_", " "), (hx[0], hy[0]), xytext=(0, 4),
@@ -130,19 +190,38 @@ def _plot_cops(ax, log: BalanceLog):
                                 log.sole_rotation[name])
         pred = _cop_trace_world(log.cop_predicted[name], log.sole_position[name],
                                 log.sole_rotation[name])
-        ax.plot(*_to_view(pred), color="tab:orange", lw=1.0, ls="--",
-                label="predicted CoP" if i == 0 else None)
-        ax.plot(*_to_view(meas), color="tab:blue", lw=1.2,
+        in_place = foot_in_place(log, name)
+        if not np.all(in_place):
+            left_place.append(float(log.time[np.argmin(in_place)]))
+        meas[~in_place] = np.nan
+        pred[~in_place] = np.nan
+        ax.plot(*_to_view(meas), color="tab:blue", lw=1.2, zorder=3,
                 label="measured CoP" if i == 0 else None)
+        # predicted on top of measured, dashed: both stay visible where they agree
+        ax.plot(*_to_view(pred), color="tab:orange", lw=1.5, ls=(0, (4, 2)), zorder=4,
+                label="predicted CoP" if i == 0 else None)
+        off = off_sole_mask(log, name) & in_place
+        if np.any(off):
+            ax.plot(*_to_view(meas[off]), "x", color="tab:red", ms=4, zorder=5,
+                    label=None if off_labelled else "measured CoP off the sole")
+            off_labelled = True
         finite = np.all(np.isfinite(meas), axis=1)
         if np.any(finite):
             first = meas[np.argmax(finite)]
-            ax.plot(*_to_view(first), "o", color="tab:blue", ms=3,
+            ax.plot(*_to_view(first), "o", color="tab:blue", ms=3, zorder=6,
                     label="start" if i == 0 else None)
-    ax.set_aspect("equal", adjustable="datalim")
+    (h0, h1), (v0, v1) = cop_view_limits(log)
+    ax.set_xlim(h0, h1)
+    ax.set_ylim(v0, v1)
+    ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("right  (−$y_W$) [m]")
     ax.set_ylabel("forward  ($x_W$) [m]")
-    ax.set_title("(d) centres of pressure in the feet (top view)", fontsize=9, loc="left")
+    title = "(d) centres of pressure in the feet (top view, clipped to the feet)"
+    if off_labelled:
+        title += "; the CoP left a sole"
+    if left_place:
+        title += f"\ntraces end at t = {min(left_place):.2f} s, when a foot left its place (fall)"
+    ax.set_title(title, fontsize=9, loc="left")
     ax.grid(True, lw=0.4, alpha=0.6)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
 
@@ -154,24 +233,29 @@ def plot_balance(log: BalanceLog, output_dir, dpi: int = 130) -> list[Path]:
       the initial desired CoG; (b) linear and (c) angular momentum about the CoG,
       [h_lin; h_ang] (Eq. 16); push windows shaded grey; shared time axis.
     - ``fig4_cops.png``: (d) top view of both soles at their (initial) world poses:
-      support polygon outline, passive-toe line 0.10 m behind the tip (dashed), measured
-      (solid) and predicted (dashed) CoP traces; equal aspect ratio.
+      support polygon outline, measured (solid) and predicted (dashed, on top) CoP
+      traces, measured CoPs outside the sole marked with red crosses; equal aspect
+      ratio, clipped to the feet (`cop_view_limits`).
+
+    Every title names the push (`push_description`); a panel has the same axis
+    ranges in every figure that shows it.
     - ``fig4.png``: all four panels in the paper's layout.
     """
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
+    title = f"Push recovery (cf. Fig. 4), {push_description(log)}"
 
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8.0, 7.0), layout="constrained")
     _timeseries(axes, log)
-    fig.suptitle("Push recovery (cf. Fig. 4)\n" + _CONVENTION, fontsize=9)
+    fig.suptitle(title + "\n" + _CONVENTION, fontsize=9)
     paths.append(out / "fig4_timeseries.png")
     fig.savefig(paths[-1], dpi=dpi)
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(8.0, 4.8), layout="constrained")
     _plot_cops(ax, log)
-    fig.suptitle(_CONVENTION, fontsize=8)
+    fig.suptitle(title + "\n" + _CONVENTION, fontsize=8)
     paths.append(out / "fig4_cops.png")
     fig.savefig(paths[-1], dpi=dpi)
     plt.close(fig)
@@ -184,7 +268,7 @@ def plot_balance(log: BalanceLog, output_dir, dpi: int = 130) -> list[Path]:
     for ax in axes[:-1]:
         ax.tick_params(labelbottom=False)
     _plot_cops(fig.add_subplot(grid[3]), log)
-    fig.suptitle("Push recovery (cf. Fig. 4)\n" + _CONVENTION, fontsize=9)
+    fig.suptitle(title + "\n" + _CONVENTION, fontsize=9)
     paths.append(out / "fig4.png")
     fig.savefig(paths[-1], dpi=dpi)
     plt.close(fig)
