@@ -185,3 +185,15 @@ def test_log_roundtrip_and_validation(tmp_path):
                    sole_rotation=log.sole_rotation, support_polygon=log.support_polygon,
                    pelvis_height=log.pelvis_height, joint_torque=log.joint_torque,
                    torque_limit=log.torque_limit)
+
+
+def test_survival_judged_needs_1_5_s_after_the_last_push():
+    """make_log's record ends at 3.0 s; its push ends at 1.1 s: 1.9 s after it."""
+    m = compute_balance_metrics(make_log())
+    assert m["survival_judged"] is True
+    assert m["time_after_last_push_s"] == pytest.approx(3.0 - (PUSH_START + PUSH_DURATION))
+    log = make_log()
+    log.pushes = [(2.0, 0.1, np.array([-80.0, 0.0, 0.0]))]   # ends 0.9 s before the record
+    m = compute_balance_metrics(log)
+    assert m["survival_judged"] is False
+    assert m["time_after_last_push_s"] == pytest.approx(0.9)
