@@ -194,6 +194,18 @@ def test_malformed_status_is_rejected_counted_and_never_passed_on(label, overrid
     assert info[StatusInfo.SEQUENCE_GAPS] == 1  # seq 5 never accepted
 
 
+def test_robot_without_foot_sensors():
+    decoder = RobotStatusDecoder(NAMES, 0)
+    context = decoder.CreateDefaultContext()
+    m = _measurements(2)
+    msg = make_status_message(NAMES, m["joint_position"], m["joint_velocity"],
+                              m["load_cell_force"], m["imu"], [], utime=5, sequence=1)
+    decoder.GetInputPort("lcm_status").FixValue(
+        context, lcmt_hydraulic_robot_status.decode(msg.encode()))
+    assert decoder.GetOutputPort("foot_wrenches").size() == 0
+    assert decoder.GetOutputPort("status_info").Eval(context)[StatusInfo.ACCEPTED] == 1
+
+
 def test_malformed_first_status_leaves_outputs_invalid():
     d = _Decoder()
     d.give(_status(1, joint_position=[np.nan] * N))

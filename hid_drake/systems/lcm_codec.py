@@ -242,13 +242,15 @@ class RobotStatusDecoder(LeafSystem):
                       np.asarray(msg.imu_orientation, dtype=float),
                       np.asarray(msg.imu_angular_velocity, dtype=float),
                       np.asarray(msg.imu_linear_acceleration, dtype=float),
-                      np.asarray(msg.foot_wrench, dtype=float).reshape(-1)]
-            wrench_rows = [len(row) for row in msg.foot_wrench]
+                      np.asarray(msg.foot_wrench, dtype=float)]  # ragged rows raise
         except (TypeError, ValueError):
             return None
+        if arrays[-1].size == 0:
+            arrays[-1] = arrays[-1].reshape(0, 6)  # a robot without foot sensors
         shapes = [a.shape for a in arrays]
-        if shapes != [(n,), (n,), (n,), (4,), (3,), (3,), (6 * c,)] or wrench_rows != [6] * c:
+        if shapes != [(n,), (n,), (n,), (4,), (3,), (3,), (c, 6)]:
             return None
+        arrays[-1] = arrays[-1].reshape(-1)
         values = np.concatenate(arrays)
         if not np.isfinite(values).all():
             return None

@@ -1,0 +1,435 @@
+"""Safety supervisor between the torque loop and the LCM command encoder.
+
+A real hydraulic robot must never be commanded from invalid data.  The supervisor watches
+the status stream (from :class:`~hid_drake.systems.lcm_codec.RobotStatusDecoder`), the joint
+velocities and the controller's valve currents, and chooses the command mode of
+:class:`~hid_drake.lcm.CommandMode`:
+
+    OFF --(all clear)--> RUN --(fault)--> DAMP --(reset edge, all clear)--> RUN
+
+"All clear": a valid status no older than ``status_timeout``, the latest status under the
+velocity limit, and finite valve currents from the controller.
+
+- OFF (initial): before the first valid status nothing but "off" (zero currents) is sent;
+  RUN is entered at the first commit that is all clear.
+- RUN: the controller's valve currents, clamped to the rated current.
+- DAMP (latched): entered from RUN, checked in this order (the first gives the reason),
+  when the latest valid status is older than ``status_timeout`` (default 20 ms; malformed
+  and out-of-order statuses are rejected by the decoder, so they age the stream), when the
+  controller's currents are not finite, when a joint speed exceeds ``velocity_limit`` (or is
+  not finite) in ``velocity_limit_samples`` consecutive statuses, or when more than
+  ``max_sequence_gaps`` sequence numbers went missing since RUN was entered (off by
+  default; the gaps are always counted and reported).
+  DAMP is left only by a rising edge of the ``reset`` input when all is clear; a reset that
+  is not all clear is ignored (release and press again).
+
+What "damp" means for a servo valve.  The Moog Series 30 valves of the paper's robot
+(Sect. III-A) are flow-control valves: the current sets the spool opening and so the oil
+flow, i.e. roughly the piston velocity, not a force.  Zero current puts the spool at null:
+both chamber ports are blocked and the joint is hydraulically locked (held by the trapped oil
+against load, sinking only by leakage) -- the valve's own fail-safe position.  DAMP commands
+
+    i_damp = clip(-damping_gain * joint_velocity, -rated_current, rated_current)   [mA]
+
+per joint: with ``damping_gain`` = 0 (the default) the valves are at null; with a positive
+gain [mA/(rad/s)] each valve additionally meters flow against the joint's motion, which
+brakes a moving joint towards rest (where the current returns to zero and the joint is
+locked).  The velocity term is used only while the status is fresh (age <= status_timeout):
+on a stale or missing stream the velocity is unknown and the damping current is zero, so the
+robot is never driven from stale data.
+
+Timing.  The outputs are a function of (inputs, state, time): the mode and the safe currents
+already reflect the current inputs (no added sample delay -- on the robot's computer the
+supervisor is a function call in the control tick), and a per-step discrete update commits
+the same state transition.  Evaluating a transition is idempotent (new statuses are detected
+by their sequence number, the reset by its edge), so a transition is made and counted once;
+its recorded time is the commit time, the first step at which it was observable.  A per-step
+unrestricted update appends each committed transition to the transition log (abstract
+state); the ``transitions`` output includes a transition committed but not yet appended.
+"""
+
+# no `from __future__ import annotations`: yaml_load_typed needs real type annotations
+import math
+from dataclasses import dataclass, field
+from enum import IntEnum
+from typing import Optional
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
+
+from hid_drake.lcm import CommandMode
+from hid_drake.systems.lcm_codec import STATUS_INFO_SIZE, StatusInfo
+
+__all__ = ["SafetySupervisorConfig", "SafetySupervisor", "SupervisorReason",
+           "SupervisorStatus", "SUPERVISOR_STATUS_SIZE", "SupervisorTransition",
+           "TransitionLog"]
+
+
+class SupervisorReason(IntEnum):
+    """Why the supervisor made a transition (``supervisor_status[REASON]``)."""
+
+    NONE = 0                 # no transition yet
+    FIRST_VALID_STATUS = 1   # OFF -> RUN
+    STATUS_TIMEOUT = 2       # RUN -> DAMP: latest valid status older than status_timeout
+    VELOCITY_LIMIT = 3       # RUN -> DAMP: joint speed over the limit in N consecutive statuses
+    SEQUENCE_GAPS = 4        # RUN -> DAMP: more than max_sequence_gaps missing statuses
+    INVALID_COMMAND = 5      # RUN -> DAMP: non-finite valve current from the controller
+    RESET = 6                # DAMP -> RUN: rising edge of the reset input, all clear
+
+
+class SupervisorStatus(IntEnum):
+    """Indices of the ``supervisor_status`` output vector.
+
+    MODE                   current CommandMode (0 off, 1 damp, 2 run)
+    REASON                 SupervisorReason of the latest transition
+    LAST_TRANSITION_TIME   [s] time of the latest transition (NaN if none)
+    LAST_FROM_MODE         mode before the latest transition (NaN if none)
+    TRANSITION_COUNT       number of transitions
+    DAMP_ENTRIES           number of entries into DAMP
+    VELOCITY_OVER_LIMIT    consecutive statuses with a joint over the velocity limit
+    STATUS_AGE             [s] status_info AGE (+inf before the first valid status)
+    SEQUENCE_GAPS          status_info SEQUENCE_GAPS (total)
+    REJECTED_STATUSES      status_info REJECTED (total)
+    CLAMPED_JOINTS         joints whose RUN current is clamped to the rated current now
+    """
+
+    MODE = 0
+    REASON = 1
+    LAST_TRANSITION_TIME = 2
+    LAST_FROM_MODE = 3
+    TRANSITION_COUNT = 4
+    DAMP_ENTRIES = 5
+    VELOCITY_OVER_LIMIT = 6
+    STATUS_AGE = 7
+    SEQUENCE_GAPS = 8
+    REJECTED_STATUSES = 9
+    CLAMPED_JOINTS = 10
+
+
+SUPERVISOR_STATUS_SIZE = len(SupervisorStatus)
+
+
+class _State(IntEnum):
+    """Indices of the supervisor's discrete state."""
+
+    MODE = 0
+    REASON = 1
+    LAST_TRANSITION_TIME = 2
+    LAST_FROM_MODE = 3
+    TRANSITION_COUNT = 4
+    DAMP_ENTRIES = 5
+    VELOCITY_OVER_LIMIT = 6
+    LAST_STATUS_SEQUENCE = 7   # sequence of the latest status examined for the velocity check
+    PREVIOUS_RESET = 8         # reset input at the latest commit (edge detection)
+    GAPS_AT_RUN_ENTRY = 9      # status_info SEQUENCE_GAPS when RUN was entered
+
+
+_STATE_SIZE = len(_State)
+_COPIED = ("MODE", "REASON", "LAST_TRANSITION_TIME", "LAST_FROM_MODE", "TRANSITION_COUNT",
+           "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT")
+_STATUS_FROM_STATE = np.array([SupervisorStatus[name] for name in _COPIED])
+_STATE_TO_STATUS = np.array([_State[name] for name in _COPIED])
+
+
+@dataclass(frozen=True)
+class SupervisorTransition:
+    """One mode change: at ``time`` [s] from ``from_mode`` to ``to_mode`` for ``reason``."""
+
+    time: float
+    from_mode: CommandMode
+    to_mode: CommandMode
+    reason: SupervisorReason
+
+
+class TransitionLog(tuple):
+    """Immutable tuple of :class:`SupervisorTransition` (the supervisor's abstract state).
+
+    Copying returns the same object: Drake copies abstract state at every unrestricted update
+    and a deep copy would cost time proportional to the log length.
+    """
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+
+@dataclass
+class SafetySupervisorConfig:
+    """Parameters of :class:`SafetySupervisor` (loadable with ``yaml_load_typed``).
+
+    Per-joint lists take one value (all joints) or one value per joint in actuator order.
+
+    rated_current           [mA] > 0: valve current clamp (the servo valve's rated current);
+                            required.
+    velocity_limit          [rad/s] > 0: joint speed limit of the runaway check; required.
+    velocity_limit_samples  N >= 1: consecutive statuses over the limit that trigger DAMP.
+    status_timeout          [s] > 0: age of the latest valid status that triggers DAMP.
+    damping_gain            [mA/(rad/s)] >= 0: DAMP current -gain * joint_velocity (0: null).
+    max_sequence_gaps       missing statuses since RUN was entered that trigger DAMP
+                            (>= 0; None: only counted).
+    """
+
+    rated_current: list[float] = field(default_factory=list)
+    velocity_limit: list[float] = field(default_factory=list)
+    velocity_limit_samples: int = 3
+    status_timeout: float = 0.020
+    damping_gain: list[float] = field(default_factory=lambda: [0.0])
+    max_sequence_gaps: Optional[int] = None
+
+
+def _per_joint(values, n: int, name: str, positive: bool) -> np.ndarray:
+    array = np.atleast_1d(np.asarray(values, dtype=float))
+    if array.ndim != 1 or array.size not in (1, n):
+        raise ValueError(f"SafetySupervisor: {name} needs 1 or {n} values, got {array.size}")
+    if not np.isfinite(array).all() or (np.any(array <= 0) if positive else np.any(array < 0)):
+        raise ValueError(f"SafetySupervisor: {name} must be finite and "
+                         f"{'> 0' if positive else '>= 0'}, got {array.tolist()}")
+    return np.broadcast_to(array, (n,)).copy()
+
+
+class SafetySupervisor(LeafSystem):
+    """Mode state machine and valve-current guard for a hydraulic robot over LCM.
+
+    Sits between the JointTorqueController (the paper's Eq. 15 torque loop, which computes
+    the valve currents sent at 1 kHz, Sect. III-A/B) and the RobotCommandEncoder.  See the
+    module docstring for the state machine, the meaning of DAMP and the timing.
+
+    Input ports:
+      - ``valve_command`` (n) [mA]: the controller's servo-valve currents, actuator order.
+      - ``status_info`` (``STATUS_INFO_SIZE``): from RobotStatusDecoder (validity, age [s],
+        sequence number, gap and rejection counts).
+      - ``joint_velocity`` (n) [rad/s]: from RobotStatusDecoder (the latest accepted status).
+      - ``reset`` (1): optional (unconnected = 0); a rising edge through 0.5 leaves DAMP
+        when all is clear.
+
+    Output ports:
+      - ``valve_command`` (n) [mA]: the safe currents (OFF: 0; RUN: clamped to
+        +-rated_current; DAMP: the damping current).
+      - ``mode`` (1): CommandMode (0 off, 1 damp, 2 run), for the encoder.
+      - ``supervisor_status`` (``SUPERVISOR_STATUS_SIZE``): see :class:`SupervisorStatus`.
+      - ``transitions`` (abstract :class:`TransitionLog`): every transition (time, from, to,
+        reason) in order.
+
+    Raises ValueError at construction for n < 1 or parameters out of range (see
+    :class:`SafetySupervisorConfig`).
+    """
+
+    def __init__(self, num_joints: int, config: SafetySupervisorConfig):
+        super().__init__()
+        if int(num_joints) != num_joints or num_joints < 1:
+            raise ValueError(f"SafetySupervisor: num_joints must be an integer >= 1, "
+                             f"got {num_joints}")
+        n = self._n = int(num_joints)
+        if not config.rated_current:
+            raise ValueError("SafetySupervisor: rated_current must be given")
+        if not config.velocity_limit:
+            raise ValueError("SafetySupervisor: velocity_limit must be given")
+        self._rated_current = _per_joint(config.rated_current, n, "rated_current", True)
+        self._velocity_limit = _per_joint(config.velocity_limit, n, "velocity_limit", True)
+        self._damping_gain = _per_joint(config.damping_gain, n, "damping_gain", False)
+        samples = config.velocity_limit_samples
+        if int(samples) != samples or samples < 1:
+            raise ValueError(f"SafetySupervisor: velocity_limit_samples must be an integer "
+                             f">= 1, got {samples}")
+        self._velocity_samples = int(samples)
+        if not (math.isfinite(config.status_timeout) and config.status_timeout > 0):
+            raise ValueError(f"SafetySupervisor: status_timeout must be > 0, "
+                             f"got {config.status_timeout}")
+        self._timeout = float(config.status_timeout)
+        gaps = config.max_sequence_gaps
+        if gaps is not None and (int(gaps) != gaps or gaps < 0):
+            raise ValueError(f"SafetySupervisor: max_sequence_gaps must be None or an integer "
+                             f">= 0, got {gaps}")
+        self._max_gaps = math.inf if gaps is None else int(gaps)
+
+        self._valve_port = self.DeclareVectorInputPort("valve_command", n)
+        self._info_port = self.DeclareVectorInputPort("status_info", STATUS_INFO_SIZE)
+        self._velocity_port = self.DeclareVectorInputPort("joint_velocity", n)
+        self._reset_port = self.DeclareVectorInputPort("reset", 1)
+
+        state0 = np.zeros(_STATE_SIZE)
+        state0[_State.MODE] = CommandMode.OFF
+        state0[_State.LAST_TRANSITION_TIME] = np.nan
+        state0[_State.LAST_FROM_MODE] = np.nan
+        self._state_index = self.DeclareDiscreteState(state0)
+        self._log_index = self.DeclareAbstractState(Value[object](TransitionLog()))
+
+        self._next = self.DeclareCacheEntry(
+            "supervisor state after the current inputs",
+            ValueProducer(allocate=lambda: Value[object](state0.copy()), calc=self._calc_next),
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
+                                   self.time_ticket()})
+        deps = {self._next.ticket(), self.all_input_ports_ticket()}
+        self.DeclareVectorOutputPort("valve_command", n, self._calc_valve_command,
+                                     prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("mode", 1, self._calc_mode,
+                                     prerequisites_of_calc={self._next.ticket()})
+        self.DeclareVectorOutputPort("supervisor_status", SUPERVISOR_STATUS_SIZE,
+                                     self._calc_status, prerequisites_of_calc=deps)
+        self.DeclareAbstractOutputPort(
+            "transitions", lambda: Value[object](TransitionLog()), self._calc_transitions,
+            prerequisites_of_calc={self._next.ticket(), self.abstract_state_ticket(self._log_index)})
+        self.DeclarePerStepDiscreteUpdateEvent(self._commit)
+        self.DeclarePerStepUnrestrictedUpdateEvent(self._append_to_log)
+
+    # -- parameters ----------------------------------------------------------------------
+
+    @property
+    def rated_current(self) -> np.ndarray:
+        return self._rated_current.copy()
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        return self._velocity_limit.copy()
+
+    @property
+    def damping_gain(self) -> np.ndarray:
+        return self._damping_gain.copy()
+
+    @property
+    def status_timeout(self) -> float:
+        return self._timeout
+
+    # -- the state machine ---------------------------------------------------------------
+
+    def _reset_input(self, context) -> float:
+        if not self._reset_port.HasValue(context):
+            return 0.0
+        return float(self._reset_port.Eval(context)[0])
+
+    def _step(self, state: np.ndarray, info: np.ndarray, joint_velocity: np.ndarray,
+              valve_command: np.ndarray, reset: float, now: float) -> np.ndarray:
+        """The committed state after the current inputs (idempotent: step(step(x)) = step(x))."""
+        S, I = _State, StatusInfo
+        state = state.copy()
+        valid = info[I.VALID] > 0
+        fresh = valid and info[I.AGE] <= self._timeout
+        # velocity runaway: count consecutive new statuses with a joint over the limit
+        if valid and info[I.SEQUENCE] != state[S.LAST_STATUS_SEQUENCE]:
+            state[S.LAST_STATUS_SEQUENCE] = info[I.SEQUENCE]
+            over = not bool(np.all(np.abs(joint_velocity) <= self._velocity_limit))  # NaN: over
+            state[S.VELOCITY_OVER_LIMIT] = state[S.VELOCITY_OVER_LIMIT] + 1 if over else 0
+        reset_edge = reset > 0.5 >= state[S.PREVIOUS_RESET]
+        state[S.PREVIOUS_RESET] = reset
+        command_finite = bool(np.isfinite(valve_command).all())
+
+        # RUN is entered only when no RUN exit condition holds, so a second step with the
+        # same inputs makes no further transition (idempotence)
+        all_clear = fresh and command_finite and state[S.VELOCITY_OVER_LIMIT] == 0
+
+        mode = CommandMode(int(state[S.MODE]))
+        target, reason = mode, SupervisorReason.NONE
+        if mode == CommandMode.OFF:
+            if all_clear:
+                target, reason = CommandMode.RUN, SupervisorReason.FIRST_VALID_STATUS
+        elif mode == CommandMode.RUN:
+            if not fresh:
+                target, reason = CommandMode.DAMP, SupervisorReason.STATUS_TIMEOUT
+            elif not command_finite:
+                target, reason = CommandMode.DAMP, SupervisorReason.INVALID_COMMAND
+            elif state[S.VELOCITY_OVER_LIMIT] >= self._velocity_samples:
+                target, reason = CommandMode.DAMP, SupervisorReason.VELOCITY_LIMIT
+            elif info[I.SEQUENCE_GAPS] - state[S.GAPS_AT_RUN_ENTRY] > self._max_gaps:
+                target, reason = CommandMode.DAMP, SupervisorReason.SEQUENCE_GAPS
+        elif reset_edge and all_clear:
+            target, reason = CommandMode.RUN, SupervisorReason.RESET
+
+        if target != mode:
+            state[S.MODE] = target
+            state[S.REASON] = reason
+            state[S.LAST_TRANSITION_TIME] = now
+            state[S.LAST_FROM_MODE] = mode
+            state[S.TRANSITION_COUNT] += 1
+            if target == CommandMode.DAMP:
+                state[S.DAMP_ENTRIES] += 1
+            if target == CommandMode.RUN:
+                state[S.GAPS_AT_RUN_ENTRY] = info[I.SEQUENCE_GAPS]
+        return state
+
+    def _safe_currents(self, mode: CommandMode, info: np.ndarray, joint_velocity: np.ndarray,
+                       valve_command: np.ndarray) -> np.ndarray:
+        rated = self._rated_current
+        if mode == CommandMode.RUN:
+            return np.clip(valve_command, -rated, rated)
+        if (mode == CommandMode.DAMP and info[StatusInfo.VALID] > 0
+                and info[StatusInfo.AGE] <= self._timeout):
+            damping = np.clip(-self._damping_gain * joint_velocity, -rated, rated)
+            if np.isfinite(damping).all():
+                return damping
+        return np.zeros(self._n)
+
+    # -- Drake callbacks -----------------------------------------------------------------
+
+    def _calc_next(self, context, value):
+        state = context.get_discrete_state(self._state_index).value()
+        value.set_value(self._step(state, self._info_port.Eval(context),
+                                   self._velocity_port.Eval(context),
+                                   self._valve_port.Eval(context),
+                                   self._reset_input(context), context.get_time()))
+
+    def _mode(self, context) -> CommandMode:
+        return CommandMode(int(self._next.Eval(context)[_State.MODE]))
+
+    def _calc_valve_command(self, context, output: BasicVector):
+        output.SetFromVector(self._safe_currents(
+            self._mode(context), self._info_port.Eval(context),
+            self._velocity_port.Eval(context), self._valve_port.Eval(context)))
+
+    def _calc_mode(self, context, output: BasicVector):
+        output.SetAtIndex(0, float(self._mode(context)))
+
+    def _calc_status(self, context, output: BasicVector):
+        state = self._next.Eval(context)
+        info = self._info_port.Eval(context)
+        S, O = _State, SupervisorStatus
+        status = np.empty(SUPERVISOR_STATUS_SIZE)
+        status[_STATUS_FROM_STATE] = state[_STATE_TO_STATUS]
+        status[O.STATUS_AGE] = info[StatusInfo.AGE]
+        status[O.SEQUENCE_GAPS] = info[StatusInfo.SEQUENCE_GAPS]
+        status[O.REJECTED_STATUSES] = info[StatusInfo.REJECTED]
+        clamped = 0
+        if state[S.MODE] == CommandMode.RUN:
+            clamped = int(np.count_nonzero(np.abs(self._valve_port.Eval(context))
+                                           > self._rated_current))
+        status[O.CLAMPED_JOINTS] = clamped
+        output.SetFromVector(status)
+
+    @staticmethod
+    def _last_transition(state: np.ndarray) -> SupervisorTransition:
+        S = _State
+        return SupervisorTransition(float(state[S.LAST_TRANSITION_TIME]),
+                                    CommandMode(int(state[S.LAST_FROM_MODE])),
+                                    CommandMode(int(state[S.MODE])),
+                                    SupervisorReason(int(state[S.REASON])))
+
+    def _calc_transitions(self, context, value):
+        log = context.get_abstract_state(self._log_index).get_value()
+        state = self._next.Eval(context)
+        # at most one transition per commit, and the log is appended at every step before
+        # the next commit: the log lags the state by at most two transitions.
+        pending = int(state[_State.TRANSITION_COUNT]) - len(log)
+        if pending == 0:
+            value.set_value(log)
+            return
+        committed = context.get_discrete_state(self._state_index).value()
+        extra = []
+        if pending == 2:
+            extra.append(self._last_transition(committed))
+        extra.append(self._last_transition(state))
+        value.set_value(TransitionLog(log + tuple(extra)))
+
+    def _commit(self, context, discrete_state):
+        discrete_state.set_value(self._state_index, self._next.Eval(context))
+        return EventStatus.Succeeded()
+
+    def _append_to_log(self, context, state):
+        log = context.get_abstract_state(self._log_index).get_value()
+        committed = context.get_discrete_state(self._state_index).value()
+        if int(committed[_State.TRANSITION_COUNT]) == len(log):
+            return EventStatus.DidNothing()
+        state.get_mutable_abstract_state(self._log_index).set_value(
+            TransitionLog(log + (self._last_transition(committed),)))
+        return EventStatus.Succeeded()
