@@ -120,17 +120,19 @@ def test_before_any_status_placeholders_and_invalid():
     np.testing.assert_array_equal(out["joint_position"], np.zeros(N))
 
 
-def test_valid_status_is_decoded_on_the_ports_without_delay():
+def test_valid_status_is_held_on_the_ports_from_its_examination():
     d = _Decoder()
     d.step()
     d.give(_status(3))
-    _assert_sensor_values(d.outputs(), 3)  # visible before any commit
+    assert d.info()[StatusInfo.VALID] == 0  # sample and hold: not yet examined
+    t_receipt = d.context.get_time()
+    d.step()  # examined at the start of the step, at t_receipt
+    _assert_sensor_values(d.outputs(), 3)
     info = d.info()
-    assert info[StatusInfo.VALID] == 1 and info[StatusInfo.AGE] == 0.0
+    assert info[StatusInfo.VALID] == 1 and info[StatusInfo.RECEIPT_TIME] == t_receipt
     assert info[StatusInfo.SEQUENCE] == 3 and info[StatusInfo.UTIME] == 3007
     assert info[StatusInfo.COMMAND_SEQUENCE] == 2
-    t_receipt = d.context.get_time()
-    for _ in range(4):  # committing repeatedly counts the message once, age grows
+    for _ in range(3):  # examined at every step, counted once; the age grows
         d.step()
     info = d.info()
     assert info[StatusInfo.ACCEPTED] == 1 and info[StatusInfo.REJECTED] == 0
@@ -145,6 +147,7 @@ def test_quaternion_is_normalised():
     q = np.asarray(msg.imu_orientation)
     msg.imu_orientation = (q * (1 + 4e-4)).tolist()  # within the 1e-3 tolerance
     d.give(msg)
+    d.step()
     imu = d.outputs()["imu"]
     np.testing.assert_allclose(imu[:4], q, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(imu[4:], _measurements(5)["imu"][4:])
@@ -182,11 +185,11 @@ def test_malformed_status_is_rejected_counted_and_never_passed_on(label, overrid
     d.step()
     d.give(_status(5, **overrides))
     for _ in range(2):
+        d.step()  # counted once, however often it is examined
         out, info = d.outputs(), d.info()
         _assert_sensor_values(out, 4)
         assert info[StatusInfo.MALFORMED] == 1 and info[StatusInfo.REJECTED] == 1
         assert info[StatusInfo.SEQUENCE] == 4 and info[StatusInfo.ACCEPTED] == 1
-        d.step()  # committed once, however often it is examined
     d.give(_status(6))
     d.step()
     info = d.info()
@@ -202,6 +205,7 @@ def test_robot_without_foot_sensors():
                               m["load_cell_force"], m["imu"], [], utime=5, sequence=1)
     decoder.GetInputPort("lcm_status").FixValue(
         context, lcmt_hydraulic_robot_status.decode(msg.encode()))
+    Simulator(decoder, context).AdvanceTo(DT)
     assert decoder.GetOutputPort("foot_wrenches").size() == 0
     assert decoder.GetOutputPort("status_info").Eval(context)[StatusInfo.ACCEPTED] == 1
 
@@ -256,7 +260,7 @@ def test_wrong_input_type_is_a_clear_error():
     d = _Decoder()
     d.give(lcmt_hydraulic_robot_command())
     with pytest.raises(ValueError, match="lcmt_hydraulic_robot_status"):
-        d.outputs()
+        d.step()
 
 
 @pytest.mark.parametrize("kwargs", [dict(joint_names=[], num_contacts=2),

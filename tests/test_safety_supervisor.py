@@ -60,8 +60,11 @@ def _status(sequence, velocity=None, position_value=0.1):
 class _Rig:
     """RobotStatusDecoder -> SafetySupervisor, inputs fixed on the diagram, stepped per 1 ms.
 
-    ``give`` puts a status message on the decoder input at the current time (it is
-    received now: the decoder's age counts from here); ``step`` advances one control period.
+    ``give`` puts a status message on the decoder input at the current time t; ``step``
+    advances one control period.  The decoder examines the message at the start of that
+    step (receipt time t); the supervisor's output shows its effect from then on, and the
+    supervisor commits (and logs) it at its next step, t + 1 ms, the time of the first
+    command it can affect.  Valve-command and reset inputs act on the output at once.
     """
 
     def __init__(self, config: SafetySupervisorConfig):
@@ -125,9 +128,10 @@ class _Rig:
 
 
 def _enter_run(rig, sequence=1):
+    """Gives a status and steps until the supervisor has committed RUN."""
     rig.give(_status(sequence))
-    rig.step()
-    assert rig.mode() == RUN
+    rig.step(2)
+    assert rig.mode() == RUN and rig.transitions()[-1].to_mode == RUN
 
 
 # ------------------------------------------------------------------------ OFF and RUN
@@ -144,9 +148,11 @@ def test_off_until_the_first_valid_status():
     assert rig.mode() == OFF and not rig.currents().any()
     assert rig.status()[SupervisorStatus.REJECTED_STATUSES] == 1
     assert rig.transitions() == ()
-    t_first = rig.time
     rig.give(_status(2))
-    assert rig.mode() == RUN  # on the output at once, before the commit
+    assert rig.mode() == OFF  # not yet examined by the decoder
+    rig.step()
+    t_first = rig.time
+    assert rig.mode() == RUN  # on the output before the supervisor's commit
     rig.step(2)
     assert rig.mode() == RUN
     np.testing.assert_array_equal(rig.currents(), [10.0, -10.0, 3.0, 1.0])
@@ -212,8 +218,9 @@ def test_velocity_runaway_needs_n_consecutive_samples():
     assert rig.status()[SupervisorStatus.VELOCITY_OVER_LIMIT] == 2
     rig.step(5)  # the same status examined again: still one sample
     assert rig.status()[SupervisorStatus.VELOCITY_OVER_LIMIT] == 2 and rig.mode() == RUN
-    t_third = rig.time
     rig.give(_status(7, over))
+    rig.step()
+    t_third = rig.time
     assert rig.mode() == DAMP
     rig.step()
     assert rig.transitions()[-1] == SupervisorTransition(t_third, RUN, DAMP, R.VELOCITY_LIMIT)
@@ -223,8 +230,9 @@ def test_velocity_runaway_needs_n_consecutive_samples():
 def test_invalid_controller_command_enters_damp_and_is_never_sent():
     rig = _Rig(_config(damping_gain=[2.0]))
     _enter_run(rig)
-    t = rig.time
     rig.give(_status(2, velocity=[1.0, 0.0, 0.0, 0.0]))
+    rig.step()
+    t = rig.time
     for bad in ([np.nan, 0, 0, 0], [0, np.inf, 0, 0]):
         rig.command(bad)
         assert rig.mode() == DAMP
@@ -239,10 +247,10 @@ def test_sequence_gaps_are_counted_and_optionally_enter_damp():
     limited = _Rig(_config(max_sequence_gaps=2))
     for rig in (counted, limited):
         for s in arrivals:
-            if s == 8:
-                t_eight = rig.time
             rig.give(_status(s))
             rig.step()
+            if s == 8:
+                t_eight = rig.time
         assert rig.status()[SupervisorStatus.SEQUENCE_GAPS] == 3
     assert counted.mode() == RUN and len(counted.transitions()) == 1
     assert limited.mode() == DAMP
@@ -288,6 +296,7 @@ def test_damp_current_opposes_the_joint_velocity_and_is_clamped():
     _enter_run(rig)
     rig.command([np.nan] * N)
     rig.give(_status(2, velocity=[1.0, -3.0, -5.0, 7.0]))
+    rig.step()
     assert rig.mode() == DAMP
     # i = -K v: [-2, 12 -> clamped to 10, 5, 0]
     np.testing.assert_array_equal(rig.currents(), [-2.0, 10.0, 5.0, 0.0])
@@ -319,6 +328,28 @@ def test_damp_is_latched_until_a_reset_edge_when_all_clear():
     assert rig.status()[SupervisorStatus.DAMP_ENTRIES] == 1
 
 
+def test_non_finite_joint_velocity_counts_as_over_the_limit_and_never_reaches_a_current():
+    """Inputs fixed on a bare supervisor (a velocity source other than the decoder)."""
+    supervisor = SafetySupervisor(N, _config(velocity_limit_samples=2, damping_gain=[1.0]))
+    context = supervisor.CreateDefaultContext()
+    simulator = Simulator(supervisor, context)
+    info = np.zeros(STATUS_INFO_SIZE)
+    info[[StatusInfo.VALID, StatusInfo.AGE]] = [1.0, 0.0]
+    supervisor.GetInputPort("valve_command").FixValue(context, np.ones(N))
+    mode = supervisor.GetOutputPort("mode")
+    for k, velocity in enumerate([np.zeros(N), [0.0, np.nan, 0.0, 0.0],
+                                  [0.0, np.nan, 0.0, 0.0]]):
+        info[StatusInfo.SEQUENCE] = k + 1
+        supervisor.GetInputPort("status_info").FixValue(context, info)
+        supervisor.GetInputPort("joint_velocity").FixValue(context, velocity)
+        simulator.AdvanceTo((k + 1) * DT)
+    assert CommandMode(mode.Eval(context)[0]) == DAMP
+    transitions = supervisor.GetOutputPort("transitions").Eval(context)
+    assert transitions[-1].reason == R.VELOCITY_LIMIT
+    np.testing.assert_array_equal(supervisor.GetOutputPort("valve_command").Eval(context),
+                                  np.zeros(N))
+
+
 def test_unconnected_reset_reads_zero():
     supervisor = SafetySupervisor(N, _config())
     context = supervisor.CreateDefaultContext()
@@ -337,26 +368,26 @@ def test_every_transition_is_logged_in_order():
     rig = _Rig(_config(velocity_limit_samples=2))
     expected = []
     rig.step(3)
+    rig.run_with_statuses(1, 1)                      # examined: RUN from now
     expected.append((rig.time, OFF, RUN, R.FIRST_VALID_STATUS))
-    rig.run_with_statuses(1, 5)
-    last = rig.time - DT
+    rig.run_with_statuses(2, 4)
+    last = rig.time - DT                             # receipt of the last status
     rig.step(22)
     t_timeout = rig.transitions()[-1].time
     assert 0.020 < t_timeout - last <= 0.021 + 1e-12
     expected.append((t_timeout, RUN, DAMP, R.STATUS_TIMEOUT))
     rig.run_with_statuses(6, 2)
-    rig.set_reset(1.0)
+    rig.set_reset(1.0)                               # the reset acts at once
     expected.append((rig.time, DAMP, RUN, R.RESET))
     rig.run_with_statuses(8, 1)
     rig.set_reset(0.0)
-    rig.run_with_statuses(9, 1, velocity=[0.0, 9.0, 0.0, 0.0])
+    rig.run_with_statuses(9, 2, velocity=[0.0, 9.0, 0.0, 0.0])  # 2nd sample over: DAMP
     expected.append((rig.time, RUN, DAMP, R.VELOCITY_LIMIT))
-    rig.run_with_statuses(10, 1, velocity=[0.0, 9.0, 0.0, 0.0])
     rig.run_with_statuses(11, 1)
     rig.set_reset(1.0)
     expected.append((rig.time, DAMP, RUN, R.RESET))
     rig.run_with_statuses(12, 1)
-    rig.command([0.0, np.nan, 0.0, 0.0])
+    rig.command([0.0, np.nan, 0.0, 0.0])            # acts at once
     expected.append((rig.time, RUN, DAMP, R.INVALID_COMMAND))
     rig.run_with_statuses(13, 1)
     log = rig.transitions()
@@ -365,16 +396,33 @@ def test_every_transition_is_logged_in_order():
     assert status[SupervisorStatus.TRANSITION_COUNT] == len(expected) == 6
     assert status[SupervisorStatus.DAMP_ENTRIES] == 3
     assert status[SupervisorStatus.LAST_TRANSITION_TIME] == expected[-1][0]
-    # the abstract state itself holds all of them after one more step
+    rig.step(3)
+    assert rig.transitions() == log  # committed: unchanged
+
+
+def test_transition_log_keeps_the_latest_entries_up_to_its_capacity():
+    rig = _Rig(_config(transition_log_capacity=2))
+    times = []
     rig.step()
-    supervisor_context = rig.supervisor.GetMyContextFromRoot(rig.context)
-    assert tuple(supervisor_context.get_abstract_state(0).get_value()) == log
+    times.append(rig.time)
+    _enter_run(rig)                      # OFF -> RUN
+    rig.step(25)                         # RUN -> DAMP (timeout)
+    times.append(rig.transitions()[-1].time)
+    rig.run_with_statuses(2, 1)
+    rig.set_reset(1.0)                   # DAMP -> RUN
+    times.append(rig.time)
+    rig.run_with_statuses(3, 1)
+    log = rig.transitions()
+    assert [(t.time, t.from_mode, t.to_mode) for t in log] == [(times[1], RUN, DAMP),
+                                                                (times[2], DAMP, RUN)]
+    assert rig.status()[SupervisorStatus.TRANSITION_COUNT] == 3
 
 
 def test_outputs_do_not_change_when_committed_and_clones_are_bit_identical():
     rig = _Rig(_config(damping_gain=[3.0]))
     _enter_run(rig)
     rig.give(_status(2, velocity=[1.0, 2.0, -1.0, 0.5]))
+    rig.step()
     rig.command([1.0, np.nan, 0.0, 0.0])
     before = (rig.mode(), rig.currents(), rig.status(), rig.transitions())
     clone = rig.context.Clone()
@@ -411,6 +459,7 @@ def test_ports():
     dict(velocity_limit=[-1.0]), dict(damping_gain=[-0.1]), dict(damping_gain=[np.nan]),
     dict(velocity_limit_samples=0), dict(velocity_limit_samples=1.5),
     dict(status_timeout=0.0), dict(status_timeout=np.nan), dict(max_sequence_gaps=-1),
+    dict(transition_log_capacity=0), dict(update_period=0.0), dict(update_period=np.inf),
 ])
 def test_configuration_errors(overrides):
     with pytest.raises(ValueError):

@@ -45,3 +45,45 @@ class CommandMode(IntEnum):
     OFF = lcmt_hydraulic_robot_command.MODE_OFF
     DAMP = lcmt_hydraulic_robot_command.MODE_DAMP
     RUN = lcmt_hydraulic_robot_command.MODE_RUN
+
+
+# --- cheap copies ------------------------------------------------------------------------
+# pydrake holds a Python message in a Value[object], and Drake copies a subscriber's message
+# (state update buffer, state, output port) with copy.deepcopy: three copies per received
+# status, ~45 us each through the generic deepcopy of an lcm-gen object (14 joints).  The
+# messages hold only primitive fields, so a deep copy is a new object with fresh lists
+# (tuples, from decode, are immutable and shared); ~3 us.
+
+_PRIMITIVE_TYPES = {"int8_t", "int16_t", "int32_t", "int64_t", "float", "double", "string",
+                    "boolean", "byte"}
+
+
+def _copy_array(value, depth: int):
+    if depth == 1:
+        return value if isinstance(value, tuple) else list(value)
+    items = [_copy_array(item, depth - 1) for item in value]
+    return tuple(items) if isinstance(value, tuple) else items
+
+
+def _install_fast_deepcopy(lcm_type) -> None:
+    fields = tuple(zip(lcm_type.__slots__, lcm_type.__typenames__, lcm_type.__dimensions__))
+    if not all(typename in _PRIMITIVE_TYPES for _, typename, _ in fields):
+        raise TypeError(f"{lcm_type.__name__} has nested types; keep the generic deepcopy")
+
+    def __deepcopy__(self, memo):
+        new = lcm_type.__new__(lcm_type)
+        for name, _, dims in fields:
+            value = getattr(self, name)
+            setattr(new, name, value if dims is None else _copy_array(value, len(dims)))
+        return new
+
+    def __copy__(self):
+        return __deepcopy__(self, {})
+
+    lcm_type.__deepcopy__ = __deepcopy__
+    lcm_type.__copy__ = __copy__
+
+
+for _lcm_type in (lcmt_hydraulic_robot_status, lcmt_hydraulic_robot_command):
+    _install_fast_deepcopy(_lcm_type)
+del _lcm_type

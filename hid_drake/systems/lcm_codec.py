@@ -15,12 +15,13 @@ diagram does not know which station it is connected to.  :func:`add_status_recei
 
 from __future__ import annotations
 
+import itertools
 from enum import IntEnum
 from typing import Sequence
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
 
 from hid_drake.lcm import (
@@ -93,6 +94,16 @@ class _Stream(IntEnum):
 
 
 _STREAM_SIZE = len(_Stream)
+_COPIED_FIELDS = ("VALID", "UTIME", "SEQUENCE", "COMMAND_SEQUENCE", "ACCEPTED", "MALFORMED",
+                  "OUT_OF_ORDER", "SEQUENCE_GAPS")
+_INFO_COPIED = np.array([StatusInfo[name] for name in _COPIED_FIELDS])
+_STREAM_COPIED = np.array([_Stream[name] for name in _COPIED_FIELDS])
+# plain ints for the per-step code (enum attribute access costs ~75 ns each)
+_INFO_REJECTED, _INFO_RECEIPT_TIME, _INFO_AGE = (int(StatusInfo.REJECTED),
+                                                 int(StatusInfo.RECEIPT_TIME),
+                                                 int(StatusInfo.AGE))
+_STREAM_MALFORMED, _STREAM_OUT_OF_ORDER = int(_Stream.MALFORMED), int(_Stream.OUT_OF_ORDER)
+_STREAM_VALID, _STREAM_RECEIPT_TIME = int(_Stream.VALID), int(_Stream.RECEIPT_TIME)
 
 
 def make_status_message(joint_names: Sequence[str], joint_position, joint_velocity,
@@ -139,11 +150,13 @@ class RobotStatusDecoder(LeafSystem):
     Otherwise it is **rejected** and counted (malformed / out of order) and never passed on:
     the outputs keep the last accepted values.  An accepted quaternion is normalised.
 
-    The outputs are a function of (input message, state, time): a message is decoded on the
-    output as soon as it is on the input (no added sample delay -- on the robot's computer the
-    decode is a function call in the control tick), and a per-step discrete update commits
-    the same result to the state (held values, counters, receipt time).  Examining a message
-    is idempotent, so a message seen at output evaluation and then committed is counted once.
+    A per-step discrete update examines the input at every simulator step (a message already
+    examined is skipped: no state write) and the outputs read the state (sample and hold).
+    The LcmSubscriberSystem delivers a message by an unrestricted update at the time t it is
+    handled, which Drake runs before the discrete updates of the same step, so the message
+    is examined and on the outputs from t on: no sample delay is added (a consumer updating
+    periodically at the control rate reads it at its next update, as it would read a
+    simulated station's output).  The receipt time (for the message age) is that t.
     Before the first accepted status the sensor outputs hold placeholders (zeros, identity
     quaternion) and ``status_info[VALID]`` is 0: a consumer must check it (the
     SafetySupervisor sends only "off" until then).
@@ -197,27 +210,24 @@ class RobotStatusDecoder(LeafSystem):
                            ("load_cell_force", n), ("imu", IMU_SIZE), ("foot_wrenches", 6 * c)):
             self._slices[name] = slice(start, start + size)
             start += size
+        imu_start = self._slices["imu"].start
+        self._quaternion_slice = slice(imu_start, imu_start + 4)
         held0 = np.zeros(start)
-        held0[self._slices["imu"].start] = 1.0  # identity quaternion placeholder
+        held0[imu_start] = 1.0  # identity quaternion placeholder
         self._held_index = self.DeclareDiscreteState(held0)
         self._stream_index = self.DeclareDiscreteState(np.zeros(_STREAM_SIZE))
 
         self._message_port = self.DeclareAbstractInputPort(
             "lcm_status", Value[object](lcmt_hydraulic_robot_status()))
-        self._absorbed = self.DeclareCacheEntry(
-            "status examined against the committed state",
-            ValueProducer(allocate=lambda: Value[object]((held0.copy(), np.zeros(_STREAM_SIZE))),
-                          calc=self._calc_absorbed),
-            prerequisites_of_calc={self.input_port_ticket(self._message_port.get_index()),
-                                   self.xd_ticket(), self.time_ticket()})
-        deps = {self._absorbed.ticket()}
+        held = {self.discrete_state_ticket(self._held_index)}
         for name, sl in self._slices.items():
-            self.DeclareVectorOutputPort(name, sl.stop - sl.start,
-                                         self._make_held_output(sl),
-                                         prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("status_info", STATUS_INFO_SIZE, self._calc_status_info,
-                                     prerequisites_of_calc=deps)
-        self.DeclarePerStepDiscreteUpdateEvent(self._commit)
+            self.DeclareVectorOutputPort(name, sl.stop - sl.start, self._make_held_output(sl),
+                                         prerequisites_of_calc=held)
+        self.DeclareVectorOutputPort(
+            "status_info", STATUS_INFO_SIZE, self._calc_status_info,
+            prerequisites_of_calc={self.discrete_state_ticket(self._stream_index),
+                                   self.time_ticket()})
+        self.DeclarePerStepDiscreteUpdateEvent(self._examine)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -234,42 +244,41 @@ class RobotStatusDecoder(LeafSystem):
         n, c = self._n, self._c
         try:
             if (msg.num_joints != n or msg.num_feet != c or msg.sequence < 1
+                    or len(msg.joint_position) != n or len(msg.joint_velocity) != n
+                    or len(msg.load_cell_force) != n or len(msg.imu_orientation) != 4
+                    or len(msg.imu_angular_velocity) != 3
+                    or len(msg.imu_linear_acceleration) != 3 or len(msg.foot_wrench) != c
+                    or not all(len(wrench) == 6 for wrench in msg.foot_wrench)
                     or list(msg.joint_name) != self._joint_name_list):
                 return None
-            arrays = [np.asarray(msg.joint_position, dtype=float),
-                      np.asarray(msg.joint_velocity, dtype=float),
-                      np.asarray(msg.load_cell_force, dtype=float),
-                      np.asarray(msg.imu_orientation, dtype=float),
-                      np.asarray(msg.imu_angular_velocity, dtype=float),
-                      np.asarray(msg.imu_linear_acceleration, dtype=float),
-                      np.asarray(msg.foot_wrench, dtype=float)]  # ragged rows raise
+            # one conversion of the concatenated fields (cheaper than one array per field)
+            values = np.array(tuple(msg.joint_position) + tuple(msg.joint_velocity)
+                              + tuple(msg.load_cell_force) + tuple(msg.imu_orientation)
+                              + tuple(msg.imu_angular_velocity)
+                              + tuple(msg.imu_linear_acceleration)
+                              + tuple(itertools.chain.from_iterable(msg.foot_wrench)),
+                              dtype=float)
         except (TypeError, ValueError):
             return None
-        if arrays[-1].size == 0:
-            arrays[-1] = arrays[-1].reshape(0, 6)  # a robot without foot sensors
-        shapes = [a.shape for a in arrays]
-        if shapes != [(n,), (n,), (n,), (4,), (3,), (3,), (c, 6)]:
-            return None
-        arrays[-1] = arrays[-1].reshape(-1)
-        values = np.concatenate(arrays)
         if not np.isfinite(values).all():
             return None
-        quaternion = values[self._slices["imu"]][0:4]
-        norm = np.sqrt(quaternion @ quaternion)
+        q = self._quaternion_slice
+        norm = np.sqrt(values[q] @ values[q])
         if abs(norm - 1.0) > self._quaternion_tolerance:
             return None
-        values[self._slices["imu"].start:self._slices["imu"].start + 4] /= norm
+        values[q] /= norm
         return values
 
-    def _absorb(self, held: np.ndarray, stream: np.ndarray, msg, now: float):
-        """(held, stream) after examining ``msg`` at time ``now``; unchanged if already seen."""
+    def _examine(self, context, discrete_state):
+        msg = self._message_port.Eval(context)
         if not isinstance(msg, lcmt_hydraulic_robot_status):
             raise ValueError(f"RobotStatusDecoder: input 'lcm_status' must hold an "
                              f"lcmt_hydraulic_robot_status, got {type(msg).__name__}")
+        stream = context.get_discrete_state(self._stream_index).value()
         S = _Stream
         if msg.sequence == stream[S.LAST_SEEN_SEQUENCE] and msg.utime == stream[S.LAST_SEEN_UTIME]:
-            return held, stream
-        stream = stream.copy()  # the caller's arrays are never modified
+            return EventStatus.DidNothing()  # examined before (or the all-zero default)
+        stream = stream.copy()
         stream[S.LAST_SEEN_SEQUENCE] = msg.sequence
         stream[S.LAST_SEEN_UTIME] = msg.utime
         values = self._well_formed_values(msg)
@@ -284,47 +293,32 @@ class RobotStatusDecoder(LeafSystem):
             stream[S.SEQUENCE] = msg.sequence
             stream[S.UTIME] = msg.utime
             stream[S.COMMAND_SEQUENCE] = msg.command_sequence
-            stream[S.RECEIPT_TIME] = now
+            stream[S.RECEIPT_TIME] = context.get_time()
             stream[S.ACCEPTED] += 1
-            held = values
-        return held, stream
+            discrete_state.set_value(self._held_index, values)
+        discrete_state.set_value(self._stream_index, stream)
+        return EventStatus.Succeeded()
 
-    # -- Drake callbacks -----------------------------------------------------------------
-
-    def _calc_absorbed(self, context, value):
-        held = context.get_discrete_state(self._held_index).value().copy()
-        stream = context.get_discrete_state(self._stream_index).value().copy()
-        msg = self._message_port.Eval(context)
-        value.set_value(self._absorb(held, stream, msg, context.get_time()))
+    # -- outputs -------------------------------------------------------------------------
 
     def _make_held_output(self, sl: slice):
         def calc(context, output: BasicVector):
-            output.SetFromVector(self._absorbed.Eval(context)[0][sl])
+            output.SetFromVector(context.get_discrete_state(self._held_index).value()[sl])
         return calc
 
     def _calc_status_info(self, context, output: BasicVector):
-        stream = self._absorbed.Eval(context)[1]
-        S, I = _Stream, StatusInfo
+        stream = context.get_discrete_state(self._stream_index).value()
         info = np.empty(STATUS_INFO_SIZE)
-        valid = stream[S.VALID] > 0
-        info[I.VALID] = stream[S.VALID]
-        info[I.AGE] = context.get_time() - stream[S.RECEIPT_TIME] if valid else np.inf
-        info[I.UTIME] = stream[S.UTIME]
-        info[I.SEQUENCE] = stream[S.SEQUENCE]
-        info[I.COMMAND_SEQUENCE] = stream[S.COMMAND_SEQUENCE]
-        info[I.ACCEPTED] = stream[S.ACCEPTED]
-        info[I.REJECTED] = stream[S.MALFORMED] + stream[S.OUT_OF_ORDER]
-        info[I.MALFORMED] = stream[S.MALFORMED]
-        info[I.OUT_OF_ORDER] = stream[S.OUT_OF_ORDER]
-        info[I.SEQUENCE_GAPS] = stream[S.SEQUENCE_GAPS]
-        info[I.RECEIPT_TIME] = stream[S.RECEIPT_TIME] if valid else np.nan
+        info[_INFO_COPIED] = stream[_STREAM_COPIED]
+        info[_INFO_REJECTED] = stream[_STREAM_MALFORMED] + stream[_STREAM_OUT_OF_ORDER]
+        if stream[_STREAM_VALID] > 0:
+            receipt = stream[_STREAM_RECEIPT_TIME]
+            info[_INFO_RECEIPT_TIME] = receipt
+            info[_INFO_AGE] = context.get_time() - receipt
+        else:
+            info[_INFO_RECEIPT_TIME] = np.nan
+            info[_INFO_AGE] = np.inf
         output.SetFromVector(info)
-
-    def _commit(self, context, discrete_state):
-        held, stream = self._absorbed.Eval(context)
-        discrete_state.set_value(self._held_index, held)
-        discrete_state.set_value(self._stream_index, stream)
-        return EventStatus.Succeeded()
 
 
 class RobotCommandEncoder(LeafSystem):

@@ -40,19 +40,24 @@ robot is never driven from stale data.
 
 Timing.  The outputs are a function of (inputs, state, time): the mode and the safe currents
 already reflect the current inputs (no added sample delay -- on the robot's computer the
-supervisor is a function call in the control tick), and a per-step discrete update commits
-the same state transition.  Evaluating a transition is idempotent (new statuses are detected
-by their sequence number, the reset by its edge), so a transition is made and counted once;
-its recorded time is the commit time, the first step at which it was observable.  A per-step
-unrestricted update appends each committed transition to the transition log (abstract
-state); the ``transitions`` output includes a transition committed but not yet appended.
+supervisor is a function call in the control tick), and a periodic discrete update at the
+control period (``update_period``, 1 ms) commits the same state transition.  Evaluating a
+transition is idempotent (new statuses are detected by their sequence number, the reset by
+its edge), so a transition is made and counted once; its recorded time is the commit time.
+In the LCM diagram that is the control tick whose command first carries the new mode: the
+command published at t is computed from the inputs that the commit at t then records (a
+status handled at t is examined by the decoder at t, after the control-tick updates at t,
+so it reaches the supervisor's outputs at the command of t + 1 ms and is committed then).
+The transition log is discrete state too (a ring of ``transition_log_capacity`` entries
+[time, from, to, reason]); abstract state would need an unrestricted update, which copies
+that state at every event.
 """
 
 # no `from __future__ import annotations`: yaml_load_typed needs real type annotations
 import math
 from dataclasses import dataclass, field
 from enum import IntEnum
-from typing import Optional
+from typing import NamedTuple, Optional
 
 import numpy as np
 from pydrake.common.value import Value
@@ -62,8 +67,7 @@ from hid_drake.lcm import CommandMode
 from hid_drake.systems.lcm_codec import STATUS_INFO_SIZE, StatusInfo
 
 __all__ = ["SafetySupervisorConfig", "SafetySupervisor", "SupervisorReason",
-           "SupervisorStatus", "SUPERVISOR_STATUS_SIZE", "SupervisorTransition",
-           "TransitionLog"]
+           "SupervisorStatus", "SUPERVISOR_STATUS_SIZE", "SupervisorTransition"]
 
 
 class SupervisorReason(IntEnum):
@@ -126,6 +130,29 @@ class _State(IntEnum):
 
 
 _STATE_SIZE = len(_State)
+_STATE_MODE = int(_State.MODE)
+# _step unpacks the state in this order
+assert [m.name for m in _State] == [
+    "MODE", "REASON", "LAST_TRANSITION_TIME", "LAST_FROM_MODE", "TRANSITION_COUNT",
+    "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT", "LAST_STATUS_SEQUENCE", "PREVIOUS_RESET",
+    "GAPS_AT_RUN_ENTRY"]
+_LOG_ENTRY = 4  # [time, from mode, to mode, reason] per transition
+
+
+class _Supervision(NamedTuple):
+    """The supervisor's cache entry: its state after the current inputs, and the outputs."""
+
+    state: np.ndarray      # _State layout
+    log: np.ndarray        # transition ring
+    currents: np.ndarray   # safe valve currents [mA]
+    changed: bool          # state differs from the committed one
+    log_changed: bool      # a transition was appended
+# plain ints for the per-tick code (enum attribute access costs ~75 ns each)
+_OFF, _DAMP, _RUN = float(CommandMode.OFF), float(CommandMode.DAMP), float(CommandMode.RUN)
+_NO_REASON = SupervisorReason.NONE
+_INFO_USED = np.array([StatusInfo.VALID, StatusInfo.AGE, StatusInfo.SEQUENCE,
+                       StatusInfo.SEQUENCE_GAPS])
+_INFO_VALID, _INFO_AGE = int(StatusInfo.VALID), int(StatusInfo.AGE)
 _COPIED = ("MODE", "REASON", "LAST_TRANSITION_TIME", "LAST_FROM_MODE", "TRANSITION_COUNT",
            "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT")
 _STATUS_FROM_STATE = np.array([SupervisorStatus[name] for name in _COPIED])
@@ -142,20 +169,6 @@ class SupervisorTransition:
     reason: SupervisorReason
 
 
-class TransitionLog(tuple):
-    """Immutable tuple of :class:`SupervisorTransition` (the supervisor's abstract state).
-
-    Copying returns the same object: Drake copies abstract state at every unrestricted update
-    and a deep copy would cost time proportional to the log length.
-    """
-
-    def __copy__(self):
-        return self
-
-    def __deepcopy__(self, memo):
-        return self
-
-
 @dataclass
 class SafetySupervisorConfig:
     """Parameters of :class:`SafetySupervisor` (loadable with ``yaml_load_typed``).
@@ -170,6 +183,9 @@ class SafetySupervisorConfig:
     damping_gain            [mA/(rad/s)] >= 0: DAMP current -gain * joint_velocity (0: null).
     max_sequence_gaps       missing statuses since RUN was entered that trigger DAMP
                             (>= 0; None: only counted).
+    transition_log_capacity transitions kept in the log (>= 1; older ones are dropped, the
+                            total stays in supervisor_status TRANSITION_COUNT).
+    update_period           [s] > 0: period of the state-machine commit (the control period).
     """
 
     rated_current: list[float] = field(default_factory=list)
@@ -178,6 +194,8 @@ class SafetySupervisorConfig:
     status_timeout: float = 0.020
     damping_gain: list[float] = field(default_factory=lambda: [0.0])
     max_sequence_gaps: Optional[int] = None
+    transition_log_capacity: int = 256
+    update_period: float = 0.001
 
 
 def _per_joint(values, n: int, name: str, positive: bool) -> np.ndarray:
@@ -210,8 +228,8 @@ class SafetySupervisor(LeafSystem):
         +-rated_current; DAMP: the damping current).
       - ``mode`` (1): CommandMode (0 off, 1 damp, 2 run), for the encoder.
       - ``supervisor_status`` (``SUPERVISOR_STATUS_SIZE``): see :class:`SupervisorStatus`.
-      - ``transitions`` (abstract :class:`TransitionLog`): every transition (time, from, to,
-        reason) in order.
+      - ``transitions`` (abstract, tuple of :class:`SupervisorTransition`): the transitions
+        (time, from, to, reason) in order, the latest ``transition_log_capacity`` of them.
 
     Raises ValueError at construction for n < 1 or parameters out of range (see
     :class:`SafetySupervisorConfig`).
@@ -244,6 +262,15 @@ class SafetySupervisor(LeafSystem):
             raise ValueError(f"SafetySupervisor: max_sequence_gaps must be None or an integer "
                              f">= 0, got {gaps}")
         self._max_gaps = math.inf if gaps is None else int(gaps)
+        capacity = config.transition_log_capacity
+        if int(capacity) != capacity or capacity < 1:
+            raise ValueError(f"SafetySupervisor: transition_log_capacity must be an integer "
+                             f">= 1, got {capacity}")
+        self._log_capacity = int(capacity)
+        if not (math.isfinite(config.update_period) and config.update_period > 0):
+            raise ValueError(f"SafetySupervisor: update_period must be > 0, "
+                             f"got {config.update_period}")
+        self._update_period = float(config.update_period)
 
         self._valve_port = self.DeclareVectorInputPort("valve_command", n)
         self._info_port = self.DeclareVectorInputPort("status_info", STATUS_INFO_SIZE)
@@ -255,25 +282,26 @@ class SafetySupervisor(LeafSystem):
         state0[_State.LAST_TRANSITION_TIME] = np.nan
         state0[_State.LAST_FROM_MODE] = np.nan
         self._state_index = self.DeclareDiscreteState(state0)
-        self._log_index = self.DeclareAbstractState(Value[object](TransitionLog()))
+        log0 = np.zeros(_LOG_ENTRY * self._log_capacity)
+        self._log_index = self.DeclareDiscreteState(log0)
 
         self._next = self.DeclareCacheEntry(
-            "supervisor state after the current inputs",
-            ValueProducer(allocate=lambda: Value[object](state0.copy()), calc=self._calc_next),
+            "supervision after the current inputs",
+            ValueProducer(allocate=lambda: Value[object](
+                _Supervision(state0.copy(), log0.copy(), np.zeros(n), False, False)),
+                calc=self._calc_next),
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
                                    self.time_ticket()})
-        deps = {self._next.ticket(), self.all_input_ports_ticket()}
+        deps = {self._next.ticket()}
         self.DeclareVectorOutputPort("valve_command", n, self._calc_valve_command,
                                      prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("mode", 1, self._calc_mode,
-                                     prerequisites_of_calc={self._next.ticket()})
+        self.DeclareVectorOutputPort("mode", 1, self._calc_mode, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("supervisor_status", SUPERVISOR_STATUS_SIZE,
-                                     self._calc_status, prerequisites_of_calc=deps)
-        self.DeclareAbstractOutputPort(
-            "transitions", lambda: Value[object](TransitionLog()), self._calc_transitions,
-            prerequisites_of_calc={self._next.ticket(), self.abstract_state_ticket(self._log_index)})
-        self.DeclarePerStepDiscreteUpdateEvent(self._commit)
-        self.DeclarePerStepUnrestrictedUpdateEvent(self._append_to_log)
+                                     self._calc_status,
+                                     prerequisites_of_calc=deps | {self.all_input_ports_ticket()})
+        self.DeclareAbstractOutputPort("transitions", lambda: Value[object](()),
+                                       self._calc_transitions, prerequisites_of_calc=deps)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._update_period, 0.0, self._commit)
 
     # -- parameters ----------------------------------------------------------------------
 
@@ -300,63 +328,75 @@ class SafetySupervisor(LeafSystem):
             return 0.0
         return float(self._reset_port.Eval(context)[0])
 
-    def _step(self, state: np.ndarray, info: np.ndarray, joint_velocity: np.ndarray,
-              valve_command: np.ndarray, reset: float, now: float) -> np.ndarray:
-        """The committed state after the current inputs (idempotent: step(step(x)) = step(x))."""
-        S, I = _State, StatusInfo
-        state = state.copy()
-        valid = info[I.VALID] > 0
-        fresh = valid and info[I.AGE] <= self._timeout
+    def _step(self, state: np.ndarray, log: np.ndarray, info: np.ndarray,
+              joint_velocity: np.ndarray, valve_command: np.ndarray, reset: float, now: float):
+        """(state, log, changed, log changed) after the current inputs.
+
+        Idempotent: stepping the result again with the same inputs changes nothing.
+
+        Works on Python floats (the state unpacked in _State order): a few hundred
+        nanoseconds of numpy scalar indexing per field would dominate this tick's cost.
+        """
+        unpacked = state.tolist()
+        original_log = log
+        (mode, reason, last_time, last_from, transitions, damp_entries, over_limit,
+         last_sequence, previous_reset, gaps_at_run) = unpacked
+        valid, age, sequence, gaps = info[_INFO_USED].tolist()
+        valid = valid > 0
+        fresh = valid and age <= self._timeout
         # velocity runaway: count consecutive new statuses with a joint over the limit
-        if valid and info[I.SEQUENCE] != state[S.LAST_STATUS_SEQUENCE]:
-            state[S.LAST_STATUS_SEQUENCE] = info[I.SEQUENCE]
-            over = not bool(np.all(np.abs(joint_velocity) <= self._velocity_limit))  # NaN: over
-            state[S.VELOCITY_OVER_LIMIT] = state[S.VELOCITY_OVER_LIMIT] + 1 if over else 0
-        reset_edge = reset > 0.5 >= state[S.PREVIOUS_RESET]
-        state[S.PREVIOUS_RESET] = reset
+        if valid and sequence != last_sequence:
+            last_sequence = sequence
+            under = (np.abs(joint_velocity) <= self._velocity_limit).all()  # NaN: over
+            over_limit = 0.0 if under else over_limit + 1.0
+        reset_edge = reset > 0.5 >= previous_reset
+        previous_reset = reset
         command_finite = bool(np.isfinite(valve_command).all())
 
         # RUN is entered only when no RUN exit condition holds, so a second step with the
         # same inputs makes no further transition (idempotence)
-        all_clear = fresh and command_finite and state[S.VELOCITY_OVER_LIMIT] == 0
+        all_clear = fresh and command_finite and over_limit == 0.0
 
-        mode = CommandMode(int(state[S.MODE]))
-        target, reason = mode, SupervisorReason.NONE
-        if mode == CommandMode.OFF:
+        target, why = mode, _NO_REASON
+        if mode == _OFF:
             if all_clear:
-                target, reason = CommandMode.RUN, SupervisorReason.FIRST_VALID_STATUS
-        elif mode == CommandMode.RUN:
+                target, why = _RUN, SupervisorReason.FIRST_VALID_STATUS
+        elif mode == _RUN:
             if not fresh:
-                target, reason = CommandMode.DAMP, SupervisorReason.STATUS_TIMEOUT
+                target, why = _DAMP, SupervisorReason.STATUS_TIMEOUT
             elif not command_finite:
-                target, reason = CommandMode.DAMP, SupervisorReason.INVALID_COMMAND
-            elif state[S.VELOCITY_OVER_LIMIT] >= self._velocity_samples:
-                target, reason = CommandMode.DAMP, SupervisorReason.VELOCITY_LIMIT
-            elif info[I.SEQUENCE_GAPS] - state[S.GAPS_AT_RUN_ENTRY] > self._max_gaps:
-                target, reason = CommandMode.DAMP, SupervisorReason.SEQUENCE_GAPS
+                target, why = _DAMP, SupervisorReason.INVALID_COMMAND
+            elif over_limit >= self._velocity_samples:
+                target, why = _DAMP, SupervisorReason.VELOCITY_LIMIT
+            elif gaps - gaps_at_run > self._max_gaps:
+                target, why = _DAMP, SupervisorReason.SEQUENCE_GAPS
         elif reset_edge and all_clear:
-            target, reason = CommandMode.RUN, SupervisorReason.RESET
+            target, why = _RUN, SupervisorReason.RESET
 
         if target != mode:
-            state[S.MODE] = target
-            state[S.REASON] = reason
-            state[S.LAST_TRANSITION_TIME] = now
-            state[S.LAST_FROM_MODE] = mode
-            state[S.TRANSITION_COUNT] += 1
-            if target == CommandMode.DAMP:
-                state[S.DAMP_ENTRIES] += 1
-            if target == CommandMode.RUN:
-                state[S.GAPS_AT_RUN_ENTRY] = info[I.SEQUENCE_GAPS]
-        return state
+            last_from, mode, reason, last_time = mode, target, float(why), now
+            transitions += 1.0
+            if target == _DAMP:
+                damp_entries += 1.0
+            else:
+                gaps_at_run = gaps
+            log = log.copy()
+            slot = (int(transitions) - 1) % self._log_capacity
+            log[_LOG_ENTRY * slot:_LOG_ENTRY * (slot + 1)] = [now, last_from, target, why]
+        values = [mode, reason, last_time, last_from, transitions, damp_entries, over_limit,
+                  last_sequence, previous_reset, gaps_at_run]
+        # unchanged entries are the very float objects of state.tolist(): `!=` is False for
+        # them even when NaN (list comparison tests identity first)
+        changed = values != unpacked
+        return np.array(values), log, changed, log is not original_log
 
-    def _safe_currents(self, mode: CommandMode, info: np.ndarray, joint_velocity: np.ndarray,
+    def _safe_currents(self, mode: float, info: np.ndarray, joint_velocity: np.ndarray,
                        valve_command: np.ndarray) -> np.ndarray:
         rated = self._rated_current
-        if mode == CommandMode.RUN:
-            return np.clip(valve_command, -rated, rated)
-        if (mode == CommandMode.DAMP and info[StatusInfo.VALID] > 0
-                and info[StatusInfo.AGE] <= self._timeout):
-            damping = np.clip(-self._damping_gain * joint_velocity, -rated, rated)
+        if mode == _RUN:
+            return np.minimum(np.maximum(valve_command, -rated), rated)
+        if (mode == _DAMP and info[_INFO_VALID] > 0 and info[_INFO_AGE] <= self._timeout):
+            damping = np.minimum(np.maximum(-self._damping_gain * joint_velocity, -rated), rated)
             if np.isfinite(damping).all():
                 return damping
         return np.zeros(self._n)
@@ -365,24 +405,24 @@ class SafetySupervisor(LeafSystem):
 
     def _calc_next(self, context, value):
         state = context.get_discrete_state(self._state_index).value()
-        value.set_value(self._step(state, self._info_port.Eval(context),
-                                   self._velocity_port.Eval(context),
-                                   self._valve_port.Eval(context),
-                                   self._reset_input(context), context.get_time()))
-
-    def _mode(self, context) -> CommandMode:
-        return CommandMode(int(self._next.Eval(context)[_State.MODE]))
+        log = context.get_discrete_state(self._log_index).value()
+        info = self._info_port.Eval(context)
+        joint_velocity = self._velocity_port.Eval(context)
+        valve_command = self._valve_port.Eval(context)
+        state, log, changed, log_changed = self._step(
+            state, log, info, joint_velocity, valve_command, self._reset_input(context),
+            context.get_time())
+        currents = self._safe_currents(state[_STATE_MODE], info, joint_velocity, valve_command)
+        value.set_value(_Supervision(state, log, currents, changed, log_changed))
 
     def _calc_valve_command(self, context, output: BasicVector):
-        output.SetFromVector(self._safe_currents(
-            self._mode(context), self._info_port.Eval(context),
-            self._velocity_port.Eval(context), self._valve_port.Eval(context)))
+        output.SetFromVector(self._next.Eval(context).currents)
 
     def _calc_mode(self, context, output: BasicVector):
-        output.SetAtIndex(0, float(self._mode(context)))
+        output.SetAtIndex(0, self._next.Eval(context).state[_STATE_MODE])
 
     def _calc_status(self, context, output: BasicVector):
-        state = self._next.Eval(context)
+        state = self._next.Eval(context).state
         info = self._info_port.Eval(context)
         S, O = _State, SupervisorStatus
         status = np.empty(SUPERVISOR_STATUS_SIZE)
@@ -397,39 +437,24 @@ class SafetySupervisor(LeafSystem):
         status[O.CLAMPED_JOINTS] = clamped
         output.SetFromVector(status)
 
-    @staticmethod
-    def _last_transition(state: np.ndarray) -> SupervisorTransition:
-        S = _State
-        return SupervisorTransition(float(state[S.LAST_TRANSITION_TIME]),
-                                    CommandMode(int(state[S.LAST_FROM_MODE])),
-                                    CommandMode(int(state[S.MODE])),
-                                    SupervisorReason(int(state[S.REASON])))
-
     def _calc_transitions(self, context, value):
-        log = context.get_abstract_state(self._log_index).get_value()
-        state = self._next.Eval(context)
-        # at most one transition per commit, and the log is appended at every step before
-        # the next commit: the log lags the state by at most two transitions.
-        pending = int(state[_State.TRANSITION_COUNT]) - len(log)
-        if pending == 0:
-            value.set_value(log)
-            return
-        committed = context.get_discrete_state(self._state_index).value()
-        extra = []
-        if pending == 2:
-            extra.append(self._last_transition(committed))
-        extra.append(self._last_transition(state))
-        value.set_value(TransitionLog(log + tuple(extra)))
+        supervision = self._next.Eval(context)
+        state, log = supervision.state, supervision.log
+        count = int(state[_State.TRANSITION_COUNT])
+        entries = []
+        for index in range(max(0, count - self._log_capacity), count):
+            slot = index % self._log_capacity
+            time, from_mode, to_mode, reason = log[_LOG_ENTRY * slot:_LOG_ENTRY * (slot + 1)]
+            entries.append(SupervisorTransition(float(time), CommandMode(int(from_mode)),
+                                                CommandMode(int(to_mode)),
+                                                SupervisorReason(int(reason))))
+        value.set_value(tuple(entries))
 
     def _commit(self, context, discrete_state):
-        discrete_state.set_value(self._state_index, self._next.Eval(context))
-        return EventStatus.Succeeded()
-
-    def _append_to_log(self, context, state):
-        log = context.get_abstract_state(self._log_index).get_value()
-        committed = context.get_discrete_state(self._state_index).value()
-        if int(committed[_State.TRANSITION_COUNT]) == len(log):
+        supervision = self._next.Eval(context)
+        if not supervision.changed:
             return EventStatus.DidNothing()
-        state.get_mutable_abstract_state(self._log_index).set_value(
-            TransitionLog(log + (self._last_transition(committed),)))
+        discrete_state.set_value(self._state_index, supervision.state)
+        if supervision.log_changed:
+            discrete_state.set_value(self._log_index, supervision.log)
         return EventStatus.Succeeded()
