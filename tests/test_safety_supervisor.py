@@ -1,8 +1,6 @@
 """SafetySupervisor: every transition of the OFF/RUN/DAMP state machine, with times, and the
 command stream over memq:// before the first status."""
 
-import math
-
 import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_load_typed

@@ -57,7 +57,7 @@ class StatusInfo(IntEnum):
     OUT_OF_ORDER      rejected for a sequence number not above the latest accepted one
     SEQUENCE_GAPS     sequence numbers skipped between consecutive accepted statuses
                       (dropped, malformed or late messages)
-    RECEIPT_TIME      [s] context time at which the latest accepted status was first seen (NaN
+    RECEIPT_TIME      [s] context time at which the latest accepted status was examined (NaN
                       before the first)
     """
 

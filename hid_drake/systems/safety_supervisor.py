@@ -34,7 +34,9 @@ against load, sinking only by leakage) -- the valve's own fail-safe position.  D
 per joint: with ``damping_gain`` = 0 (the default) the valves are at null; with a positive
 gain [mA/(rad/s)] each valve additionally meters flow against the joint's motion, which
 brakes a moving joint towards rest (where the current returns to zero and the joint is
-locked).  The velocity term is used only while the status is fresh (age <= status_timeout):
+locked).  The valve being a flow (~velocity) source, this is a velocity loop closed over one
+control period, roughly v_next = -g v with g = damping_gain x (no-load joint speed per mA):
+keep g well below 1 (it alternates sign and diverges at g >= 1).  The velocity term is used only while the status is fresh (age <= status_timeout):
 on a stale or missing stream the velocity is unknown and the damping current is zero, so the
 robot is never driven from stale data.
 
@@ -241,9 +243,9 @@ class SafetySupervisor(LeafSystem):
             raise ValueError(f"SafetySupervisor: num_joints must be an integer >= 1, "
                              f"got {num_joints}")
         n = self._n = int(num_joints)
-        if not config.rated_current:
+        if np.size(config.rated_current) == 0:
             raise ValueError("SafetySupervisor: rated_current must be given")
-        if not config.velocity_limit:
+        if np.size(config.velocity_limit) == 0:
             raise ValueError("SafetySupervisor: velocity_limit must be given")
         self._rated_current = _per_joint(config.rated_current, n, "rated_current", True)
         self._velocity_limit = _per_joint(config.velocity_limit, n, "velocity_limit", True)
