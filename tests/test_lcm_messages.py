@@ -1,5 +1,6 @@
 """LCM message definitions: round trips, wire sizes, and the committed lcm-gen output is current."""
 
+import copy
 import filecmp
 import struct
 import tomllib
@@ -92,6 +93,30 @@ def test_special_values_survive_the_wire():
     decoded = lcmt_hydraulic_robot_status.decode(msg.encode())
     assert np.isnan(decoded.joint_velocity[3]) and decoded.load_cell_force[0] == -np.inf
     assert decoded.utime == 2**63 - 1
+
+
+@pytest.mark.parametrize("decoded", [False, True])
+def test_deep_copies_are_equal_and_independent(decoded):
+    """The messages' own __deepcopy__ (Drake deep-copies Value[object] messages)."""
+    rng = np.random.default_rng(5)
+    status, command = _random_status(rng), _random_command(rng, CommandMode.DAMP)
+    if decoded:  # decode gives tuples
+        status = lcmt_hydraulic_robot_status.decode(status.encode())
+        command = lcmt_hydraulic_robot_command.decode(command.encode())
+    for msg in (status, command):
+        clone = copy.deepcopy(msg)
+        assert type(clone) is type(msg) and clone is not msg
+        assert _fields(clone) == _fields(msg)
+        assert clone.encode() == msg.encode()
+    clone = copy.deepcopy(status)
+    for name in ("joint_position", "foot_wrench"):
+        original = _fields(status)[name]
+        value = getattr(clone, name)
+        if isinstance(value, list):
+            value.append(0.0)
+        if isinstance(value[0], list):
+            value[0][0] = 123.0
+        assert _fields(status)[name] == original
 
 
 def test_mode_constants():
