@@ -97,10 +97,14 @@ def test_random_hierarchies_match_clarabel_on_the_same_programs():
     assert checked > 40
 
 
-@pytest.mark.parametrize("hierarchy", HIERARCHIES)
-def test_warm_start_gives_the_cold_answer_on_a_recorded_sequence(hierarchy):
-    """Consecutive closed-loop ticks around the push: carrying the working sets from
-    tick to tick gives the cold answer (1e-8 relative) in fewer iterations."""
+# Table II's recorded sequence has rows active (the CoPs saturate during the push);
+# Table III's (a 60 N push) has none: there the warm start can only tie.
+@pytest.mark.parametrize("hierarchy, fewer", [("table2_balance", True),
+                                              ("table3_tracking", False)])
+def test_warm_start_gives_the_cold_answer_on_a_recorded_sequence(hierarchy, fewer):
+    """Consecutive closed-loop ticks during the push: carrying the working sets from
+    tick to tick gives the cold answer (1e-8 relative), in fewer iterations when rows
+    are active."""
     stacks = load_stacks(hierarchy, "sequence")
     n = stacks[0][0].B.shape[1]
     solver = HierarchicalQpSolver(n)
@@ -113,7 +117,7 @@ def test_warm_start_gives_the_cold_answer_on_a_recorded_sequence(hierarchy):
         iterations_warm += sum(lv.iterations or 0 for lv in w.levels)
         iterations_cold += sum(lv.iterations or 0 for lv in c.levels)
         warm = w.warm_start
-    assert iterations_warm < iterations_cold
+    assert iterations_warm < iterations_cold if fewer else iterations_warm <= iterations_cold
 
 
 @pytest.mark.parametrize("guess", ["all", "random"])

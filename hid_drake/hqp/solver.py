@@ -175,7 +175,7 @@ class HierarchicalQpSolver:
                 level_x.append(None)
                 continue
             qp, Zr, rows_y, keep = self._level_qp(L, y, Z, carried, bound, carried_ids,
-                                                  offsets[r])
+                                                  offsets[r], top=r == 0)
             info = dict(rank=qp.rank, qp=qp)
             multipliers = np.zeros(qp.A.shape[0])
             if qp.A.shape[0] == 0 and qp.rank == 0:
@@ -199,9 +199,12 @@ class HierarchicalQpSolver:
                 working[qp.row_ids[active]] = True
                 working_sets[r] = working
             y = y + Zr[:, :qp.num_p] @ x[:qp.num_p]
-            Z, carried, bound, carried_ids = self._carry(
-                L, y, Zr[:, qp.rank:], qp, rows_y, multipliers, carried[keep], bound[keep],
-                carried_ids[keep], offsets[r])
+            if r + 1 < len(vls):  # what the lower levels inherit
+                Z, carried, bound, carried_ids = self._carry(
+                    L, y, Zr[:, qp.rank:], qp, rows_y, multipliers, carried[keep], bound[keep],
+                    carried_ids[keep], offsets[r])
+            else:
+                Z = Zr[:, qp.rank:]
             info.update(status=how, iterations=iterations, time=_perf() - t0,
                         nullspace_dim=Z.shape[1])
             infos.append(info)
@@ -216,7 +219,8 @@ class HierarchicalQpSolver:
                          level_solutions=level_x)
 
     # ------------------------------------------------------------------ one level
-    def _level_qp(self, L: ValidatedLevel, y, Z, carried, bound, carried_ids, own_offset):
+    def _level_qp(self, L: ValidatedLevel, y, Z, carried, bound, carried_ids, own_offset,
+                  top=False):
         """The level's QP in the rotated nullspace basis (Eqs. 8, 10, 11).
 
         With the SVD W B Z = U S V', the basis Zr = Z V makes the equality cost
@@ -233,12 +237,13 @@ class HierarchicalQpSolver:
         b = np.zeros(z + m)
         h[z:] = 2.0
         constant, rank, Zr = 0.0, 0, Z
+        first = top  # the top level: Z = I, y = 0
         if L.k:
             w0 = L.WB @ y + L.Wb
-            U, s, Vt = np.linalg.svd(L.WB @ Z, full_matrices=True)
+            U, s, Vt = np.linalg.svd(L.WB if first else L.WB @ Z, full_matrices=True)
             smax = s[0] if s.size else 0.0
             rank = int(np.count_nonzero(s > self.rank_tolerance * max(smax, 1.0)))
-            Zr = Z @ Vt.T
+            Zr = Vt.T if first else Z @ Vt.T
             g = U.T @ w0
             h[:rank] = 2.0 * s[:rank] ** 2
             b[:rank] = 2.0 * s[:rank] * g[:rank]
@@ -325,15 +330,21 @@ class HierarchicalQpSolver:
             W = np.zeros(rows, bool)
             if seed is not None and rows:
                 W = seed[qp.row_ids] & (np.abs(A @ x - c) <= tol_feasible)
+        row_norms = np.sqrt(np.einsum("ij,ij->i", A, A))
         for iteration in range(1, self.max_iterations + 1):
             solved = _eqp(qp, W, x)
+            if solved is None and iteration == 1 and W.any():
+                W[:] = False  # seeded rows that are dependent here: start from none
+                solved = _eqp(qp, W, x)
             if solved is None:
                 return None, None, None, iteration
             target, lam = solved
             d = target - x
             moving = A @ d
             room = c - A @ x
-            blocking = (~W) & (moving > 1e-14 * (1.0 + np.abs(room)))
+            # a row blocks the step when the step really moves towards it (in exact
+            # arithmetic a working-set combination never does: A_W d = 0)
+            blocking = (~W) & (moving > 1e-8 * row_norms * math.sqrt(d @ d))
             step, block = 1.0, -1
             if blocking.any():
                 ratios = np.full(rows, np.inf)
@@ -434,7 +445,9 @@ def _eqp(qp: LevelQp, W: np.ndarray, reference):
     if Af.shape[1]:
         U, s, Vt = np.linalg.svd(Af, full_matrices=True)
         smax = s[0] if s.size else 0.0
-        rank_f = int(np.count_nonzero(s > 1e-10 * max(smax, 1.0)))
+        # a working-row combination whose flat component is this small is left to the
+        # ranked coordinates (satisfying it with the flat ones would take 1/s of them)
+        rank_f = int(np.count_nonzero(s > 1e-7 * max(smax, 1.0)))
     else:
         U, s, Vt, rank_f = np.eye(k), np.zeros(0), np.zeros((0, 0)), 0
     U2 = U[:, rank_f:]

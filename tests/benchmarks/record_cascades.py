@@ -6,7 +6,8 @@
 Writes the levels (A, a, B, b, weights) of every ``--every``-th tick plus one run of
 consecutive ticks around the push (a warm-start sequence) to an npz file, the format
 `tests/test_hqp_recorded.py` reads (``tests/data/recorded_cascades.npz`` was made
-with this script, Table II and Table III, 100 N push at t = 0.5 s).
+with this script: Table II with a 100 N push and Table III with a 60 N push at
+t = 0.5 s, pushes that each controller survives).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from hid_drake.hqp import solver as solver_module
 FIELDS = ("A", "a", "B", "b", "inequality_weights", "equality_weights")
 
 
-def record(hierarchy, duration, push_direction=0.0):
+def record(hierarchy, duration, force, push_direction=0.0):
     stacks = []
     original = solver_module.HierarchicalQpSolver.solve
 
@@ -33,7 +34,7 @@ def record(hierarchy, duration, push_direction=0.0):
     solver_module.HierarchicalQpSolver.solve = recording
     try:
         scenario = BalanceScenario(hierarchy=hierarchy, duration=duration, meshcat=False,
-                                   pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0,
+                                   pushes=[PushScenario(start_time=0.5, duration=0.1, force=force,
                                                         direction_deg=push_direction)])
         run_balance(scenario)
     finally:
@@ -56,14 +57,16 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("out")
     p.add_argument("--hierarchies", default="table2_balance,table3_tracking")
+    p.add_argument("--forces", default="100,60",
+                   help="push force per hierarchy (N): pushes the controller survives")
     p.add_argument("--duration", type=float, default=1.0)
     p.add_argument("--every", type=int, default=50)
     p.add_argument("--sequence-start", type=int, default=560)
     p.add_argument("--sequence-length", type=int, default=20)
     args = p.parse_args()
     out = {}
-    for hierarchy in args.hierarchies.split(","):
-        stacks = record(hierarchy, args.duration)
+    for hierarchy, force in zip(args.hierarchies.split(","), args.forces.split(",")):
+        stacks = record(hierarchy, args.duration, float(force))
         to_arrays(f"{hierarchy}/samples", stacks[::args.every], out)
         s0 = args.sequence_start
         to_arrays(f"{hierarchy}/sequence", stacks[s0:s0 + args.sequence_length], out)
