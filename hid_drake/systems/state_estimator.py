@@ -1,0 +1,608 @@
+"""Floating-base state estimation from the robot's sensors (Herzog et al., ICRA 2014, Sect. III).
+
+The controller needs the full state [q; v] of its plant model, but the robot measures only
+joint positions and velocities, the pelvis IMU (orientation, angular velocity, specific
+force) and the foot F/T sensors.  The base orientation and angular velocity come straight
+from the IMU; the base position and linear velocity must be estimated.  Two estimators:
+
+``kind = "paper"`` (Sect. III-C: "We just integrated the acceleration readings to get the
+base velocity and position, using a decay term to damp velocities"):
+
+    a_k = R_WS f_S,k + g − ω × (ω × p_BS)          world-frame base acceleration
+    v_k = exp(−Δt / τ_d) v_{k−1} + Δt a_k           (exact step of v̇ = a − v / τ_d)
+    p_k = p_{k−1} + Δt v_k
+
+The decay bounds the velocity error from accelerometer bias and gravity leakage through
+orientation error (steady state |b| τ_d) but also bleeds off true velocity; the position
+is never corrected, so it drifts.
+
+``kind = "leg_kinematics"`` (the default): a complementary filter in the spirit of the
+stack-of-tasks base estimator (Flayols et al., Humanoids 2017) fusing the IMU with the leg
+kinematics of the feet in contact (the sole-velocity-is-zero measurement of Bloesch et al.
+2012, without their EKF):
+
+    v⁻ = v_{k−1} + Δt a_k                              inertial prediction
+    v_kin,i = −(ω_f × r_i + J_i,q q̇_j)                sole i at rest (J_i v = 0; the sole
+                                                         Jacobian's base-linear block is I,
+                                                         checked at construction)
+    w⁻ = α w_{k−1} + (1 − α) v⁻                        the estimate through the joint-
+    δ = (1 − e^{−Δt/τ_v}) (mean_stance v_kin,i − w⁻)      velocity filter, α = e^{−Δt/τ_f}
+    v_k = v⁻ + δ,   w_k = w⁻ + (1 − α) δ
+    p⁻ = p_{k−1} + Δt v_k
+    p_kin,i = p_i^latched − r_i(q)                     r_i: sole position relative to the
+                                                         base origin, world frame
+    p_k = p⁻ + (1 − e^{−Δt/τ_p}) (mean_stance p_kin,i − p⁻)
+
+i.e. the accelerometer gives the high-frequency part, the legs the low-frequency part
+(time constants τ_v, τ_p).  The joint velocities q̇_j come from filtered differentiation
+(a first-order low-pass of time constant τ_f, `JointEncoders`), so v_kin lags the true
+velocity by ~τ_f; comparing it with the estimate passed through the same filter (w, and
+ω_f = the gyro through it) instead of with v itself removes the lag bias τ_f a of a plain
+blend (in the 100 N push test: 30 -> 4.5 mm/s maximum error).  τ_f =
+``joint_velocity_filter_time_constant`` must equal the sensors' (0 for measured or ideal
+joint velocities: then w = v⁻ and ω_f = ω).  p_i^latched is the sole position estimated
+at touch-down (p⁻ + r_i at the tick foot i enters contact), so the base position is
+anchored to the stance feet.  With no foot in contact both fall back to inertial
+integration (status ``NO_STANCE_FOOT``).
+
+Contact (both kinds, the ``contact_state`` output): from each foot's F/T normal force f_z
+(sole frame) with hysteresis: contact begins when f_z > contact_force_on and ends when
+f_z < contact_force_off; in between it keeps its previous value.
+
+Assumptions (leg_kinematics):
+- the sole origin of a foot in contact does not move (no slip, no rolling about the
+  sole origin); a foot that slips biases the velocity towards the foot's velocity,
+- flat ground is NOT needed: the anchor is the 3-D sole position latched at touch-down;
+  the height of the world origin is set once, at initialisation,
+- the IMU orientation (an AHRS output) is trusted, yaw included; its error rotates the
+  estimated base but not the joint kinematics,
+- the kinematic model (link lengths, joint zero offsets) is exact; mass errors do not
+  matter (only kinematics are used),
+- the angular-acceleration term α × p_BS of the lever arm from the IMU to the base origin
+  is neglected (zero for the default IMU at the pelvis origin),
+- a latched foot position carries the position error of the touch-down tick (leg
+  odometry drifts only through touch-downs).
+
+Timing: the update runs every ``update_period`` at t = k T, k >= 1, and the outputs read
+the state (sample and hold): the estimate computed at t_k from the readings of sample k is
+what a controller updating at t_{k+1} reads, one tick of latency as on the robot.  The
+initialization event is sample 0.
+The accelerometer integration v_k = v_{k−1} + Δt a_k with the sample at t_k matches a
+discrete plant's sampled acceleration ((v_k − v_{k−1}) / h) exactly, and is backward
+Euler for a real accelerometer.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.common.value import AbstractValue
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
+
+__all__ = [
+    "EstimatorStatus",
+    "ESTIMATOR_KINDS",
+    "StateEstimatorConfig",
+    "load_estimator_config",
+    "StateEstimator",
+    "rotation_matrix_from_quaternion",
+    "quaternion_product",
+]
+
+ESTIMATOR_KINDS = ("leg_kinematics", "paper")
+
+
+class EstimatorStatus(enum.IntEnum):
+    """The ``estimator_status`` output.
+
+    OK: the estimate was updated from valid readings.
+    NO_STANCE_FOOT: leg_kinematics with no foot in contact: inertial integration only.
+    INVALID_INPUT: a reading was not finite (or the IMU quaternion's norm was off by more
+        than ``max_quaternion_norm_error``): every state, the estimate included, holds its
+        last value.
+    """
+    OK = 0
+    NO_STANCE_FOOT = 1
+    INVALID_INPUT = 2
+
+
+@dataclass
+class StateEstimatorConfig:
+    """Settings of `StateEstimator` (YAML-loadable with `load_estimator_config`).
+
+    kind: "leg_kinematics" (default) or "paper".
+    update_period: s (1 kHz, the robot's control rate).
+    contact_force_on / contact_force_off: N, f_z thresholds of the contact hysteresis
+        (on > off).  Defaults: 40 N / 15 N, about 8 % / 3 % of the 51 kg robot's weight:
+        far above the F/T noise (0.5 N), far below a standing foot's ~250 N.
+    velocity_decay_time_constant: τ_d [s] of the paper's velocity decay (0.5 s: a 0.03
+        m/s² accelerometer bias gives a 1.5 cm/s velocity error; a larger τ_d bleeds off
+        less true velocity but drifts more).
+    kinematic_velocity_time_constant: τ_v [s], leg_kinematics: below 1/τ_v the leg
+        kinematics dominate the base velocity, above it the accelerometer (30 ms averages
+        the differentiated-encoder noise; an accelerometer bias b costs |b| τ_v).
+    kinematic_position_time_constant: τ_p [s], leg_kinematics: how fast the base position
+        follows the stance-foot anchor (50 ms).
+    joint_velocity_filter_time_constant: τ_f [s], leg_kinematics: the time constant of
+        the low-pass in the joint velocities (the sensors' ``joint_encoders.
+        velocity_filter_time_constant`` with filtered differentiation, 4 ms by default;
+        0 for measured or ideal velocities), matched by the velocity fusion.
+    max_quaternion_norm_error: an IMU quaternion with | |q| − 1 | above this is invalid.
+    """
+    kind: str = "leg_kinematics"
+    update_period: float = 1e-3
+    contact_force_on: float = 40.0
+    contact_force_off: float = 15.0
+    velocity_decay_time_constant: float = 0.5
+    kinematic_velocity_time_constant: float = 0.03
+    kinematic_position_time_constant: float = 0.05
+    joint_velocity_filter_time_constant: float = 0.004
+    max_quaternion_norm_error: float = 0.1
+
+    def validate(self) -> None:
+        if self.kind not in ESTIMATOR_KINDS:
+            raise ValueError(f"estimator kind must be one of {ESTIMATOR_KINDS}, got {self.kind!r}")
+        for name in ("update_period", "velocity_decay_time_constant", "kinematic_velocity_time_constant",
+                     "kinematic_position_time_constant", "max_quaternion_norm_error", "contact_force_on"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"estimator.{name} must be a finite number > 0, got {value!r}")
+        lag = self.joint_velocity_filter_time_constant
+        if not (isinstance(lag, (int, float)) and math.isfinite(lag) and lag >= 0):
+            raise ValueError(f"estimator.joint_velocity_filter_time_constant must be >= 0, got {lag!r}")
+        off = self.contact_force_off
+        if not (isinstance(off, (int, float)) and math.isfinite(off) and 0 <= off < self.contact_force_on):
+            raise ValueError(f"estimator.contact_force_off must be in [0, contact_force_on = "
+                             f"{self.contact_force_on}), got {off!r}")
+
+
+def load_estimator_config(filename=None, data: str | None = None) -> StateEstimatorConfig:
+    """A validated `StateEstimatorConfig` from a YAML file or string (unknown keys are errors)."""
+    if (filename is None) == (data is None):
+        raise ValueError("load_estimator_config: give exactly one of filename or data")
+    kwargs = {"filename": str(filename)} if filename is not None else {"data": data}
+    config = yaml_load_typed(schema=StateEstimatorConfig, **kwargs)
+    config.validate()
+    return config
+
+
+@dataclass(frozen=True)
+class _Readings:
+    """One sample's readings, turned into base quantities (the ``readings`` cache entry)."""
+    valid: bool
+    joint_positions: np.ndarray = None
+    joint_velocities: np.ndarray = None
+    quaternion_WB: np.ndarray = None      # wxyz of the base in world
+    angular_velocity_W: np.ndarray = None  # ω_WB in world
+    acceleration_W: np.ndarray = None      # a_WBo in world, gravity removed
+    normal_forces: np.ndarray = None       # f_z per contact (sole frame)
+
+
+@dataclass(frozen=True)
+class _FootKinematics:
+    """Per contact, from the readings: sole position relative to the base origin r_i
+    (c, 3, world frame) and the base velocity that makes sole i stand still (c, 3)."""
+    relative_positions: np.ndarray
+    base_velocities: np.ndarray
+
+
+class StateEstimator(LeafSystem):
+    """Floating-base state estimator: sensor readings -> [q; v] of the controller's plant.
+
+    See the module docstring for the two estimators (``kind`` "paper", Sect. III-C, and
+    "leg_kinematics", the default) and their assumptions.
+
+    Input ports:
+      - ``joint_position`` (n) [rad], actuator order (plant.GetJointActuatorIndices()).
+      - ``joint_velocity`` (n) [rad/s], actuator order.
+      - ``imu`` (10): [quaternion wxyz of the IMU frame S in world (4); ω_WS in S (3)
+        rad/s; specific force a − g at S in S (3) m/s²].
+      - ``foot_wrenches`` (6 c): per contact [f (3) N; m (3) N m] in the sole frame.
+    Output ports (all read discrete state, updated every ``update_period``):
+      - ``estimated_state`` (nq + nv): [q; v] in the plant's own layout: the floating
+        joint's quaternion (wxyz) and translation at its position start, its [ω_WB; v_WBo]
+        (world frame) at its velocity start, each joint at its position/velocity start.
+      - ``contact_state`` (c): 1 where contact i is in contact (F/T hysteresis), else 0.
+      - ``estimator_status`` (1): `EstimatorStatus` of the last update.
+
+    Args:
+        plant: the controller's finalized MultibodyPlant (only its kinematics are used):
+            one floating body on a quaternion floating joint, every other joint actuated
+            with one dof.
+        contacts: ContactSpec sequence (``name``, ``frame`` = the sole frame), the robot's
+            contact order (that of ``foot_wrenches`` and ``contact_state``).
+        config: `StateEstimatorConfig` (default: leg_kinematics, 1 kHz).
+        imu_pose_in_base: X_BS, the IMU frame in the floating-base body (default identity).
+        initial_state: the robot's known initial [q; v] (nq + nv).  Given: the first
+            estimate takes its base position and base linear velocity (orientation,
+            angular velocity and joints always come from the first reading).  Not given:
+            the world frame is put at the mean of the stance soles (x, y, z = 0), and the
+            base velocity from the leg kinematics (paper: 0).
+        initial_contact_state: (c,) contact flags of the first sample.  Not given: from
+            the first F/T reading, f_z > (on + off) / 2.  (A discrete plant's sampled
+            contact results are zero before its first step, so give this when starting
+            from a known standing state.)
+
+    Initialization: an initialization event computes the first estimate from the first
+    reading (never zeros).  If that reading is invalid the output is ``initial_state``
+    (or the plant's default state) with status INVALID_INPUT, and the first valid reading
+    initializes.  The kinematic scratch context of ``plant`` lives in a cache entry of
+    each Context (as Drake's InverseDynamics keeps its plant context), never on self.
+
+    Raises ValueError at construction for a plant of another structure, unknown contact
+    frames, a bad config, or an initial state/contact vector of the wrong size or not
+    finite.
+    """
+
+    def __init__(self, plant: MultibodyPlant, contacts: Sequence, config: StateEstimatorConfig | None = None,
+                 *, imu_pose_in_base: RigidTransform | None = None, initial_state=None,
+                 initial_contact_state=None):
+        super().__init__()
+        config = StateEstimatorConfig() if config is None else config
+        config.validate()
+        if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+            raise ValueError("StateEstimator: plant must be a finalized MultibodyPlant")
+        self._plant = plant
+        self._config = config
+        self._period = float(config.update_period)
+        self._nq, self._nv = plant.num_positions(), plant.num_velocities()
+        self._find_layout(plant)
+        self._find_contacts(plant, contacts)
+        self._check_base_translation_jacobian(plant)
+        c, n = len(self._contact_frames), len(self._joint_q)
+        self._gravity = np.asarray(plant.gravity_field().gravity_vector(), dtype=float)
+        X_BS = RigidTransform() if imu_pose_in_base is None else imu_pose_in_base
+        q_BS = X_BS.rotation().ToQuaternion().wxyz()
+        # q_WB = q_WS ⊗ q_SB (None: S is aligned with B)
+        self._q_SB = None if np.allclose(np.abs(q_BS[0]), 1.0, rtol=0.0, atol=1e-15) else \
+            q_BS * np.array([1.0, -1.0, -1.0, -1.0])
+        self._p_BS = np.asarray(X_BS.translation(), dtype=float)
+        self._imu_offset = bool(np.any(self._p_BS != 0))
+
+        default_context = plant.CreateDefaultContext()
+        self._default_q = plant.GetPositions(default_context).copy()
+        self._default_x = plant.GetPositionsAndVelocities(default_context).copy()
+        self._initial_state = None
+        if initial_state is not None:
+            x0 = np.asarray(initial_state, dtype=float).reshape(-1)
+            if x0.shape != (self._nq + self._nv,) or not np.all(np.isfinite(x0)):
+                raise ValueError(f"StateEstimator: initial_state must be {self._nq + self._nv} finite values")
+            self._initial_state = x0
+        self._initial_contacts = None
+        if initial_contact_state is not None:
+            flags = np.asarray(initial_contact_state, dtype=float).reshape(-1)
+            if flags.shape != (c,) or not np.all((flags == 0) | (flags == 1)):
+                raise ValueError(f"StateEstimator: initial_contact_state must be {c} values, each 0 or 1")
+            self._initial_contacts = flags
+
+        self._joint_position_port = self.DeclareVectorInputPort("joint_position", n)
+        self._joint_velocity_port = self.DeclareVectorInputPort("joint_velocity", n)
+        self._imu_port = self.DeclareVectorInputPort("imu", 10)
+        self._wrench_port = self.DeclareVectorInputPort("foot_wrenches", 6 * c)
+
+        fallback = self._initial_state if self._initial_state is not None else self._default_x
+        self._estimate_index = self.DeclareDiscreteState(BasicVector(fallback.copy()))
+        self._contact_index = self.DeclareDiscreteState(
+            BasicVector(self._initial_contacts.copy() if self._initial_contacts is not None else np.zeros(c)))
+        self._status_index = self.DeclareDiscreteState(BasicVector([float(EstimatorStatus.INVALID_INPUT)]))
+        # [latched sole positions (3 c) world; ω_f (3); v_f (3); time of the last update;
+        #  initialized (0/1)]
+        self._internal_index = self.DeclareDiscreteState(BasicVector(np.zeros(3 * c + 8)))
+        self._latched = slice(0, 3 * c)
+        self._lagged_omega = slice(3 * c, 3 * c + 3)
+        self._lagged_velocity = slice(3 * c + 3, 3 * c + 6)
+        self._last_time = 3 * c + 6
+        self._initialized = 3 * c + 7
+
+        self._readings_cache = self.DeclareCacheEntry(
+            "readings", ValueProducer(allocate=lambda: AbstractValue.Make(_Readings(False)),
+                                      calc=self._calc_readings),
+            prerequisites_of_calc={self.all_input_ports_ticket()})
+        self._scratch_cache = self.DeclareCacheEntry(
+            "kinematics plant context",
+            ValueProducer(allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                          calc=self._calc_scratch_context),
+            prerequisites_of_calc={self._readings_cache.ticket()})
+        self._feet_cache = self.DeclareCacheEntry(
+            "foot kinematics",
+            ValueProducer(allocate=lambda: AbstractValue.Make(_FootKinematics(np.zeros((c, 3)), np.zeros((c, 3)))),
+                          calc=self._calc_foot_kinematics),
+            prerequisites_of_calc={self._scratch_cache.ticket()})
+
+        self.DeclareStateOutputPort("estimated_state", self._estimate_index)
+        self.DeclareStateOutputPort("contact_state", self._contact_index)
+        self.DeclareStateOutputPort("estimator_status", self._status_index)
+        self.DeclareInitializationDiscreteUpdateEvent(self._on_initialization)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, self._period, self._on_update)
+
+    # ------------------------------------------------------------------ public
+    @property
+    def config(self) -> StateEstimatorConfig:
+        return self._config
+
+    @property
+    def contact_names(self) -> tuple[str, ...]:
+        return self._contact_names
+
+    @property
+    def plant(self) -> MultibodyPlant:
+        return self._plant
+
+    # ------------------------------------------------------------ construction
+    def _find_layout(self, plant) -> None:
+        """Index arrays of the floating joint's and the actuated joints' coordinates in
+        x = [q; v], from the joints' own starts, checked with the joint setters."""
+        floating = sorted(plant.GetFloatingBaseBodies(), key=int)
+        if len(floating) != 1:
+            raise ValueError(f"StateEstimator: the plant needs exactly one floating body, found {len(floating)}")
+        base = plant.get_body(floating[0])
+        joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
+        floating_joint = next((j for j in joints if j.child_body().index() == base.index()
+                               and j.num_positions() == 7 and j.num_velocities() == 6), None)
+        if floating_joint is None or not hasattr(floating_joint, "get_quaternion"):
+            raise ValueError(f"StateEstimator: body {base.name()!r} needs a quaternion floating joint")
+        if floating_joint.frame_on_child().index() != base.body_frame().index():
+            raise ValueError("StateEstimator: the floating joint must attach to the base body frame")
+        nq = self._nq
+        q0, v0 = floating_joint.position_start(), floating_joint.velocity_start()
+        self._q_quaternion = np.arange(q0, q0 + 4)
+        self._q_base_position = np.arange(q0 + 4, q0 + 7)
+        self._v_base_angular = np.arange(v0, v0 + 3)
+        self._v_base_linear = np.arange(v0 + 3, v0 + 6)
+        actuated = [plant.get_joint_actuator(a).joint() for a in plant.GetJointActuatorIndices()]
+        for j in actuated:
+            if j.num_positions() != 1 or j.num_velocities() != 1:
+                raise ValueError(f"StateEstimator: actuated joint {j.name()!r} must have one dof")
+        self._joint_q = np.array([j.position_start() for j in actuated], dtype=int)
+        self._joint_v = np.array([j.velocity_start() for j in actuated], dtype=int)
+        q_rows = np.concatenate([self._q_quaternion, self._q_base_position, self._joint_q])
+        v_rows = np.concatenate([self._v_base_angular, self._v_base_linear, self._joint_v])
+        if not (np.array_equal(np.sort(q_rows), np.arange(nq)) and np.array_equal(np.sort(v_rows), np.arange(self._nv))):
+            raise ValueError("StateEstimator: every coordinate must belong to the floating joint or to one "
+                             "actuated joint (unactuated joints cannot be estimated)")
+        # Check the joint-local layout [qw qx qy qz x y z], [w; v] with the joint's setters.
+        probe = plant.CreateDefaultContext()
+        quaternion = np.array([0.5, 0.1, 0.7, 0.5]) / np.linalg.norm([0.5, 0.1, 0.7, 0.5])
+        floating_joint.SetQuaternion(probe, Quaternion(quaternion))
+        floating_joint.SetTranslation(probe, np.array([1.1, 2.2, 3.3]))
+        floating_joint.set_angular_velocity(probe, np.array([4.4, 5.5, 6.6]))
+        floating_joint.set_translational_velocity(probe, np.array([7.7, 8.8, 9.9]))
+        q, v = plant.GetPositions(probe), plant.GetVelocities(probe)
+        if not (np.allclose(q[self._q_quaternion], quaternion) and np.allclose(q[self._q_base_position], [1.1, 2.2, 3.3])
+                and np.allclose(v[self._v_base_angular], [4.4, 5.5, 6.6])
+                and np.allclose(v[self._v_base_linear], [7.7, 8.8, 9.9])):
+            raise ValueError("StateEstimator: unexpected coordinate layout of the floating joint")
+        self._base_body = base
+        self._floating_joint = floating_joint
+        # The same rows in x = [q; v].
+        self._x_quaternion, self._x_base_position, self._x_joint_q = self._q_quaternion, self._q_base_position, self._joint_q
+        self._x_base_angular, self._x_base_linear = nq + self._v_base_angular, nq + self._v_base_linear
+        self._x_joint_v = nq + self._joint_v
+
+    def _find_contacts(self, plant, contacts) -> None:
+        contacts = tuple(contacts)
+        if not contacts:
+            raise ValueError("StateEstimator: need at least one contact")
+        names = [str(c.name) for c in contacts]
+        if len(set(names)) != len(names):
+            raise ValueError(f"StateEstimator: duplicate contact names {names}")
+        frames = []
+        for spec in contacts:
+            if not plant.HasFrameNamed(str(spec.frame)):
+                raise ValueError(f"StateEstimator: contact {spec.name!r}: no frame {spec.frame!r} in the plant")
+            frames.append(plant.GetFrameByName(str(spec.frame)))
+        self._contact_names = tuple(names)
+        self._contact_frames = tuple(frames)
+
+    def _check_base_translation_jacobian(self, plant) -> None:
+        """The leg-kinematics velocity uses J_i,v = I: every sole point moves with the base
+        origin's translational velocity (world frame).  Checked at a non-trivial state."""
+        probe = plant.CreateDefaultContext()
+        rng = np.random.default_rng(1)
+        q = plant.GetPositions(probe)
+        quaternion = rng.normal(size=4)
+        q[self._q_quaternion] = quaternion / np.linalg.norm(quaternion)
+        q[self._joint_q] += rng.uniform(-0.3, 0.3, size=self._joint_q.size)
+        plant.SetPositions(probe, q)
+        world = plant.world_frame()
+        for frame in self._contact_frames:
+            J = plant.CalcJacobianTranslationalVelocity(probe, JacobianWrtVariable.kV, frame,
+                                                        np.zeros(3), world, world)
+            if not np.allclose(J[:, self._v_base_linear], np.eye(3), atol=1e-12):
+                raise ValueError("StateEstimator: the floating joint's translational velocity must move "
+                                 f"the sole {frame.name()!r} one to one (world-frame v_WBo)")
+
+    # ------------------------------------------------------------ cache entries
+    def _calc_readings(self, context, value) -> None:
+        qj = self._joint_position_port.Eval(context)
+        vj = self._joint_velocity_port.Eval(context)
+        imu = self._imu_port.Eval(context)
+        wrenches = self._wrench_port.Eval(context)
+        quaternion = imu[0:4]
+        norm = math.sqrt(float(quaternion @ quaternion))
+        finite = bool(np.isfinite(qj).all() and np.isfinite(vj).all() and np.isfinite(imu).all()
+                      and np.isfinite(wrenches).all())
+        if not finite or abs(norm - 1.0) > self._config.max_quaternion_norm_error:
+            value.set_value(_Readings(False))
+            return
+        q_WS = quaternion / norm
+        R_WS = rotation_matrix_from_quaternion(q_WS)
+        q_WB = q_WS if self._q_SB is None else quaternion_product(q_WS, self._q_SB)
+        omega_W = R_WS @ imu[4:7]
+        acceleration_W = R_WS @ imu[7:10] + self._gravity
+        if self._imu_offset:  # a_WBo = a_WS − ω × (ω × p_BoS)  (α × p_BoS neglected)
+            p_BoS_W = rotation_matrix_from_quaternion(q_WB) @ self._p_BS
+            acceleration_W = acceleration_W - np.cross(omega_W, np.cross(omega_W, p_BoS_W))
+        value.set_value(_Readings(True, qj.copy(), vj.copy(), q_WB, omega_W, acceleration_W,
+                                  wrenches[2::6].copy()))
+
+    def _calc_scratch_context(self, context, value) -> None:
+        """The controller plant at the readings, base at the world origin, base linear
+        velocity zero (only relative kinematics are needed).  Left unchanged for invalid
+        readings (they are never used then)."""
+        readings = self._readings_cache.Eval(context)
+        if not readings.valid:
+            return
+        scratch = value.get_mutable_value()
+        q = self._default_q.copy()
+        q[self._q_quaternion] = readings.quaternion_WB
+        q[self._q_base_position] = 0.0
+        q[self._joint_q] = readings.joint_positions
+        v = np.zeros(self._nv)
+        v[self._v_base_angular] = readings.angular_velocity_W
+        v[self._joint_v] = readings.joint_velocities
+        self._plant.SetPositionsAndVelocities(scratch, np.concatenate([q, v]))
+
+    def _calc_foot_kinematics(self, context, value) -> None:
+        """r_i and v_kin,i.  The sole velocity is J_i,v v_base + (J_i v)|_(v_base = 0) and
+        J_i,v = I (checked at construction), so v_kin,i = −(velocity of sole i in the
+        scratch context, whose base linear velocity is zero)."""
+        scratch = self._scratch_cache.Eval(context)
+        c = len(self._contact_frames)
+        relative = np.empty((c, 3))
+        base_velocities = np.empty((c, 3))
+        for i, frame in enumerate(self._contact_frames):  # one entry per foot, not per joint
+            relative[i] = frame.CalcPoseInWorld(scratch).translation()
+            base_velocities[i] = -frame.CalcSpatialVelocityInWorld(scratch).translational()
+        value.set_value(_FootKinematics(relative, base_velocities))
+
+    def _lag_coefficient(self, dt: float) -> float:
+        """α = exp(−Δt / τ_f) of the joint-velocity filter the estimator matches (0: none)."""
+        tau = self._config.joint_velocity_filter_time_constant
+        return math.exp(-dt / tau) if tau > 0 else 0.0
+
+    # ------------------------------------------------------------------ events
+    def _assemble(self, readings: _Readings, base_position, base_velocity) -> np.ndarray:
+        x = np.empty(self._nq + self._nv)
+        x[self._x_quaternion] = readings.quaternion_WB
+        x[self._x_base_position] = base_position
+        x[self._x_joint_q] = readings.joint_positions
+        x[self._x_base_angular] = readings.angular_velocity_W
+        x[self._x_base_linear] = base_velocity
+        x[self._x_joint_v] = readings.joint_velocities
+        return x
+
+    def _initialize_from(self, context, readings: _Readings, discrete_state) -> None:
+        cfg = self._config
+        if self._initial_contacts is not None:
+            contact = self._initial_contacts.copy()
+        else:
+            contact = (readings.normal_forces > 0.5 * (cfg.contact_force_on + cfg.contact_force_off)).astype(float)
+        feet = self._feet_cache.Eval(context)
+        stance = contact > 0.5
+        if self._initial_state is not None:
+            base_position = self._initial_state[self._x_base_position]
+            base_velocity = self._initial_state[self._x_base_linear]
+        else:
+            anchor = stance if stance.any() else np.ones_like(stance)
+            base_position = -feet.relative_positions[anchor].mean(axis=0)
+            if cfg.kind == "leg_kinematics" and stance.any():
+                base_velocity = feet.base_velocities[stance].mean(axis=0)
+            else:
+                base_velocity = np.zeros(3)
+        internal = discrete_state.get_mutable_value(self._internal_index)
+        internal[self._latched] = (base_position + feet.relative_positions).ravel()
+        internal[self._lagged_omega] = readings.angular_velocity_W
+        internal[self._lagged_velocity] = base_velocity
+        internal[self._last_time] = context.get_time()
+        internal[self._initialized] = 1.0
+        discrete_state.get_mutable_value(self._estimate_index)[:] = self._assemble(readings, base_position,
+                                                                                  base_velocity)
+        discrete_state.get_mutable_value(self._contact_index)[:] = contact
+        discrete_state.get_mutable_value(self._status_index)[0] = float(EstimatorStatus.OK)
+
+    def _on_initialization(self, context, discrete_state):
+        readings = self._readings_cache.Eval(context)
+        if readings.valid:
+            self._initialize_from(context, readings, discrete_state)
+        else:
+            discrete_state.get_mutable_value(self._status_index)[0] = float(EstimatorStatus.INVALID_INPUT)
+            discrete_state.get_mutable_value(self._internal_index)[self._last_time] = context.get_time()
+        return EventStatus.Succeeded()
+
+    def _on_update(self, context, discrete_state):
+        readings = self._readings_cache.Eval(context)
+        internal = discrete_state.get_mutable_value(self._internal_index)
+        now = context.get_time()
+        if not readings.valid:  # hold everything; the next valid tick integrates one period
+            discrete_state.get_mutable_value(self._status_index)[0] = float(EstimatorStatus.INVALID_INPUT)
+            internal[self._last_time] = now
+            return EventStatus.Succeeded()
+        if internal[self._initialized] < 0.5:
+            self._initialize_from(context, readings, discrete_state)
+            return EventStatus.Succeeded()
+        cfg = self._config
+        dt = now - internal[self._last_time]
+        internal[self._last_time] = now
+        previous_contact = context.get_discrete_state(self._contact_index).get_value()
+        fz = readings.normal_forces
+        contact = np.where(fz > cfg.contact_force_on, 1.0,
+                           np.where(fz < cfg.contact_force_off, 0.0, previous_contact))
+        x = context.get_discrete_state(self._estimate_index).get_value()
+        position, velocity = x[self._x_base_position], x[self._x_base_linear]
+        acceleration = readings.acceleration_W
+        status = EstimatorStatus.OK
+        if cfg.kind == "paper":
+            velocity = math.exp(-dt / cfg.velocity_decay_time_constant) * velocity + dt * acceleration
+            position = position + dt * velocity
+        else:
+            velocity = velocity + dt * acceleration
+            stance = contact > 0.5
+            lag = self._lag_coefficient(dt)
+            omega = readings.angular_velocity_W
+            lagged_omega = lag * internal[self._lagged_omega] + (1.0 - lag) * omega
+            lagged_velocity = lag * internal[self._lagged_velocity] + (1.0 - lag) * velocity
+            if stance.any():
+                feet = self._feet_cache.Eval(context)
+                # v_kin,i with the lagged ω:  −(ω_f × r_i + J_q q̇_f) = v_kin,i + (ω − ω_f) × r_i
+                v_kinematic = (feet.base_velocities[stance]
+                               + np.cross(omega - lagged_omega, feet.relative_positions[stance])).mean(axis=0)
+                correction = (1.0 - math.exp(-dt / cfg.kinematic_velocity_time_constant)) * (
+                    v_kinematic - lagged_velocity)
+                velocity = velocity + correction
+                lagged_velocity = lagged_velocity + (1.0 - lag) * correction
+                position = position + dt * velocity
+                latched = internal[self._latched].reshape(-1, 3)
+                touchdown = stance & (previous_contact < 0.5)
+                latched[touchdown] = position + feet.relative_positions[touchdown]
+                internal[self._latched] = latched.ravel()
+                p_kinematic = (latched[stance] - feet.relative_positions[stance]).mean(axis=0)
+                position = position + (1.0 - math.exp(-dt / cfg.kinematic_position_time_constant)) * (
+                    p_kinematic - position)
+            else:
+                position = position + dt * velocity
+                status = EstimatorStatus.NO_STANCE_FOOT
+            internal[self._lagged_omega] = lagged_omega
+            internal[self._lagged_velocity] = lagged_velocity
+        discrete_state.get_mutable_value(self._estimate_index)[:] = self._assemble(readings, position, velocity)
+        discrete_state.get_mutable_value(self._contact_index)[:] = contact
+        discrete_state.get_mutable_value(self._status_index)[0] = float(status)
+        return EventStatus.Succeeded()
+
+
+def rotation_matrix_from_quaternion(wxyz: np.ndarray) -> np.ndarray:
+    """R (3, 3) of a unit quaternion [w, x, y, z] (the same as Drake's RotationMatrix(Quaternion))."""
+    w, x, y, z = wxyz.tolist()
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)]])
+
+
+def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a ⊗ b of quaternions [w, x, y, z] (R(a ⊗ b) = R(a) R(b))."""
+    aw, ax, ay, az = a.tolist()
+    bw, bx, by, bz = b.tolist()
+    return np.array([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw])
