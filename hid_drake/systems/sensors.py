@@ -13,24 +13,32 @@ plant into those readings, with configurable noise, bias and quantisation:
 and corrupted by `ImuMeasurement` into the station's 10-vector ``imu`` port.
 
 Noise lives in the Context: every noisy system has a numeric parameter ``noise seed``
-(default: the config's ``seed``; change it with `set_sensor_noise_seed`), and the noise of
-sample k = floor(t / sample_period) is drawn from a counter-based generator (numpy's
-Philox keyed by the seed, counter = (0, k, stream, 0)), so a reading is a pure function of
-(seed, time, input): the same seed gives bit-identical readings in any run, clone or
-re-built diagram; another seed gives other noise.  Each sensor kind draws from its own
-``stream`` so their noises are independent.  (Drake's ``RandomSource`` was not used: its
-default seed is a per-process counter and pydrake leaf systems cannot override
-``SetRandomParameters``, so a per-system seed parameter is the explicit alternative.)
+(default: the config's ``seed``; change it with `set_sensor_noise_seed`) and a sample
+counter k in its discrete state; the noise of sample k is drawn from a counter-based
+generator (numpy's Philox keyed by the seed, counter = (0, k, stream, 0)), so a reading is
+a pure function of (seed, k, input, stored sample): the same seed gives bit-identical
+readings in any run, clone or re-built diagram; another seed gives other noise.  Each
+sensor kind draws from its own ``stream`` so their noises are independent.  (Drake's
+``RandomSource`` was not used: its default seed is a per-process counter and pydrake leaf
+systems cannot override ``SetRandomParameters``, so a per-system seed parameter is the
+explicit alternative.)
 
-Sensor timing: every reading is sampled at ``sample_period`` (1 kHz, the robot's control
-rate) and has no latency of its own; the one-tick latency of the real loop (read,
-estimate, compute, send) is in the estimator, whose output reads its state.
+Sensor timing: every reading is sampled every ``sample_period`` (1 kHz, the robot's control
+rate) and reads the plant state as it is when evaluated (no latency of its own; the
+one-tick latency of the real loop, read -> estimate -> compute -> send, is in the
+estimator, whose output reads its state).  Drake's default discrete plant
+(``use_sampled_output_ports = True``) steps in an unrestricted update, before the
+discrete updates of the same time: a controller or estimator updating at t_k already sees
+x_{k+1} (and the contact results and accelerations of that step), and a logger at t_{k+1}
+sees the same x_{k+1}.  The sensors therefore advance their sample counter (and the
+joint-velocity filter its memory) in the plant's own update stage (`sensor_update_kind`):
+a consumer at t_k and a logger at t_{k+1} see the same sample of the same plant state.
 
-The accelerometer on a DISCRETE plant (Drake 1.51, ``use_sampled_output_ports = True``,
-the MultibodyPlantConfig default): ``body_spatial_accelerations`` is sampled at each step,
-i.e. at t_k it reports the acceleration (v_k − v_{k−1}) / h that produced the current
-state, and zero before the first step (so at t = 0 an accelerometer reads "at rest",
-+g up).  Integrating it with v_k = v_{k−1} + h a_k reproduces the plant's velocity exactly.
+The accelerometer on that discrete plant: ``body_spatial_accelerations`` is sampled at each
+step, i.e. with the plant at x_{k+1} it reports (v_{k+1} − v_k) / h, the acceleration that
+produced the current state, and zero before the first step (so at t = 0 an accelerometer
+reads "at rest", +g up).  Integrating it with v_{k+1} = v_k + h a reproduces the plant's
+velocity exactly.
 
 Default noise levels (``RobotSensorsConfig()``), and why (the paper names no sensor
 models; these are typical of the hardware class of such a robot):
@@ -61,7 +69,6 @@ models; these are typical of the hardware class of such a robot):
 sensors: readings equal the ideal signals.
 """
 
-from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
@@ -90,6 +97,8 @@ __all__ = [
     "ImuMeasurement",
     "add_robot_sensors",
     "set_sensor_noise_seed",
+    "sensor_update_kind",
+    "UPDATE_KINDS",
     "VELOCITY_SOURCES",
     "NOISE_STREAMS",
 ]
@@ -98,9 +107,6 @@ VELOCITY_SOURCES = ("filtered_differentiation", "measured")
 # One independent noise stream per sensor kind (the Philox counter's third word).
 NOISE_STREAMS = {"joint_encoders": 1, "imu": 2, "foot_force_torque": 3, "load_cells": 4}
 _MAX_SEED = 2 ** 53  # seeds are held exactly in a double parameter
-# A sample index is floor(t / period + this): Drake's event times k*period may be a few
-# ulps below the exact multiple.
-_SAMPLE_TIME_SLACK = 1e-6
 
 
 # ----------------------------------------------------------------------------- configs
@@ -330,16 +336,44 @@ class _Quantizer:
         return out
 
 
-class _SampledNoiseSystem(LeafSystem):
-    """Base of the noisy sensors: a ``noise seed`` parameter and the sample index of t."""
+UPDATE_KINDS = ("discrete", "unrestricted")
 
-    def __init__(self, sample_period: float, seed: int, stream: int):
+
+def sensor_update_kind(plant) -> str:
+    """The update stage in which a sensor sampling ``plant`` must advance its sample:
+    "unrestricted" for a discrete plant with sampled output ports (Drake's default: its step
+    is an unrestricted update, so the discrete updates at t_k already see x_{k+1}),
+    "discrete" otherwise (a discrete plant without sampled ports steps in the discrete
+    stage; a continuous plant does not step)."""
+    return "unrestricted" if plant.time_step() > 0 and plant.has_sampled_output_ports() else "discrete"
+
+
+class _SampledNoiseSystem(LeafSystem):
+    """Base of the noisy sensors: a ``noise seed`` parameter and a sample counter.
+
+    State: the index k of the sample the outputs show now (0 at the start).  A periodic
+    update every ``sample_period`` (hook ``_store_sample``, then k <- k + 1) runs in the
+    same stage as the plant's step (``update_kind``, see `sensor_update_kind`), so the
+    reading that a consumer's discrete update sees, the reading a logger sees afterwards
+    and the sample a stateful sensor stores are the same sample of the same plant state.
+    """
+
+    def __init__(self, sample_period: float, seed: int, stream: int, update_kind: str = "discrete"):
         super().__init__()
         if not (math.isfinite(sample_period) and sample_period > 0):
             raise ValueError(f"sample_period must be > 0, got {sample_period}")
+        if update_kind not in UPDATE_KINDS:
+            raise ValueError(f"update_kind must be one of {UPDATE_KINDS}, got {update_kind!r}")
         self._sample_period = float(sample_period)
         self._stream = int(stream)
+        self._update_kind = update_kind
         self._seed_index = self.DeclareNumericParameter(BasicVector([float(_check_seed(seed))]))
+        self._counter_index = self.DeclareDiscreteState(1)
+        # Offset 0, as the plant's and the controller's updates (the same event times k T).
+        if update_kind == "discrete":
+            self.DeclarePeriodicDiscreteUpdateEvent(self._sample_period, 0.0, self._on_discrete_sample)
+        else:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(self._sample_period, 0.0, self._on_unrestricted_sample)
 
     @property
     def sample_period(self) -> float:
@@ -349,6 +383,10 @@ class _SampledNoiseSystem(LeafSystem):
     def noise_stream(self) -> int:
         return self._stream
 
+    @property
+    def update_kind(self) -> str:
+        return self._update_kind
+
     def noise_seed(self, context) -> int:
         return int(context.get_numeric_parameter(self._seed_index).GetAtIndex(0))
 
@@ -357,12 +395,27 @@ class _SampledNoiseSystem(LeafSystem):
         context.get_mutable_numeric_parameter(self._seed_index).SetAtIndex(0, float(_check_seed(seed)))
 
     def sample_index(self, context) -> int:
-        """k = floor(t / sample_period) (with a 1e-6 sample slack for event-time rounding)."""
-        return max(0, int(math.floor(context.get_time() / self._sample_period + _SAMPLE_TIME_SLACK)))
+        """The index k of the sample the outputs show (the counter in the state)."""
+        return int(context.get_discrete_state(self._counter_index).GetAtIndex(0))
 
     def _normals(self, context, size: int) -> np.ndarray:
         return standard_normal_samples(self.noise_seed(context), self._stream,
                                        self.sample_index(context), size)
+
+    def _store_sample(self, context, discrete_values) -> None:
+        """Hook: store what the sample k of ``context`` needs to keep (nothing by default)."""
+
+    def _advance(self, context, discrete_values) -> None:
+        self._store_sample(context, discrete_values)
+        discrete_values.get_mutable_vector(self._counter_index).SetAtIndex(0, self.sample_index(context) + 1.0)
+
+    def _on_discrete_sample(self, context, discrete_values):
+        self._advance(context, discrete_values)
+        return EventStatus.Succeeded()
+
+    def _on_unrestricted_sample(self, context, state):
+        self._advance(context, state.get_mutable_discrete_state())
+        return EventStatus.Succeeded()
 
 
 class NoisyVectorSensor(_SampledNoiseSystem):
@@ -375,15 +428,17 @@ class NoisyVectorSensor(_SampledNoiseSystem):
       - ``<input_name>`` (size): the ideal signal.
     Output ports:
       - ``<output_name>`` (size): the reading, same units; a pure function of the input,
-        the time (sample k = floor(t / sample_period)) and the ``noise seed`` parameter.
+        the sample index k (state) and the ``noise seed`` parameter.
 
     ``noise_std``, ``bias``, ``resolution``: scalars or per-channel arrays (std, resolution
-    >= 0).  All zero = the ideal signal passes through unchanged.
+    >= 0).  All zero = the ideal signal passes through unchanged.  ``update_kind``: see
+    `sensor_update_kind` (add_robot_sensors picks it from the plant).
     """
 
     def __init__(self, size: int, input_name: str, output_name: str, noise_std=0.0, bias=0.0,
-                 resolution=0.0, sample_period: float = 1e-3, seed: int = 0, stream: int = 0):
-        super().__init__(sample_period, seed, stream)
+                 resolution=0.0, sample_period: float = 1e-3, seed: int = 0, stream: int = 0,
+                 update_kind: str = "discrete"):
+        super().__init__(sample_period, seed, stream, update_kind)
         if int(size) < 1:
             raise ValueError(f"NoisyVectorSensor: size must be >= 1, got {size}")
         size = int(size)
@@ -422,17 +477,18 @@ class JointEncoders(_SampledNoiseSystem):
 
     Input ports:
       - ``plant_state`` (plant.num_multibody_states()): [q; v] of the simulated plant.
-    Output ports (sample k = floor(t/T); they use the input at t and the state of the
-    previous sample, so the reading at t_k is that of sample k, as the robot reads it):
+    Output ports (sample k: the input now and the stored sample k − 1, so the reading is
+    that of the plant state now, as the robot reads it at its tick):
       - ``joint_position`` (n) [rad]
       - ``joint_velocity`` (n) [rad/s]
-    State: [q_m,k−1 (n); v_m,k−1 (n)], updated at t = k T (k >= 1); an initialization
-    event stores sample 0 as [q_m,0; 0] (the filter starts from rest).
+    State: [q_m,k−1 (n); v_m,k−1 (n)] and the sample counter k, updated every T in the
+    plant's update stage (`sensor_update_kind`); an initialization event stores a virtual
+    sample −1 = [q_m,0; 0] (the filter starts from rest).
     """
 
     def __init__(self, plant, config: JointEncoderConfig, model_instance=None,
                  sample_period: float = 1e-3, seed: int = 0, stream: int = NOISE_STREAMS["joint_encoders"]):
-        super().__init__(sample_period, seed, stream)
+        super().__init__(sample_period, seed, stream, sensor_update_kind(plant))
         config.validate()
         if not plant.is_finalized():
             raise ValueError("JointEncoders: the plant must be finalized")
@@ -463,16 +519,15 @@ class JointEncoders(_SampledNoiseSystem):
 
         self._state_port = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
         self._state_index = self.DeclareDiscreteState(2 * n)
+        # Not on time: the sample is set by the counter in the state.
         self._measurement = self.DeclareCacheEntry(
             "joint measurement [q_m; v_m]", _value_producer(np.zeros(2 * n), self._calc_measurement),
-            prerequisites_of_calc={self.all_sources_ticket()})
+            prerequisites_of_calc={self._state_port.ticket(), self.xd_ticket(), self.all_parameters_ticket()})
         self.DeclareVectorOutputPort("joint_position", n, self._calc_position,
                                      prerequisites_of_calc={self._measurement.ticket()})
         self.DeclareVectorOutputPort("joint_velocity", n, self._calc_velocity,
                                      prerequisites_of_calc={self._measurement.ticket()})
-        # The initialization event stores sample 0; the periodic samples follow at k T, k >= 1.
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._sample_period, self._sample_period, self._store_sample)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -503,16 +558,15 @@ class JointEncoders(_SampledNoiseSystem):
         output.SetFromVector(self._measurement.Eval(context)[self._n:])
 
     def _initialize(self, context, discrete_state):
-        m = self._measurement.Eval(context)
-        start = m.copy()
+        # A virtual sample −1 equal to sample 0 at rest: sample 0 reads velocity 0.
+        start = self._measurement.Eval(context).copy()
         if self._differentiate:
             start[self._n:] = 0.0
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(start)
         return EventStatus.Succeeded()
 
-    def _store_sample(self, context, discrete_state):
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(self._measurement.Eval(context))
-        return EventStatus.Succeeded()
+    def _store_sample(self, context, discrete_values) -> None:
+        discrete_values.get_mutable_vector(self._state_index).SetFromVector(self._measurement.Eval(context))
 
 
 class ImuOrientationSensor(LeafSystem):
@@ -559,8 +613,8 @@ class ImuMeasurement(_SampledNoiseSystem):
     """
 
     def __init__(self, config: ImuConfig, sample_period: float = 1e-3, seed: int = 0,
-                 stream: int = NOISE_STREAMS["imu"]):
-        super().__init__(sample_period, seed, stream)
+                 stream: int = NOISE_STREAMS["imu"], update_kind: str = "discrete"):
+        super().__init__(sample_period, seed, stream, update_kind)
         config.validate()
         self._config = config
         self._R_bias = RollPitchYaw(config.orientation_bias_rpy).ToRotationMatrix()
@@ -650,7 +704,8 @@ def add_robot_sensors(builder, plant, description, config: RobotSensorsConfig | 
     accelerometer = add(Accelerometer(body, X_BS, gravity), "imu_accelerometer")
     gyroscope = add(Gyroscope(body, X_BS), "imu_gyroscope")
     orientation = add(ImuOrientationSensor(plant, body, X_BS), "imu_orientation")
-    imu = add(ImuMeasurement(imu_config, period, seed), "imu")
+    update_kind = sensor_update_kind(plant)
+    imu = add(ImuMeasurement(imu_config, period, seed, update_kind=update_kind), "imu")
     builder.Connect(plant.get_body_poses_output_port(), accelerometer.get_body_poses_input_port())
     builder.Connect(plant.get_body_spatial_velocities_output_port(), accelerometer.get_body_velocities_input_port())
     builder.Connect(plant.get_body_spatial_accelerations_output_port(),
@@ -676,7 +731,8 @@ def add_robot_sensors(builder, plant, description, config: RobotSensorsConfig | 
         noise_std=np.tile(np.r_[np.full(3, ft.force_noise_std), np.full(3, ft.torque_noise_std)], c),
         bias=np.tile(np.r_[ft.force_bias, ft.torque_bias], c),
         resolution=np.tile(np.r_[np.full(3, ft.force_resolution), np.full(3, ft.torque_resolution)], c),
-        sample_period=period, seed=seed, stream=NOISE_STREAMS["foot_force_torque"]), "foot_force_torque")
+        sample_period=period, seed=seed, stream=NOISE_STREAMS["foot_force_torque"], update_kind=update_kind),
+        "foot_force_torque")
     builder.Connect(foot_wrenches, ft_sensor.GetInputPort("ideal_foot_wrenches"))
 
     ports = {
@@ -692,7 +748,7 @@ def add_robot_sensors(builder, plant, description, config: RobotSensorsConfig | 
         lc = config.load_cells
         load_cells = add(NoisyVectorSensor(n, "piston_force", "load_cell_force", lc.noise_std,
                                            _per_channel(lc.bias, n, "load_cells.bias"), lc.resolution,
-                                           period, seed, NOISE_STREAMS["load_cells"]), "load_cells")
+                                           period, seed, NOISE_STREAMS["load_cells"], update_kind), "load_cells")
         builder.Connect(piston_force, load_cells.GetInputPort("piston_force"))
         ports["load_cell_force"] = load_cells.GetOutputPort("load_cell_force")
     return ports

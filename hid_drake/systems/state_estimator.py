@@ -63,16 +63,19 @@ Assumptions (leg_kinematics):
 - a latched foot position carries the position error of the touch-down tick (leg
   odometry drifts only through touch-downs).
 
-Timing: the update runs every ``update_period`` at t = k T, k >= 1, and the outputs read
-the state (sample and hold): the estimate computed at t_k from the readings of sample k is
-what a controller updating at t_{k+1} reads, one tick of latency as on the robot.  The
-initialization event is sample 0.
-The accelerometer integration v_k = v_{k−1} + Δt a_k with the sample at t_k matches a
-discrete plant's sampled acceleration ((v_k − v_{k−1}) / h) exactly, and is backward
-Euler for a real accelerometer.
+Timing: the update runs every ``update_period`` T at t = k T and the outputs read the state
+(sample and hold).  With Drake's default discrete plant (sampled output ports) the plant
+steps before the discrete updates of the same time, so the update at t_k reads the
+readings of x_{k+1} and a controller updating at t_{k+1} uses that estimate: one tick of
+latency, as on the robot (read, estimate, compute, send).  Every update is taken to read a
+new sample (Δt = T); the initialization event reads sample 0 (with that plant: the state
+before the first step, zero contact force and zero acceleration).  With a plant without
+sampled ports the update at t = 0 reads sample 0 a second time (one extra Δt of
+integration at rest).  The accelerometer integration v_{k+1} = v_k + Δt a with the
+sample of x_{k+1} matches the sampled plant's acceleration ((v_{k+1} − v_k) / h)
+exactly, and is backward Euler for a real accelerometer.
 """
 
-from __future__ import annotations
 
 import enum
 import math
@@ -188,6 +191,24 @@ class _Readings:
 
 
 @dataclass(frozen=True)
+class _Gains:
+    """The per-update coefficients for Δt = T (constants of the configuration)."""
+    decay: float            # e^{−T/τ_d}
+    velocity_blend: float   # 1 − e^{−T/τ_v}
+    position_blend: float   # 1 − e^{−T/τ_p}
+    lag: float              # α = e^{−T/τ_f} (0 without a joint-velocity filter)
+
+    @staticmethod
+    def of(config: "StateEstimatorConfig") -> "_Gains":
+        T = config.update_period
+        tau_f = config.joint_velocity_filter_time_constant
+        return _Gains(math.exp(-T / config.velocity_decay_time_constant),
+                      1.0 - math.exp(-T / config.kinematic_velocity_time_constant),
+                      1.0 - math.exp(-T / config.kinematic_position_time_constant),
+                      math.exp(-T / tau_f) if tau_f > 0 else 0.0)
+
+
+@dataclass(frozen=True)
 class _FootKinematics:
     """Per contact, from the readings: sole position relative to the base origin r_i
     (c, 3, world frame) and the base velocity that makes sole i stand still (c, 3)."""
@@ -254,6 +275,7 @@ class StateEstimator(LeafSystem):
         self._plant = plant
         self._config = config
         self._period = float(config.update_period)
+        self._gains = _Gains.of(config)
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
         self._find_layout(plant)
         self._find_contacts(plant, contacts)
@@ -294,14 +316,12 @@ class StateEstimator(LeafSystem):
         self._contact_index = self.DeclareDiscreteState(
             BasicVector(self._initial_contacts.copy() if self._initial_contacts is not None else np.zeros(c)))
         self._status_index = self.DeclareDiscreteState(BasicVector([float(EstimatorStatus.INVALID_INPUT)]))
-        # [latched sole positions (3 c) world; ω_f (3); v_f (3); time of the last update;
-        #  initialized (0/1)]
-        self._internal_index = self.DeclareDiscreteState(BasicVector(np.zeros(3 * c + 8)))
+        # [latched sole positions (3 c) world; ω_f (3); w (3); initialized (0/1)]
+        self._internal_index = self.DeclareDiscreteState(BasicVector(np.zeros(3 * c + 7)))
         self._latched = slice(0, 3 * c)
         self._lagged_omega = slice(3 * c, 3 * c + 3)
         self._lagged_velocity = slice(3 * c + 3, 3 * c + 6)
-        self._last_time = 3 * c + 6
-        self._initialized = 3 * c + 7
+        self._initialized = 3 * c + 6
 
         self._readings_cache = self.DeclareCacheEntry(
             "readings", ValueProducer(allocate=lambda: AbstractValue.Make(_Readings(False)),
@@ -322,7 +342,8 @@ class StateEstimator(LeafSystem):
         self.DeclareStateOutputPort("contact_state", self._contact_index)
         self.DeclareStateOutputPort("estimator_status", self._status_index)
         self.DeclareInitializationDiscreteUpdateEvent(self._on_initialization)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, self._period, self._on_update)
+        # Offset 0, as the plant and the controller (the same event times k T).
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._on_update)
 
     # ------------------------------------------------------------------ public
     @property
@@ -441,7 +462,7 @@ class StateEstimator(LeafSystem):
         acceleration_W = R_WS @ imu[7:10] + self._gravity
         if self._imu_offset:  # a_WBo = a_WS − ω × (ω × p_BoS)  (α × p_BoS neglected)
             p_BoS_W = rotation_matrix_from_quaternion(q_WB) @ self._p_BS
-            acceleration_W = acceleration_W - np.cross(omega_W, np.cross(omega_W, p_BoS_W))
+            acceleration_W = acceleration_W - _cross(omega_W, _cross(omega_W, p_BoS_W))
         value.set_value(_Readings(True, qj.copy(), vj.copy(), q_WB, omega_W, acceleration_W,
                                   wrenches[2::6].copy()))
 
@@ -474,11 +495,6 @@ class StateEstimator(LeafSystem):
             relative[i] = frame.CalcPoseInWorld(scratch).translation()
             base_velocities[i] = -frame.CalcSpatialVelocityInWorld(scratch).translational()
         value.set_value(_FootKinematics(relative, base_velocities))
-
-    def _lag_coefficient(self, dt: float) -> float:
-        """α = exp(−Δt / τ_f) of the joint-velocity filter the estimator matches (0: none)."""
-        tau = self._config.joint_velocity_filter_time_constant
-        return math.exp(-dt / tau) if tau > 0 else 0.0
 
     # ------------------------------------------------------------------ events
     def _assemble(self, readings: _Readings, base_position, base_velocity) -> np.ndarray:
@@ -513,7 +529,6 @@ class StateEstimator(LeafSystem):
         internal[self._latched] = (base_position + feet.relative_positions).ravel()
         internal[self._lagged_omega] = readings.angular_velocity_W
         internal[self._lagged_velocity] = base_velocity
-        internal[self._last_time] = context.get_time()
         internal[self._initialized] = 1.0
         discrete_state.get_mutable_value(self._estimate_index)[:] = self._assemble(readings, base_position,
                                                                                   base_velocity)
@@ -526,23 +541,19 @@ class StateEstimator(LeafSystem):
             self._initialize_from(context, readings, discrete_state)
         else:
             discrete_state.get_mutable_value(self._status_index)[0] = float(EstimatorStatus.INVALID_INPUT)
-            discrete_state.get_mutable_value(self._internal_index)[self._last_time] = context.get_time()
         return EventStatus.Succeeded()
 
     def _on_update(self, context, discrete_state):
         readings = self._readings_cache.Eval(context)
         internal = discrete_state.get_mutable_value(self._internal_index)
-        now = context.get_time()
         if not readings.valid:  # hold everything; the next valid tick integrates one period
             discrete_state.get_mutable_value(self._status_index)[0] = float(EstimatorStatus.INVALID_INPUT)
-            internal[self._last_time] = now
             return EventStatus.Succeeded()
         if internal[self._initialized] < 0.5:
             self._initialize_from(context, readings, discrete_state)
             return EventStatus.Succeeded()
         cfg = self._config
-        dt = now - internal[self._last_time]
-        internal[self._last_time] = now
+        dt = self._period  # every update reads a new sample (see the module docstring)
         previous_contact = context.get_discrete_state(self._contact_index).get_value()
         fz = readings.normal_forces
         contact = np.where(fz > cfg.contact_force_on, 1.0,
@@ -551,33 +562,34 @@ class StateEstimator(LeafSystem):
         position, velocity = x[self._x_base_position], x[self._x_base_linear]
         acceleration = readings.acceleration_W
         status = EstimatorStatus.OK
+        gains = self._gains
         if cfg.kind == "paper":
-            velocity = math.exp(-dt / cfg.velocity_decay_time_constant) * velocity + dt * acceleration
+            velocity = gains.decay * velocity + dt * acceleration
             position = position + dt * velocity
         else:
             velocity = velocity + dt * acceleration
             stance = contact > 0.5
-            lag = self._lag_coefficient(dt)
+            lag = gains.lag
             omega = readings.angular_velocity_W
             lagged_omega = lag * internal[self._lagged_omega] + (1.0 - lag) * omega
             lagged_velocity = lag * internal[self._lagged_velocity] + (1.0 - lag) * velocity
-            if stance.any():
+            count = int(np.count_nonzero(stance))
+            if count:
                 feet = self._feet_cache.Eval(context)
+                weights = stance / count   # the mean over the stance feet, as one product
                 # v_kin,i with the lagged ω:  −(ω_f × r_i + J_q q̇_f) = v_kin,i + (ω − ω_f) × r_i
-                v_kinematic = (feet.base_velocities[stance]
-                               + np.cross(omega - lagged_omega, feet.relative_positions[stance])).mean(axis=0)
-                correction = (1.0 - math.exp(-dt / cfg.kinematic_velocity_time_constant)) * (
-                    v_kinematic - lagged_velocity)
+                v_kinematic = weights @ (feet.base_velocities
+                                         + _cross(omega - lagged_omega, feet.relative_positions))
+                correction = gains.velocity_blend * (v_kinematic - lagged_velocity)
                 velocity = velocity + correction
                 lagged_velocity = lagged_velocity + (1.0 - lag) * correction
                 position = position + dt * velocity
-                latched = internal[self._latched].reshape(-1, 3)
+                latched = internal[self._latched].reshape(-1, 3)   # a view: writes go to the state
                 touchdown = stance & (previous_contact < 0.5)
-                latched[touchdown] = position + feet.relative_positions[touchdown]
-                internal[self._latched] = latched.ravel()
-                p_kinematic = (latched[stance] - feet.relative_positions[stance]).mean(axis=0)
-                position = position + (1.0 - math.exp(-dt / cfg.kinematic_position_time_constant)) * (
-                    p_kinematic - position)
+                if touchdown.any():
+                    latched[touchdown] = position + feet.relative_positions[touchdown]
+                p_kinematic = weights @ (latched - feet.relative_positions)
+                position = position + gains.position_blend * (p_kinematic - position)
             else:
                 position = position + dt * velocity
                 status = EstimatorStatus.NO_STANCE_FOOT
@@ -606,3 +618,11 @@ def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bx + ax * bw + ay * bz - az * by,
                      aw * by - ax * bz + ay * bw + az * bx,
                      aw * bz + ax * by - ay * bx + az * bw])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for a (3,) and b (3,) or (m, 3) (numpy's cross costs ~15 µs per call)."""
+    b = np.asarray(b)
+    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
+    ax, ay, az = float(a[0]), float(a[1]), float(a[2])
+    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
