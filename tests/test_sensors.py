@@ -159,12 +159,14 @@ def test_gyroscope_orientation_and_centripetal_acceleration_of_a_spinning_body()
 
 # ---------------------------------------------------------- the robot standing still
 
-def standing_robot_with_sensors(config: RobotSensorsConfig, duration_log_period=T, piston_force=None):
+def standing_robot_with_sensors(config: RobotSensorsConfig, duration_log_period=T, piston_force=None,
+                                sampled_output_ports=True):
     """The biped held in its standing pose by stiff joint PD (a statue on the ground), with
     add_robot_sensors (its own FootWrenchSensor) and loggers on every reading."""
     description = load_robot_description("sarcos_lower_body")
     builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=T, discrete_contact_approximation="sap"), builder)
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=T, discrete_contact_approximation="sap",
+                                                      use_sampled_output_ports=sampled_output_ports), builder)
     instance = add_robot(plant, description)
     add_ground(plant)
     for k in range(plant.num_actuators()):
@@ -230,9 +232,12 @@ def test_standing_robot_ideal_readings_match_the_plant():
     assert abs(wrenches[2] + wrenches[8] - weight) < 0.01 * weight
 
 
-def test_all_zero_config_is_ideal_on_a_discrete_plant():
+@pytest.mark.parametrize("sampled_output_ports", [True, False])
+def test_all_zero_config_is_ideal_on_a_discrete_plant(sampled_output_ports):
     """All numbers zero (filtered differentiation kept, time constant 0): the difference
-    quotient of exact positions is exactly the discrete plant's velocity, q_k = q_{k−1} + h v_k."""
+    quotient of exact positions is exactly the discrete plant's velocity, q_k = q_{k−1} + h v_k,
+    in the logged readings, whichever stage the plant steps in (sampled output ports: an
+    unrestricted update before the discrete ones; without: a discrete update)."""
     zero = RobotSensorsConfig(
         imu=ImuConfig(orientation_noise_std=0.0, orientation_bias_rpy=[0.0] * 3, angular_velocity_noise_std=0.0,
                       angular_velocity_bias=[0.0] * 3, angular_velocity_resolution=0.0,
@@ -244,7 +249,9 @@ def test_all_zero_config_is_ideal_on_a_discrete_plant():
         foot_force_torque=FootForceTorqueConfig(force_noise_std=0.0, torque_noise_std=0.0, force_resolution=0.0,
                                                 torque_resolution=0.0))
     assert zero.joint_encoders.velocity_source == "filtered_differentiation"
-    diagram, plant, description, x0, ports, logs = standing_robot_with_sensors(zero)
+    diagram, plant, description, x0, ports, logs = standing_robot_with_sensors(
+        zero, sampled_output_ports=sampled_output_ports)
+    assert ports["joint_velocity"].get_system().update_kind == ("unrestricted" if sampled_output_ports else "discrete")
     x0 = x0.copy()
     x0[plant.GetJointByName("l_knee_flexion").position_start()] += 0.05  # the PD pulls it back: motion
     context = run(diagram, plant, x0, 0.1)
@@ -466,3 +473,19 @@ load_cells: {noise_std: 1.0}
     plant, _ = make_robot_plant(load_robot_description("sarcos_lower_body"))
     with pytest.raises(ValueError, match="position_bias"):
         JointEncoders(plant, JointEncoderConfig(position_bias=[0.0, 1.0]))
+
+
+def test_add_robot_sensors_checks_the_signal_sizes():
+    description = load_robot_description("sarcos_lower_body")
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=T), builder)
+    add_robot(plant, description)
+    add_ground(plant)
+    plant.Finalize()
+    wrong = builder.AddSystem(ConstantVectorSource(np.zeros(5))).get_output_port()
+    with pytest.raises(ValueError, match="foot_wrenches"):
+        add_robot_sensors(builder, plant, description, foot_wrenches=wrong)
+    with pytest.raises(ValueError, match="piston_force"):
+        add_robot_sensors(builder, plant, description, piston_force=wrong, name_prefix="b_")
+    with pytest.raises(ValueError, match="sample_period"):
+        add_robot_sensors(builder, plant, description, RobotSensorsConfig(sample_period=0.0), name_prefix="c_")

@@ -119,8 +119,8 @@ def started(estimator, readings):
 
 
 def random_state(plant, rng, speed=1.0):
+    """A random [q; v]: base pose, joint positions within their limits, velocities."""
     context = plant.CreateDefaultContext()
-    q = plant.GetPositions(context)
     base = plant.GetBodyByName("pelvis")
     plant.SetFreeBodyPose(context, base, RigidTransform(RollPitchYaw(rng.uniform(-0.3, 0.3, 3)), rng.uniform(-1, 1, 3)))
     q = plant.GetPositions(context)

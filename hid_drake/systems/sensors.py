@@ -398,6 +398,10 @@ class _SampledNoiseSystem(LeafSystem):
         """The index k of the sample the outputs show (the counter in the state)."""
         return int(context.get_discrete_state(self._counter_index).GetAtIndex(0))
 
+    def _reading_prerequisites(self) -> set:
+        """A reading depends on the inputs, the state (sample counter) and the seed, not on time."""
+        return {self.all_input_ports_ticket(), self.xd_ticket(), self.all_parameters_ticket()}
+
     def _normals(self, context, size: int) -> np.ndarray:
         return standard_normal_samples(self.noise_seed(context), self._stream,
                                        self.sample_index(context), size)
@@ -447,7 +451,8 @@ class NoisyVectorSensor(_SampledNoiseSystem):
         self._quantize = _Quantizer(_per_channel(resolution, size, f"{output_name} resolution"))
         self._noisy = bool(np.any(self._std > 0))
         self._input = self.DeclareVectorInputPort(input_name, size)
-        self.DeclareVectorOutputPort(output_name, size, self._calc_reading)
+        self.DeclareVectorOutputPort(output_name, size, self._calc_reading,
+                                     prerequisites_of_calc=self._reading_prerequisites())
 
     def reading(self, context, ideal: np.ndarray) -> np.ndarray:
         value = ideal + self._bias
@@ -519,10 +524,9 @@ class JointEncoders(_SampledNoiseSystem):
 
         self._state_port = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
         self._state_index = self.DeclareDiscreteState(2 * n)
-        # Not on time: the sample is set by the counter in the state.
         self._measurement = self.DeclareCacheEntry(
             "joint measurement [q_m; v_m]", _value_producer(np.zeros(2 * n), self._calc_measurement),
-            prerequisites_of_calc={self._state_port.ticket(), self.xd_ticket(), self.all_parameters_ticket()})
+            prerequisites_of_calc=self._reading_prerequisites())
         self.DeclareVectorOutputPort("joint_position", n, self._calc_position,
                                      prerequisites_of_calc={self._measurement.ticket()})
         self.DeclareVectorOutputPort("joint_velocity", n, self._calc_velocity,
@@ -630,7 +634,7 @@ class ImuMeasurement(_SampledNoiseSystem):
         self._orientation = self.DeclareVectorInputPort("orientation", 4)
         self._angular_velocity = self.DeclareVectorInputPort("angular_velocity", 3)
         self._linear_acceleration = self.DeclareVectorInputPort("linear_acceleration", 3)
-        self.DeclareVectorOutputPort("imu", 10, self._calc_imu)
+        self.DeclareVectorOutputPort("imu", 10, self._calc_imu, prerequisites_of_calc=self._reading_prerequisites())
 
     def _calc_imu(self, context, output):
         wxyz = self._orientation.Eval(context)
