@@ -447,7 +447,7 @@ def _eqp(qp: LevelQp, W: np.ndarray, reference):
         smax = s[0] if s.size else 0.0
         # a working-row combination whose flat component is this small is left to the
         # ranked coordinates (satisfying it with the flat ones would take 1/s of them)
-        rank_f = int(np.count_nonzero(s > 1e-7 * max(smax, 1.0)))
+        rank_f = int(np.count_nonzero(s > 1e-8 * max(smax, 1.0)))
     else:
         U, s, Vt, rank_f = np.eye(k), np.zeros(0), np.zeros((0, 0)), 0
     U2 = U[:, rank_f:]

@@ -6,8 +6,7 @@
 Writes the levels (A, a, B, b, weights) of every ``--every``-th tick plus one run of
 consecutive ticks around the push (a warm-start sequence) to an npz file, the format
 `tests/test_hqp_recorded.py` reads (``tests/data/recorded_cascades.npz`` was made
-with this script: Table II with a 100 N push and Table III with a 60 N push at
-t = 0.5 s, pushes that each controller survives).
+with this script: Tables II and III, a 100 N push at t = 0.5 s that both survive).
 """
 
 from __future__ import annotations
@@ -57,7 +56,7 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("out")
     p.add_argument("--hierarchies", default="table2_balance,table3_tracking")
-    p.add_argument("--forces", default="100,60",
+    p.add_argument("--forces", default="100,100",
                    help="push force per hierarchy (N): pushes the controller survives")
     p.add_argument("--duration", type=float, default=1.0)
     p.add_argument("--every", type=int, default=50)
