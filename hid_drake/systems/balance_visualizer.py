@@ -40,7 +40,8 @@ from pydrake.geometry import (Cylinder, MeshcatVisualizer, MeshcatVisualizerPara
                               Role, SceneGraph, Sphere)
 from pydrake.math import RigidTransform
 from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from hid_drake.systems.foot_wrench_sensor import _lookup_frame
 
@@ -111,7 +112,12 @@ class BalanceVisualizer(LeafSystem):
                 raise ValueError(f"BalanceVisualizer: contact {c.name!r} support_polygon "
                                  f"must be (k >= 3, 2), got {poly.shape}")
             self._polygons.append(poly)
-        self._scratch = plant.CreateDefaultContext()
+        # per-context scratch plant context (marker poses), not state
+        self._scratch_entry = self.DeclareCacheEntry(
+            "scratch plant context",
+            ValueProducer(allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                          calc=lambda context, value: None),
+            {self.nothing_ticket()})
         # Set by add_balance_visualization (None when built standalone).
         self.meshcat_visualizer = None
         self.contact_visualizer = None
@@ -175,7 +181,8 @@ class BalanceVisualizer(LeafSystem):
         Foot paths get the sole pose X_WS; CoP paths (children of the foot path) get the
         translation (x, y, 0.002) in the sole frame.
         """
-        plant, ctx = self._plant, self._scratch
+        plant = self._plant
+        ctx = self._scratch_entry.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
         plant.SetPositionsAndVelocities(ctx, self._state_port.Eval(context))
         if self._model_instances is None:
             p_WCom = plant.CalcCenterOfMassPositionInWorld(ctx)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-from pydrake.common.value import Value
+from pydrake.common.value import AbstractValue, Value
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
@@ -102,8 +102,13 @@ class FootWrenchSensor(LeafSystem):
                 if plant.geometry_source_is_registered():
                     for g in plant.GetCollisionGeometriesForBody(body):
                         self._geometry_to_contact[g] = i
-        self._scratch = plant.CreateDefaultContext()
         c = len(contacts)
+        # per-context scratch plant context (for the sole poses), not state
+        self._scratch_entry = self.DeclareCacheEntry(
+            "scratch plant context",
+            ValueProducer(allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                          calc=lambda context, value: None),
+            {self.nothing_ticket()})
 
         self._results_port = self.DeclareAbstractInputPort("contact_results",
                                                            Value(ContactResults()))
@@ -135,7 +140,7 @@ class FootWrenchSensor(LeafSystem):
     # -- computation ----------------------------------------------------------------
 
     def _world_forces(self, results: ContactResults):
-        """Yields (contact index, force on that foot f_W, application point p_W)."""
+        """Yields (contact index, force on that foot f_W, application point p_W[, moment])."""
         b2c = self._body_to_contact
         for k in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(k)
@@ -143,8 +148,8 @@ class FootWrenchSensor(LeafSystem):
             ib = b2c.get(int(info.bodyB_index()))
             if ia == ib:
                 continue  # unrelated contact, or internal to one foot
-            f_B = np.asarray(info.contact_force())  # force on body B, world frame
-            p = np.asarray(info.contact_point())
+            f_B = info.contact_force()  # force on body B, world frame
+            p = info.contact_point()
             if ib is not None:
                 yield ib, f_B, p
             if ia is not None:
@@ -167,20 +172,25 @@ class FootWrenchSensor(LeafSystem):
 
     def _calc_wrench_cache(self, context, value):
         plant = self._plant
-        x = self._state_port.Eval(context)
-        plant.SetPositionsAndVelocities(self._scratch, x)
+        scratch = self._scratch_entry.get_mutable_cache_entry_value(context) \
+            .GetMutableValueOrThrow()
+        plant.SetPositionsAndVelocities(scratch, self._state_port.Eval(context))
         results = self._results_port.Eval(context)
         c = len(self._contacts)
         f_W = np.zeros((c, 3))
         m_W = np.zeros((c, 3))  # about each sole origin
-        poses = [fr.CalcPoseInWorld(self._scratch) for fr in self._frames]
-        p_WS = [X.translation() for X in poses]
-        for item in self._world_forces(results):
-            i, f, p = item[0], item[1], item[2]
-            f_W[i] += f
-            m_W[i] += np.cross(p - p_WS[i], f)
-            if len(item) == 4:
-                m_W[i] += item[3]
+        poses = [fr.CalcPoseInWorld(scratch) for fr in self._frames]
+        p_WS = np.array([X.translation() for X in poses])
+        items = list(self._world_forces(results))
+        if items:
+            index = np.array([item[0] for item in items])
+            forces = np.array([item[1] for item in items])
+            points = np.array([item[2] for item in items])
+            np.add.at(f_W, index, forces)
+            np.add.at(m_W, index, np.cross(points - p_WS[index], forces))
+            for item in items:
+                if len(item) == 4:  # hydroelastic: the moment about the centroid
+                    m_W[item[0]] += item[3]
         out = np.zeros(6 * c)
         for i, X in enumerate(poses):
             R_SW = X.rotation().matrix().T
