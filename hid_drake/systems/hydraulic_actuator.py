@@ -284,7 +284,8 @@ def load_hydraulics_config(name_or_path: str) -> HydraulicsConfig:
     if not path.is_file():
         raise ValueError(f"hydraulics file '{path}' does not exist")
     try:
-        config = yaml_load_typed(schema=HydraulicsConfig, filename=str(path))
+        config = yaml_load_typed(schema=HydraulicsConfig, filename=str(path),
+                                 allow_schema_with_no_yaml=False)
     except RuntimeError as e:
         raise ValueError(f"{path}: {e}") from None
     config.validate()
@@ -612,6 +613,10 @@ class HydraulicActuator(LeafSystem):
     @property
     def num_joints(self) -> int:
         return self._n
+
+    @property
+    def velocity_implicit_output(self) -> bool:
+        return self._implicit_output
 
     def spool_state(self, context) -> tuple[np.ndarray, np.ndarray]:
         """(s, ṡ) from the discrete state (s normalised to the rated opening)."""
