@@ -14,11 +14,11 @@ control period T (1 kHz default):
     I_k = I_{k−1} + k_i T e_k                       (integral, kept in mA)
     v_k = sat(k_p e_k + I_k + k_d D_k + K ẋ_piston + d),   sat = clip to ± rated current.
 
-Anti-windup (``anti_windup=True``, default) by conditional integration
-(clamping): when the unsaturated command is beyond the rated current and the
-error pushes it further out, the integral is not updated; in addition the
-integral is bounded to ± rated current (on its own it can never ask for more
-than the valve takes). With ``anti_windup=False`` the integral always
+Anti-windup (``anti_windup=True``, default) by clamping: the integral moves in
+the direction of the error only as far as the headroom the other terms leave
+below saturation, I_k ≤ max(I_{k−1}, i_rated − u_other) (and symmetrically
+below), and it is bounded to ± rated current (on its own it can never ask for
+more than the valve takes). With ``anti_windup=False`` the integral always
 integrates (for comparison only).
 """
 
@@ -62,7 +62,7 @@ class JointTorqueController(LeafSystem):
         parameters: `HydraulicJointParameters` (lever arms, rated currents and
             the `TorqueLoopGains` of every joint), see `for_plant`.
         period: control period [s] (1 ms: the robot's 1 kHz valve commands).
-        anti_windup: conditional integration + integral bound (default True).
+        anti_windup: integral clamping to the saturation headroom (default True).
     """
 
     def __init__(self, parameters: HydraulicJointParameters, period: float = 1e-3,
@@ -131,6 +131,20 @@ class JointTorqueController(LeafSystem):
         """The integral term I [mA] (n) from the state."""
         return context.get_discrete_state(self._integral_index).get_value().copy()
 
+    def set_state(self, context, integral=None, derivative=None, previous_error=None,
+                  command=None) -> None:
+        """Overwrite parts of the state (tests, warm starts); each (n,) finite."""
+        for value, index, name in ((integral, self._integral_index, "integral"),
+                                   (derivative, self._derivative_index, "derivative"),
+                                   (previous_error, self._error_index, "previous_error"),
+                                   (command, self._command_index, "command")):
+            if value is None:
+                continue
+            arr = np.asarray(value, dtype=float).reshape(-1)
+            if arr.shape != (self._n,) or not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be {self._n} finite values, got shape {arr.shape}")
+            context.SetDiscreteState(index, arr)
+
     def step(self, integral, derivative, previous_error, torque_command, load_cell_force,
              joint_velocity):
         """One control tick on explicit state arrays; returns (integral, derivative,
@@ -153,9 +167,10 @@ class JointTorqueController(LeafSystem):
         proportional = self._kp * error + self._kd * derivative_new + feedforward
         integral_new = integral + self._ki * T * error
         if self._anti_windup:
-            unsaturated = proportional + integral_new
-            winding = ((unsaturated > limit) & (error > 0)) | ((unsaturated < -limit) & (error < 0))
-            integral_new = np.clip(np.where(winding, integral, integral_new), -limit, limit)
+            # grow only into the headroom the other terms leave below saturation
+            upper = np.maximum(integral, limit - proportional)
+            lower = np.minimum(integral, -limit - proportional)
+            integral_new = np.clip(np.clip(integral_new, lower, upper), -limit, limit)
         command = np.clip(proportional + integral_new, -limit, limit)
         if not finite:
             integral_new = np.where(ok, integral_new, integral)
