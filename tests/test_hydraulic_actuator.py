@@ -224,6 +224,23 @@ def test_initial_state_is_the_zero_force_equilibrium(params, reference):
     np.testing.assert_allclose(np.concatenate([qa, qb]), 0.0, atol=1e-18)
 
 
+def test_set_joint_torque_gives_that_static_torque(params, reference):
+    actuator = HydraulicActuator(params)
+    context = actuator.CreateDefaultContext()
+    n = params.num_joints
+    stall = np.minimum(*params.stall_torque())
+    tau = np.linspace(-0.95, 0.95, n) * stall
+    actuator.set_joint_torque(context, tau)
+    actuator.GetInputPort("joint_position").FixValue(context, np.zeros(n))
+    actuator.GetInputPort("joint_velocity").FixValue(context, np.zeros(n))
+    pressures = actuator.state_pressures(context)
+    np.testing.assert_allclose(reference.r * (pressures[:n] * reference.area_a - pressures[n:] * reference.area_b),
+                               tau, rtol=1e-12)
+    np.testing.assert_allclose(actuator.GetOutputPort("joint_torque").Eval(context), tau, rtol=1e-12)
+    with pytest.raises(ValueError, match="out of the actuators' range"):
+        actuator.set_joint_torque(context, np.full(n, 400.0))
+
+
 def test_zero_force_equilibrium_of_a_single_rod_cylinder(config):
     cfg = copy.deepcopy(config)
     cfg.cylinders["hip_flexion_knee"].double_rod = False
@@ -534,9 +551,11 @@ def test_cpu_time_of_one_update(params):
         x = actuator.advance(x, np.linspace(-4, 4, n), q, np.zeros(n))
     advance_cpu = (time.thread_time() - start) / repeats
     start = time.thread_time()
-    for _ in range(repeats):
+    for k in range(repeats):
+        context.SetTime(1e-3 * (k + 1))       # invalidates the cached update
         actuator.EvalUniquePeriodicDiscreteUpdate(context)
-        context.SetTime(context.get_time())   # invalidates the cached update
     drake_cpu = (time.thread_time() - start) / repeats
+    print(f"one update of {n} joints: advance {advance_cpu * 1e6:.0f} us, Drake update "
+          f"{drake_cpu * 1e6:.0f} us thread CPU")
     assert advance_cpu < 0.5e-3
     assert drake_cpu < 1.0e-3

@@ -48,13 +48,16 @@ position and velocity held over the period (they are the plant's, sampled at
 the update), the spool is linear and is stepped exactly (zero-order hold,
 `DiscreteTimeApproximation`); each chamber pressure obeys a scalar stiff ODE
 (time constants down to ~0.1 ms at full spool opening), integrated with
-``substeps`` exponential Rosenbrock–Euler steps
-    p ← p + h φ(h J) f(p, s(t_j + h/2)),   φ(z) = (e^z − 1)/z,   J = ∂f/∂p ≤ 0,
-which is exact for the linearised ODE, unconditionally stable (J ≤ 0) and second
-order; the spool opening is taken at each sub-step's mean from the exact
-spool solution. The cross-leakage coupling of the two chambers is explicit (its
-time constant is minutes). See tests/test_hydraulic_actuator.py for the accuracy
-against a tight-tolerance reference and the CPU cost.
+``substeps`` exponential Rosenbrock–Euler steps of h = T / substeps
+    p ← p + h φ(h J) f(p, s̄_j),   φ(z) = (e^z − 1)/z,   J = ∂f/∂p ≤ 0,
+with s̄_j the mean spool opening over sub-step j (from the exact spool
+solution): exact for the linearised ODE, unconditionally stable (J ≤ 0), second
+order where the flows are smooth. The cross-piston leakage is explicit (its
+time constant is seconds). Default 4 sub-steps: against a tight-tolerance
+reference of the same held-piston ODE the force error stays below 1 % of the
+stall force for full-current steps into the supply pressure and below 0.2 %
+for moderate commands; one update of the 14 Sarcos joints costs ~80 µs of CPU
+(tests/test_hydraulic_actuator.py).
 
 Coupling with a discrete plant. The plant holds the joint torque over its
 step; the actuator holds the piston velocity over its period. Against the
@@ -83,7 +86,7 @@ discrete updates are ordered decides stability:
 # No "from __future__ import annotations": yaml_load_typed reads the dataclass
 # field types, which must then be real types, not strings.
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
@@ -641,6 +644,24 @@ class HydraulicActuator(LeafSystem):
                 raise ValueError(f"{name} must be {size} finite values, got shape {arr.shape}")
             x[sl] = arr
         context.SetDiscreteState(self._state_index, x)
+
+    def set_joint_torque(self, context, joint_torque) -> None:
+        """Set the chamber pressures so that the joints at rest produce ``joint_torque``
+        (n) [N m]: p_a = p_a0 + F/(2 A_a), p_b = p_b0 − F/(2 A_b) around the zero-force
+        equilibrium, F = τ / r (e.g. to start a simulation already holding the robot's
+        static torques). ValueError if a torque needs pressures outside [p_t, p_s]."""
+        p = self._params
+        tau = np.asarray(joint_torque, dtype=float).reshape(-1)
+        if tau.shape != (self._n,) or not np.all(np.isfinite(tau)):
+            raise ValueError(f"joint_torque must be {self._n} finite values, got shape {tau.shape}")
+        _, pa0, pb0 = p.zero_force_equilibrium()
+        force = tau / p.lever_arm
+        pressures = np.concatenate([pa0 + force / (2 * p.area_a), pb0 - force / (2 * p.area_b)])
+        lo, hi = self._p_bounds
+        if np.any(pressures < lo) or np.any(pressures > hi):
+            bad = [j for j, ok in zip(p.joint_names * 2, (pressures >= lo) & (pressures <= hi)) if not ok]
+            raise ValueError(f"torques out of the actuators' range for {sorted(set(bad))}")
+        self.set_state(context, pressures=pressures)
 
     def advance(self, state: np.ndarray, valve_command, joint_position, joint_velocity) -> np.ndarray:
         """One period of the discrete update on a state vector [s; ṡ; p_a; p_b] (4n):

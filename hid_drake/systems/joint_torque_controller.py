@@ -25,7 +25,7 @@ integrates (for comparison only).
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from hid_drake.systems.hydraulic_actuator import (
     HydraulicJointParameters,
@@ -87,6 +87,9 @@ class JointTorqueController(LeafSystem):
         self._kp, self._ki, self._kd = arr("kp"), arr("ki"), arr("kd")
         self._velocity_gain, self._bias = arr("velocity_gain"), arr("bias")
         self._alpha = np.exp(-2.0 * math.pi * arr("derivative_cutoff") * T)
+        self._derivative_gain = (1.0 - self._alpha) / T          # D filter's input weight
+        self._ki_period = self._ki * T
+        self._piston_velocity_gain = self._velocity_gain * p.lever_arm   # K r [mA/(rad/s)]
         self._inverse_lever_arm = 1.0 / p.lever_arm
         self._limit = p.rated_current
 
@@ -160,18 +163,20 @@ class JointTorqueController(LeafSystem):
         if not finite:
             ok = np.isfinite(tau) & np.isfinite(force) & np.isfinite(qdot)
             tau, force, qdot = (np.where(ok, x, 0.0) for x in (tau, force, qdot))
-        T, limit = self._period, self._limit
+        limit = self._limit
         error = tau * self._inverse_lever_arm - force
-        derivative_new = self._alpha * derivative + (1.0 - self._alpha) * (error - previous_error) / T
-        feedforward = self._velocity_gain * (self._params.lever_arm * qdot) + self._bias
-        proportional = self._kp * error + self._kd * derivative_new + feedforward
-        integral_new = integral + self._ki * T * error
+        derivative_new = self._alpha * derivative + self._derivative_gain * (error - previous_error)
+        # k_p e + k_d D + K ẋ_piston + d, with ẋ_piston = r q̇
+        proportional = (self._kp * error + self._kd * derivative_new + self._piston_velocity_gain * qdot
+                        + self._bias)
+        integral_new = integral + self._ki_period * error
         if self._anti_windup:
             # grow only into the headroom the other terms leave below saturation
             upper = np.maximum(integral, limit - proportional)
             lower = np.minimum(integral, -limit - proportional)
-            integral_new = np.clip(np.clip(integral_new, lower, upper), -limit, limit)
-        command = np.clip(proportional + integral_new, -limit, limit)
+            integral_new = np.minimum(np.maximum(np.minimum(np.maximum(integral_new, lower), upper),
+                                                 -limit), limit)
+        command = np.minimum(np.maximum(proportional + integral_new, -limit), limit)
         if not finite:
             integral_new = np.where(ok, integral_new, integral)
             derivative_new = np.where(ok, derivative_new, derivative)
