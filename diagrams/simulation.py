@@ -191,8 +191,10 @@ def build_station(builder: DiagramBuilder, scenario: BalanceScenario, descriptio
     return plant, scene_graph, instance, ports
 
 
-def make_controller(scenario: BalanceScenario, description) -> HierarchicalInverseDynamicsController:
-    """The HID controller on its own model of the robot (masses scaled as asked)."""
+def make_controller(scenario: BalanceScenario, description,
+                    solver_options: dict | None = None) -> HierarchicalInverseDynamicsController:
+    """The HID controller on its own model of the robot (masses scaled as asked);
+    ``solver_options``: keyword arguments of `hid_drake.hqp.HierarchicalQpSolver`."""
     from pydrake.multibody.plant import MultibodyPlant
     plant = MultibodyPlant(0.0)
     add_robot(plant, description, mass_scale=scenario.model_mass_scale)
@@ -203,12 +205,13 @@ def make_controller(scenario: BalanceScenario, description) -> HierarchicalInver
         plant, description.contacts, load_hierarchy(scenario.hierarchy_name),
         formulation=scenario.formulation, control_period=scenario.control_period,
         nominal_joint_positions=nominal, nominal_base_rpy=description.standing_base_rpy,
-        nominal_base_position=description.standing_base_position)
+        nominal_base_position=description.standing_base_position, solver_options=solver_options)
     controller.set_name("hid_controller")
     return controller
 
 
-def build_simulation(scenario: BalanceScenario, meshcat=None) -> Simulation:
+def build_simulation(scenario: BalanceScenario, meshcat=None,
+                     solver_options: dict | None = None) -> Simulation:
     """The whole closed loop of one scenario, with loggers on every signal the
     experiment's metrics and figures need."""
     scenario.validate()
@@ -216,7 +219,7 @@ def build_simulation(scenario: BalanceScenario, meshcat=None) -> Simulation:
     builder = DiagramBuilder()
     plant, scene_graph, instance, station = build_station(builder, scenario, description)
 
-    controller = builder.AddSystem(make_controller(scenario, description))
+    controller = builder.AddSystem(make_controller(scenario, description, solver_options))
     builder.Connect(station["robot_state"], controller.GetInputPort("estimated_state"))
     builder.Connect(controller.GetOutputPort("joint_torque_command"), station["joint_torque_command"])
 

@@ -125,3 +125,23 @@ def test_hid_survives_a_push_that_the_baseline_does_not():
     assert hid["recovery_time_s"] is not None and hid["recovery_time_s"] < 2.0
     assert hid["max_sole_tilt_deg"] < 1.0 and hid["max_sole_slip_m"] < 0.002
     assert not baseline["survived"], baseline
+
+
+@pytest.mark.slow
+def test_lateral_push_outcome_does_not_depend_on_solver_options():
+    """The 150 N lateral push at t = 0.5 s that used to fall or recover depending on
+    which solve path ran: the default algorithm and a 100x tighter KKT tolerance give
+    the same trajectory, and solving every level by the Clarabel fallback (one
+    active-set iteration allowed) gives the same outcome within Clarabel's accuracy."""
+    from hid_drake.diagrams.simulation import build_simulation
+    scenario = BalanceScenario(duration=2.5, meshcat=False, pushes=[
+        PushScenario(start_time=0.5, duration=0.1, force=150.0, direction_deg=90.0)])
+    runs = {name: run_balance(scenario, sim=build_simulation(scenario, solver_options=options))
+            for name, options in (("default", {}), ("tight", {"kkt_tolerance": 1e-11}),
+                                  ("fallback", {"max_iterations": 1}))}
+    for name, r in runs.items():
+        assert r.summary["survived"], name
+        assert only_ok_ticks(r.summary), (name, r.summary["controller_status_counts"])
+    com = {name: r.log.com for name, r in runs.items()}
+    np.testing.assert_allclose(com["tight"], com["default"], atol=1e-7)  # 0.1 um
+    assert np.abs(com["fallback"] - com["default"]).max() < 1e-3

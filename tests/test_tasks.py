@@ -190,6 +190,34 @@ def test_cop_and_friction_rows_against_direct_computation(robot):
     assert agree_cop == 400 and agree_fr == 400
 
 
+def test_torsional_friction_rows_against_direct_computation(robot):
+    """|m_z| <= k f_z on the sole-frame wrench, at tilted soles (the frame change of
+    the moment rows matters), both signs of m_z exercised."""
+    description, plant, model = robot
+    rng = np.random.default_rng(12)
+    q, v = random_state(plant, description, rng)
+    problem = make_problem(model, q, v)
+    k, mu = 0.02, 0.6
+    task = FrictionCone(friction_coefficient=mu, torsional_coefficient=k)
+    A, a = task.rows(problem)
+    assert A.shape[0] == 12
+    agree, both_sides = 0, set()
+    for _ in range(400):
+        wrench = rng.normal(scale=[10, 10, 150, 12, 6, 4] * 2) + [0, 0, 150, 0, 0, 0] * 2
+        y = np.concatenate([np.zeros(model.nv), wrench])
+        ok = True
+        for i, frame in enumerate(("l_sole", "r_sole")):
+            f_S, m_S = sole_frame_wrench(plant, q, frame, wrench[6 * i:6 * i + 3], wrench[6 * i + 3:6 * i + 6])
+            ok &= abs(f_S[0]) <= mu * f_S[2] and abs(f_S[1]) <= mu * f_S[2]
+            ok &= abs(m_S[2]) <= k * f_S[2]
+            if abs(m_S[2]) > k * f_S[2]:
+                both_sides.add(np.sign(m_S[2]))
+        agree += bool(np.all(A @ y + a <= 1e-9)) == ok
+    assert agree == 400 and both_sides == {-1.0, 1.0}
+    with pytest.raises(ValueError, match="torsional"):
+        FrictionCone(torsional_coefficient=-0.1)
+
+
 def test_momentum_and_com_forms_agree_when_newton_euler_holds(robot):
     description, plant, model = robot
     rng = np.random.default_rng(3)

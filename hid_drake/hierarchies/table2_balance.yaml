@@ -13,6 +13,10 @@ levels:
       - {type: newton_euler}
       - {type: torque_limits}
       - {type: contact_constraint}
+      # 5 mm from the sole edges. A larger margin keeps the unloaded foot's CoP off
+      # its edge under diagonal pushes (with 5 mm a 100 N push at 135 deg rolls it onto
+      # two corners and it pivots 3 deg: 7.5 mm at the sole origin; 15 mm: 0.5 mm) but
+      # costs lateral capacity: with 10 mm or more the 150 N lateral push falls.
       - {type: center_of_pressure, margin: 0.005}
       - {type: friction_cone, friction_coefficient: 0.5, min_normal_force: 0.0}
   - name: balance

@@ -209,17 +209,25 @@ class FrictionCone(Task):
     """Ground reaction forces inside linearized friction pyramids.
 
     In each sole frame, |f_x| ≤ μ f_z and |f_y| ≤ μ f_z (4 rows per foot), plus
-    f_z ≥ min_normal_force (1 row per foot) when min_normal_force > 0.
+    f_z ≥ min_normal_force (1 row per foot) when min_normal_force > 0, plus
+    |m_z| ≤ torsional_coefficient · f_z (2 rows per foot) when that is > 0: the
+    sole's moment about its normal is bounded too (without it nothing keeps a foot
+    from pivoting about the vertical under a diagonal push). For a rigid sole with
+    the pressure spread over it, the torsional capacity is μ f_z times the mean
+    distance of the pressure from the CoP; a fraction of the sole's half-width is
+    a conservative torsional_coefficient (m).
     The pyramid with half-width μ is inscribed in the cone of coefficient
     μ·√2; pass μ/√2 for a pyramid inscribed in the cone of coefficient μ.
 
     Args:
         friction_coefficient: μ of the pyramid.
         min_normal_force: lower bound on each f_z (N).
+        torsional_coefficient: k (m) of |m_z| ≤ k f_z; 0 leaves m_z free.
     """
     kind = INEQUALITY
     friction_coefficient: float = 0.7
     min_normal_force: float = 0.0
+    torsional_coefficient: float = 0.0
 
     def __post_init__(self):
         check_fields_finite(self)
@@ -227,6 +235,8 @@ class FrictionCone(Task):
             raise ValueError("FrictionCone.friction_coefficient must be > 0")
         if self.min_normal_force < 0:
             raise ValueError("FrictionCone.min_normal_force must be >= 0")
+        if self.torsional_coefficient < 0:
+            raise ValueError("FrictionCone.torsional_coefficient must be >= 0")
 
     def _pyramid(self) -> tuple[np.ndarray, np.ndarray]:
         """Rows over one sole-frame wrench [f; m] and their offsets."""
@@ -241,10 +251,17 @@ class FrictionCone(Task):
         if self.min_normal_force > 0:
             pyramid = np.vstack([pyramid, [0, 0, -1, 0, 0, 0]])
             offsets = np.append(offsets, self.min_normal_force)
+        if self.torsional_coefficient > 0:
+            k = self.torsional_coefficient
+            pyramid = np.vstack([pyramid, [0, 0, -k, 0, 0, 1], [0, 0, -k, 0, 0, -1]])
+            offsets = np.append(offsets, [0.0, 0.0])
         return pyramid, offsets
 
+    def rows_per_contact(self) -> int:
+        return 4 + (self.min_normal_force > 0) + 2 * (self.torsional_coefficient > 0)
+
     def num_rows(self, problem: TaskProblem) -> int:
-        return (5 if self.min_normal_force > 0 else 4) * problem.layout.num_contacts
+        return self.rows_per_contact() * problem.layout.num_contacts
 
     def write_rows(self, problem: TaskProblem, A: np.ndarray, a: np.ndarray) -> None:
         pyramid, offsets = cached(self, "pyramid", self._pyramid)
@@ -253,7 +270,10 @@ class FrictionCone(Task):
         for i, name in enumerate(layout.active_contacts):
             c0 = layout.contact_slice(name).start
             RT = contacts[name].rotation.T
+            # rows over the sole-frame wrench [f; m]: times blockdiag(R_WC', R_WC')
             np.matmul(pyramid[:, 0:3], RT, out=A[k * i:k * i + k, c0:c0 + 3])
+            if self.torsional_coefficient > 0:
+                np.matmul(pyramid[:, 3:6], RT, out=A[k * i:k * i + k, c0 + 3:c0 + 6])
             a[k * i:k * i + k] = offsets
 
 
