@@ -240,14 +240,16 @@ class HierarchicalQpSolver:
         first = top  # the top level: Z = I, y = 0
         if L.k:
             w0 = L.WB @ y + L.Wb
-            U, s, Vt = np.linalg.svd(L.WB if first else L.WB @ Z, full_matrices=True)
+            # the complete V is needed (its last columns span the nullspace), the complete
+            # U is not: |U' w0| = |w0| gives the constant
+            U, s, Vt = np.linalg.svd(L.WB if first else L.WB @ Z, full_matrices=L.k < z)
             smax = s[0] if s.size else 0.0
             rank = int(np.count_nonzero(s > self.rank_tolerance * max(smax, 1.0)))
             Zr = Vt.T if first else Z @ Vt.T
-            g = U.T @ w0
+            g = U[:, :rank].T @ w0
             h[:rank] = 2.0 * s[:rank] ** 2
-            b[:rank] = 2.0 * s[:rank] * g[:rank]
-            constant = float(g @ g)
+            b[:rank] = 2.0 * s[:rank] * g
+            constant = float(w0 @ w0)
         Cz = carried @ Zr
         keep = np.einsum("ij,ij->i", Cz, Cz) > (1e-12 * (1.0 + np.abs(carried).max(initial=0.0))) ** 2
         mc = int(np.count_nonzero(keep))
