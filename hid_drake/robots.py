@@ -84,6 +84,7 @@ import logging
 import math
 import os
 import xml.etree.ElementTree as ET
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
@@ -144,8 +145,11 @@ LOWEST_POINTS_TOLERANCE_M = 1e-3
 
 
 def shipped_robots() -> tuple[str, ...]:
-    """Names of the robots shipped in ``models/`` (one ``<name>.yaml`` each)."""
-    return tuple(sorted(p.stem for p in models_dir().glob("*.yaml")))
+    """Names of the robots shipped in ``models/``: each ``<name>.yaml`` with a top-level
+    ``urdf:`` key (the folder also holds companion files such as
+    ``<name>_hydraulics.yaml``, which are not robot descriptions)."""
+    return tuple(sorted(p.stem for p in models_dir().glob("*.yaml")
+                        if re.search(r"^urdf\s*:", p.read_text(), re.MULTILINE)))
 
 
 KNOWN_ROBOTS = shipped_robots()
