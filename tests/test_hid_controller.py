@@ -429,3 +429,14 @@ def test_timings_are_not_state(setup):
                                       b.get_discrete_state(i).get_value())
     assert controller.profiler.wall_times().size == 4
     assert np.all(controller.profiler.cpu_times() > 0)
+
+
+def test_base_rotation_matches_drake():
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+    from hid_drake.systems.hid_controller import quaternion_to_rotation
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.standard_normal(4) * rng.uniform(0.5, 2.0)  # not unit: normalised inside
+        expected = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
+        np.testing.assert_allclose(quaternion_to_rotation(q), expected, atol=1e-14)

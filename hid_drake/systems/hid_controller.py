@@ -30,8 +30,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
-from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.math import RollPitchYaw
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
@@ -100,6 +99,16 @@ def _check_hierarchy_against_model(hierarchy, model, nominal_base_position) -> N
         if np.any(np.asarray(entry.task.kp_base_position, dtype=float) != 0) and nominal_base_position is None:
             raise ValueError(f"task {entry.name!r} has a base position gain but the controller got no "
                              f"nominal_base_position")
+
+
+def quaternion_to_rotation(wxyz) -> np.ndarray:
+    """The rotation matrix of a quaternion [w, x, y, z] (normalised first)."""
+    w, x, y, z = (float(c) for c in wxyz)
+    s = 2.0 / (w * w + x * x + y * y + z * z)
+    return np.array([
+        [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
+        [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
+        [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)]])
 
 
 @dataclass
@@ -378,9 +387,8 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         return layout
 
     def _base_pose(self, q: np.ndarray):
-        quaternion = q[self._base_quaternion]
-        R = RotationMatrix(Quaternion(quaternion / np.linalg.norm(quaternion))).matrix()
-        return R, q[self._base_translation].copy()
+        """(R_WB, p_WB) of the floating base at q (the model's q has a unit quaternion)."""
+        return quaternion_to_rotation(q[self._base_quaternion]), q[self._base_translation].copy()
 
     def _active_contacts(self, context):
         """The contacts in contact, or None when the contact_state input is not finite."""
