@@ -125,7 +125,6 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
         return log.data().T[idx]
 
     cops = resample("centers_of_pressure")
-    diag_log = sim.loggers["diagnostics"].FindLog(context)
     layout = sim.controller.diagnostics_layout
     diag = resample("diagnostics")
     cop_pred = diag[:, layout["centers_of_pressure"]]

@@ -19,12 +19,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Dict
 
-import numpy as np
 from pydrake.solvers import (
     ClarabelSolver,
     ClpSolver,
     IpoptSolver,
-    MathematicalProgram,
     OsqpSolver,
     ScsSolver,
     SnoptSolver,
