@@ -49,6 +49,10 @@ class TaskEntry:
     def __post_init__(self):
         if not self.name:
             self.name = _type_name(self.task)
+        if type(self.task).rows is not Task.rows:
+            raise ValueError(f"task {self.name!r} ({type(self.task).__name__}) overrides rows(): "
+                             f"a task writes its rows with num_rows() and write_rows(); rows() "
+                             f"is derived from them")
         if not (np.isfinite(self.weight) and self.weight > 0):
             raise ValueError(f"task {self.name!r}: weight must be a positive number, got {self.weight}")
 
@@ -187,31 +191,23 @@ def build_levels(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
     it to q̈ and λ.
 
     Each level's matrices are allocated once per call and the tasks write
-    their rows straight into them (`Task.write_rows`); a task that only
-    implements `Task.rows` has its rows copied in.
+    their rows straight into them (`Task.write_rows`, the one row protocol).
     """
     layout = problem.layout
     size = layout.size
     levels = []
     for spec in _levels_spec(hierarchy, layout):
-        # (task, weight, num_rows, rows or None) per kind
-        parts = ([], [])  # inequality, equality
+        parts = ([], [])  # (task entry, number of rows) per kind: inequality, equality
         counts = [0, 0]
         for entry in spec.tasks:
             task = entry.task
             if not task.applies_to(layout):
                 continue
-            # A task whose class overrides rows() (e.g. a user's subclass of a
-            # built-in task) is taken by its rows(); the others write in place.
-            nr = task.num_rows(problem) if type(task).rows is Task.rows else None
-            written = None
-            if nr is None:
-                written = task.rows(problem)
-                nr = written[0].shape[0]
+            nr = task.num_rows(problem)
             if nr == 0:
                 continue
             kind = 1 if task.kind == EQUALITY else 0
-            parts[kind].append((entry, nr, written))
+            parts[kind].append((entry, nr))
             counts[kind] += nr
         if not counts[0] and not counts[1]:
             continue
@@ -224,13 +220,10 @@ def build_levels(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
             vec = np.zeros(counts[kind])
             w = np.empty(counts[kind])
             row = 0
-            for entry, nr, written in parts[kind]:
+            for entry, nr in parts[kind]:
                 task = entry.task
                 sl = slice(row, row + nr)
-                if written is None:
-                    task.write_rows(problem, M[sl], vec[sl])
-                else:
-                    M[sl], vec[sl] = written
+                task.write_rows(problem, M[sl], vec[sl])
                 if has_unit_row_weights(task):
                     w[sl] = entry.weight
                 else:

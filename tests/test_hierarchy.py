@@ -219,24 +219,34 @@ def test_in_place_levels_equal_the_stacked_reference(robot, formulation):
                 _assert_levels_equal(fast, stacked_levels(hierarchy, problem()))
 
 
-def test_task_overriding_only_rows_uses_its_rows(robot):
-    """A subclass that overrides rows() but not write_rows() keeps its own rows."""
+def test_a_custom_task_writes_rows_and_overriding_rows_is_an_error(robot):
+    """One row protocol: a task of one's own implements num_rows and write_rows;
+    a class that overrides rows() is refused when the hierarchy is built."""
+    from dataclasses import dataclass
     from hid_drake.hierarchy import LevelSpec, TaskEntry
     from hid_drake.tasks import NewtonEuler
 
+    @dataclass(frozen=True)
     class Scaled(NewtonEuler):
-        def rows(self, problem):
-            B, b = super().rows(problem)
-            return 2.0 * B, 2.0 * b
+        def write_rows(self, problem, B, b):
+            super().write_rows(problem, B, b)
+            B *= 2.0
+            b *= 2.0
 
     description, plant, model = robot
     x = standing_state(plant, description)
     problem = make_problem(model, x[:plant.num_positions()], x[plant.num_positions():])
-    hierarchy = Hierarchy("custom", [LevelSpec("l", [TaskEntry(Scaled())])])
-    level, = build_levels(hierarchy, problem)
+    level, = build_levels(Hierarchy("custom", [LevelSpec("l", [TaskEntry(Scaled())])]), problem)
     B, b = NewtonEuler().rows(problem)
     np.testing.assert_array_equal(level.B, 2.0 * B)
     np.testing.assert_array_equal(level.b, 2.0 * b)
+
+    class RowsOnly(NewtonEuler):
+        def rows(self, problem):
+            return super().rows(problem)
+
+    with pytest.raises(ValueError, match="write_rows"):
+        TaskEntry(RowsOnly())
 
 
 def test_duplicate_level_names_raise():

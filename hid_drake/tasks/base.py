@@ -101,32 +101,26 @@ class Task:
     Subclasses are frozen dataclasses whose fields are the task's parameters
     (gains, limits), set from a hierarchy description (frozen: derived data
     such as gain vectors is computed once and cannot go stale; make a new task
-    to change a gain). A task implements EITHER
-
-    * `num_rows` and `write_rows` (every built-in task: `build_levels` lets it
-      write straight into the level matrices, the fast per-tick path), OR
-    * just `rows` (the simplest way to write a task of your own).
-
-    `rows` of a task that implements `write_rows` is derived from it, so each
-    task has exactly one implementation of its rows.
+    to change a gain). A task implements `num_rows` and `write_rows` (the one
+    row protocol: `build_levels` lets it write straight into the level
+    matrices); `rows` is derived from them, for tests and inspection, and is not
+    overridden.
     """
     kind: str = EQUALITY
 
-    def num_rows(self, problem: TaskProblem):
-        """How many rows `write_rows` writes for ``problem``; None when the task
-        implements `rows` instead."""
-        return None
+    def num_rows(self, problem: TaskProblem) -> int:
+        """How many rows `write_rows` writes for ``problem``."""
+        raise NotImplementedError(f"{type(self).__name__} does not implement num_rows")
 
     def write_rows(self, problem: TaskProblem, matrix: np.ndarray, vector: np.ndarray) -> None:
         """Write the rows into ``matrix`` (num_rows, layout.size) and ``vector``
         (num_rows,), both zero on entry (views into a level's arrays)."""
-        raise NotImplementedError(f"{type(self).__name__} implements neither write_rows nor rows")
+        raise NotImplementedError(f"{type(self).__name__} does not implement write_rows")
 
     def rows(self, problem: TaskProblem) -> tuple[np.ndarray, np.ndarray]:
-        """(matrix, vector): (A, a) for an inequality, (B, b) for an equality."""
+        """(matrix, vector): (A, a) for an inequality, (B, b) for an equality
+        (written by `write_rows` into fresh arrays)."""
         count = self.num_rows(problem)
-        if count is None:
-            raise NotImplementedError(f"{type(self).__name__} implements neither rows nor num_rows")
         matrix = np.zeros((count, problem.layout.size))
         vector = np.zeros(count)
         self.write_rows(problem, matrix, vector)
