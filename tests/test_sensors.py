@@ -15,7 +15,7 @@ from pydrake.multibody.tree import JointActuatorIndex, PdControllerGains, Spatia
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
@@ -298,6 +298,53 @@ def test_encoder_quantisation_step_is_exactly_the_resolution():
     jumps = np.diff(readings)
     assert set(np.round(jumps[np.abs(jumps) > 1e-12] / resolution, 9)) == {1.0}
     assert np.count_nonzero(np.abs(jumps) > 1e-12) == 20
+
+
+class _FirstReading(LeafSystem):
+    """Stores, in its own initialization event, the ``joint_velocity`` it reads."""
+
+    def __init__(self, n):
+        super().__init__()
+        self.DeclareVectorInputPort("joint_velocity", n)
+        self._index = self.DeclareDiscreteState(np.full(n, np.nan))
+        self.DeclareInitializationDiscreteUpdateEvent(self._store)
+
+    def _store(self, context, state):
+        state.get_mutable_vector(self._index).SetFromVector(self.get_input_port().Eval(context))
+
+    def stored(self, context):
+        return context.get_discrete_state(self._index).get_value().copy()
+
+
+def test_differentiated_velocity_of_a_robot_at_rest_is_zero_for_initialization_consumers():
+    """A consumer whose initialization event runs beside the encoders' (the torque loop,
+    the estimator) reads velocity 0 for a robot at rest, not (q_0 - 0) / T; so do the
+    readings after the initialization and after a step; positions are the plant's."""
+    description = load_robot_description("sarcos_lower_body")
+    from hid_drake.robots import make_robot_plant
+    plant, _ = make_robot_plant(description)
+    encoders = JointEncoders(plant, JointEncoderConfig(position_noise_std=0.0, position_resolution=0.0))
+    assert encoders.velocity_filter_coefficient > 0   # filtered differentiation
+    x = standing_state(plant, description)
+    joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
+    q_joints = x[[j.position_start() for j in joints]]
+    assert np.max(np.abs(q_joints)) > 0.1
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource(x))
+    builder.AddSystem(encoders)
+    consumer = builder.AddSystem(_FirstReading(len(joints)))
+    builder.Connect(source.get_output_port(), encoders.GetInputPort("plant_state"))
+    builder.Connect(encoders.GetOutputPort("joint_velocity"), consumer.get_input_port())
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    encoder_context = encoders.GetMyContextFromRoot(context)
+    np.testing.assert_array_equal(encoders.GetOutputPort("joint_velocity").Eval(encoder_context), 0.0)
+    simulator.Initialize()
+    np.testing.assert_array_equal(consumer.stored(consumer.GetMyContextFromRoot(context)), 0.0)
+    np.testing.assert_array_equal(encoders.GetOutputPort("joint_velocity").Eval(encoder_context), 0.0)
+    simulator.AdvanceTo(2.5 * T)
+    np.testing.assert_array_equal(encoders.GetOutputPort("joint_velocity").Eval(encoder_context), 0.0)
+    np.testing.assert_array_equal(encoders.GetOutputPort("joint_position").Eval(encoder_context), q_joints)
 
 
 def logged_readings(sensor, inputs: dict, output: str, num_samples: int) -> np.ndarray:

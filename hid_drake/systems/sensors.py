@@ -486,9 +486,13 @@ class JointEncoders(_SampledNoiseSystem):
     that of the plant state now, as the robot reads it at its tick):
       - ``joint_position`` (n) [rad]
       - ``joint_velocity`` (n) [rad/s]
-    State: [q_m,k−1 (n); v_m,k−1 (n)] and the sample counter k, updated every T in the
-    plant's update stage (`sensor_update_kind`); an initialization event stores a virtual
-    sample −1 = [q_m,0; 0] (the filter starts from rest).
+    State: [q_m,k−1 (n); v_m,k−1 (n); stored (1)] and the sample counter k, updated every T
+    in the plant's update stage (`sensor_update_kind`); an initialization event stores a
+    virtual sample −1 = [q_m,0; 0] (the filter starts from rest).  Until a sample is stored
+    (``stored`` = 0, the default state) the differentiated velocity reads 0, the value the
+    initialization event gives it: so a consumer's own initialization event, which runs
+    beside this one and reads the default state, sees the same first reading (not
+    (q_m,0 − 0) / T).
     """
 
     def __init__(self, plant, config: JointEncoderConfig, model_instance=None,
@@ -523,7 +527,7 @@ class JointEncoders(_SampledNoiseSystem):
         self._noisy = bool(np.any(self._q_std > 0) or (not self._differentiate and np.any(self._v_std > 0)))
 
         self._state_port = self.DeclareVectorInputPort("plant_state", plant.num_multibody_states())
-        self._state_index = self.DeclareDiscreteState(2 * n)
+        self._state_index = self.DeclareDiscreteState(2 * n + 1)
         self._measurement = self.DeclareCacheEntry(
             "joint measurement [q_m; v_m]", _value_producer(np.zeros(2 * n), self._calc_measurement),
             prerequisites_of_calc=self._reading_prerequisites())
@@ -548,9 +552,11 @@ class JointEncoders(_SampledNoiseSystem):
         n = self._n
         noise = self._normals(context, 2 * n) if self._noisy else np.zeros(2 * n)
         q = self._quantize_position(x[self._position_rows] + self._q_bias + self._q_std * noise[:n])
-        if self._differentiate:
+        if self._differentiate and state[2 * n] < 0.5:   # no sample stored yet: at rest
+            v = np.zeros(n)
+        elif self._differentiate:
             raw = (q - state[:n]) / self._sample_period
-            v = self._alpha * state[n:] + (1.0 - self._alpha) * raw
+            v = self._alpha * state[n:2 * n] + (1.0 - self._alpha) * raw
         else:
             v = x[self._velocity_rows] + self._v_bias + self._v_std * noise[n:]
         value.set_value(np.concatenate([q, v]))
@@ -563,14 +569,13 @@ class JointEncoders(_SampledNoiseSystem):
 
     def _initialize(self, context, discrete_state):
         # A virtual sample −1 equal to sample 0 at rest: sample 0 reads velocity 0.
-        start = self._measurement.Eval(context).copy()
-        if self._differentiate:
-            start[self._n:] = 0.0
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(start)
+        start = self._measurement.Eval(context)   # velocity 0 when differentiating: nothing stored
+        discrete_state.get_mutable_vector(self._state_index).SetFromVector(np.append(start, 1.0))
         return EventStatus.Succeeded()
 
     def _store_sample(self, context, discrete_values) -> None:
-        discrete_values.get_mutable_vector(self._state_index).SetFromVector(self._measurement.Eval(context))
+        discrete_values.get_mutable_vector(self._state_index).SetFromVector(
+            np.append(self._measurement.Eval(context), 1.0))
 
 
 class ImuOrientationSensor(LeafSystem):
