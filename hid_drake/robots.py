@@ -144,8 +144,9 @@ LOWEST_POINTS_TOLERANCE_M = 1e-3
 
 
 def shipped_robots() -> tuple[str, ...]:
-    """Names of the robots shipped in ``models/`` (one ``<name>.yaml`` each)."""
-    return tuple(sorted(p.stem for p in models_dir().glob("*.yaml")))
+    """Names of the robots shipped in ``models/`` (one ``<name>.yaml`` each; a robot's
+    ``<name>_hydraulics.yaml`` beside it is not a robot)."""
+    return tuple(sorted(p.stem for p in models_dir().glob("*.yaml") if not p.stem.endswith("_hydraulics")))
 
 
 KNOWN_ROBOTS = shipped_robots()
