@@ -1,12 +1,19 @@
 # Sect. IV-B: the biped balancing with the Table II hierarchy, pushed at the
-# pelvis from behind (force forward) with 100 N for 0.1 s.
+# pelvis from behind (force forward) with 100 N for 0.1 s, as the paper's
+# robot: hydraulic actuators under the Eq. 15 torque loop, realistic sensors
+# and the leg-kinematics state estimator (schema: diagrams/scenario.py).
 robot: sarcos_lower_body
 controller: hid
 formulation: decomposed
 control_period: 0.001
-time_step: 0.001
 duration: 4.0
 friction: 1.0
+actuation: hydraulic
+estimator: leg_kinematics
+sensors: realistic
+plant_config:
+  time_step: 0.001
+  discrete_contact_approximation: sap
 pushes:
   - {start_time: 1.0, duration: 0.1, force: 100.0, direction_deg: 0.0, body: pelvis, height: 0.0}
 meshcat: true

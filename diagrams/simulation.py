@@ -1,144 +1,70 @@
-"""The simulated balance experiment: a station (simulated robot) and the
+"""The simulated balance experiment: the station (simulated robot) and the
 controller diagram, wired from a scenario description.
 
-Structure (see DESIGN.md):
+Structure (see DESIGN.md and `hid_drake.diagrams.station`):
 
-    station (Diagram)                                   controller (Diagram)
-      MultibodyPlant (discrete) + SceneGraph + ground     HierarchicalInverse-
-      PushDisturbance -> applied_spatial_force            DynamicsController
-      FootWrenchSensor (foot F/T, CoPs)                     (its own plant model)
-      inputs:  joint_torque_command  <-------------------- joint_torque_command
-      outputs: robot_state ------------------------------> estimated_state
-               foot_wrenches, centers_of_pressure,          com_reference <- source
-               foot_normal_forces, push_force,
-               contact_results, query_object
+    top level "balance_<controller>"
+      station (Diagram)  --joint_position, joint_velocity, load_cell_force,-->  controller (Diagram)
+                            imu, foot_wrenches (by name)                        estimator -> HID
+                         <--valve_command (ideal: joint_torque_command)-------  -> torque loop
+      com_reference source -> controller
+      loggers on the station's true_* outputs and the controller's monitoring outputs
+      (+ with a Meshcat: the CoM/CoP markers of `BalanceVisualizer`)
 
-Swap points kept for the next issues: the station's actuation path (ideal
-torque now; the hydraulic actuator model and the Eq. 15 torque loop go
-between ``joint_torque_command`` and the plant) and the state estimator
-(ground-truth ``robot_state`` now; the estimator goes between the station's
-sensor outputs and the controller's ``estimated_state``). The hardware
-diagram will expose the same station port names over LCM.
+The scenario (`BalanceScenario`, `load_scenario`: ``hid_drake.diagrams.scenario``,
+re-exported here) chooses ``actuation`` (hydraulic | ideal), ``estimator``
+(leg_kinematics | paper | ground_truth) and ``sensors`` (realistic | ideal).
+`IDEAL_LOOP` (ideal, ground_truth, ideal) is the loop of the controller alone:
+its torques straight into the plant, the true state as its feedback.
 """
 
 
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from hid_drake.hierarchy import load_hierarchy
-from hid_drake.robots import (
-    add_ground,
-    add_robot,
-    load_robot_description,
-    standing_state,
+from hid_drake.diagrams.scenario import (  # noqa: F401  (re-exported: the scenario's home before the station)
+    ACTUATIONS,
+    CONTROLLER_HIERARCHIES,
+    ESTIMATORS,
+    IDEAL_LOOP,
+    SENSOR_KINDS,
+    BalanceScenario,
+    HydraulicActuationConfig,
+    PushScenario,
+    load_scenario,
+    scenario_file,
 )
-from hid_drake.systems.foot_wrench_sensor import FootWrenchSensor
+from hid_drake.diagrams.station import (
+    ControllerStack,
+    Station,
+    add_simulated_robot,
+    connect_station_and_controller,
+    make_controller_stack,
+    make_hid_controller,
+    make_station,
+)
+from hid_drake.robots import load_robot_description, standing_state
 from hid_drake.systems.hid_controller import HierarchicalInverseDynamicsController
-from hid_drake.systems.push_disturbance import PushDisturbance, push_from_direction
 
-CONTROLLER_HIERARCHIES = {"hid": "table2_balance", "baseline": "baseline_righetti2012"}
-
-
-@dataclass
-class PushScenario:
-    """A horizontal push on a body: direction 0 = forward (+x), 90 = left (+y)."""
-    start_time: float = 1.0
-    duration: float = 0.1
-    force: float = 100.0
-    direction_deg: float = 0.0
-    body: str = "pelvis"
-    height: float = 0.0
-
-
-@dataclass
-class BalanceScenario:
-    """Everything that defines one simulated balance run (YAML-loadable).
-
-    controller: "hid" (Table II hierarchy) or "baseline" (one weighted QP,
-        Righetti & Schaal 2012).
-    hierarchy: a preset name or YAML path; empty = the controller's default.
-    formulation: "decomposed" (Eq. 14) or "full".
-    model_mass_scale: the controller's model has every link mass scaled by
-        this (1 = perfect model); the simulated robot is unchanged.
-    robot: a shipped robot's name or a robot YAML path (hid_drake/robots.py).
-    packages: package name -> folder, for the robot URDF's package:// URIs.
-    """
-    robot: str = "sarcos_lower_body"
-    controller: str = "hid"
-    hierarchy: str = ""
-    formulation: str = "decomposed"
-    control_period: float = 1e-3
-    time_step: float = 1e-3
-    duration: float = 4.0
-    friction: float = 1.0
-    pushes: list[PushScenario] = field(default_factory=list)
-    com_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
-    model_mass_scale: float = 1.0
-    log_period: float = 2e-3
-    meshcat: bool = True
-    packages: dict[str, str] = field(default_factory=dict)
-
-    def validate(self) -> None:
-        if self.controller not in CONTROLLER_HIERARCHIES:
-            raise ValueError(f"controller must be one of {sorted(CONTROLLER_HIERARCHIES)}, "
-                             f"got {self.controller!r}")
-        for name in ("control_period", "time_step", "duration", "log_period", "model_mass_scale"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"scenario.{name} must be a positive number, got {value}")
-        if len(self.com_offset) != 3:
-            raise ValueError("scenario.com_offset needs 3 values")
-        if not (np.isfinite(self.friction) and self.friction > 0):
-            raise ValueError(f"scenario.friction must be a positive number, got {self.friction}")
-        for i, p in enumerate(self.pushes):
-            where = f"scenario.pushes[{i}]"
-            for name in ("start_time", "duration", "force", "direction_deg", "height"):
-                if not np.isfinite(getattr(p, name)):
-                    raise ValueError(f"{where}.{name} must be a finite number, got {getattr(p, name)}")
-            if p.force < 0:
-                raise ValueError(f"{where}.force must be >= 0 (N; direction_deg sets the "
-                                 f"direction), got {p.force}")
-            if p.start_time < 0 or p.duration <= 0:
-                raise ValueError(f"{where}: start_time must be >= 0 and duration > 0, "
-                                 f"got {p.start_time} and {p.duration}")
-            if p.start_time >= self.duration:
-                raise ValueError(f"{where}.start_time ({p.start_time} s): the push starts after "
-                                 f"the run ends (duration {self.duration} s)")
-
-    @property
-    def hierarchy_name(self) -> str:
-        return self.hierarchy or CONTROLLER_HIERARCHIES[self.controller]
-
-
-def load_scenario(path) -> BalanceScenario:
-    """A `BalanceScenario` from a YAML file (unknown keys are errors).
-
-    Every problem is a ValueError naming the file (and line and key where
-    there is one); see `hid_drake.yaml_config`.
-    """
-    from hid_drake.yaml_config import ConfigError, load_yaml_config
-    scenario = load_yaml_config(path, BalanceScenario, "scenario")
-    try:
-        scenario.validate()
-    except ValueError as e:
-        raise ConfigError(str(e), path) from None
-    return scenario
-
-
-def scenario_file(name: str) -> Path:
-    """A scenario shipped in ``hid_drake/diagrams`` (e.g. "balance_push")."""
-    from hid_drake.resources import diagrams_dir
-    return diagrams_dir() / f"{name}.yaml"
+#: The physics of the station added to a builder (plant, push, true foot wrenches):
+#: (plant, scene_graph, instance, ports); see `add_simulated_robot`.
+build_station = add_simulated_robot
+#: The HID controller on its own model of the robot; see `make_hid_controller`.
+make_controller = make_hid_controller
 
 
 @dataclass
 class Simulation:
-    """A built diagram and the handles an experiment needs."""
+    """A built diagram and the handles an experiment needs.
+
+    ``loggers`` (name -> VectorLogSink): robot_state (the true state), centers_of_pressure,
+    foot_normal_forces (true), push_force, joint_torque_command (the HID's τ),
+    diagnostics (every tick), true_joint_torque (the torque driving the plant), and with
+    an estimator estimated_state, contact_state.
+    """
     diagram: object
     scenario: BalanceScenario
     description: object
@@ -147,65 +73,30 @@ class Simulation:
     initial_state: np.ndarray
     com_reference: np.ndarray  # (9,)
     loggers: dict              # name -> VectorLogSink
-    visualizer: object = None  # MeshcatVisualizer or None
+    visualizer: object = None  # BalanceVisualizer or None
     meshcat: object = None
+    station: Station | None = None
+    controller_stack: ControllerStack | None = None
+    standing_torque: np.ndarray | None = None   # the controller's first τ (actuator order)
 
+    @property
+    def actuator(self):
+        """The HydraulicActuator (None with ideal actuation)."""
+        return None if self.station is None else self.station.actuator
 
-def build_station(builder: DiagramBuilder, scenario: BalanceScenario, description):
-    """Add the simulated robot; returns (plant, scene_graph, station port map).
+    @property
+    def estimator(self):
+        """The StateEstimator (None with the ground-truth estimator)."""
+        return None if self.controller_stack is None else self.controller_stack.estimator
 
-    The returned dict maps station port names to the (system, port) that
-    provides or consumes them.
-    """
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=scenario.time_step, discrete_contact_approximation="sap"),
-        builder)
-    plant.set_name("simulated_robot")
-    instance = add_robot(plant, description)
-    add_ground(plant, static_friction=scenario.friction, dynamic_friction=scenario.friction)
-    plant.Finalize()
-
-    pushes = [push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)
-              for p in scenario.pushes]
-    body = scenario.pushes[0].body if scenario.pushes else description.floating_base_body
-    if any(p.body != body for p in scenario.pushes):
-        raise ValueError("all pushes of a scenario must act on the same body")
-    push = builder.AddSystem(PushDisturbance(plant, body, pushes))
-    push.set_name("push_disturbance")
-    builder.Connect(push.GetOutputPort("applied_spatial_force"),
-                    plant.get_applied_spatial_force_input_port())
-
-    sensor = builder.AddSystem(FootWrenchSensor(plant, description.contacts))
-    sensor.set_name("foot_wrench_sensor")
-    builder.Connect(plant.get_contact_results_output_port(), sensor.GetInputPort("contact_results"))
-    builder.Connect(plant.get_state_output_port(), sensor.GetInputPort("plant_state"))
-
-    ports = {
-        "joint_torque_command": plant.get_actuation_input_port(instance),
-        "robot_state": plant.get_state_output_port(instance),
-        "foot_wrenches": sensor.GetOutputPort("foot_wrenches"),
-        "centers_of_pressure": sensor.GetOutputPort("centers_of_pressure"),
-        "foot_normal_forces": sensor.GetOutputPort("foot_normal_forces"),
-        "push_force": push.GetOutputPort("push_force"),
-    }
-    return plant, scene_graph, instance, ports
-
-
-def make_controller(scenario: BalanceScenario, description) -> HierarchicalInverseDynamicsController:
-    """The HID controller on its own model of the robot (masses scaled as asked)."""
-    from pydrake.multibody.plant import MultibodyPlant
-    plant = MultibodyPlant(0.0)
-    add_robot(plant, description, mass_scale=scenario.model_mass_scale)
-    plant.Finalize()
-    names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
-    nominal = np.array([description.standing_joint_positions.get(n, 0.0) for n in names])
-    controller = HierarchicalInverseDynamicsController(
-        plant, description.contacts, load_hierarchy(scenario.hierarchy_name),
-        formulation=scenario.formulation, control_period=scenario.control_period,
-        nominal_joint_positions=nominal, nominal_base_rpy=description.standing_base_rpy,
-        nominal_base_position=description.standing_base_position)
-    controller.set_name("hid_controller")
-    return controller
+    def set_initial_conditions(self, root_context) -> None:
+        """The robot standing at ``initial_state``; with hydraulics (and
+        ``start_with_standing_torques``) the chambers already holding ``standing_torque``."""
+        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
+        self.plant.SetPositionsAndVelocities(plant_context, self.initial_state)
+        if self.actuator is not None and self.standing_torque is not None:
+            self.actuator.set_joint_torque(self.actuator.GetMyMutableContextFromRoot(root_context),
+                                           self.standing_torque)
 
 
 def build_simulation(scenario: BalanceScenario, meshcat=None) -> Simulation:
@@ -214,11 +105,11 @@ def build_simulation(scenario: BalanceScenario, meshcat=None) -> Simulation:
     scenario.validate()
     description = load_robot_description(scenario.robot, packages=scenario.packages)
     builder = DiagramBuilder()
-    plant, scene_graph, instance, station = build_station(builder, scenario, description)
-
-    controller = builder.AddSystem(make_controller(scenario, description))
-    builder.Connect(station["robot_state"], controller.GetInputPort("estimated_state"))
-    builder.Connect(controller.GetOutputPort("joint_torque_command"), station["joint_torque_command"])
+    station = make_station(scenario, description, meshcat=meshcat)
+    builder.AddSystem(station.diagram)
+    stack = make_controller_stack(scenario, description)
+    builder.AddSystem(stack.diagram)
+    plant, instance, controller = station.plant, station.instance, stack.hid
 
     initial_state = standing_state(plant, description)
     scratch = plant.CreateDefaultContext()
@@ -227,38 +118,51 @@ def build_simulation(scenario: BalanceScenario, meshcat=None) -> Simulation:
     com_reference = np.concatenate([com0 + np.asarray(scenario.com_offset), np.zeros(6)])
     com_source = builder.AddSystem(ConstantVectorSource(com_reference))
     com_source.set_name("com_reference")
-    builder.Connect(com_source.get_output_port(), controller.GetInputPort("com_reference"))
+    connect_station_and_controller(builder, station.diagram, stack.diagram, com_source.get_output_port())
+
+    standing_torque = None
+    if station.actuator is not None and scenario.actuator_config.start_with_standing_torques:
+        # What the controller commands at t = 0 (its initialization event solves the same
+        # problem: the estimator's first output is the model's standing state).
+        model = stack.plant
+        x0 = standing_state(model, description)
+        q0, v0 = x0[:model.num_positions()], x0[model.num_positions():]
+        standing_torque = controller.solve(q0, v0, controller.default_references(com_reference, q0))[0]
 
     loggers = {}
 
-    def log(name, port):
-        sink = builder.AddSystem(VectorLogSink(port.size(), scenario.log_period))
+    def log(name, port, period=scenario.log_period):
+        sink = builder.AddSystem(VectorLogSink(port.size(), period))
         sink.set_name(f"log_{name}")
         builder.Connect(port, sink.get_input_port())
         loggers[name] = sink
 
-    log("robot_state", station["robot_state"])
-    log("centers_of_pressure", station["centers_of_pressure"])
-    log("foot_normal_forces", station["foot_normal_forces"])
-    log("push_force", station["push_force"])
-    log("joint_torque_command", controller.GetOutputPort("joint_torque_command"))
+    station_out, control_out = station.diagram.GetOutputPort, stack.diagram.GetOutputPort
+    log("robot_state", station_out("true_state"))
+    log("centers_of_pressure", station_out("true_centers_of_pressure"))
+    log("foot_normal_forces", station_out("true_foot_normal_forces"))
+    log("push_force", station_out("true_push_force"))
+    log("true_joint_torque", station_out("true_joint_torque"))
+    log("joint_torque_command", control_out("joint_torque_command"))
+    if stack.estimator is not None:
+        log("estimated_state", control_out("estimated_state"))
+        log("contact_state", control_out("contact_state"))
     # Every tick's diagnostics (its wall-clock time is one of them).
-    sink = builder.AddSystem(VectorLogSink(controller.diagnostics_layout.size, scenario.control_period))
-    sink.set_name("log_diagnostics")
-    builder.Connect(controller.GetOutputPort("diagnostics"), sink.get_input_port())
-    loggers["diagnostics"] = sink
+    log("diagnostics", control_out("diagnostics"), scenario.control_period)
 
     visualizer = None
     if meshcat is not None:
-        from hid_drake.systems.balance_visualizer import add_balance_visualization
-        visualizer = add_balance_visualization(builder, plant, meshcat, description.contacts,
-                                               scene_graph=scene_graph)
-        builder.Connect(station["centers_of_pressure"], visualizer.GetInputPort("centers_of_pressure"))
-        builder.Connect(controller.GetOutputPort("predicted_centers_of_pressure"),
+        from hid_drake.systems.balance_visualizer import BalanceVisualizer
+        visualizer = builder.AddSystem(BalanceVisualizer(
+            meshcat, plant, description.contacts, publish_period=scenario.visualization.publish_period))
+        visualizer.set_name("balance_visualizer")
+        builder.Connect(station_out("true_state"), visualizer.GetInputPort("plant_state"))
+        builder.Connect(station_out("true_centers_of_pressure"), visualizer.GetInputPort("centers_of_pressure"))
+        builder.Connect(control_out("predicted_centers_of_pressure"),
                         visualizer.GetInputPort("predicted_centers_of_pressure"))
         builder.Connect(com_source.get_output_port(), visualizer.GetInputPort("com_reference"))
 
     diagram = builder.Build()
     diagram.set_name(f"balance_{scenario.controller}")
     return Simulation(diagram, scenario, description, plant, controller, initial_state,
-                      com_reference, loggers, visualizer, meshcat)
+                      com_reference, loggers, visualizer, meshcat, station, stack, standing_torque)

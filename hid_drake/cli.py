@@ -27,15 +27,20 @@ Hierarchical inverse dynamics control of a torque-controlled biped on Drake
 
 BALANCE_DESCRIPTION = """\
 The balance experiment of Sect. IV-B in simulation: the robot stands on flat
-ground, is pushed horizontally at its floating base, and recovers. The
-simulation prints its progress (simulated time, real-time factor) on stderr,
-then a summary on stdout, and writes Fig. 4-style plots, summary.json and
-log.npz into --output-dir. With Meshcat (the default) the run is recorded;
-open the printed URL to replay it. In a terminal the command waits for Enter
-before it closes Meshcat (the recording ends with the process).
+ground, is pushed horizontally at its floating base, and recovers. By default
+the whole chain of the paper's robot runs: the controller gets what the robot
+measures (encoders, pelvis IMU, foot F/T, load cells) through the state
+estimator, and its torques go through the Eq. 15 torque loop to hydraulic
+actuators (--actuation, --estimator, --sensors change that). The simulation
+prints its progress (simulated time, real-time factor) on stderr, then a
+summary on stdout, and writes Fig. 4-style plots, the torque tracking (Fig. 2)
+and estimator error plots, summary.json and log.npz into --output-dir. With
+Meshcat (the default) the run is recorded; open the printed URL to replay it.
+In a terminal the command waits for Enter before it closes Meshcat (the
+recording ends with the process).
 
 The run is a scenario (diagrams/*.yaml; schema: BalanceScenario in
-hid_drake/diagrams/simulation.py); the flags below override the scenario's
+hid_drake/diagrams/scenario.py); the flags below override the scenario's
 values. Without --scenario: sarcos_lower_body, the Table II hierarchy, one
 push of 100 N forward at t = 1 s for 0.1 s, 4 s simulated. Ctrl-C stops the
 simulation and still writes what was logged.
@@ -131,8 +136,22 @@ def _balance_parser(sub) -> None:
                         "(default: the scenario's, 0)")
     p.add_argument("--push-time", type=_nonnegative, metavar="S",
                    help="push start time in s, before --duration (default: the scenario's, 1)")
-    p.add_argument("--realtime-rate", type=_nonnegative, default=0.0, metavar="RATE",
-                   help="target real-time rate; 0 = as fast as possible")
+    p.add_argument("--actuation", choices=["hydraulic", "ideal"],
+                   help="hydraulic: servo valves and cylinders driven by the Eq. 15 torque loop "
+                        "(the robot's YAML needs its <name>_hydraulics.yaml); ideal: the "
+                        "controller's torques go straight into the joints (default: the "
+                        "scenario's, hydraulic)")
+    p.add_argument("--estimator", choices=["leg_kinematics", "paper", "ground_truth"],
+                   help="leg_kinematics: IMU fused with the stance legs' kinematics; paper: "
+                        "integrated accelerometer with a decay (Sect. III-C); ground_truth: the "
+                        "controller reads the simulated true state (default: the scenario's, "
+                        "leg_kinematics)")
+    p.add_argument("--sensors", choices=["realistic", "ideal"],
+                   help="realistic: noise, bias and quantisation of the scenario's sensor_config; "
+                        "ideal: exact readings (default: the scenario's, realistic)")
+    p.add_argument("--realtime-rate", type=_nonnegative, metavar="RATE",
+                   help="target real-time rate; 0 = as fast as possible (default: the scenario's "
+                        "simulator_config.target_realtime_rate, 0)")
     p.add_argument("--output-dir", default="hid_drake_output", metavar="DIR",
                    help="where plots, summary.json and log.npz go (created; checked before "
                         "the run)")
@@ -214,7 +233,8 @@ def scenario_from_args(args):
     else:
         scenario = BalanceScenario(pushes=[PushScenario(start_time=1.0, duration=0.1, force=100.0)])
     for flag, attr in (("robot", "robot"), ("controller", "controller"), ("hierarchy", "hierarchy"),
-                       ("formulation", "formulation"), ("duration", "duration")):
+                       ("formulation", "formulation"), ("duration", "duration"),
+                       ("actuation", "actuation"), ("estimator", "estimator"), ("sensors", "sensors")):
         value = getattr(args, flag)
         if value is not None:
             setattr(scenario, attr, value)
@@ -326,9 +346,9 @@ def run_balance_command(args) -> int:
             meshcat = Meshcat(params)
         try:
             sim = build_simulation(scenario, meshcat=meshcat)
-        except ValueError as e:  # the robot and hierarchy do not fit together
-            raise UserError(f"{scenario.robot} with hierarchy {scenario.hierarchy_name}: {e}") \
-                from None
+        except ValueError as e:  # the robot does not fit the hierarchy or the actuation
+            raise UserError(f"{scenario.robot} with hierarchy {scenario.hierarchy_name}, actuation "
+                            f"{scenario.actuation}: {e}") from None
         if meshcat is not None:
             print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
         if description.unshown_visual_meshes:
@@ -361,6 +381,13 @@ def run_balance_command(args) -> int:
         print(f"note: survival not judged: the record ends {s['time_after_last_push_s']:.2f} s "
               f"after the last push (< 1.5 s); a longer --duration tells whether the robot "
               f"recovers", file=sys.stderr)
+    if s["torque_tracking_rmse_nm"] is not None:
+        worst = max(s["torque_tracking_rmse_nm"]["per_joint"].items(), key=lambda item: item[1])
+        print(f"torque tracking (hydraulics): RMS error max {worst[1]:.2f} N m ({worst[0]})")
+    if s["estimator_velocity_rmse_mps"] is not None:
+        print(f"state estimator ({s['estimator']}): base velocity RMS error "
+              f"{1e3 * s['estimator_velocity_rmse_mps']:.1f} mm/s, orientation max "
+              f"{s['estimator_orientation_max_deg']:.2f} deg")
     if tick["median"] is not None:
         print(f"controller tick: median {tick['median']:.3f} ms, p99 {tick['p99']:.3f} ms, "
               f"max {tick['max']:.3f} ms; simulated {s['simulated_time_s']:.2f} s in "

@@ -20,6 +20,7 @@ import math
 import typing
 from pathlib import Path
 
+import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
@@ -92,8 +93,10 @@ def _kind(node) -> str:
 
 
 def check_node(node, schema, key: str, file, removed: dict | None = None) -> None:
-    """Check a YAML node tree against a type (dataclass, list[T], dict[str, T],
-    Optional[T], float, int, bool, str); raise `ConfigError` at the first problem.
+    """Check a YAML node tree against a type (dataclass, one of Drake's serializable
+    configs such as ``MultibodyPlantConfig`` (its ``__fields__``), list[T], dict[str, T],
+    Optional[T], numpy array of floats, float, int, bool, str); raise `ConfigError` at
+    the first problem.
 
     ``key`` is the dotted path of ``node`` (for messages); ``removed`` maps keys
     that used to exist to an explanation.
@@ -124,6 +127,27 @@ def check_node(node, schema, key: str, file, removed: dict | None = None) -> Non
                 message += f" ({hint})" if hint else closest(name, names)
                 raise ConfigError(message, file, _line(key_node))
             check_node(value_node, hints[name], where, file, removed)
+        return
+    drake_fields = getattr(schema, "__fields__", None)
+    if drake_fields is not None and not dataclasses.is_dataclass(schema):
+        # Drake's serializable configs (MultibodyPlantConfig, SimulatorConfig,
+        # VisualizationConfig, Rgba, ...): their fields and types in ``__fields__``.
+        if not isinstance(node, yaml.MappingNode):
+            raise ConfigError(f"{key or 'top level'}: expected a mapping of keys, got {_kind(node)}", file, _line(node))
+        types = {f.name: f.type for f in drake_fields}
+        for key_node, value_node in node.value:
+            name = str(key_node.value)
+            where = f"{key}.{name}" if key else name
+            if name not in types:
+                raise ConfigError(f"unknown key '{name}'" + (f" in {key}" if key else "") + closest(name, types),
+                                  file, _line(key_node))
+            check_node(value_node, types[name], where, file, removed)
+        return
+    if schema is np.ndarray:
+        if not isinstance(node, yaml.SequenceNode):
+            raise ConfigError(f"{key}: expected a list of numbers, got {_kind(node)}", file, _line(node))
+        for i, item in enumerate(node.value):
+            check_node(item, float, f"{key}[{i}]", file, removed)
         return
     if origin is list:
         if not isinstance(node, yaml.SequenceNode):

@@ -13,13 +13,16 @@ import numpy as np
 import pytest
 
 from hid_drake.cli import main as cli_main
-from hid_drake.diagrams.simulation import BalanceScenario, PushScenario, load_scenario, scenario_file
+from hid_drake.diagrams.simulation import (IDEAL_LOOP, BalanceScenario, PushScenario, load_scenario,
+                                           scenario_file)
 from hid_drake.experiments.balance import run_balance
 
 
 def run(**kwargs):
+    """The controller alone: ideal torques, true state (IDEAL_LOOP); the full chain of
+    the robot (hydraulics, sensors, estimator) is tested in test_station.py."""
     kwargs.setdefault("meshcat", False)
-    return run_balance(BalanceScenario(**kwargs))
+    return run_balance(BalanceScenario(**{**IDEAL_LOOP, **kwargs}))
 
 
 def only_ok_ticks(summary) -> bool:

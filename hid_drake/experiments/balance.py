@@ -3,8 +3,10 @@
 `run_balance` builds the scenario's diagram (``hid_drake.diagrams.simulation``),
 simulates it, and turns the loggers into a `BalanceLog` (ground-truth CoM,
 centroidal momentum and sole poses are recomputed from the logged robot
-state with the simulated plant's `WholeBodyModel`). `write_outputs` writes
-the Fig. 4-style plots, ``summary.json`` and the raw ``log.npz``.
+state with the simulated plant's `WholeBodyModel`; the commanded and applied
+torques and, with an estimator, its floating-base errors come along).
+`write_outputs` writes the Fig. 4-style plots, the torque tracking (Fig. 2)
+and estimator error plots, ``summary.json`` and the raw ``log.npz``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from hid_drake.diagrams.simulation import BalanceScenario, Simulation, build_simulation
@@ -33,15 +35,30 @@ class BalanceRun:
     summary: dict
     wall_time_s: float
     simulation: Simulation
+    context: object = None     # the root context at the end (the loggers' data live in it)
 
 
 #: Seconds of wall-clock time between two calls of a `simulate` progress callback.
 PROGRESS_PERIOD_S = 0.5
 
 
-def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False,
+def make_simulator(sim: Simulation) -> Simulator:
+    """A Simulator of ``sim.diagram`` with the scenario's ``simulator_config``
+    (``ApplySimulatorConfig``) and `Simulation.set_initial_conditions` in its context
+    (not yet initialized)."""
+    simulator = Simulator(sim.diagram)
+    ApplySimulatorConfig(sim.scenario.simulator_config, simulator)
+    sim.set_initial_conditions(simulator.get_mutable_context())
+    return simulator
+
+
+def simulate(sim: Simulation, realtime_rate: float | None = None, record: bool = False,
              progress=None, stop: dict | None = None):
     """Run the diagram from the robot's standing state; returns the root context.
+
+    The Simulator is `make_simulator`'s (the scenario's ``simulator_config``, the initial
+    conditions of `Simulation.set_initial_conditions`); ``realtime_rate``, if given,
+    overrides its target real-time rate.
 
     ``progress(simulated_time, duration, wall_time)`` is called from a
     Simulator monitor at most every `PROGRESS_PERIOD_S` of wall-clock time. The
@@ -50,12 +67,11 @@ def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False,
     the QP data overflow): then ``stop`` (if given) receives ``reason``
     ("interrupted" or "simulation_failed"), ``time_s`` and ``message``.
     """
-    simulator = Simulator(sim.diagram)
+    simulator = make_simulator(sim)
     context = simulator.get_mutable_context()
-    plant_context = sim.plant.GetMyMutableContextFromRoot(context)
-    sim.plant.SetPositionsAndVelocities(plant_context, sim.initial_state)
     sim.controller.profiler.clear()
-    simulator.set_target_realtime_rate(realtime_rate)
+    if realtime_rate is not None:
+        simulator.set_target_realtime_rate(realtime_rate)
     if progress is not None:
         start, last = time.perf_counter(), [time.perf_counter()]
 
@@ -129,7 +145,12 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
     layout = sim.controller.diagnostics_layout
     diag = resample("diagnostics")
     cop_pred = diag[:, layout["centers_of_pressure"]]
-    tau = resample("joint_torque_command")
+    tau_command = resample("joint_torque_command")
+    tau = resample("true_joint_torque") if "true_joint_torque" in sim.loggers else tau_command
+    joint_names = tuple(plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices())
+    estimate = {}
+    if "estimated_state" in sim.loggers:
+        estimate = base_estimate_errors(sim, X[:len(t)], resample("estimated_state"))
     ticks = sim.controller.profiler.wall_times()
     pushes = []
     for p in sim.scenario.pushes:
@@ -144,7 +165,34 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
         support_polygon={c.name: np.asarray(c.support_polygon) for c in sim.description.contacts},
         pelvis_height=base_z, joint_torque=tau,
         torque_limit=sim.controller.whole_body_model.torque_limit.copy(),
-        controller_tick_s=ticks, pushes=pushes, contact_names=names)
+        controller_tick_s=ticks, pushes=pushes, contact_names=names,
+        joint_torque_command=tau_command, joint_names=joint_names, **estimate)
+
+
+def _floating_base_rows(plant, body_name: str):
+    """Rows of the floating base's quaternion (wxyz) and of its translational velocity
+    v_WBo (world frame) in x = [q; v] (Drake's quaternion floating joint: q = [qw qx qy qz
+    p], v = [ω; v], at the body's own position/velocity starts)."""
+    body = plant.GetBodyByName(body_name)
+    q0 = body.floating_positions_start()
+    v0 = plant.num_positions() + body.floating_velocities_start_in_v()
+    return np.arange(q0, q0 + 4), np.arange(v0 + 3, v0 + 6)
+
+
+def base_estimate_errors(sim: Simulation, true_states: np.ndarray, estimated_states: np.ndarray) -> dict:
+    """The estimator's floating-base errors, sample by sample (both (T, nx), each in its
+    own plant's layout): ``base_velocity_true``, ``base_velocity_estimated`` (T, 3) [m/s]
+    and ``base_orientation_error`` (T,) [rad] = the angle of R_est R_trueᵀ,
+    2 acos |<q_est, q_true>|."""
+    body = sim.description.floating_base_body
+    q_true, v_true = _floating_base_rows(sim.plant, body)
+    q_est, v_est = _floating_base_rows(sim.controller.whole_body_model.plant, body)
+    quaternion_true = true_states[:, q_true]
+    quaternion_est = estimated_states[:, q_est]
+    dot = np.abs(np.sum(quaternion_true * quaternion_est, axis=1)) / (
+        np.linalg.norm(quaternion_true, axis=1) * np.linalg.norm(quaternion_est, axis=1))
+    return {"base_velocity_true": true_states[:, v_true], "base_velocity_estimated": estimated_states[:, v_est],
+            "base_orientation_error": 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))}
 
 
 def controller_status_counts(sim: Simulation, context) -> dict:
@@ -155,7 +203,7 @@ def controller_status_counts(sim: Simulation, context) -> dict:
     return {s.name: int(np.sum(status == s.value)) for s in ControllerStatus}
 
 
-def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 0.0,
+def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float | None = None,
                 progress=None, sim: Simulation | None = None) -> BalanceRun:
     """Build (unless ``sim`` is given), simulate and evaluate one balance scenario.
 
@@ -181,9 +229,17 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 
         summary["controller_tick_cpu_ms"] = {"median": float(np.median(cpu_ms)),
                                              "p99": float(np.percentile(cpu_ms, 99)),
                                              "max": float(cpu_ms.max())}
+    summary["actuation"] = scenario.actuation
+    summary["estimator"] = scenario.estimator
+    summary["sensors"] = scenario.sensors
+    summary["torque_tracking_rmse_nm"] = torque_tracking_summary(log) if scenario.actuation == "hydraulic" else None
+    summary["estimator_velocity_rmse_mps"] = estimator_velocity_rmse(log)
+    summary["estimator_orientation_max_deg"] = (None if log.base_orientation_error is None else
+                                                float(np.degrees(np.max(log.base_orientation_error))))
     summary["scenario"] = {
         "controller": scenario.controller, "hierarchy": scenario.hierarchy_name,
         "robot": scenario.robot, "formulation": scenario.formulation,
+        "actuation": scenario.actuation, "estimator": scenario.estimator, "sensors": scenario.sensors,
         "duration_s": scenario.duration,
         "pushes": [vars(p) for p in scenario.pushes],
     }
@@ -191,15 +247,33 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 
     simulated = float(context.get_time())
     summary["simulated_time_s"] = simulated
     summary["realtime_factor"] = simulated / wall if wall > 0 else None
-    return BalanceRun(scenario, log, summary, wall, sim)
+    return BalanceRun(scenario, log, summary, wall, sim, context)
+
+
+def torque_tracking_summary(log: BalanceLog) -> dict:
+    """``{"per_joint": {joint: RMS of actual − commanded torque [N m]}, "max": ...}`` over the
+    whole run (summary.json ``torque_tracking_rmse_nm``)."""
+    from hid_drake.experiments.torque_tracking import torque_tracking_rmse
+    per_joint, worst = torque_tracking_rmse(log.joint_torque_command.T, log.joint_torque.T)
+    return {"per_joint": {name: float(e) for name, e in zip(log.joint_names, per_joint)}, "max": worst}
+
+
+def estimator_velocity_rmse(log: BalanceLog) -> float | None:
+    """RMS over the run of ‖v_est − v_true‖ of the floating-base origin [m/s] (None
+    without an estimator)."""
+    if log.base_velocity_true is None:
+        return None
+    error = np.linalg.norm(log.base_velocity_estimated - log.base_velocity_true, axis=1)
+    return float(np.sqrt(np.mean(error ** 2)))
 
 
 def write_outputs(run: BalanceRun, output_dir) -> list[Path]:
     """Fig. 4-style plots, summary.json and log.npz into ``output_dir``."""
-    from hid_drake.experiments.plots import plot_balance
+    from hid_drake.experiments.plots import plot_balance, plot_station
     output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
     paths = list(plot_balance(run.log, output_dir))
+    paths.extend(plot_station(run.log, output_dir, torque_tracking=run.scenario.actuation == "hydraulic"))
     summary_path = output_dir / "summary.json"
     summary_path.write_text(json.dumps(run.summary, indent=2, default=_json_default) + "\n")
     paths.append(summary_path)

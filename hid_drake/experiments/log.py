@@ -30,12 +30,19 @@ class BalanceLog:
       sole_rotation: contact name → (T, 3, 3) R_WS.
       support_polygon: contact name → (k, 2) CCW polygon in the sole frame [m].
       pelvis_height: (T,) floating-base z [m].
-      joint_torque: (T, n) applied joint torques [N m].
+      joint_torque: (T, n) applied joint torques [N m] (the station's true_joint_torque:
+        with hydraulics what the actuators deliver, with ideal actuation the command).
       torque_limit: (n,) |τ| limits [N m].
       controller_tick_s: (K,) wall-clock time of each controller tick [s].
       pushes: list of (start [s], duration [s], force_world (3,) [N]); ``Push`` objects
         are accepted and converted.
       contact_names: contact order (defaults to the keys of support_polygon).
+      joint_torque_command: (T, n) the controller's torque command [N m], or None.
+      joint_names: (n,) actuated joint names, actuator order (the columns of the torques).
+      base_velocity_true, base_velocity_estimated: (T, 3) floating-base origin velocity in
+        world [m/s], true and as estimated; None without an estimator.
+      base_orientation_error: (T,) angle of R_est R_trueᵀ of the floating base [rad];
+        None without an estimator.
     """
 
     time: np.ndarray
@@ -53,6 +60,11 @@ class BalanceLog:
     controller_tick_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
     pushes: list = field(default_factory=list)
     contact_names: tuple[str, ...] = ()
+    joint_torque_command: np.ndarray | None = None
+    joint_names: tuple[str, ...] = ()
+    base_velocity_true: np.ndarray | None = None
+    base_velocity_estimated: np.ndarray | None = None
+    base_orientation_error: np.ndarray | None = None
 
     def __post_init__(self):
         self.time = np.asarray(self.time, dtype=float).reshape(-1)
@@ -75,6 +87,19 @@ class BalanceLog:
         n = self.joint_torque.shape[1]
         self.torque_limit = arr(self.torque_limit, (n,), "torque_limit")
         self.controller_tick_s = np.asarray(self.controller_tick_s, dtype=float).reshape(-1)
+        if self.joint_torque_command is not None:
+            self.joint_torque_command = arr(self.joint_torque_command, (T, n), "joint_torque_command")
+        self.joint_names = tuple(str(j) for j in self.joint_names)
+        if self.joint_names and len(self.joint_names) != n:
+            raise ValueError(f"BalanceLog.joint_names: expected {n} names, got {len(self.joint_names)}")
+        estimator = (self.base_velocity_true, self.base_velocity_estimated, self.base_orientation_error)
+        if any(x is not None for x in estimator):
+            if any(x is None for x in estimator):
+                raise ValueError("BalanceLog: base_velocity_true, base_velocity_estimated and "
+                                 "base_orientation_error go together")
+            self.base_velocity_true = arr(self.base_velocity_true, (T, 3), "base_velocity_true")
+            self.base_velocity_estimated = arr(self.base_velocity_estimated, (T, 3), "base_velocity_estimated")
+            self.base_orientation_error = arr(self.base_orientation_error, (T,), "base_orientation_error")
         if not self.contact_names:
             self.contact_names = tuple(self.support_polygon.keys())
         self.contact_names = tuple(self.contact_names)
@@ -97,6 +122,9 @@ class BalanceLog:
             pushes.append((float(s), float(d), np.asarray(f, dtype=float).reshape(3)))
         self.pushes = pushes
 
+    _OPTIONAL_ARRAYS = ("joint_torque_command", "base_velocity_true", "base_velocity_estimated",
+                        "base_orientation_error")
+
     @property
     def num_samples(self) -> int:
         return self.time.shape[0]
@@ -113,7 +141,11 @@ class BalanceLog:
             "contact_names": np.array(self.contact_names, dtype=str),
             "pushes": np.array([[s, d, *f] for s, d, f in self.pushes],
                                dtype=float).reshape(-1, 5),
+            "joint_names": np.array(self.joint_names, dtype=str),
         }
+        for name in self._OPTIONAL_ARRAYS:
+            if getattr(self, name) is not None:
+                data[name] = getattr(self, name)
         for i, name in enumerate(self.contact_names):
             for what in ("cop_measured", "cop_predicted", "sole_position", "sole_rotation",
                          "support_polygon"):
@@ -130,8 +162,10 @@ class BalanceLog:
                    for what in ("cop_measured", "cop_predicted", "sole_position",
                                 "sole_rotation", "support_polygon")}
             pushes = [(row[0], row[1], row[2:5]) for row in z["pushes"]]
+            optional = {name: z[name] for name in cls._OPTIONAL_ARRAYS if name in z.files}
+            joint_names = tuple(str(j) for j in z["joint_names"]) if "joint_names" in z.files else ()
             return cls(time=z["time"], com=z["com"], com_reference=z["com_reference"],
                        momentum=z["momentum"], pelvis_height=z["pelvis_height"],
                        joint_torque=z["joint_torque"], torque_limit=z["torque_limit"],
                        controller_tick_s=z["controller_tick_s"], pushes=pushes,
-                       contact_names=names, **per)
+                       contact_names=names, joint_names=joint_names, **optional, **per)

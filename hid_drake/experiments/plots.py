@@ -23,7 +23,8 @@ import numpy as np  # noqa: E402
 
 from hid_drake.experiments.log import BalanceLog  # noqa: E402
 
-__all__ = ["plot_balance", "push_description", "cop_view_limits", "off_sole_mask"]
+__all__ = ["plot_balance", "plot_station", "plot_estimator_error", "fig2_joints", "push_description",
+           "cop_view_limits", "off_sole_mask"]
 
 #: Margin of the CoP view around the feet (m).
 COP_VIEW_MARGIN_M = 0.03
@@ -272,4 +273,82 @@ def plot_balance(log: BalanceLog, output_dir, dpi: int = 130) -> list[Path]:
     paths.append(out / "fig4.png")
     fig.savefig(paths[-1], dpi=dpi)
     plt.close(fig)
+    return paths
+
+
+def fig2_joints(joint_names) -> tuple[str, ...]:
+    """The joints of Fig. 2 (left hip flexion, knee, ankle flexion and adduction) when the
+    robot has them, else the first joint whose name contains "hip", "knee", "ankle"."""
+    from hid_drake.experiments.torque_tracking import FIG2_JOINTS
+    names = list(joint_names)
+    if all(j in names for j in FIG2_JOINTS):
+        return FIG2_JOINTS
+    picked = []
+    for word in ("hip", "knee", "ankle"):
+        match = next((j for j in names if word in j and j not in picked), None)
+        if match is not None:
+            picked.append(match)
+    return tuple(picked) or tuple(names[:3])
+
+
+def plot_estimator_error(log: BalanceLog, path=None):
+    """The state estimator's floating-base errors against the truth: (a) base velocity
+    error v_est − v_true per world axis and its norm [m/s], (b) orientation error, the
+    angle of R_est R_trueᵀ [deg]; pushes shaded. Returns the figure (saved to ``path``)."""
+    if log.base_velocity_true is None:
+        raise ValueError("plot_estimator_error: the log has no estimator data")
+    error = log.base_velocity_estimated - log.base_velocity_true
+    norm = np.linalg.norm(error, axis=1)
+    rmse = float(np.sqrt(np.mean(norm ** 2)))
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8.0, 5.4), layout="constrained")
+    ax = axes[0]
+    _shade_pushes(ax, log, label=True)
+    for k, (axis, color) in enumerate(zip("xyz", _AXIS_COLORS)):
+        ax.plot(log.time, error[:, k], color=color, lw=0.9, label=f"{axis}")
+    ax.plot(log.time, norm, color="k", lw=1.1, label="norm")
+    ax.set_ylabel("base velocity error [m/s]")
+    ax.set_title(f"(a) base velocity, estimated − true (RMS of the norm {1e3 * rmse:.1f} mm/s)",
+                 fontsize=9, loc="left")
+    ax.grid(True, lw=0.4, alpha=0.6)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
+    ax = axes[1]
+    _shade_pushes(ax, log)
+    ax.plot(log.time, np.degrees(log.base_orientation_error), color="tab:purple", lw=1.0)
+    ax.set_ylabel("orientation error [deg]")
+    ax.set_xlabel("time [s]")
+    ax.set_title("(b) base orientation, angle of R_est R_true^T", fontsize=9, loc="left")
+    ax.grid(True, lw=0.4, alpha=0.6)
+    ax.set_xlim(log.time[0], log.time[-1])
+    fig.suptitle(f"State estimator error, {push_description(log)}\n{_CONVENTION}", fontsize=9)
+    if path is not None:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=130)
+    return fig
+
+
+def plot_station(log: BalanceLog, output_dir, torque_tracking: bool = True, dpi: int = 130) -> list[Path]:
+    """The figures of the simulated robot's chain, written to ``output_dir``:
+
+    - ``fig2_torque_tracking.png`` (when ``torque_tracking`` and the log has the
+      commanded torques): desired (the controller's command, blue) and actual (the
+      actuators' torque, green) torque of a hip, the knee and an ankle (`fig2_joints`),
+      as Fig. 2 of the paper;
+    - ``estimator_error.png`` (when the log has estimator data): `plot_estimator_error`.
+    """
+    from hid_drake.experiments.torque_tracking import plot_torque_tracking
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    if torque_tracking and log.joint_torque_command is not None and log.joint_names:
+        fig = plot_torque_tracking(log.time, log.joint_torque_command.T, log.joint_torque.T,
+                                   log.joint_names, joints=fig2_joints(log.joint_names),
+                                   title=f"Torque tracking (cf. Fig. 2), {push_description(log)}")
+        paths.append(out / "fig2_torque_tracking.png")
+        fig.savefig(paths[-1], dpi=dpi)
+        plt.close(fig)
+    if log.base_velocity_true is not None:
+        fig = plot_estimator_error(log)
+        paths.append(out / "estimator_error.png")
+        fig.savefig(paths[-1], dpi=dpi)
+        plt.close(fig)
     return paths

@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from hid_drake.diagrams.simulation import BalanceScenario, PushScenario, build_simulation
+from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario, build_simulation
 from hid_drake.experiments.balance import simulate
 from hid_drake.hierarchy import build_levels
 from hid_drake.tasks import TaskProblem
@@ -33,8 +33,8 @@ def stats_ms(seconds) -> str:
 
 
 def closed_loop(hierarchy, formulation, duration):
-    scenario = BalanceScenario(hierarchy=hierarchy, formulation=formulation, duration=duration,
-                               meshcat=False, pushes=[PushScenario(start_time=0.5, duration=0.1,
+    scenario = BalanceScenario(**IDEAL_LOOP, hierarchy=hierarchy, formulation=formulation,
+                               duration=duration, meshcat=False, pushes=[PushScenario(start_time=0.5, duration=0.1,
                                                                    force=100.0)])
     sim = build_simulation(scenario)
     start = time.perf_counter()

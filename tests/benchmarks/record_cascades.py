@@ -15,7 +15,7 @@ import argparse
 
 import numpy as np
 
-from hid_drake.diagrams.simulation import BalanceScenario, PushScenario
+from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario
 from hid_drake.experiments.balance import run_balance
 from hid_drake.hqp import solver as solver_module
 
@@ -32,7 +32,7 @@ def record(hierarchy, duration, force, push_direction=0.0):
 
     solver_module.HierarchicalQpSolver.solve = recording
     try:
-        scenario = BalanceScenario(hierarchy=hierarchy, duration=duration, meshcat=False,
+        scenario = BalanceScenario(**IDEAL_LOOP, hierarchy=hierarchy, duration=duration, meshcat=False,
                                    pushes=[PushScenario(start_time=0.5, duration=0.1, force=force,
                                                         direction_deg=push_direction)])
         run_balance(scenario)

@@ -1,0 +1,286 @@
+"""The scenario of a simulated balance run: one YAML-loadable description.
+
+A `BalanceScenario` says everything that `hid_drake.diagrams.station` and
+`hid_drake.diagrams.simulation` build: the robot, the pushes, the controller
+and its hierarchy, and how the simulated robot is made:
+
+- ``actuation``: "hydraulic" (default: servo valves and cylinders,
+  `HydraulicActuator`, driven by the Eq. 15 torque loop, `JointTorqueController`)
+  or "ideal" (the controller's torques go straight into the plant).
+- ``estimator``: "leg_kinematics" (default), "paper" (Sect. III-C) or
+  "ground_truth" (the controller reads the station's ``true_state``: for studies
+  and for the tests of the controller alone).
+- ``sensors``: "realistic" (default: ``sensor_config``, noise, bias and
+  quantisation as configured) or "ideal" (``sensor_config`` with every noise,
+  bias and resolution zero and the true joint velocity).
+
+Drake's own configs are embedded as they are: ``plant_config``
+(`MultibodyPlantConfig`, applied by ``AddMultibodyPlant``), ``simulator_config``
+(`SimulatorConfig`, applied by ``ApplySimulatorConfig``) and ``visualization``
+(`VisualizationConfig`, applied by ``ApplyVisualizationConfig`` when a Meshcat is
+given). The sensors, the hydraulic actuation and the estimator have their own
+dataclasses (`RobotSensorsConfig`, `HydraulicActuationConfig`,
+`StateEstimatorConfig`). `load_scenario` reads a YAML file with
+``yaml_load_typed`` through `hid_drake.yaml_config` (every error one line with
+file:line and key); keys left out keep their defaults, also inside the nested
+configs.
+"""
+
+# No "from __future__ import annotations": yaml_load_typed reads the dataclass
+# field types, which must then be real types.
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import SimulatorConfig
+from pydrake.visualization import VisualizationConfig
+
+from hid_drake.systems.sensors import RobotSensorsConfig
+from hid_drake.systems.state_estimator import StateEstimatorConfig
+
+__all__ = [
+    "CONTROLLER_HIERARCHIES",
+    "ACTUATIONS",
+    "ESTIMATORS",
+    "SENSOR_KINDS",
+    "CONTROLLER_CONTACT_STATES",
+    "IDEAL_LOOP",
+    "PushScenario",
+    "HydraulicActuationConfig",
+    "BalanceScenario",
+    "load_scenario",
+    "scenario_file",
+    "REMOVED_SCENARIO_KEYS",
+]
+
+CONTROLLER_HIERARCHIES = {"hid": "table2_balance", "baseline": "baseline_righetti2012"}
+ACTUATIONS = ("hydraulic", "ideal")
+ESTIMATORS = ("leg_kinematics", "paper", "ground_truth")
+SENSOR_KINDS = ("realistic", "ideal")
+CONTROLLER_CONTACT_STATES = ("planned", "estimated")
+
+#: The loop before the station existed: ideal torques, true state, ideal sensors.
+#: ``BalanceScenario(**IDEAL_LOOP, ...)`` (studies of the controller alone).
+IDEAL_LOOP = {"actuation": "ideal", "estimator": "ground_truth", "sensors": "ideal"}
+
+#: Keys of older scenario files, with where their value went.
+REMOVED_SCENARIO_KEYS = {"time_step": "the plant's time step is now plant_config.time_step"}
+
+
+def default_plant_config() -> MultibodyPlantConfig:
+    """A 1 ms discrete plant with SAP contact and sampled output ports (Drake's default):
+    the hydraulic coupling needs the plant to step before the actuator's update
+    (`hid_drake.systems.hydraulic_actuator`)."""
+    return MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap")
+
+
+@dataclass
+class PushScenario:
+    """A horizontal push on a body: direction 0 = forward (+x), 90 = left (+y)."""
+    start_time: float = 1.0
+    duration: float = 0.1
+    force: float = 100.0
+    direction_deg: float = 0.0
+    body: str = "pelvis"
+    height: float = 0.0
+
+
+@dataclass
+class HydraulicActuationConfig:
+    """How ``actuation: hydraulic`` is built.
+
+    hydraulics: a hydraulics YAML (schema: `hid_drake.systems.hydraulic_actuator.
+        HydraulicsConfig`) or a shipped robot's name; empty = the robot's own,
+        ``<robot YAML name>_hydraulics.yaml`` beside its YAML (shipped:
+        ``models/sarcos_lower_body_hydraulics.yaml``, ``models/humanoid25_hydraulics.yaml``).
+    substeps: pressure sub-steps per plant step (`HydraulicActuator`).
+    anti_windup: the Eq. 15 loop's integral clamping (`JointTorqueController`).
+    start_with_standing_torques: the chamber pressures at t = 0 already hold the
+        controller's first torque command (`HydraulicActuator.set_joint_torque`);
+        false = the zero-force equilibrium (the robot then sags ~2 mm at the start).
+    """
+    hydraulics: str = ""
+    substeps: int = 4
+    anti_windup: bool = True
+    start_with_standing_torques: bool = True
+
+    def validate(self) -> None:
+        if isinstance(self.substeps, bool) or int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f"actuator_config.substeps must be a positive integer, got {self.substeps!r}")
+
+
+@dataclass(eq=False)
+class BalanceScenario:
+    """Everything that defines one simulated balance run (YAML-loadable).
+
+    controller: "hid" (Table II hierarchy) or "baseline" (one weighted QP,
+        Righetti & Schaal 2012).
+    hierarchy: a preset name or YAML path; empty = the controller's default.
+    formulation: "decomposed" (Eq. 14) or "full".
+    control_period: s, the HID controller, the estimator and the torque loop.
+    model_mass_scale: the controller's model has every link mass scaled by
+        this (1 = perfect model); the simulated robot is unchanged.
+    robot: a shipped robot's name or a robot YAML path (hid_drake/robots.py).
+    packages: package name -> folder, for the robot URDF's package:// URIs.
+    actuation, estimator, sensors: see the module docstring
+        (defaults hydraulic, leg_kinematics, realistic; `IDEAL_LOOP` is the
+        ideal-torque, true-state loop).
+    controller_contact_state: the contacts the HID controller enforces: "planned"
+        (default: every contact, the plan of the balance experiment; a foot that
+        unloads keeps its unilateral force and CoP constraints) or "estimated" (the
+        estimator's F/T contact_state: a foot whose normal force drops below
+        ``estimator_config.contact_force_off`` is released, only damped; a lateral
+        100 N push unloads one foot that far, which then slips ~2 cm). The estimator
+        always uses its own contact state for its leg kinematics.
+    plant_config: Drake's `MultibodyPlantConfig` of the simulated robot.
+    simulator_config: Drake's `SimulatorConfig` (``ApplySimulatorConfig``).
+    visualization: Drake's `VisualizationConfig`, applied when a Meshcat is given
+        (``meshcat: true`` in the CLI); its publish_period also paces the
+        CoM/CoP markers.
+    sensor_config: the robot's sensors (`RobotSensorsConfig`, realistic defaults).
+    actuator_config: `HydraulicActuationConfig` (used with actuation hydraulic).
+    estimator_config: `StateEstimatorConfig`; its ``kind`` is set from
+        ``estimator`` and its ``joint_velocity_filter_time_constant`` from the
+        sensors (the values in this config are replaced).
+    """
+    robot: str = "sarcos_lower_body"
+    controller: str = "hid"
+    hierarchy: str = ""
+    formulation: str = "decomposed"
+    control_period: float = 1e-3
+    duration: float = 4.0
+    friction: float = 1.0
+    pushes: list[PushScenario] = field(default_factory=list)
+    com_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    model_mass_scale: float = 1.0
+    log_period: float = 2e-3
+    meshcat: bool = True
+    packages: dict[str, str] = field(default_factory=dict)
+    actuation: str = "hydraulic"
+    estimator: str = "leg_kinematics"
+    sensors: str = "realistic"
+    controller_contact_state: str = "planned"
+    plant_config: MultibodyPlantConfig = field(default_factory=default_plant_config)
+    simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig)
+    visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
+    sensor_config: RobotSensorsConfig = field(default_factory=RobotSensorsConfig)
+    actuator_config: HydraulicActuationConfig = field(default_factory=HydraulicActuationConfig)
+    estimator_config: StateEstimatorConfig = field(default_factory=StateEstimatorConfig)
+
+    def __eq__(self, other) -> bool:
+        """Field by field; Drake's configs (no ``__eq__`` of their own) by their fields."""
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+
+    @property
+    def time_step(self) -> float:
+        """The simulated plant's step, ``plant_config.time_step`` [s]."""
+        return self.plant_config.time_step
+
+    def validate(self) -> None:
+        if self.controller not in CONTROLLER_HIERARCHIES:
+            raise ValueError(f"controller must be one of {sorted(CONTROLLER_HIERARCHIES)}, "
+                             f"got {self.controller!r}")
+        for name, options in (("actuation", ACTUATIONS), ("estimator", ESTIMATORS),
+                              ("sensors", SENSOR_KINDS),
+                              ("controller_contact_state", CONTROLLER_CONTACT_STATES)):
+            if getattr(self, name) not in options:
+                raise ValueError(f"scenario.{name} must be one of {', '.join(options)}, "
+                                 f"got {getattr(self, name)!r}")
+        for name in ("control_period", "duration", "log_period", "model_mass_scale"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"scenario.{name} must be a positive number, got {value}")
+        step = self.plant_config.time_step
+        if not (math.isfinite(step) and step > 0):
+            raise ValueError(f"scenario.plant_config.time_step must be > 0 (a discrete plant: the "
+                             f"sensors sample it and the actuator steps with it), got {step}")
+        if len(self.com_offset) != 3:
+            raise ValueError("scenario.com_offset needs 3 values")
+        if not (np.isfinite(self.friction) and self.friction > 0):
+            raise ValueError(f"scenario.friction must be a positive number, got {self.friction}")
+        for i, p in enumerate(self.pushes):
+            where = f"scenario.pushes[{i}]"
+            for name in ("start_time", "duration", "force", "direction_deg", "height"):
+                if not np.isfinite(getattr(p, name)):
+                    raise ValueError(f"{where}.{name} must be a finite number, got {getattr(p, name)}")
+            if p.force < 0:
+                raise ValueError(f"{where}.force must be >= 0 (N; direction_deg sets the "
+                                 f"direction), got {p.force}")
+            if p.start_time < 0 or p.duration <= 0:
+                raise ValueError(f"{where}: start_time must be >= 0 and duration > 0, "
+                                 f"got {p.start_time} and {p.duration}")
+            if p.start_time >= self.duration:
+                raise ValueError(f"{where}.start_time ({p.start_time} s): the push starts after "
+                                 f"the run ends (duration {self.duration} s)")
+        for name in ("sensor_config", "actuator_config"):
+            try:
+                getattr(self, name).validate()
+            except ValueError as e:
+                raise ValueError(f"scenario.{name}: {e}") from None
+        try:
+            self.effective_estimator_config().validate()
+        except ValueError as e:
+            raise ValueError(f"scenario.estimator_config: {e}") from None
+        if self.controller_contact_state == "estimated" and self.estimator == "ground_truth":
+            raise ValueError("scenario.controller_contact_state 'estimated' needs an estimator "
+                             "(estimator is ground_truth)")
+
+    @property
+    def hierarchy_name(self) -> str:
+        return self.hierarchy or CONTROLLER_HIERARCHIES[self.controller]
+
+    def effective_sensor_config(self) -> RobotSensorsConfig:
+        """The sensors the station simulates: ``sensor_config``, or with ``sensors: ideal``
+        the same mounting, seed and sample period with no noise, bias or quantisation and
+        the true joint velocity."""
+        if self.sensors == "realistic":
+            return self.sensor_config
+        ideal = RobotSensorsConfig.ideal(seed=self.sensor_config.seed,
+                                         sample_period=self.sensor_config.sample_period)
+        imu = self.sensor_config.imu
+        ideal.imu = dataclasses.replace(ideal.imu, body=imu.body, position_in_body=list(imu.position_in_body),
+                                        rpy_in_body=list(imu.rpy_in_body))
+        return ideal
+
+    def effective_estimator_config(self) -> StateEstimatorConfig:
+        """``estimator_config`` with ``kind`` = ``estimator`` (leg_kinematics for
+        ground_truth, where it is unused) and the joint-velocity lag of the sensors."""
+        lag = self.effective_sensor_config().joint_encoders.velocity_lag_time_constant()
+        kind = self.estimator if self.estimator != "ground_truth" else "leg_kinematics"
+        return dataclasses.replace(self.estimator_config, kind=kind, joint_velocity_filter_time_constant=lag)
+
+
+def _same(a, b) -> bool:
+    """Equality that also compares Drake's serializable configs (``__fields__``) by value."""
+    fields = getattr(type(a), "__fields__", None)
+    if fields is not None and not dataclasses.is_dataclass(a):
+        return type(a) is type(b) and all(_same(getattr(a, f.name), getattr(b, f.name)) for f in fields)
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(a, b)
+    return a == b
+
+
+def load_scenario(path) -> BalanceScenario:
+    """A `BalanceScenario` from a YAML file (unknown keys are errors).
+
+    Every problem is a ValueError naming the file (and line and key where
+    there is one); see `hid_drake.yaml_config`.
+    """
+    from hid_drake.yaml_config import ConfigError, load_yaml_config
+    scenario = load_yaml_config(path, BalanceScenario, "scenario", removed=REMOVED_SCENARIO_KEYS)
+    try:
+        scenario.validate()
+    except ValueError as e:
+        raise ConfigError(str(e), path) from None
+    return scenario
+
+
+def scenario_file(name: str) -> Path:
+    """A scenario shipped in ``hid_drake/diagrams`` (e.g. "balance_push")."""
+    from hid_drake.resources import diagrams_dir
+    return diagrams_dir() / f"{name}.yaml"
