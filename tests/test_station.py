@@ -343,3 +343,13 @@ def test_estimator_errors_match_drakes_kinematics(forward_push, description):
               for R_est, R_true in zip(rotations["estimated"], rotations["true"])]
     np.testing.assert_allclose(log.base_orientation_error[::25], angles, rtol=0.0, atol=1e-7)
     assert 0.0 < max(angles) < np.radians(1.0)   # the AHRS-class IMU's noise and bias
+
+
+def test_cli_runs_the_full_chain_by_default_and_flags_choose_the_loop():
+    from hid_drake import cli
+    parser = cli.build_parser()
+    default = cli.scenario_from_args(parser.parse_args(["balance", "--no-meshcat"]))
+    assert (default.actuation, default.estimator, default.sensors) == ("hydraulic", "leg_kinematics", "realistic")
+    chosen = cli.scenario_from_args(parser.parse_args(
+        ["balance", "--no-meshcat", "--actuation", "ideal", "--estimator", "ground_truth", "--sensors", "ideal"]))
+    assert {k: getattr(chosen, k) for k in IDEAL_LOOP} == IDEAL_LOOP
