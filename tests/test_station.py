@@ -31,14 +31,11 @@ from hid_drake.diagrams.station import (
     make_station,
 )
 from hid_drake.experiments.balance import make_simulator, run_balance, simulate, write_outputs
+from hid_drake.experiments.log import BalanceLog
 from hid_drake.robots import add_ground, add_robot, load_robot_description, standing_state
 from hid_drake.systems.hid_controller import ControllerStatus
 from hid_drake.systems.push_disturbance import PushDisturbance, push_from_direction
 from hid_drake.yaml_config import ConfigError
-
-TRUE_OUTPUTS = ("true_state", "true_foot_wrenches", "true_centers_of_pressure", "true_joint_torque",
-                "true_push_force")
-
 
 @pytest.fixture(scope="module")
 def description():
@@ -316,6 +313,11 @@ def test_full_chain_summary_and_figures(forward_push, tmp_path):
     names = {p.name for p in paths}
     assert {"fig2_torque_tracking.png", "estimator_error.png", "fig4.png", "summary.json", "log.npz"} <= names
     assert all(p.stat().st_size > 10_000 for p in paths if p.suffix == ".png")
+    loaded = BalanceLog.load_npz(tmp_path / "log.npz")
+    assert loaded.joint_names == log.joint_names
+    for name in ("joint_torque", "joint_torque_command", "base_velocity_true", "base_velocity_estimated",
+                 "base_orientation_error"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(log, name))
 
 
 def test_estimator_errors_match_drakes_kinematics(forward_push, description):
