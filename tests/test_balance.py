@@ -13,13 +13,16 @@ import numpy as np
 import pytest
 
 from hid_drake.cli import main as cli_main
-from hid_drake.diagrams.simulation import BalanceScenario, PushScenario, load_scenario, scenario_file
+from hid_drake.diagrams.simulation import (IDEAL_LOOP, BalanceScenario, PushScenario, load_scenario,
+                                           scenario_file)
 from hid_drake.experiments.balance import run_balance
 
 
 def run(**kwargs):
+    """The controller alone: ideal torques, true state (IDEAL_LOOP); the full chain of
+    the robot (hydraulics, sensors, estimator) is tested in test_station.py."""
     kwargs.setdefault("meshcat", False)
-    return run_balance(BalanceScenario(**kwargs))
+    return run_balance(BalanceScenario(**{**IDEAL_LOOP, **kwargs}))
 
 
 def only_ok_ticks(summary) -> bool:
@@ -134,8 +137,8 @@ def test_lateral_push_outcome_does_not_depend_on_solver_options():
     the same trajectory, and solving every level by the Clarabel fallback (one
     active-set iteration allowed) gives the same outcome within Clarabel's accuracy."""
     from hid_drake.diagrams.simulation import build_simulation
-    scenario = BalanceScenario(duration=2.5, meshcat=False, pushes=[
-        PushScenario(start_time=0.5, duration=0.1, force=150.0, direction_deg=90.0)])
+    scenario = BalanceScenario(**{**IDEAL_LOOP, "duration": 2.5, "meshcat": False, "pushes": [
+        PushScenario(start_time=0.5, duration=0.1, force=150.0, direction_deg=90.0)]})
     runs = {name: run_balance(scenario, sim=build_simulation(scenario, solver_options=options))
             for name, options in (("default", {}), ("tight", {"kkt_tolerance": 1e-11}),
                                   ("fallback", {"max_iterations": 1}))}
