@@ -73,7 +73,12 @@ REMOVED_SCENARIO_KEYS = {"time_step": "the plant's time step is now plant_config
 def default_plant_config() -> MultibodyPlantConfig:
     """A 1 ms discrete plant with SAP contact and sampled output ports (Drake's default):
     the hydraulic coupling needs the plant to step before the actuator's update
-    (`hid_drake.systems.hydraulic_actuator`)."""
+    (`hid_drake.systems.hydraulic_actuator`).
+
+    SAP rather than TAMSI: measured on the balance run (100 N forward and lateral
+    pushes), TAMSI's step is 0.13 ms cheaper and the CoM, recovery, slip and tilt
+    metrics agree to three digits, but its regularised friction moves the measured
+    CoPs: the prediction error grows from under 20 mm to 27.7 mm."""
     return MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap")
 
 
