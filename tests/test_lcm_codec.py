@@ -106,7 +106,8 @@ def test_ports_are_the_station_outputs():
              for i in range(decoder.num_output_ports())}
     assert sizes == {"joint_position": N, "joint_velocity": N, "load_cell_force": N, "imu": 10,
                      "foot_wrenches": 6 * C, "status_info": STATUS_INFO_SIZE}
-    assert decoder.num_input_ports() == 1 and decoder.GetInputPort("lcm_status")
+    assert [decoder.get_input_port(i).get_name() for i in range(decoder.num_input_ports())] \
+        == ["lcm_status", "initial_status"]
 
 
 def test_before_any_status_placeholders_and_invalid():

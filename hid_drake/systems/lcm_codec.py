@@ -11,6 +11,12 @@ LCM (:mod:`hid_drake.lcm`):
 The decoder's outputs carry exactly the simulated station's port names, so the controller
 diagram does not know which station it is connected to.  :func:`add_status_receiver` and
 :func:`add_command_sender` add and wire the LCM systems with consistent settings.
+
+The robot's side of the same link (used by the robot stand-in, diagrams/robot_stand_in.py,
+and a template for the robot's own software):
+
+    station outputs, command_sequence -> RobotStatusEncoder -> LcmPublisherSystem (1 kHz)
+    LcmSubscriberSystem(command) -> RobotCommandReceiver -> valve_command (robot watchdog)
 """
 
 from __future__ import annotations
@@ -34,7 +40,9 @@ from hid_drake.lcm import (
 
 __all__ = ["StatusInfo", "STATUS_INFO_SIZE", "RobotStatusDecoder", "RobotCommandEncoder",
            "make_status_message", "add_status_receiver", "add_command_sender",
-           "DEFAULT_QUATERNION_NORM_TOLERANCE", "IMU_SIZE"]
+           "DEFAULT_QUATERNION_NORM_TOLERANCE", "IMU_SIZE",
+           "CommandInfo", "COMMAND_INFO_SIZE", "DEFAULT_COMMAND_TIMEOUT",
+           "RobotStatusEncoder", "RobotCommandReceiver"]
 
 IMU_SIZE = 10  # [quaternion w, x, y, z (4); angular velocity (3); specific force (3)]
 DEFAULT_QUATERNION_NORM_TOLERANCE = 1e-3
@@ -161,9 +169,20 @@ class RobotStatusDecoder(LeafSystem):
     quaternion) and ``status_info[VALID]`` is 0: a consumer must check it (the
     SafetySupervisor sends only "off" until then).
 
+    The first status.  Consumers that initialise from their inputs (the StateEstimator, the
+    torque loop) would start from those placeholders, since an LcmSubscriberSystem delivers
+    nothing before the simulator's first step.  So the optional ``initial_status`` input is
+    examined (checked and counted exactly like a received one) by an *unrestricted*
+    initialization event, which Drake runs before every discrete initialization event: the
+    robot's status waited for before the start is on the outputs from t0 (receipt time t0).
+    Leave it unconnected to start from the placeholders.  The same status arriving again over
+    LCM (same sequence and utime) is not examined twice.
+
     Input ports:
       - ``lcm_status`` (abstract, ``lcmt_hydraulic_robot_status``): from
         ``LcmSubscriberSystem.Make(channel, lcmt_hydraulic_robot_status, lcm)``.
+      - ``initial_status`` (abstract, ``lcmt_hydraulic_robot_status``): optional; read only
+        at initialization (see above).
 
     Output ports (the station interface; actuator order, contact order):
       - ``joint_position`` (n) [rad]
@@ -219,6 +238,8 @@ class RobotStatusDecoder(LeafSystem):
 
         self._message_port = self.DeclareAbstractInputPort(
             "lcm_status", Value[object](lcmt_hydraulic_robot_status()))
+        self._initial_port = self.DeclareAbstractInputPort(
+            "initial_status", Value[object](lcmt_hydraulic_robot_status()))
         held = {self.discrete_state_ticket(self._held_index)}
         for name, sl in self._slices.items():
             self.DeclareVectorOutputPort(name, sl.stop - sl.start, self._make_held_output(sl),
@@ -228,6 +249,7 @@ class RobotStatusDecoder(LeafSystem):
             prerequisites_of_calc={self.discrete_state_ticket(self._stream_index),
                                    self.time_ticket()})
         self.DeclarePerStepDiscreteUpdateEvent(self._examine)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._examine_initial_status)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -236,6 +258,12 @@ class RobotStatusDecoder(LeafSystem):
     @property
     def num_contacts(self) -> int:
         return self._c
+
+    def well_formed(self, msg) -> bool:
+        """Whether ``msg`` passes the checks of a status (sizes, names, finite values,
+        quaternion norm, sequence >= 1); the order is not judged."""
+        return isinstance(msg, lcmt_hydraulic_robot_status) \
+            and self._well_formed_values(msg) is not None
 
     # -- examination of one message ----------------------------------------------------
 
@@ -269,15 +297,22 @@ class RobotStatusDecoder(LeafSystem):
         values[q] /= norm
         return values
 
-    def _examine(self, context, discrete_state):
-        msg = self._message_port.Eval(context)
+    @staticmethod
+    def _checked_message(msg, port_name: str):
         if not isinstance(msg, lcmt_hydraulic_robot_status):
-            raise ValueError(f"RobotStatusDecoder: input 'lcm_status' must hold an "
+            raise ValueError(f"RobotStatusDecoder: input '{port_name}' must hold an "
                              f"lcmt_hydraulic_robot_status, got {type(msg).__name__}")
-        stream = context.get_discrete_state(self._stream_index).value()
+        return msg
+
+    def _examined(self, msg, stream: np.ndarray, now: float):
+        """(stream, held values or None) after examining ``msg``; None for no change.
+
+        ``stream`` is the current bookkeeping (not modified)."""
         S = _Stream
+        if msg.sequence == 0 and msg.utime == 0:
+            return None  # the subscriber's "no message yet" default
         if msg.sequence == stream[S.LAST_SEEN_SEQUENCE] and msg.utime == stream[S.LAST_SEEN_UTIME]:
-            return EventStatus.DidNothing()  # examined before (or the all-zero default)
+            return None  # examined before
         stream = stream.copy()
         stream[S.LAST_SEEN_SEQUENCE] = msg.sequence
         stream[S.LAST_SEEN_UTIME] = msg.utime
@@ -286,6 +321,7 @@ class RobotStatusDecoder(LeafSystem):
             stream[S.MALFORMED] += 1
         elif stream[S.VALID] and msg.sequence <= stream[S.SEQUENCE]:
             stream[S.OUT_OF_ORDER] += 1
+            values = None
         else:
             if stream[S.VALID]:
                 stream[S.SEQUENCE_GAPS] += msg.sequence - stream[S.SEQUENCE] - 1
@@ -293,10 +329,35 @@ class RobotStatusDecoder(LeafSystem):
             stream[S.SEQUENCE] = msg.sequence
             stream[S.UTIME] = msg.utime
             stream[S.COMMAND_SEQUENCE] = msg.command_sequence
-            stream[S.RECEIPT_TIME] = context.get_time()
+            stream[S.RECEIPT_TIME] = now
             stream[S.ACCEPTED] += 1
+        return stream, values
+
+    def _examine(self, context, discrete_state):
+        msg = self._checked_message(self._message_port.Eval(context), "lcm_status")
+        result = self._examined(msg, context.get_discrete_state(self._stream_index).value(),
+                                context.get_time())
+        if result is None:
+            return EventStatus.DidNothing()
+        stream, values = result
+        if values is not None:
             discrete_state.set_value(self._held_index, values)
         discrete_state.set_value(self._stream_index, stream)
+        return EventStatus.Succeeded()
+
+    def _examine_initial_status(self, context, state):
+        if not self._initial_port.HasValue(context):
+            return EventStatus.DidNothing()
+        msg = self._checked_message(self._initial_port.Eval(context), "initial_status")
+        result = self._examined(msg, context.get_discrete_state(self._stream_index).value(),
+                                context.get_time())
+        if result is None:
+            return EventStatus.DidNothing()
+        stream, values = result
+        discrete_state = state.get_mutable_discrete_state()
+        if values is not None:
+            discrete_state.get_mutable_vector(self._held_index).SetFromVector(values)
+        discrete_state.get_mutable_vector(self._stream_index).SetFromVector(stream)
         return EventStatus.Succeeded()
 
     # -- outputs -------------------------------------------------------------------------
@@ -421,3 +482,301 @@ def add_command_sender(builder, lcm, num_joints: int, channel: str = DEFAULT_COM
                                 publish_period=publish_period))
     builder.Connect(encoder.GetOutputPort("lcm_command"), publisher.get_input_port())
     return encoder, publisher
+
+
+# ------------------------------------------------------------------ the robot's side
+
+
+class RobotStatusEncoder(LeafSystem):
+    """Packs the robot's sensor readings into status messages (the robot's side of the link).
+
+    The paper's robot samples its joint position sensors, load cells, pelvis IMU and foot
+    force sensors and sends them to the off-board controller at 1 kHz (Sect. III-A).  The
+    inputs are the station's sensor output ports; the message is
+    :func:`make_status_message` of them (no checks: a robot reports what it measures, the
+    controller's RobotStatusDecoder judges it).
+
+    ``sequence`` is discrete state starting at 1, incremented by a periodic update with
+    ``publish_period``: connect the output to an ``LcmPublisherSystem`` with the same period
+    (zero offset), then the k-th published status carries sequence k; ``utime`` is the
+    context time [us] (the robot clock).  ``command_sequence`` is sampled by the same update:
+    a status published at t carries the ``command_sequence`` input as it was at the update at
+    t - publish_period, i.e. the command that was on the valves during the sample period
+    that ended with these readings (when the robot's actuators update at the same period):
+    the first status that says k is the first one whose readings command k could affect.
+
+    Input ports:
+      - ``joint_position`` (n) [rad], ``joint_velocity`` (n) [rad/s],
+        ``load_cell_force`` (n) [N] (actuator order)
+      - ``imu`` (10): quaternion w, x, y, z; angular velocity [rad/s]; specific force [m/s^2]
+      - ``foot_wrenches`` (6 c): per foot [f (3) N; m (3) N m], sole frame, contact order
+      - ``command_sequence`` (1): sequence number of the command being applied (0: none);
+        optional (unconnected = 0).
+
+    Output ports:
+      - ``lcm_status`` (abstract, ``lcmt_hydraulic_robot_status``).
+
+    Raises ValueError at construction for no or duplicate joint names, a negative contact
+    count or a non-positive period.
+    """
+
+    def __init__(self, joint_names: Sequence[str], num_contacts: int,
+                 publish_period: float = 1e-3):
+        super().__init__()
+        joint_names = tuple(joint_names)
+        if not joint_names or len(set(joint_names)) != len(joint_names) \
+                or not all(isinstance(name, str) for name in joint_names):
+            raise ValueError(f"RobotStatusEncoder: need distinct joint names, got {joint_names}")
+        if int(num_contacts) != num_contacts or num_contacts < 0:
+            raise ValueError(f"RobotStatusEncoder: num_contacts must be an integer >= 0, "
+                             f"got {num_contacts}")
+        if not (np.isfinite(publish_period) and publish_period > 0):
+            raise ValueError("RobotStatusEncoder: publish_period must be > 0")
+        self._joint_names = list(joint_names)
+        n, c = len(joint_names), int(num_contacts)
+        self._period = float(publish_period)
+        self._ports = {name: self.DeclareVectorInputPort(name, size) for name, size in (
+            ("joint_position", n), ("joint_velocity", n), ("load_cell_force", n),
+            ("imu", IMU_SIZE), ("foot_wrenches", 6 * c))}
+        self._command_sequence_port = self.DeclareVectorInputPort("command_sequence", 1)
+        # [sequence of the next status, command_sequence sampled at the latest update]
+        self._counter_index = self.DeclareDiscreteState(np.array([1.0, 0.0]))
+        self.DeclareAbstractOutputPort(
+            "lcm_status", lambda: Value[object](lcmt_hydraulic_robot_status()),
+            self._calc_status,
+            prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
+                                   self.time_ticket()})
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._advance)
+
+    @property
+    def publish_period(self) -> float:
+        return self._period
+
+    def _command_sequence(self, context) -> float:
+        if not self._command_sequence_port.HasValue(context):
+            return 0.0
+        return float(self._command_sequence_port.Eval(context)[0])
+
+    def _advance(self, context, discrete_state):
+        sequence = context.get_discrete_state(self._counter_index).value()[0]
+        discrete_state.set_value(self._counter_index,
+                                 np.array([sequence + 1.0, self._command_sequence(context)]))
+        return EventStatus.Succeeded()
+
+    def _calc_status(self, context, value):
+        sequence, command_sequence = context.get_discrete_state(self._counter_index).value()
+        ports = self._ports
+        value.set_value(make_status_message(
+            self._joint_names, ports["joint_position"].Eval(context),
+            ports["joint_velocity"].Eval(context), ports["load_cell_force"].Eval(context),
+            ports["imu"].Eval(context), ports["foot_wrenches"].Eval(context),
+            utime=int(round(context.get_time() * 1e6)), sequence=int(sequence),
+            command_sequence=int(command_sequence)))
+
+
+DEFAULT_COMMAND_TIMEOUT = 0.020  # [s] the robot's command watchdog
+
+
+class CommandInfo(IntEnum):
+    """Indices of the RobotCommandReceiver's ``command_info`` output vector.
+
+    VALID           1 once a command has been accepted, else 0
+    APPLIED_MODE    CommandMode whose currents are on the valves now (OFF before the first
+                    command and while the watchdog has tripped)
+    AGE             [s] context time minus the receipt time of the latest accepted command
+                    (+inf before the first)
+    SEQUENCE        sequence number of the latest accepted command (0 before the first)
+    ACCEPTED        number of commands accepted
+    REJECTED        number rejected (MALFORMED + OUT_OF_ORDER)
+    MALFORMED       rejected for a wrong size, a non-finite current, an unknown mode or a
+                    sequence number < 1
+    OUT_OF_ORDER    rejected for a sequence number not above the latest accepted one
+    SEQUENCE_GAPS   sequence numbers skipped between consecutive accepted commands
+    WATCHDOG_TRIPS  times the latest accepted command became older than the timeout
+    TIMED_OUT       1 while the latest accepted command is older than the timeout
+    RECEIPT_TIME    [s] context time of the latest accepted command (NaN before the first)
+    """
+
+    VALID = 0
+    APPLIED_MODE = 1
+    AGE = 2
+    SEQUENCE = 3
+    ACCEPTED = 4
+    REJECTED = 5
+    MALFORMED = 6
+    OUT_OF_ORDER = 7
+    SEQUENCE_GAPS = 8
+    WATCHDOG_TRIPS = 9
+    TIMED_OUT = 10
+    RECEIPT_TIME = 11
+
+
+COMMAND_INFO_SIZE = len(CommandInfo)
+
+
+class _Commands(IntEnum):
+    """Indices of the receiver's discrete state group 1 (command-stream bookkeeping)."""
+
+    LAST_SEEN_SEQUENCE = 0
+    LAST_SEEN_UTIME = 1
+    VALID = 2
+    SEQUENCE = 3
+    MODE = 4
+    RECEIPT_TIME = 5
+    ACCEPTED = 6
+    MALFORMED = 7
+    OUT_OF_ORDER = 8
+    SEQUENCE_GAPS = 9
+    WATCHDOG_TRIPS = 10
+    TIMED_OUT = 11
+
+
+_APPLIED_MODES = (float(CommandMode.DAMP), float(CommandMode.RUN))
+
+
+class RobotCommandReceiver(LeafSystem):
+    """Checks the controller's commands and drives the valves: the robot's side of the link.
+
+    On the paper's robot the off-board controller sends "the desired current applied to each
+    valve" at 1 kHz (Sect. III-A); the robot applies them.  Every command on the input is
+    examined once (identified by (sequence, utime); the subscriber's all-zero default is never
+    examined), as the RobotStatusDecoder does with statuses: it is **accepted** when
+    ``num_joints`` = n with n currents, all finite, the mode is OFF, DAMP or RUN and
+    sequence >= 1, and its sequence is above the latest accepted one; otherwise it is
+    rejected, counted and never applied.
+
+    The valves get the latest accepted command's currents when its mode is RUN or DAMP, and
+    zero current (spool at null, the servo valve's fail-safe: the joint is hydraulically
+    locked) when its mode is OFF, before the first command, and while the command is older
+    than ``command_timeout`` (the robot's own watchdog: a silent or dead controller).  The
+    watchdog is not latched: a fresh RUN command drives the valves again (latching is the
+    controller's SafetySupervisor's job; it also counts its DAMP entries).
+
+    Timing as in RobotStatusDecoder: a per-step discrete update examines the input (a command
+    handled at t is on the outputs from t on; the robot's actuators read it at their next
+    update), and the outputs read the state; the watchdog compares the context time with
+    the receipt time.
+
+    Input ports:
+      - ``lcm_command`` (abstract, ``lcmt_hydraulic_robot_command``): from
+        ``LcmSubscriberSystem.Make(channel, lcmt_hydraulic_robot_command, lcm)``.
+
+    Output ports:
+      - ``valve_command`` (n) [mA]: the currents applied to the valves (actuator order).
+      - ``command_sequence`` (1): sequence of the latest accepted command (0: none), for the
+        status message.
+      - ``command_info`` (``COMMAND_INFO_SIZE``): see :class:`CommandInfo`.
+
+    Raises ValueError at construction for n < 1 or a non-positive timeout.
+    """
+
+    def __init__(self, num_joints: int, command_timeout: float = DEFAULT_COMMAND_TIMEOUT):
+        super().__init__()
+        if int(num_joints) != num_joints or num_joints < 1:
+            raise ValueError(f"RobotCommandReceiver: num_joints must be an integer >= 1, "
+                             f"got {num_joints}")
+        if not (np.isfinite(command_timeout) and command_timeout > 0):
+            raise ValueError(f"RobotCommandReceiver: command_timeout must be > 0, "
+                             f"got {command_timeout}")
+        self._n = int(num_joints)
+        self._timeout = float(command_timeout)
+        self._message_port = self.DeclareAbstractInputPort(
+            "lcm_command", Value[object](lcmt_hydraulic_robot_command()))
+        self._currents_index = self.DeclareDiscreteState(np.zeros(self._n))
+        stream0 = np.zeros(len(_Commands))
+        stream0[_Commands.RECEIPT_TIME] = np.nan
+        self._stream_index = self.DeclareDiscreteState(stream0)
+        state_and_time = {self.xd_ticket(), self.time_ticket()}
+        self.DeclareVectorOutputPort("valve_command", self._n, self._calc_valve_command,
+                                     prerequisites_of_calc=state_and_time)
+        self.DeclareVectorOutputPort(
+            "command_sequence", 1,
+            lambda context, output: output.SetAtIndex(0, self._stream(context)[_Commands.SEQUENCE]),
+            prerequisites_of_calc={self.discrete_state_ticket(self._stream_index)})
+        self.DeclareVectorOutputPort("command_info", COMMAND_INFO_SIZE, self._calc_info,
+                                     prerequisites_of_calc=state_and_time)
+        self.DeclarePerStepDiscreteUpdateEvent(self._examine)
+
+    @property
+    def command_timeout(self) -> float:
+        return self._timeout
+
+    def _stream(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._stream_index).value()
+
+    def _timed_out(self, stream: np.ndarray, now: float) -> bool:
+        return bool(stream[_Commands.VALID]) and now - stream[_Commands.RECEIPT_TIME] > self._timeout
+
+    def _applying(self, stream: np.ndarray, now: float) -> bool:
+        return stream[_Commands.MODE] in _APPLIED_MODES and not self._timed_out(stream, now)
+
+    def _well_formed_currents(self, msg) -> np.ndarray | None:
+        try:
+            if (msg.num_joints != self._n or len(msg.valve_current) != self._n
+                    or msg.sequence < 1 or msg.mode not in (CommandMode.OFF, CommandMode.DAMP,
+                                                            CommandMode.RUN)):
+                return None
+            currents = np.array(msg.valve_current, dtype=float)
+        except (TypeError, ValueError):
+            return None
+        return currents if np.isfinite(currents).all() else None
+
+    def _examine(self, context, discrete_state):
+        msg = self._message_port.Eval(context)
+        if not isinstance(msg, lcmt_hydraulic_robot_command):
+            raise ValueError(f"RobotCommandReceiver: input 'lcm_command' must hold an "
+                             f"lcmt_hydraulic_robot_command, got {type(msg).__name__}")
+        K = _Commands
+        stream = self._stream(context)
+        now = context.get_time()
+        new_message = not ((msg.sequence == 0 and msg.utime == 0)  # the "no message" default
+                           or (msg.sequence == stream[K.LAST_SEEN_SEQUENCE]
+                               and msg.utime == stream[K.LAST_SEEN_UTIME]))
+        trips = self._timed_out(stream, now) and not stream[K.TIMED_OUT]
+        if not (new_message or trips):
+            return EventStatus.DidNothing()
+        stream = stream.copy()
+        if trips:
+            stream[K.TIMED_OUT] = 1.0
+            stream[K.WATCHDOG_TRIPS] += 1
+        if new_message:
+            stream[K.LAST_SEEN_SEQUENCE] = msg.sequence
+            stream[K.LAST_SEEN_UTIME] = msg.utime
+            currents = self._well_formed_currents(msg)
+            if currents is None:
+                stream[K.MALFORMED] += 1
+            elif stream[K.VALID] and msg.sequence <= stream[K.SEQUENCE]:
+                stream[K.OUT_OF_ORDER] += 1
+            else:
+                if stream[K.VALID]:
+                    stream[K.SEQUENCE_GAPS] += msg.sequence - stream[K.SEQUENCE] - 1
+                stream[K.VALID] = 1.0
+                stream[K.SEQUENCE] = msg.sequence
+                stream[K.MODE] = msg.mode
+                stream[K.RECEIPT_TIME] = now
+                stream[K.ACCEPTED] += 1
+                stream[K.TIMED_OUT] = 0.0
+                discrete_state.set_value(self._currents_index, currents)
+        discrete_state.set_value(self._stream_index, stream)
+        return EventStatus.Succeeded()
+
+    def _calc_valve_command(self, context, output: BasicVector):
+        if self._applying(self._stream(context), context.get_time()):
+            output.SetFromVector(context.get_discrete_state(self._currents_index).value())
+        else:
+            output.SetFromVector(np.zeros(self._n))
+
+    def _calc_info(self, context, output: BasicVector):
+        K, I = _Commands, CommandInfo
+        stream = self._stream(context)
+        now = context.get_time()
+        info = np.empty(COMMAND_INFO_SIZE)
+        for name in ("VALID", "SEQUENCE", "ACCEPTED", "MALFORMED", "OUT_OF_ORDER",
+                     "SEQUENCE_GAPS", "WATCHDOG_TRIPS", "RECEIPT_TIME"):
+            info[I[name]] = stream[K[name]]
+        info[I.REJECTED] = stream[K.MALFORMED] + stream[K.OUT_OF_ORDER]
+        timed_out = self._timed_out(stream, now)
+        info[I.TIMED_OUT] = float(timed_out)
+        info[I.APPLIED_MODE] = stream[K.MODE] if self._applying(stream, now) else CommandMode.OFF
+        info[I.AGE] = now - stream[K.RECEIPT_TIME] if stream[K.VALID] else np.inf
+        output.SetFromVector(info)

@@ -1,0 +1,458 @@
+"""The hardware station: the robot over LCM, with exactly the simulated station's ports.
+
+On the paper's robot an off-board computer runs the controller at 1 kHz and sends the
+servo-valve currents over the network (Herzog et al., ICRA 2014, Sect. III-A).  The
+controller diagram (estimator -> HID -> Eq. 15 torque loop) is the same against the
+simulated robot and against the real one: only the station is swapped, as with
+``MakeHardwareStation`` in the manipulation course (RussTedrake/manipulation, station.py).
+
+    valve_command --> SafetySupervisor --> RobotCommandEncoder --> LcmPublisherSystem --> robot
+        reset ------>      ^    ^            (mode, currents)         (control rate)
+                           |    | status_info, joint_velocity
+    robot --> LcmSubscriberSystem --> RobotStatusDecoder --> joint_position, joint_velocity,
+                                          ^                  load_cell_force, imu,
+                   initial_status --------+                  foot_wrenches, status_info
+
+`make_hardware_station` builds that Diagram (a :class:`HardwareStation`, named "station");
+`make_station` builds either station from a scenario (``hardware: true`` selects this one).
+
+LCM buses.  The bus configuration is Drake's schema (``lcm_buses: {name: DrakeLcmParams}``,
+as in manipulation's scenarios; ``memq://null`` = no LCM), but the DrakeLcm objects are made
+here (``DrakeLcm(params)`` + ``LcmInterfaceSystem`` + ``LcmBuses``) rather than by
+``ApplyLcmBusConfig``: in Python, ``ApplyLcmBusConfig`` hands back the LcmInterfaceSystem,
+which pydrake binds only as a LeafSystem (no Publish / Subscribe / HandleSubscriptions), and
+the station must pump the bus itself before the simulator starts to wait for the robot's
+first status (and the loopback statistics subscribe to it).
+
+Station ports (the station interface of the project; actuator order, contact order):
+
+- input ``valve_command`` (n) [mA]: the controller's servo-valve currents.
+- input ``reset`` (1): optional; a rising edge through 0.5 leaves the supervisor's DAMP.
+- input ``initial_status`` (abstract ``lcmt_hydraulic_robot_status``): optional; the robot's
+  status received before the start (:meth:`HardwareStation.wait_for_first_status`), put on
+  the sensor outputs at initialization so that the controller initialises from real data.
+- outputs ``joint_position`` (n) [rad], ``joint_velocity`` (n) [rad/s],
+  ``load_cell_force`` (n) [N], ``imu`` (10), ``foot_wrenches`` (6 c): the latest accepted
+  status (see RobotStatusDecoder; placeholders and ``status_info[VALID]`` = 0 before it).
+- output ``status_info`` (StatusInfo), ``supervisor_status`` (SupervisorStatus),
+  ``transitions`` (abstract tuple of SupervisorTransition).
+"""
+
+# no `from __future__ import annotations`: yaml_load_typed needs real type annotations
+import importlib
+import time
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+from pydrake.lcm import DrakeLcm, DrakeLcmInterface, DrakeLcmParams
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.lcm import LcmBuses, LcmInterfaceSystem
+
+from hid_drake.lcm import DEFAULT_COMMAND_CHANNEL, DEFAULT_STATUS_CHANNEL, lcmt_hydraulic_robot_status
+from hid_drake.systems.lcm_codec import (
+    DEFAULT_QUATERNION_NORM_TOLERANCE,
+    IMU_SIZE,
+    add_command_sender,
+    add_status_receiver,
+)
+from hid_drake.systems.safety_supervisor import SafetySupervisor, SafetySupervisorConfig
+
+__all__ = ["HardwareStationConfig", "RobotInterface", "robot_interface", "HardwareStation",
+           "make_hardware_station", "make_station", "make_lcm", "station_interface_sizes",
+           "SimulationNotAvailable", "simulated_station_factory", "controller_diagram_factory",
+           "STATION_SENSOR_OUTPUTS", "SIMULATED_STATION_FACTORY", "CONTROLLER_DIAGRAM_FACTORY"]
+
+#: The station's sensor outputs, in the order of the status message.
+STATION_SENSOR_OUTPUTS = ("joint_position", "joint_velocity", "load_cell_force", "imu",
+                          "foot_wrenches")
+
+#: Where the simulated station and the controller diagram come from (module, function): the
+#: names agreed with the station Diagram's author.  Imported lazily.
+SIMULATED_STATION_FACTORY = ("hid_drake.diagrams.station", "make_simulated_station")
+CONTROLLER_DIAGRAM_FACTORY = ("hid_drake.diagrams.station", "make_controller_diagram")
+
+
+class SimulationNotAvailable(ImportError):
+    """The simulated station or the controller diagram factory is not installed."""
+
+
+def _factory(spec: tuple[str, str], what: str):
+    module_name, function_name = spec
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as e:
+        if e.name is not None and module_name.startswith(e.name):
+            raise SimulationNotAvailable(
+                f"{what} is not available: no module {module_name} (expected "
+                f"{module_name}.{function_name})") from None
+        raise
+    function = getattr(module, function_name, None)
+    if function is None:
+        raise SimulationNotAvailable(f"{what} is not available: {module_name} has no "
+                                     f"{function_name}")
+    return function
+
+
+def simulated_station_factory():
+    """``make_simulated_station`` (raises SimulationNotAvailable with a one-line reason)."""
+    return _factory(SIMULATED_STATION_FACTORY, "the simulated station")
+
+
+def controller_diagram_factory():
+    """``make_controller_diagram`` (raises SimulationNotAvailable with a one-line reason)."""
+    return _factory(CONTROLLER_DIAGRAM_FACTORY, "the controller diagram")
+
+
+# ------------------------------------------------------------------ configuration
+
+
+@dataclass
+class HardwareStationConfig:
+    """How the controller reaches the robot (YAML-loadable with ``yaml_load_typed``).
+
+    lcm_buses             Drake's LCM bus schema {name: DrakeLcmParams(lcm_url, channel_suffix)};
+                          the default URL is LCM's, udpm://239.255.76.67:7667?ttl=0 (this
+                          host only); ``memq://null`` disables LCM.
+    lcm_bus               the bus of ``lcm_buses`` that reaches the robot.
+    status_channel        robot -> controller (lcmt_hydraulic_robot_status).
+    command_channel       controller -> robot (lcmt_hydraulic_robot_command).
+    supervisor            SafetySupervisorConfig; an empty ``rated_current`` is taken from
+                          the robot's hydraulics file (models/<robot>_hydraulics.yaml), an
+                          empty ``velocity_limit`` from the URDF's joint velocity limits;
+                          ``update_period`` is replaced by the control period.
+    quaternion_norm_tolerance  of the status decoder (a status whose IMU quaternion is
+                          further than this from unit norm is rejected).
+    first_status_timeout  [s] how long :meth:`HardwareStation.wait_for_first_status` waits.
+    """
+
+    lcm_buses: dict[str, Optional[DrakeLcmParams]] = field(
+        default_factory=lambda: {"default": DrakeLcmParams()})
+    lcm_bus: str = "default"
+    status_channel: str = DEFAULT_STATUS_CHANNEL
+    command_channel: str = DEFAULT_COMMAND_CHANNEL
+    supervisor: SafetySupervisorConfig = field(default_factory=SafetySupervisorConfig)
+    quaternion_norm_tolerance: float = DEFAULT_QUATERNION_NORM_TOLERANCE
+    first_status_timeout: float = 5.0
+
+    def validate(self) -> None:
+        if self.lcm_bus not in self.lcm_buses:
+            raise ValueError(f"hardware station: lcm_bus {self.lcm_bus!r} is not one of "
+                             f"lcm_buses {sorted(self.lcm_buses)}")
+        for name in ("status_channel", "command_channel"):
+            if not getattr(self, name):
+                raise ValueError(f"hardware station: {name} must not be empty")
+        if self.status_channel == self.command_channel:
+            raise ValueError("hardware station: status_channel and command_channel must differ")
+        if not (np.isfinite(self.first_status_timeout) and self.first_status_timeout > 0):
+            raise ValueError(f"hardware station: first_status_timeout must be > 0, "
+                             f"got {self.first_status_timeout}")
+
+
+@dataclass(frozen=True)
+class RobotInterface:
+    """What the LCM link needs to know of a robot: names in actuator / contact order.
+
+    joint_names      actuated joints in actuator order (plant.GetJointActuatorIndices())
+    contact_names    the contacts in the robot's contact order (its YAML)
+    velocity_limits  [rad/s] the URDF's joint speed limits (min of |lower|, upper)
+    rated_currents   [mA] the servo valves' rated currents, None without a hydraulics file
+    """
+
+    name: str
+    joint_names: tuple
+    contact_names: tuple
+    velocity_limits: np.ndarray
+    rated_currents: Optional[np.ndarray] = None
+
+    @property
+    def num_joints(self) -> int:
+        return len(self.joint_names)
+
+    @property
+    def num_contacts(self) -> int:
+        return len(self.contact_names)
+
+
+def robot_interface(description) -> RobotInterface:
+    """The :class:`RobotInterface` of a ``RobotDescription`` (hid_drake.robots)."""
+    from hid_drake.robots import make_robot_plant
+    from hid_drake.systems.hydraulic_actuator import (
+        hydraulics_file,
+        joint_parameters,
+        load_hydraulics_config,
+    )
+
+    plant, _ = make_robot_plant(description)
+    joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
+    names = tuple(j.name() for j in joints)
+    velocity_limits = np.array([min(-j.velocity_lower_limits()[0], j.velocity_upper_limits()[0])
+                                for j in joints])
+    rated = None
+    if hydraulics_file(description.name).is_file():
+        parameters = joint_parameters(
+            load_hydraulics_config(description.name), names,
+            [j.position_lower_limits()[0] for j in joints],
+            [j.position_upper_limits()[0] for j in joints])
+        rated = np.array(parameters.rated_current)
+    return RobotInterface(description.name, names, description.contact_names, velocity_limits,
+                          rated)
+
+
+def supervisor_config_for(robot: RobotInterface, config: SafetySupervisorConfig,
+                          control_period: float) -> SafetySupervisorConfig:
+    """``config`` with the robot's defaults filled in (see HardwareStationConfig.supervisor)."""
+    rated = config.rated_current
+    if np.size(rated) == 0:
+        if robot.rated_currents is None:
+            raise ValueError(f"hardware station: robot {robot.name!r} has no hydraulics file; "
+                             f"give supervisor.rated_current (mA)")
+        rated = robot.rated_currents.tolist()
+    limit = config.velocity_limit
+    if np.size(limit) == 0:
+        if not np.isfinite(robot.velocity_limits).all():
+            raise ValueError(f"hardware station: robot {robot.name!r} has joints without a URDF "
+                             f"velocity limit; give supervisor.velocity_limit (rad/s)")
+        limit = robot.velocity_limits.tolist()
+    return SafetySupervisorConfig(
+        rated_current=list(np.atleast_1d(rated)), velocity_limit=list(np.atleast_1d(limit)),
+        velocity_limit_samples=config.velocity_limit_samples,
+        status_timeout=config.status_timeout, damping_gain=list(np.atleast_1d(config.damping_gain)),
+        max_sequence_gaps=config.max_sequence_gaps,
+        transition_log_capacity=config.transition_log_capacity, update_period=control_period)
+
+
+# -------------------------------------------------------------------------- LCM
+
+
+def make_lcm(lcm_buses: dict, bus: str, lcm_url: Optional[str] = None):
+    """(DrakeLcm or None, LcmBuses) for bus ``bus`` of Drake's ``lcm_buses`` schema.
+
+    ``lcm_url`` overrides that bus's URL.  None params or ``memq://null`` give no DrakeLcm
+    (no LCM at all, as ApplyLcmBusConfig does).
+    """
+    if bus not in lcm_buses:
+        raise ValueError(f"no LCM bus {bus!r}; lcm_buses has {sorted(lcm_buses)}")
+    params = lcm_buses[bus]
+    if lcm_url is not None:
+        params = DrakeLcmParams(lcm_url=lcm_url,
+                                channel_suffix=params.channel_suffix if params else "")
+    buses = LcmBuses()
+    if params is None or params.lcm_url == LcmBuses.kLcmUrlMemqNull:
+        return None, buses
+    lcm = DrakeLcm(params)
+    buses.Add(bus, lcm)
+    return lcm, buses
+
+
+def _resolve_lcm(lcm, lcm_buses: dict, bus: str, owner: str):
+    """(DrakeLcmInterface, whether the diagram pumps it) from the ``lcm`` argument."""
+    if lcm is None or isinstance(lcm, str):
+        made, _ = make_lcm(lcm_buses, bus, lcm_url=lcm)
+        if made is None:
+            raise ValueError(f"{owner}: LCM bus {bus!r} is memq://null (no LCM); the station "
+                             f"needs a bus")
+        return made, True
+    if isinstance(lcm, LcmBuses):
+        return lcm.Find(owner, bus), False
+    if isinstance(lcm, DrakeLcmInterface):
+        return lcm, False
+    raise ValueError(f"{owner}: lcm must be None, a URL, a DrakeLcm or LcmBuses, "
+                     f"got {type(lcm).__name__}")
+
+
+def station_interface_sizes(station) -> tuple[int, int]:
+    """(n, c) of a station Diagram: input valve_command (n), outputs joint_position,
+    joint_velocity, load_cell_force (n), imu (10), foot_wrenches (6 c).  ValueError naming
+    every missing or mis-sized port."""
+    problems = []
+    if not station.HasInputPort("valve_command"):
+        problems.append("no input 'valve_command'")
+        n = None
+    else:
+        n = station.GetInputPort("valve_command").size()
+    expected = {"joint_position": n, "joint_velocity": n, "load_cell_force": n, "imu": IMU_SIZE}
+    for name, size in expected.items():
+        if not station.HasOutputPort(name):
+            problems.append(f"no output '{name}'")
+        elif size is not None and station.GetOutputPort(name).size() != size:
+            problems.append(f"output '{name}' has size {station.GetOutputPort(name).size()}, "
+                            f"expected {size}")
+    c = None
+    if not station.HasOutputPort("foot_wrenches"):
+        problems.append("no output 'foot_wrenches'")
+    else:
+        size = station.GetOutputPort("foot_wrenches").size()
+        if size % 6:
+            problems.append(f"output 'foot_wrenches' has size {size}, not a multiple of 6")
+        c = size // 6
+    if problems:
+        raise ValueError(f"'{station.get_name()}' does not have the station interface: "
+                         + "; ".join(problems))
+    return n, c
+
+
+# ----------------------------------------------------------------- the station
+
+
+class HardwareStation(Diagram):
+    """The robot over LCM: a Diagram with the station's ports (see the module docstring).
+
+    Subsystems: ``LcmInterfaceSystem`` (when the station pumps its bus),
+    ``robot_status_subscriber`` (LcmSubscriberSystem) -> ``robot_status_decoder``
+    (RobotStatusDecoder), ``safety_supervisor`` (SafetySupervisor, committing at the control
+    period), ``robot_command_encoder`` (RobotCommandEncoder) -> ``robot_command_publisher``
+    (LcmPublisherSystem at the control period).  Build it with :func:`make_hardware_station`.
+    """
+
+    def __init__(self, robot: RobotInterface, config: HardwareStationConfig, lcm,
+                 pump_lcm: bool, control_period: float):
+        Diagram.__init__(self)
+        if not (np.isfinite(control_period) and control_period > 0):
+            raise ValueError(f"hardware station: control_period must be > 0, got {control_period}")
+        self._robot = robot
+        self._lcm = lcm
+        self._config = config
+        self._control_period = float(control_period)
+        n = robot.num_joints
+        builder = DiagramBuilder()
+        if pump_lcm:
+            builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
+        _, self._decoder = add_status_receiver(
+            builder, lcm, robot.joint_names, robot.num_contacts, channel=config.status_channel,
+            quaternion_norm_tolerance=config.quaternion_norm_tolerance)
+        supervisor_config = supervisor_config_for(robot, config.supervisor, control_period)
+        self._supervisor = builder.AddNamedSystem("safety_supervisor",
+                                                  SafetySupervisor(n, supervisor_config))
+        self._encoder, _ = add_command_sender(builder, lcm, n, channel=config.command_channel,
+                                              publish_period=control_period)
+        decoder, supervisor, encoder = self._decoder, self._supervisor, self._encoder
+        builder.Connect(decoder.GetOutputPort("status_info"), supervisor.GetInputPort("status_info"))
+        builder.Connect(decoder.GetOutputPort("joint_velocity"),
+                        supervisor.GetInputPort("joint_velocity"))
+        builder.Connect(supervisor.GetOutputPort("valve_command"),
+                        encoder.GetInputPort("valve_command"))
+        builder.Connect(supervisor.GetOutputPort("mode"), encoder.GetInputPort("mode"))
+        builder.ExportInput(supervisor.GetInputPort("valve_command"), "valve_command")
+        builder.ExportInput(supervisor.GetInputPort("reset"), "reset")
+        builder.ExportInput(decoder.GetInputPort("initial_status"), "initial_status")
+        for name in STATION_SENSOR_OUTPUTS + ("status_info",):
+            builder.ExportOutput(decoder.GetOutputPort(name), name)
+        for name in ("supervisor_status", "transitions"):
+            builder.ExportOutput(supervisor.GetOutputPort(name), name)
+        builder.BuildInto(self)
+        self.set_name("station")
+
+    # -- handles -----------------------------------------------------------------------
+
+    @property
+    def robot(self) -> RobotInterface:
+        return self._robot
+
+    @property
+    def lcm(self):
+        """The DrakeLcm of the robot's bus."""
+        return self._lcm
+
+    @property
+    def config(self) -> HardwareStationConfig:
+        return self._config
+
+    @property
+    def control_period(self) -> float:
+        return self._control_period
+
+    @property
+    def decoder(self):
+        return self._decoder
+
+    @property
+    def supervisor(self) -> SafetySupervisor:
+        return self._supervisor
+
+    @property
+    def encoder(self):
+        return self._encoder
+
+    # -- start-up ----------------------------------------------------------------------
+
+    def wait_for_first_status(self, timeout: Optional[float] = None
+                              ) -> lcmt_hydraulic_robot_status:
+        """Pumps the bus until the robot sends a well-formed status; returns it.
+
+        Call before the simulator starts (and put the result on ``initial_status``: see
+        :meth:`set_initial_status`).  Malformed statuses are skipped.  TimeoutError after
+        ``timeout`` s (default: config.first_status_timeout) without a well-formed one.
+        """
+        timeout = self._config.first_status_timeout if timeout is None else float(timeout)
+        received = []
+
+        def handler(data: bytes):
+            if received:
+                return
+            try:
+                msg = lcmt_hydraulic_robot_status.decode(data)
+            except ValueError:
+                return
+            if self._decoder.well_formed(msg):
+                received.append(msg)
+
+        # pydrake offers no unsubscribe: the handler stays, and returns at once from now on
+        self._lcm.Subscribe(self._config.status_channel, handler)
+        deadline = time.monotonic() + timeout
+        while not received:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise TimeoutError(
+                    f"no well-formed status on {self._config.status_channel} at "
+                    f"{self._lcm.get_lcm_url()} within {timeout:g} s")
+            self._lcm.HandleSubscriptions(max(1, min(50, int(remaining * 1e3))))
+        return received[0]
+
+    def set_initial_status(self, context, msg: lcmt_hydraulic_robot_status) -> None:
+        """Puts ``msg`` on ``initial_status``; ``context`` is the root context of a diagram
+        that holds this station (or the station's own).  Before Simulator.Initialize."""
+        self.GetInputPort("initial_status").FixValue(self.GetMyMutableContextFromRoot(context),
+                                                     msg)
+
+
+def make_hardware_station(robot, config: Optional[HardwareStationConfig] = None, *, lcm=None,
+                          control_period: float = 1e-3, pump_lcm: Optional[bool] = None
+                          ) -> HardwareStation:
+    """The hardware station for ``robot`` (a RobotDescription or RobotInterface).
+
+    ``lcm``: None (the bus ``config.lcm_bus`` of ``config.lcm_buses``), a URL string (that
+    bus with this URL), an ``LcmBuses`` (its ``config.lcm_bus``) or a ``DrakeLcm``.  A bus the
+    station makes is pumped by an LcmInterfaceSystem inside it; one passed in is pumped by the
+    caller's diagram (e.g. one bus shared with a robot stand-in in the same process), unless
+    ``pump_lcm`` says otherwise.  ``control_period`` [s]: command rate and supervisor period.
+
+    Raises ValueError for a bad configuration (see HardwareStationConfig).
+    """
+    config = HardwareStationConfig() if config is None else config
+    config.validate()
+    if not isinstance(robot, RobotInterface):
+        robot = robot_interface(robot)
+    bus, pumped = _resolve_lcm(lcm, config.lcm_buses, config.lcm_bus, "hardware station")
+    return HardwareStation(robot, config, bus, pumped if pump_lcm is None else bool(pump_lcm),
+                           control_period)
+
+
+def make_station(scenario, *, lcm=None, **simulated_station_options):
+    """The station of ``scenario``: the hardware one when ``scenario.hardware`` is true.
+
+    As ``MakeHardwareStation(scenario, hardware=...)`` in the manipulation course: both have
+    the same ports, so the controller diagram connects to either by port name.  The scenario
+    needs ``robot``, ``packages`` (optional) and ``control_period``; the hardware settings are
+    ``scenario.hardware_station`` (a HardwareStationConfig; default if absent).  Otherwise
+    ``make_simulated_station(scenario, **simulated_station_options)`` (imported lazily; raises
+    SimulationNotAvailable when it is not installed).
+    """
+    if getattr(scenario, "hardware", False):
+        from hid_drake.robots import load_robot_description
+        description = load_robot_description(scenario.robot,
+                                             packages=getattr(scenario, "packages", None))
+        config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
+        return make_hardware_station(description, config, lcm=lcm,
+                                     control_period=scenario.control_period)
+    return simulated_station_factory()(scenario, **simulated_station_options)

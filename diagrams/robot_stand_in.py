@@ -1,0 +1,289 @@
+"""The robot stand-in: any station Diagram speaking the robot's side of the LCM link.
+
+So that users develop without the robot and tests run the hardware diagram end to end, the
+stand-in wraps a Diagram with the station interface (normally the simulated station) and
+behaves as the paper's robot does towards its off-board controller (Herzog et al., ICRA 2014,
+Sect. III-A): it publishes the sensor readings at 1 kHz and applies the valve currents it
+receives.
+
+    LcmSubscriberSystem(command) -> RobotCommandReceiver -> station.valve_command
+    station sensor outputs, command_sequence -> RobotStatusEncoder -> LcmPublisherSystem (1 kHz)
+
+- Commands are checked (sizes, finite, known mode, increasing sequence) and applied only in
+  RUN or DAMP; OFF, no command yet, or no command for ``command_timeout`` (the robot's own
+  watchdog) give zero current: the servo valves at null, the joints hydraulically locked.
+- Statuses carry sequence numbers 1, 2, ... and ``command_sequence``, the command on the
+  valves during the sample period that ended with the readings (RobotStatusEncoder).
+
+:func:`make_lcm_loopback_station` puts a stand-in and a HardwareStation on one in-process
+``memq://`` bus inside a Diagram with the station's ports: a station that goes through LCM
+and the SafetySupervisor, for ``hid-drake lcm-loopback`` and the tests.
+"""
+
+# no `from __future__ import annotations`: yaml_load_typed needs real type annotations
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+from pydrake.lcm import DrakeLcmParams
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+
+from hid_drake.diagrams.hardware import (
+    STATION_SENSOR_OUTPUTS,
+    HardwareStation,
+    HardwareStationConfig,
+    RobotInterface,
+    _resolve_lcm,
+    make_hardware_station,
+    make_lcm,
+    robot_interface,
+    station_interface_sizes,
+)
+from hid_drake.lcm import (
+    DEFAULT_COMMAND_CHANNEL,
+    DEFAULT_STATUS_CHANNEL,
+    lcmt_hydraulic_robot_command,
+    lcmt_hydraulic_robot_status,
+)
+from hid_drake.systems.lcm_codec import (
+    DEFAULT_COMMAND_TIMEOUT,
+    RobotCommandReceiver,
+    RobotStatusEncoder,
+)
+
+__all__ = ["RobotStandInConfig", "RobotStandIn", "make_robot_stand_in", "LcmLoopbackStation",
+           "make_lcm_loopback_station", "DEFAULT_LOOPBACK_URL"]
+
+DEFAULT_LOOPBACK_URL = "memq://hid_drake_loopback"
+
+
+@dataclass
+class RobotStandInConfig:
+    """The robot's side of the link (YAML-loadable).
+
+    lcm_buses, lcm_bus  Drake's LCM bus schema (as HardwareStationConfig).
+    status_channel      published (lcmt_hydraulic_robot_status).
+    command_channel     subscribed (lcmt_hydraulic_robot_command).
+    status_period       [s] > 0: status rate (1 ms = the paper's 1 kHz).
+    command_timeout     [s] > 0: the robot's watchdog; zero current when the latest accepted
+                        command is older.
+    """
+
+    lcm_buses: dict[str, Optional[DrakeLcmParams]] = field(
+        default_factory=lambda: {"default": DrakeLcmParams()})
+    lcm_bus: str = "default"
+    status_channel: str = DEFAULT_STATUS_CHANNEL
+    command_channel: str = DEFAULT_COMMAND_CHANNEL
+    status_period: float = 1e-3
+    command_timeout: float = DEFAULT_COMMAND_TIMEOUT
+
+    def validate(self) -> None:
+        if self.lcm_bus not in self.lcm_buses:
+            raise ValueError(f"robot stand-in: lcm_bus {self.lcm_bus!r} is not one of "
+                             f"lcm_buses {sorted(self.lcm_buses)}")
+        if not self.status_channel or not self.command_channel \
+                or self.status_channel == self.command_channel:
+            raise ValueError("robot stand-in: status_channel and command_channel must be "
+                             "non-empty and differ")
+        for name in ("status_period", "command_timeout"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"robot stand-in: {name} must be > 0, got {value}")
+
+
+class RobotStandIn(Diagram):
+    """A station Diagram behind the robot's side of the LCM link.
+
+    Subsystems: the wrapped ``station``, ``robot_command_subscriber`` (LcmSubscriberSystem)
+    -> ``robot_command_receiver`` (RobotCommandReceiver) -> the station's ``valve_command``;
+    the station's sensor outputs -> ``robot_status_encoder`` (RobotStatusEncoder) ->
+    ``robot_status_publisher`` (LcmPublisherSystem at ``status_period``); an
+    ``LcmInterfaceSystem`` when it pumps its bus.  Build it with :func:`make_robot_stand_in`.
+
+    Ports: every input of the station but ``valve_command`` and every output of the
+    station, under the station's names, plus
+      - output ``applied_valve_command`` (n) [mA]: the currents on the valves,
+      - output ``command_info`` (CommandInfo): the command stream as the robot sees it,
+      - output ``status_message`` (abstract lcmt_hydraulic_robot_status): the status the
+        robot publishes at this time (for a HardwareStation's ``initial_status`` in one
+        process).
+    """
+
+    def __init__(self, station, joint_names, config: RobotStandInConfig, lcm, pump_lcm: bool):
+        Diagram.__init__(self)
+        n, c = station_interface_sizes(station)
+        joint_names = tuple(joint_names)
+        if len(joint_names) != n:
+            raise ValueError(f"robot stand-in: {len(joint_names)} joint names for a station "
+                             f"with {n} valves")
+        reserved = {"applied_valve_command", "command_info", "status_message"}
+        clash = reserved & {station.get_output_port(i).get_name()
+                            for i in range(station.num_output_ports())}
+        if clash:
+            raise ValueError(f"robot stand-in: the station already has outputs {sorted(clash)}")
+        self._lcm = lcm
+        self._config = config
+        self._joint_names = joint_names
+        builder = DiagramBuilder()
+        if pump_lcm:
+            builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
+        self._station = builder.AddSystem(station)
+        subscriber = builder.AddNamedSystem(
+            "robot_command_subscriber",
+            LcmSubscriberSystem.Make(config.command_channel, lcmt_hydraulic_robot_command, lcm))
+        self._receiver = builder.AddNamedSystem(
+            "robot_command_receiver", RobotCommandReceiver(n, config.command_timeout))
+        self._encoder = builder.AddNamedSystem(
+            "robot_status_encoder", RobotStatusEncoder(joint_names, c, config.status_period))
+        publisher = builder.AddNamedSystem(
+            "robot_status_publisher",
+            LcmPublisherSystem.Make(config.status_channel, lcmt_hydraulic_robot_status, lcm,
+                                    publish_period=config.status_period))
+        receiver, encoder = self._receiver, self._encoder
+        builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("lcm_command"))
+        builder.Connect(receiver.GetOutputPort("valve_command"),
+                        station.GetInputPort("valve_command"))
+        builder.Connect(receiver.GetOutputPort("command_sequence"),
+                        encoder.GetInputPort("command_sequence"))
+        for name in STATION_SENSOR_OUTPUTS:
+            builder.Connect(station.GetOutputPort(name), encoder.GetInputPort(name))
+        builder.Connect(encoder.GetOutputPort("lcm_status"), publisher.get_input_port())
+        for i in range(station.num_input_ports()):
+            port = station.get_input_port(i)
+            if port.get_name() != "valve_command":
+                builder.ExportInput(port, port.get_name())
+        for i in range(station.num_output_ports()):
+            port = station.get_output_port(i)
+            builder.ExportOutput(port, port.get_name())
+        builder.ExportOutput(receiver.GetOutputPort("valve_command"), "applied_valve_command")
+        builder.ExportOutput(receiver.GetOutputPort("command_info"), "command_info")
+        builder.ExportOutput(encoder.GetOutputPort("lcm_status"), "status_message")
+        builder.BuildInto(self)
+        self.set_name("robot_stand_in")
+
+    @property
+    def station(self):
+        return self._station
+
+    @property
+    def lcm(self):
+        return self._lcm
+
+    @property
+    def config(self) -> RobotStandInConfig:
+        return self._config
+
+    @property
+    def joint_names(self) -> tuple:
+        return self._joint_names
+
+    @property
+    def receiver(self) -> RobotCommandReceiver:
+        return self._receiver
+
+    @property
+    def encoder(self) -> RobotStatusEncoder:
+        return self._encoder
+
+
+def make_robot_stand_in(station, joint_names, config: Optional[RobotStandInConfig] = None, *,
+                        lcm=None, pump_lcm: Optional[bool] = None) -> RobotStandIn:
+    """Wraps ``station`` (any Diagram with the station interface) as a robot on LCM.
+
+    ``joint_names``: the station's joints in actuator order (what the statuses report; the
+    controller's decoder checks them).  ``lcm`` as for make_hardware_station: None or a URL
+    (a bus made and pumped here), or a DrakeLcm / LcmBuses pumped by the caller's diagram.
+    Raises ValueError when the station lacks the interface or the names do not fit.
+    """
+    config = RobotStandInConfig() if config is None else config
+    config.validate()
+    bus, pumped = _resolve_lcm(lcm, config.lcm_buses, config.lcm_bus, "robot stand-in")
+    return RobotStandIn(station, joint_names, config, bus,
+                        pumped if pump_lcm is None else bool(pump_lcm))
+
+
+class LcmLoopbackStation(Diagram):
+    """A station whose sensors and valves go through LCM: stand-in + hardware station.
+
+    One in-process bus (``memq://``, pumped by an LcmInterfaceSystem here) carries the
+    statuses of a RobotStandIn around the simulated station to a HardwareStation and its
+    commands back.  The stand-in's status at initialization goes to the hardware station's
+    ``initial_status`` (the start-up wait of a real robot, in one process).
+
+    Ports: the HardwareStation's (inputs ``valve_command``, ``reset``; outputs
+    ``joint_position``, ``joint_velocity``, ``load_cell_force``, ``imu``, ``foot_wrenches``,
+    ``status_info``, ``supervisor_status``, ``transitions``), and the stand-in's other ports
+    (the simulated station's ``true_*`` and other outputs and inputs, ``applied_valve_command``,
+    ``command_info``).
+    """
+
+    def __init__(self, simulated_station, robot: RobotInterface,
+                 hardware_config: HardwareStationConfig, stand_in_config: RobotStandInConfig,
+                 lcm_url: str, control_period: float):
+        Diagram.__init__(self)
+        lcm, _ = make_lcm({"loopback": DrakeLcmParams(lcm_url=lcm_url)}, "loopback")
+        if lcm is None:
+            raise ValueError("lcm loopback: the URL must not be memq://null")
+        self._lcm = lcm
+        builder = DiagramBuilder()
+        builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
+        self._stand_in = builder.AddSystem(
+            make_robot_stand_in(simulated_station, robot.joint_names, stand_in_config, lcm=lcm))
+        self._hardware = builder.AddSystem(
+            make_hardware_station(robot, hardware_config, lcm=lcm, control_period=control_period))
+        stand_in, hardware = self._stand_in, self._hardware
+        builder.Connect(stand_in.GetOutputPort("status_message"),
+                        hardware.GetInputPort("initial_status"))
+        for name in ("valve_command", "reset"):
+            builder.ExportInput(hardware.GetInputPort(name), name)
+        hardware_outputs = set()
+        for i in range(hardware.num_output_ports()):
+            name = hardware.get_output_port(i).get_name()
+            hardware_outputs.add(name)
+            builder.ExportOutput(hardware.get_output_port(i), name)
+        for i in range(stand_in.num_input_ports()):
+            port = stand_in.get_input_port(i)
+            builder.ExportInput(port, port.get_name())
+        for i in range(stand_in.num_output_ports()):
+            port = stand_in.get_output_port(i)
+            if port.get_name() not in hardware_outputs | {"status_message"}:
+                builder.ExportOutput(port, port.get_name())
+        builder.BuildInto(self)
+        self.set_name("station")
+
+    @property
+    def lcm(self):
+        return self._lcm
+
+    @property
+    def stand_in(self) -> RobotStandIn:
+        return self._stand_in
+
+    @property
+    def hardware(self) -> HardwareStation:
+        return self._hardware
+
+    @property
+    def simulated_station(self):
+        return self._stand_in.station
+
+
+def make_lcm_loopback_station(simulated_station, robot,
+                              hardware_config: Optional[HardwareStationConfig] = None,
+                              stand_in_config: Optional[RobotStandInConfig] = None, *,
+                              lcm_url: str = DEFAULT_LOOPBACK_URL,
+                              control_period: float = 1e-3) -> LcmLoopbackStation:
+    """``simulated_station`` behind LCM (see LcmLoopbackStation); ``robot`` a RobotDescription
+    or RobotInterface.  By default the stand-in uses the hardware station's channels; give a
+    ``stand_in_config`` with other channels to put something (a faulty network) between them.
+    Each ``memq://`` bus is private to its DrakeLcm: two loopback stations do not interfere.
+    """
+    hardware_config = HardwareStationConfig() if hardware_config is None else hardware_config
+    if stand_in_config is None:
+        stand_in_config = RobotStandInConfig(status_channel=hardware_config.status_channel,
+                                             command_channel=hardware_config.command_channel)
+    if not isinstance(robot, RobotInterface):
+        robot = robot_interface(robot)
+    return LcmLoopbackStation(simulated_station, robot, hardware_config, stand_in_config,
+                              lcm_url, control_period)

@@ -1,0 +1,610 @@
+"""The hardware station (diagrams/hardware.py) and safety in the loop, over memq:// only.
+
+The loop tests run the HardwareStation and a RobotStandIn around a first-order fake robot
+(tests/lcm_fakes.py, closed-form response) in one process, with a "network" between them
+that corrupts, drops, reorders or stalls messages, and check each defined behaviour: the
+controller only ever sees readings the robot really had, the supervisor's transitions come
+at the times its rules give, and the robot is never commanded from invalid data.
+
+Timing through LCM in one process (Drake publishes at the start of a step, the bus is pumped
+after the step's updates): a status published at t is decoded at t and read by the
+controller's update at t + 1 ms; a command published at t is applied by the robot's update
+at t + 1 ms.
+"""
+
+import math
+import types
+
+import numpy as np
+import pytest
+from lcm_fakes import (
+    C,
+    DT,
+    IMU_AT_REST,
+    NAMES,
+    STANDING_WRENCHES,
+    N,
+    PdValveController,
+    connect_controller,
+    make_fake_station,
+)
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.lcm import DrakeLcm, DrakeLcmParams
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.lcm import LcmBuses, LcmInterfaceSystem
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from hid_drake.diagrams.hardware import (
+    HardwareStation,
+    HardwareStationConfig,
+    RobotInterface,
+    SimulationNotAvailable,
+    make_hardware_station,
+    make_station,
+    robot_interface,
+    station_interface_sizes,
+)
+from hid_drake.diagrams.robot_stand_in import RobotStandInConfig, make_lcm_loopback_station
+from hid_drake.lcm import (
+    DEFAULT_COMMAND_CHANNEL,
+    DEFAULT_STATUS_CHANNEL,
+    CommandMode,
+    lcmt_hydraulic_robot_command,
+    lcmt_hydraulic_robot_status,
+)
+from hid_drake.robots import load_robot_description, make_robot_plant
+from hid_drake.systems.lcm_codec import STATUS_INFO_SIZE, CommandInfo, StatusInfo, make_status_message
+from hid_drake.systems.safety_supervisor import (
+    SUPERVISOR_STATUS_SIZE,
+    SafetySupervisorConfig,
+    SupervisorReason,
+    SupervisorStatus,
+)
+
+OFF, DAMP, RUN = CommandMode.OFF, CommandMode.DAMP, CommandMode.RUN
+R = SupervisorReason
+VELOCITY_LIMIT = 1.5   # rad/s
+RATED = 10.0           # mA
+SPEED_PER_MA = 0.2     # the fake robot: v = 0.2 rad/s per mA
+ROBOT = RobotInterface("fake", NAMES, ("left", "right"), np.full(N, VELOCITY_LIMIT),
+                       np.full(N, RATED))
+Q_TARGET = np.array([0.5, -0.3, 0.4, 0.2])
+KP = 5.0               # mA/rad: |i| <= 2.5 mA, |v| <= 0.5 rad/s in normal operation
+WIRE_STATUS, WIRE_COMMAND = "WIRE_STATUS", "WIRE_COMMAND"
+
+
+def _hardware_alone(url, robot=ROBOT, **config):
+    lcm = DrakeLcm(url)
+    builder = DiagramBuilder()
+    builder.AddSystem(LcmInterfaceSystem(lcm))
+    station = builder.AddSystem(make_hardware_station(robot, HardwareStationConfig(**config),
+                                                      lcm=lcm))
+    return lcm, builder, station
+
+
+# ------------------------------------------------------------------ ports, config
+
+
+def test_ports_are_the_station_interface_plus_the_supervisor():
+    station = make_hardware_station(ROBOT, lcm="memq://ports")
+    assert isinstance(station, HardwareStation) and station.get_name() == "station"
+    inputs = {station.get_input_port(i).get_name(): station.get_input_port(i)
+              for i in range(station.num_input_ports())}
+    outputs = {station.get_output_port(i).get_name(): station.get_output_port(i)
+               for i in range(station.num_output_ports())}
+    assert sorted(inputs) == ["initial_status", "reset", "valve_command"]
+    assert inputs["valve_command"].size() == N and inputs["reset"].size() == 1
+    assert {name: port.size() for name, port in outputs.items() if name != "transitions"} == {
+        "joint_position": N, "joint_velocity": N, "load_cell_force": N, "imu": 10,
+        "foot_wrenches": 6 * C, "status_info": STATUS_INFO_SIZE,
+        "supervisor_status": SUPERVISOR_STATUS_SIZE}
+    assert "transitions" in outputs
+    assert station_interface_sizes(station) == (N, C)
+    # the station makes its own bus and pumps it
+    assert station.lcm.get_lcm_url() == "memq://ports"
+    assert any(isinstance(s, LcmInterfaceSystem) for s in station.GetSystems())
+
+
+def test_the_paper_robot_gets_its_actuator_order_rated_currents_and_speed_limits():
+    description = load_robot_description("sarcos_lower_body")
+    station = make_hardware_station(description, lcm="memq://sarcos")
+    plant, _ = make_robot_plant(description)
+    joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
+    assert station.robot.joint_names == tuple(j.name() for j in joints)
+    assert station.decoder.joint_names == station.robot.joint_names
+    assert station_interface_sizes(station) == (14, 2)
+    # models/sarcos_lower_body_hydraulics.yaml: Moog Series 30, 10 mA; URDF: 6 rad/s
+    np.testing.assert_array_equal(station.supervisor.rated_current, np.full(14, 10.0))
+    np.testing.assert_array_equal(station.supervisor.velocity_limit, np.full(14, 6.0))
+
+
+def test_a_robot_without_hydraulics_file_needs_its_rated_current():
+    description = load_robot_description("mini_biped")
+    with pytest.raises(ValueError, match="rated_current"):
+        make_hardware_station(description, lcm="memq://mini")
+    config = HardwareStationConfig(supervisor=SafetySupervisorConfig(rated_current=[8.0]))
+    station = make_hardware_station(description, config, lcm="memq://mini")
+    np.testing.assert_array_equal(station.supervisor.rated_current, np.full(12, 8.0))
+
+
+@pytest.mark.parametrize("config,match", [
+    (dict(lcm_bus="robot"), "lcm_bus"),
+    (dict(status_channel="X", command_channel="X"), "differ"),
+    (dict(command_channel=""), "command_channel"),
+    (dict(first_status_timeout=0.0), "first_status_timeout"),
+    (dict(lcm_buses={"default": DrakeLcmParams(lcm_url=LcmBuses.kLcmUrlMemqNull)}), "null"),
+    (dict(supervisor=SafetySupervisorConfig(status_timeout=-1.0)), "status_timeout"),
+])
+def test_configuration_errors(config, match):
+    with pytest.raises(ValueError, match=match):
+        make_hardware_station(ROBOT, HardwareStationConfig(**config))
+
+
+def test_config_loads_from_yaml_with_drakes_lcm_bus_schema():
+    config = yaml_load_typed(schema=HardwareStationConfig, data="""
+lcm_buses:
+  default: {lcm_url: "memq://from_yaml", channel_suffix: "_A"}
+status_channel: S
+command_channel: K
+supervisor: {status_timeout: 0.015, velocity_limit_samples: 2}
+""")
+    station = make_hardware_station(ROBOT, config, control_period=2e-3)
+    assert station.lcm.get_lcm_url() == "memq://from_yaml"
+    assert station.supervisor.status_timeout == 0.015
+    assert station.control_period == 2e-3 and station.encoder.publish_period == 2e-3
+    # the channel suffix is applied by DrakeLcm on both sides (S -> S_A)
+    context = station.CreateDefaultContext()
+    station.GetInputPort("valve_command").FixValue(context, np.zeros(N))
+    simulator = Simulator(station, context)
+    station.lcm.Publish("S", _status(1).encode())
+    simulator.AdvanceTo(DT)
+    info = station.GetOutputPort("status_info").Eval(context)
+    assert info[StatusInfo.VALID] == 1 and info[StatusInfo.SEQUENCE] == 1
+
+
+def test_wrong_lcm_argument_is_a_clear_error():
+    with pytest.raises(ValueError, match="lcm must be"):
+        make_hardware_station(ROBOT, lcm=3)
+
+
+def test_make_station_builds_the_hardware_station_for_hardware_true():
+    scenario = types.SimpleNamespace(hardware=True, robot="sarcos_lower_body", packages={},
+                                     control_period=1e-3,
+                                     hardware_station=HardwareStationConfig(
+                                         lcm_buses={"default": DrakeLcmParams(
+                                             lcm_url="memq://scenario")}))
+    station = make_station(scenario)
+    assert isinstance(station, HardwareStation) and station.get_name() == "station"
+    assert station.lcm.get_lcm_url() == "memq://scenario"
+
+
+def test_make_station_builds_the_simulated_station_otherwise(monkeypatch):
+    scenario = types.SimpleNamespace(hardware=False, robot="sarcos_lower_body")
+    monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
+                        ("hid_drake.diagrams.no_such_station", "make_simulated_station"))
+    with pytest.raises(SimulationNotAvailable, match="simulated station is not available"):
+        make_station(scenario)
+    fake_module = types.ModuleType("fake_station_module")
+    fake_module.make_simulated_station = lambda scenario, **options: ("simulated", scenario,
+                                                                      options)
+    monkeypatch.setitem(__import__("sys").modules, "fake_station_module", fake_module)
+    monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
+                        ("fake_station_module", "make_simulated_station"))
+    assert make_station(scenario, meshcat=None) == ("simulated", scenario, {"meshcat": None})
+    monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
+                        ("fake_station_module", "missing_name"))
+    with pytest.raises(SimulationNotAvailable, match="has no missing_name"):
+        make_station(scenario)
+
+
+# ---------------------------------------------------------- the station on its own
+
+
+def _status(sequence, q=None, v=None, **overrides):
+    q = np.full(N, 0.1) if q is None else q
+    v = np.zeros(N) if v is None else v
+    msg = make_status_message(NAMES, q, v, np.zeros(N), IMU_AT_REST, STANDING_WRENCHES,
+                              utime=1000 * sequence, sequence=sequence)
+    for name, value in overrides.items():
+        setattr(msg, name, value)
+    return msg
+
+
+def test_only_off_before_the_first_valid_status_then_run():
+    lcm, builder, station = _hardware_alone("memq://hardware_off")
+    currents = builder.AddSystem(ConstantVectorSource([5.0, -5.0, 20.0, 1.0]))
+    builder.Connect(currents.get_output_port(), station.GetInputPort("valve_command"))
+    commands = []
+    lcm.Subscribe(DEFAULT_COMMAND_CHANNEL,
+                  lambda data: commands.append(lcmt_hydraulic_robot_command.decode(data)))
+    simulator = Simulator(builder.Build())
+    simulator.Initialize()
+    for step in range(12):
+        if step == 3:  # malformed: not a valid first status
+            lcm.Publish(DEFAULT_STATUS_CHANNEL, _status(1, q=[np.nan] * N).encode())
+        if step == 6:
+            lcm.Publish(DEFAULT_STATUS_CHANNEL, _status(2).encode())
+        simulator.AdvanceTo((step + 1) * DT)
+    lcm.HandleSubscriptions(0)
+    # commands at 0..12 ms; the status published at step 6 is decoded at 6 ms, so the
+    # command of 7 ms is the first RUN one (clamped to the rated current)
+    assert [c.sequence for c in commands] == list(range(1, 14))
+    for c in commands:
+        if c.utime < 7000:
+            assert c.mode == OFF and list(c.valve_current) == [0.0] * N
+        else:
+            assert c.mode == RUN and list(c.valve_current) == [5.0, -5.0, 10.0, 1.0]
+
+
+def test_wait_for_first_status_skips_malformed_ones_and_times_out():
+    station = make_hardware_station(ROBOT, lcm="memq://wait")
+    with pytest.raises(TimeoutError, match="no well-formed status on HID_ROBOT_STATUS"):
+        station.wait_for_first_status(timeout=0.02)
+    station.lcm.Publish(DEFAULT_STATUS_CHANNEL, _status(3, q=[np.nan] * N).encode())
+    station.lcm.Publish(DEFAULT_STATUS_CHANNEL, _status(4, num_feet=1,
+                                                        foot_wrench=[[0.0] * 6]).encode())
+    station.lcm.Publish(DEFAULT_STATUS_CHANNEL, _status(5).encode())
+    station.lcm.Publish(DEFAULT_STATUS_CHANNEL, _status(6).encode())
+    first = station.wait_for_first_status(timeout=1.0)
+    assert first.sequence == 5
+
+
+def test_initial_status_is_what_the_controller_initialises_from():
+    """The controller's initialization event (a discrete one, as the estimator's and the
+    torque loop's) sees the initial status, and the supervisor runs from t0."""
+    lcm, builder, station = _hardware_alone("memq://initial")
+    controller = builder.AddSystem(PdValveController(Q_TARGET, kp=KP))
+    connect_controller(builder, station, controller)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    q0 = np.array([0.3, -0.1, 0.2, 0.05])
+    first = _status(40, q=q0)
+    station.set_initial_status(context, first)
+    commands = []
+    lcm.Subscribe(DEFAULT_COMMAND_CHANNEL,
+                  lambda data: commands.append(lcmt_hydraulic_robot_command.decode(data)))
+    simulator.Initialize()
+    station_context = station.GetMyContextFromRoot(context)
+    np.testing.assert_array_equal(station.GetOutputPort("joint_position").Eval(station_context), q0)
+    info = station.GetOutputPort("status_info").Eval(station_context)
+    assert info[StatusInfo.VALID] == 1 and info[StatusInfo.SEQUENCE] == 40
+    assert info[StatusInfo.RECEIPT_TIME] == 0.0
+    np.testing.assert_allclose(controller.get_output_port().Eval(
+        controller.GetMyContextFromRoot(context)), KP * (Q_TARGET - q0), rtol=1e-15)
+    # the same status arriving over LCM is not examined again; the first command is RUN
+    lcm.Publish(DEFAULT_STATUS_CHANNEL, first.encode())
+    simulator.AdvanceTo(2 * DT)
+    lcm.HandleSubscriptions(0)
+    info = station.GetOutputPort("status_info").Eval(station_context)
+    assert info[StatusInfo.ACCEPTED] == 1 and info[StatusInfo.REJECTED] == 0
+    assert commands[0].mode == RUN
+    np.testing.assert_allclose(commands[0].valve_current, KP * (Q_TARGET - q0), rtol=1e-15)
+
+
+# ----------------------------------------------------------------- safety in the loop
+
+
+class _Network:
+    """Between the stand-in (wire channels) and the hardware station (default channels).
+
+    ``status_policy(msg)`` / ``command_policy(msg)`` return the messages to deliver now (the
+    message, a changed one, nothing, or held ones); None: deliver as is."""
+
+    def __init__(self, lcm, status_policy=None, command_policy=None):
+        self.lcm = lcm
+        lcm.Subscribe(WIRE_STATUS, lambda data: self._forward(
+            lcmt_hydraulic_robot_status.decode(data), status_policy, DEFAULT_STATUS_CHANNEL))
+        lcm.Subscribe(DEFAULT_COMMAND_CHANNEL, lambda data: self._forward(
+            lcmt_hydraulic_robot_command.decode(data), command_policy, WIRE_COMMAND))
+
+    def _forward(self, msg, policy, channel):
+        for m in ([msg] if policy is None else policy(msg)):
+            self.lcm.Publish(channel, m.encode())
+
+
+class _Loop:
+    """LcmLoopbackStation(fake robot) + PdValveController, with a _Network in between."""
+
+    def __init__(self, url, status_policy=None, command_policy=None, controller=None,
+                 supervisor=None, command_timeout=0.020, robot=ROBOT, q0=None):
+        supervisor = supervisor or SafetySupervisorConfig(status_timeout=0.0205)
+        hardware_config = HardwareStationConfig(supervisor=supervisor)
+        stand_in_config = RobotStandInConfig(status_channel=WIRE_STATUS,
+                                             command_channel=WIRE_COMMAND,
+                                             command_timeout=command_timeout)
+        builder = DiagramBuilder()
+        self.station = builder.AddSystem(make_lcm_loopback_station(
+            make_fake_station(q0=q0, speed_per_ma=SPEED_PER_MA), robot, hardware_config,
+            stand_in_config, lcm_url=url))
+        self.network = _Network(self.station.lcm, status_policy, command_policy)
+        self.controller = builder.AddSystem(controller or PdValveController(Q_TARGET, kp=KP))
+        connect_controller(builder, self.station, self.controller)
+        self.loggers = {name: LogVectorOutput(self.station.GetOutputPort(name), builder,
+                                              publish_period=DT)
+                        for name in ("joint_position", "joint_velocity", "status_info",
+                                     "supervisor_status", "true_state", "applied_valve_command",
+                                     "command_info")}
+        self.loggers["controller_command"] = LogVectorOutput(
+            self.controller.get_output_port(), builder, publish_period=DT)
+        self.diagram = builder.Build()
+        self.simulator = Simulator(self.diagram)
+        self.context = self.simulator.get_mutable_context()
+        self.reset(0.0)
+        self.simulator.Initialize()
+
+    def reset(self, value):
+        self.station.GetInputPort("reset").FixValue(
+            self.station.GetMyMutableContextFromRoot(self.context), [value])
+
+    def run(self, t):
+        self.simulator.AdvanceTo(t)
+
+    def log(self, name):
+        log = self.loggers[name].FindLog(self.context)
+        return log.sample_times(), log.data()
+
+    def transitions(self):
+        station_context = self.station.GetMyContextFromRoot(self.context)
+        return tuple(self.station.GetOutputPort("transitions").Eval(station_context))
+
+    def assert_controller_saw_only_real_readings(self):
+        """Every joint_position / joint_velocity the controller read is one the robot had."""
+        _, true = self.log("true_state")
+        _, seen_q = self.log("joint_position")
+        _, seen_v = self.log("joint_velocity")
+        seen = np.vstack([seen_q, seen_v])
+        assert np.isfinite(seen).all()
+        real = {tuple(column) for column in true.T}
+        assert all(tuple(column) in real for column in seen.T)
+
+    def assert_robot_only_got_supervised_commands(self):
+        """Applied currents are finite, within the rated current, and each is zero or a
+        (clamped) command of the controller."""
+        _, applied = self.log("applied_valve_command")
+        _, commanded = self.log("controller_command")
+        assert np.isfinite(applied).all() and (np.abs(applied) <= RATED).all()
+        allowed = {tuple(np.clip(column, -RATED, RATED)) for column in commanded.T}
+        allowed.add(tuple(np.zeros(N)))
+        assert all(tuple(column) in allowed for column in applied.T)
+
+
+def _expected_q(currents_by_robot_update):
+    """Closed form of the fake robot: q[k+1] = q[k] + h * 0.2 * i[k]."""
+    return np.cumsum(DT * SPEED_PER_MA * np.asarray(currents_by_robot_update), axis=0)
+
+
+def test_clean_loop_tracks_the_closed_form_with_two_periods_of_lcm_delay():
+    loop = _Loop("memq://loop_clean")
+    loop.run(0.05)
+    t, true = loop.log("true_state")
+    _, applied = loop.log("applied_valve_command")
+    _, commanded = loop.log("controller_command")
+    # the robot's update at t applies the command the controller computed at t - 2 ms
+    # (published at t - 1 ms, applied by the robot's update at t); nothing before 1 ms
+    np.testing.assert_array_equal(applied[:, 0], np.zeros(N))
+    np.testing.assert_array_equal(applied[:, 1:], commanded[:, :-1])
+    # q(t_k) = sum of h * 0.2 * i over the robot's updates before t_k
+    q = np.vstack([np.zeros(N), _expected_q(applied.T[:-1])]).T
+    np.testing.assert_allclose(true[:N], q, rtol=0, atol=1e-15)
+    # the controller's reading at t is the robot's state of t - 1 ms (decoded at t - 1 ms)
+    _, seen_q = loop.log("joint_position")
+    np.testing.assert_array_equal(seen_q[:, 1:], true[:N, :-1])
+    _, supervisor = loop.log("supervisor_status")
+    assert (supervisor[SupervisorStatus.MODE] == RUN).all()
+    assert loop.transitions()[0].reason == R.FIRST_VALID_STATUS
+    assert loop.transitions()[0].time == 0.0
+    loop.assert_controller_saw_only_real_readings()
+
+
+MALFORMED = {
+    "nan_position": dict(joint_position=[np.nan] * N),
+    "inf_force": dict(load_cell_force=[np.inf] + [0.0] * (N - 1)),
+    "wrong_size": dict(num_joints=N + 1, joint_name=list(NAMES) + ["x"],
+                       joint_position=[666.0] * (N + 1), joint_velocity=[666.0] * (N + 1),
+                       load_cell_force=[666.0] * (N + 1)),
+    "one_foot_missing": dict(num_feet=C - 1, foot_wrench=[[666.0] * 6] * (C - 1)),
+    "wrong_joint_order": dict(joint_name=list(reversed(NAMES))),
+    "quaternion_off_unit": dict(imu_orientation=[2.0, 0.0, 0.0, 0.0]),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(MALFORMED))
+def test_malformed_statuses_are_rejected_and_never_reach_the_controller(kind):
+    corrupted = set(range(10, 40, 3))   # sequence numbers turned malformed on the wire
+
+    def corrupt(msg):
+        if msg.sequence in corrupted:
+            for name, value in MALFORMED[kind].items():
+                setattr(msg, name, value)
+        return [msg]
+
+    loop = _Loop(f"memq://loop_malformed_{kind}", status_policy=corrupt)
+    loop.run(0.06)
+    _, info = loop.log("status_info")
+    final = info[:, -1]
+    assert final[StatusInfo.MALFORMED] == len(corrupted)
+    assert final[StatusInfo.SEQUENCE_GAPS] == len(corrupted)
+    assert final[StatusInfo.OUT_OF_ORDER] == 0
+    # isolated losses keep the stream fresh: the supervisor stays in RUN
+    _, supervisor = loop.log("supervisor_status")
+    assert (supervisor[SupervisorStatus.MODE] == RUN).all()
+    assert supervisor[SupervisorStatus.REJECTED_STATUSES, -1] == len(corrupted)
+    loop.assert_controller_saw_only_real_readings()
+    loop.assert_robot_only_got_supervised_commands()
+
+
+def test_stalled_status_stream_damps_at_the_timeout_latches_and_resets():
+    stall = (0.030, 0.060)  # statuses sampled in [30, 60) ms are lost
+
+    def stall_policy(msg):
+        return [] if stall[0] * 1e6 <= msg.utime < stall[1] * 1e6 else [msg]
+
+    loop = _Loop("memq://loop_stall", status_policy=stall_policy)
+    loop.run(0.100)
+    # last status before the stall: sampled (and decoded) at 29 ms; its age exceeds
+    # 20.5 ms first at the control tick of 50 ms
+    damp = loop.transitions()[1]
+    assert (damp.from_mode, damp.to_mode, damp.reason) == (RUN, DAMP, R.STATUS_TIMEOUT)
+    assert damp.time == pytest.approx(0.029 + 0.021, abs=1e-12)
+    t, applied = loop.log("applied_valve_command")
+    _, info = loop.log("command_info")
+    # the DAMP command (zero current: damping_gain 0) is applied from the robot's update
+    # one period after it is published
+    damped = t > damp.time + 1.5 * DT
+    assert (applied[:, damped] == 0).all() and (applied[:, t < damp.time] != 0).any()
+    assert (info[CommandInfo.APPLIED_MODE, damped] == DAMP).all()
+    # the robot stops: its position stays where it was
+    _, true = loop.log("true_state")
+    after = t > damp.time + 2.5 * DT
+    assert (true[:N, after] == true[:N, after][:, :1]).all()
+    # statuses are back from 60 ms: DAMP is latched
+    _, supervisor = loop.log("supervisor_status")
+    assert (supervisor[SupervisorStatus.MODE, t > damp.time + 0.5 * DT] == DAMP).all()
+    assert supervisor[SupervisorStatus.STATUS_AGE, -1] == pytest.approx(DT, abs=1e-12)
+    # a reset edge returns to RUN at the next control tick
+    loop.reset(1.0)
+    loop.run(0.110)
+    rerun = loop.transitions()[2]
+    assert (rerun.from_mode, rerun.to_mode, rerun.reason) == (DAMP, RUN, R.RESET)
+    assert rerun.time == pytest.approx(0.100, abs=1e-12)
+    t, applied = loop.log("applied_valve_command")
+    assert (applied[:, t > 0.1025] != 0).any()
+    loop.assert_controller_saw_only_real_readings()
+    loop.assert_robot_only_got_supervised_commands()
+
+
+def test_dropped_and_reordered_statuses_are_counted_and_old_ones_never_applied():
+    dropped = {12, 13, 20}
+    held = []
+
+    def network(msg):
+        if msg.sequence in dropped:
+            return []
+        if msg.sequence == 30:       # 30 is held back ...
+            held.append(msg)
+            return []
+        if msg.sequence == 32:       # ... and delivered instead of 32
+            return [held.pop()]
+        return [msg]
+
+    loop = _Loop("memq://loop_reorder", status_policy=network)
+    loop.run(0.05)
+    _, info = loop.log("status_info")
+    final = info[:, -1]
+    assert final[StatusInfo.OUT_OF_ORDER] == 1
+    assert final[StatusInfo.MALFORMED] == 0
+    # 12, 13, 20, 30 (skipped when 31 came), 32 (dropped in favour of 30)
+    assert final[StatusInfo.SEQUENCE_GAPS] == 5
+    sequence = info[StatusInfo.SEQUENCE]
+    assert (np.diff(sequence) >= 0).all()
+    assert not np.isin(sequence, [12, 13, 20, 30, 32]).any()
+    # every joint moves towards its target monotonically: the controller never reads a
+    # reading older than one it has read
+    _, seen_q = loop.log("joint_position")
+    direction = np.sign(Q_TARGET)[:, None]
+    assert (np.diff(seen_q * direction, axis=1) >= 0).all()
+    loop.assert_controller_saw_only_real_readings()
+
+
+def test_too_many_sequence_gaps_damp_when_configured():
+    loop = _Loop("memq://loop_gaps", status_policy=lambda m: [] if m.sequence % 4 == 0 else [m],
+                 supervisor=SafetySupervisorConfig(status_timeout=0.0205, max_sequence_gaps=3))
+    loop.run(0.03)
+    damp = loop.transitions()[1]
+    assert (damp.to_mode, damp.reason) == (DAMP, R.SEQUENCE_GAPS)
+    # status s is sampled at (s - 1) ms; gaps 4, 8, 12, 16: the 4th is seen with status 17
+    # (decoded at 16 ms) and committed at the next control tick
+    assert damp.time == pytest.approx(0.017, abs=1e-12)
+
+
+@pytest.mark.parametrize("damping_gain", [0.0, 2.0])
+def test_velocity_runaway_damps_after_n_samples_and_the_robot_brakes(damping_gain):
+    runaway = 0.020
+    samples = 3
+    controller = PdValveController(Q_TARGET, kp=KP, runaway_time=runaway, runaway_current=30.0)
+    loop = _Loop(f"memq://loop_runaway_{damping_gain}", controller=controller,
+                 supervisor=SafetySupervisorConfig(status_timeout=0.0205,
+                                                   velocity_limit_samples=samples,
+                                                   damping_gain=[damping_gain]))
+    loop.run(0.070)
+    damp = loop.transitions()[1]
+    assert (damp.from_mode, damp.to_mode, damp.reason) == (RUN, DAMP, R.VELOCITY_LIMIT)
+    # the statuses the controller side decoded, with their receipt times
+    t, info = loop.log("status_info")
+    _, seen_v = loop.log("joint_velocity")
+    over = (np.abs(seen_v) > VELOCITY_LIMIT).any(axis=0)
+    # sample-and-hold log at 1 ms: the k-th column is what was decoded at t_k - 1 ms
+    first_over = t[np.argmax(over)] - DT
+    # DAMP when the N-th consecutive over-limit status is committed (receipt + 1 period)
+    assert damp.time == pytest.approx(first_over + (samples - 1) * DT + DT, abs=1e-12)
+    # runaway command (30 mA) clamped to 10 mA: v = 2 rad/s > 1.5 rad/s
+    assert seen_v[:, over].max() == pytest.approx(RATED * SPEED_PER_MA)
+    # after DAMP: currents = clip(-gain v_seen): the robot brakes to rest
+    t_applied, applied = loop.log("applied_valve_command")
+    _, true = loop.log("true_state")
+    late = t_applied > 0.065  # gain 2: |v| shrinks by 0.2 x 2 = 0.4 per 3 ms round trip
+    if damping_gain == 0:
+        assert (applied[:, t_applied > damp.time + 1.5 * DT] == 0).all()
+    assert np.abs(true[N:, late]).max() < 1e-3
+    assert np.abs(true[N:, t_applied < runaway]).max() < VELOCITY_LIMIT
+    # the controller keeps asking for 30 mA; the robot never gets more than the rated 10
+    _, commanded = loop.log("controller_command")
+    assert (commanded[:, t_applied > runaway + DT] == 30.0).all()
+    assert np.abs(applied).max() <= RATED
+    loop.assert_controller_saw_only_real_readings()
+
+
+def test_damp_currents_oppose_the_velocity_seen():
+    """DAMP with a gain: each applied current is clip(-gain v) of the velocity in the status
+    the supervisor had when the command was made (decoded 1 ms before it was sent)."""
+    gain = 2.0
+    controller = PdValveController(Q_TARGET, kp=KP, runaway_time=0.010, runaway_current=30.0)
+    loop = _Loop("memq://loop_damp_gain", controller=controller,
+                 supervisor=SafetySupervisorConfig(status_timeout=0.0205, damping_gain=[gain]))
+    loop.run(0.040)
+    damp_time = loop.transitions()[1].time
+    t, applied = loop.log("applied_valve_command")
+    _, seen_v = loop.log("joint_velocity")
+    # the robot's update at t applies the command published at t - 1 ms, which the
+    # supervisor computed from the status decoded at t - 2 ms (logged at t - 1 ms)
+    k = np.flatnonzero(t > damp_time + 1.5 * DT)
+    np.testing.assert_allclose(applied[:, k], np.clip(-gain * seen_v[:, k - 1], -RATED, RATED),
+                               rtol=0, atol=1e-15)
+
+
+def test_dropped_commands_and_a_command_stall_trip_the_robot_watchdog():
+    stall = (0.030, 0.060)
+
+    def network(msg):
+        if msg.sequence in (5, 6, 9):
+            return []
+        return [] if stall[0] * 1e6 <= msg.utime < stall[1] * 1e6 else [msg]
+
+    loop = _Loop("memq://loop_command_stall", command_policy=network, command_timeout=0.0105)
+    loop.run(0.080)
+    t, info = loop.log("command_info")
+    _, applied = loop.log("applied_valve_command")
+    final = info[:, -1]
+    # 5, 6, 9 and the 30 commands of [30, 60) ms
+    assert final[CommandInfo.SEQUENCE_GAPS] == 3 + 30
+    assert final[CommandInfo.WATCHDOG_TRIPS] == 1
+    # the last command before the stall (sent at 29 ms) is received at 29 ms: zero current
+    # once it is older than 10.5 ms, until the first command after the stall
+    tripped = (t > 0.029 + 0.0105) & (t <= 0.060)
+    assert (applied[:, tripped] == 0).all()
+    assert (info[CommandInfo.TIMED_OUT, tripped] == 1).all()
+    assert (info[CommandInfo.APPLIED_MODE, tripped] == OFF).all()
+    assert (applied[:, t > 0.0605] != 0).any()
+    # the dropped single commands: the robot held the previous one
+    assert (info[CommandInfo.TIMED_OUT, t < 0.029] == 0).all()
+
+
+def test_same_diagram_same_context_gives_identical_runs():
+    a = _Loop("memq://loop_repeat_a")
+    b = _Loop("memq://loop_repeat_b")
+    a.run(0.03)
+    b.run(0.03)
+    for name in ("true_state", "applied_valve_command", "status_info", "supervisor_status"):
+        np.testing.assert_array_equal(a.log(name)[1], b.log(name)[1])
