@@ -246,17 +246,17 @@ def make_lcm(lcm_buses: dict, bus: str, lcm_url: Optional[str] = None):
 
 
 def _resolve_lcm(lcm, lcm_buses: dict, bus: str, owner: str):
-    """(DrakeLcmInterface, whether the diagram pumps it) from the ``lcm`` argument."""
+    """(DrakeLcmInterface, whether the diagram pumps it by default) from ``lcm``."""
     if lcm is None or isinstance(lcm, str):
         made, _ = make_lcm(lcm_buses, bus, lcm_url=lcm)
         if made is None:
             raise ValueError(f"{owner}: LCM bus {bus!r} is memq://null (no LCM); the station "
                              f"needs a bus")
         return made, True
-    if isinstance(lcm, LcmBuses):
+    if isinstance(lcm, LcmBuses):  # ApplyLcmBusConfig's: the builder already pumps them
         return lcm.Find(owner, bus), False
     if isinstance(lcm, DrakeLcmInterface):
-        return lcm, False
+        return lcm, True
     raise ValueError(f"{owner}: lcm must be None, a URL, a DrakeLcm or LcmBuses, "
                      f"got {type(lcm).__name__}")
 
@@ -422,10 +422,12 @@ def make_hardware_station(robot, config: Optional[HardwareStationConfig] = None,
     """The hardware station for ``robot`` (a RobotDescription or RobotInterface).
 
     ``lcm``: None (the bus ``config.lcm_bus`` of ``config.lcm_buses``), a URL string (that
-    bus with this URL), an ``LcmBuses`` (its ``config.lcm_bus``) or a ``DrakeLcm``.  A bus the
-    station makes is pumped by an LcmInterfaceSystem inside it; one passed in is pumped by the
-    caller's diagram (e.g. one bus shared with a robot stand-in in the same process), unless
-    ``pump_lcm`` says otherwise.  ``control_period`` [s]: command rate and supervisor period.
+    bus with this URL), a ``DrakeLcm``, or an ``LcmBuses`` (its ``config.lcm_bus``).  The
+    station pumps its bus with an LcmInterfaceSystem inside it, except an ``LcmBuses`` one
+    (``ApplyLcmBusConfig`` has put an LcmInterfaceSystem in the caller's builder) or when
+    ``pump_lcm`` is False (a bus shared with other systems and pumped once by the caller's
+    diagram, as in LcmLoopbackStation).  ``control_period`` [s]: command rate and
+    supervisor period.
 
     Raises ValueError for a bad configuration (see HardwareStationConfig).
     """

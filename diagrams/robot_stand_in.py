@@ -192,8 +192,8 @@ def make_robot_stand_in(station, joint_names, config: Optional[RobotStandInConfi
     """Wraps ``station`` (any Diagram with the station interface) as a robot on LCM.
 
     ``joint_names``: the station's joints in actuator order (what the statuses report; the
-    controller's decoder checks them).  ``lcm`` as for make_hardware_station: None or a URL
-    (a bus made and pumped here), or a DrakeLcm / LcmBuses pumped by the caller's diagram.
+    controller's decoder checks them).  ``lcm`` and ``pump_lcm`` as for
+    make_hardware_station (None, a URL, a DrakeLcm: pumped here; LcmBuses: not).
     Raises ValueError when the station lacks the interface or the names do not fit.
     """
     config = RobotStandInConfig() if config is None else config
@@ -229,9 +229,11 @@ class LcmLoopbackStation(Diagram):
         builder = DiagramBuilder()
         builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
         self._stand_in = builder.AddSystem(
-            make_robot_stand_in(simulated_station, robot.joint_names, stand_in_config, lcm=lcm))
+            make_robot_stand_in(simulated_station, robot.joint_names, stand_in_config, lcm=lcm,
+                                pump_lcm=False))
         self._hardware = builder.AddSystem(
-            make_hardware_station(robot, hardware_config, lcm=lcm, control_period=control_period))
+            make_hardware_station(robot, hardware_config, lcm=lcm, control_period=control_period,
+                                  pump_lcm=False))
         stand_in, hardware = self._stand_in, self._hardware
         builder.Connect(stand_in.GetOutputPort("status_message"),
                         hardware.GetInputPort("initial_status"))

@@ -32,7 +32,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pydrake.lcm import DrakeLcm, DrakeLcmParams
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.lcm import LcmBuses, LcmInterfaceSystem
+from pydrake.systems.lcm import ApplyLcmBusConfig, LcmBuses, LcmInterfaceSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from hid_drake.diagrams.hardware import (
@@ -45,7 +45,11 @@ from hid_drake.diagrams.hardware import (
     robot_interface,
     station_interface_sizes,
 )
-from hid_drake.diagrams.robot_stand_in import RobotStandInConfig, make_lcm_loopback_station
+from hid_drake.diagrams.robot_stand_in import (
+    RobotStandInConfig,
+    make_lcm_loopback_station,
+    make_robot_stand_in,
+)
 from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
@@ -77,7 +81,6 @@ WIRE_STATUS, WIRE_COMMAND = "WIRE_STATUS", "WIRE_COMMAND"
 def _hardware_alone(url, robot=ROBOT, **config):
     lcm = DrakeLcm(url)
     builder = DiagramBuilder()
-    builder.AddSystem(LcmInterfaceSystem(lcm))
     station = builder.AddSystem(make_hardware_station(robot, HardwareStationConfig(**config),
                                                       lcm=lcm))
     return lcm, builder, station
@@ -608,3 +611,27 @@ def test_same_diagram_same_context_gives_identical_runs():
     b.run(0.03)
     for name in ("true_state", "applied_valve_command", "status_info", "supervisor_status"):
         np.testing.assert_array_equal(a.log(name)[1], b.log(name)[1])
+
+
+def test_both_sides_on_a_bus_made_by_apply_lcm_bus_config():
+    """Drake's own bus set-up: ApplyLcmBusConfig in the top-level builder, the stand-in and
+    the station find the bus in its LcmBuses (and leave the pumping to it)."""
+    builder = DiagramBuilder()
+    buses = ApplyLcmBusConfig({"default": DrakeLcmParams(lcm_url="memq://apply_bus")}, builder)
+    stand_in = builder.AddSystem(make_robot_stand_in(make_fake_station(), NAMES, lcm=buses))
+    station = builder.AddSystem(make_hardware_station(ROBOT, lcm=buses))
+    assert not any(isinstance(s, LcmInterfaceSystem) for s in station.GetSystems())
+    builder.Connect(stand_in.GetOutputPort("status_message"), station.GetInputPort("initial_status"))
+    controller = builder.AddSystem(PdValveController(Q_TARGET, kp=KP))
+    connect_controller(builder, station, controller)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.0105)
+    context = simulator.get_context()
+    info = station.GetOutputPort("status_info").Eval(station.GetMyContextFromRoot(context))
+    assert info[StatusInfo.ACCEPTED] == 11 and info[StatusInfo.SEQUENCE_GAPS] == 0
+    commands = stand_in.GetOutputPort("command_info").Eval(stand_in.GetMyContextFromRoot(context))
+    assert commands[CommandInfo.ACCEPTED] == 11
+    applied = stand_in.GetOutputPort("applied_valve_command").Eval(
+        stand_in.GetMyContextFromRoot(context))
+    assert (applied != 0).all()

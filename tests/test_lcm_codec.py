@@ -276,6 +276,45 @@ def test_decoder_configuration_errors(kwargs):
         RobotStatusDecoder(**kwargs)
 
 
+def _initialized_decoder(initial):
+    decoder = _Decoder()
+    decoder.system.GetInputPort("initial_status").FixValue(decoder.context, initial)
+    decoder.simulator.Initialize()
+    return decoder
+
+
+def test_initial_status_is_on_the_outputs_after_initialization():
+    decoder = _initialized_decoder(_status(7))
+    _assert_sensor_values(decoder.outputs(), 7)
+    info = decoder.info()
+    assert info[StatusInfo.VALID] == 1 and info[StatusInfo.SEQUENCE] == 7
+    assert info[StatusInfo.ACCEPTED] == 1 and info[StatusInfo.RECEIPT_TIME] == 0.0
+    # the subscriber's default and the same status arriving again are not examined
+    decoder.step()
+    decoder.give(_status(7))
+    decoder.step()
+    assert decoder.info()[StatusInfo.ACCEPTED] == 1 and decoder.info()[StatusInfo.REJECTED] == 0
+    decoder.give(_status(8))
+    decoder.step()
+    _assert_sensor_values(decoder.outputs(), 8)
+    assert decoder.info()[StatusInfo.SEQUENCE_GAPS] == 0
+
+
+def test_malformed_initial_status_is_counted_and_not_used():
+    decoder = _initialized_decoder(_status(7, joint_velocity=[np.nan] * N))
+    info = decoder.info()
+    assert info[StatusInfo.VALID] == 0 and info[StatusInfo.MALFORMED] == 1
+    np.testing.assert_array_equal(decoder.outputs()["joint_velocity"], np.zeros(N))
+
+
+def test_well_formed_judges_a_message_alone():
+    decoder = RobotStatusDecoder(NAMES, C)
+    assert decoder.well_formed(_status(3))
+    assert not decoder.well_formed(_status(3, joint_position=[np.nan] * N))
+    assert not decoder.well_formed(_status(3, sequence=0))
+    assert not decoder.well_formed("not a message")
+
+
 # --------------------------------------------------------------- decoder over memq://
 
 
