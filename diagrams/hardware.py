@@ -61,7 +61,8 @@ from hid_drake.systems.safety_supervisor import SafetySupervisor, SafetySupervis
 __all__ = ["HardwareStationConfig", "RobotInterface", "robot_interface", "HardwareStation",
            "make_hardware_station", "make_station", "make_lcm", "station_interface_sizes",
            "SimulationNotAvailable", "simulated_station_factory", "controller_diagram_factory",
-           "STATION_SENSOR_OUTPUTS", "SIMULATED_STATION_FACTORY", "CONTROLLER_DIAGRAM_FACTORY"]
+           "STATION_SENSOR_OUTPUTS", "SIMULATED_STATION_FACTORY", "CONTROLLER_DIAGRAM_FACTORY",
+           "connect_controller", "standing_com_reference", "build_hardware_diagram"]
 
 #: The station's sensor outputs, in the order of the status message.
 STATION_SENSOR_OUTPUTS = ("joint_position", "joint_velocity", "load_cell_force", "imu",
@@ -458,3 +459,70 @@ def make_station(scenario, *, lcm=None, **simulated_station_options):
         return make_hardware_station(description, config, lcm=lcm,
                                      control_period=scenario.control_period)
     return simulated_station_factory()(scenario, **simulated_station_options)
+
+
+# ------------------------------------------------------------ the top-level diagram
+
+
+def connect_controller(builder, station, controller) -> list[str]:
+    """Connects every input of ``controller`` named like a ``station`` output to it, and the
+    controller's ``valve_command`` to the station's (by port name, never index).
+
+    Returns the controller inputs left unconnected (e.g. ``com_reference``)."""
+    unconnected = []
+    for i in range(controller.num_input_ports()):
+        port = controller.get_input_port(i)
+        if station.HasOutputPort(port.get_name()):
+            builder.Connect(station.GetOutputPort(port.get_name()), port)
+        else:
+            unconnected.append(port.get_name())
+    builder.Connect(controller.GetOutputPort("valve_command"), station.GetInputPort("valve_command"))
+    return unconnected
+
+
+def standing_com_reference(description, com_offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """[CoM position (3) m; velocity (3); acceleration (3)] of the robot's standing pose
+    (plus ``com_offset``), as the balance experiment's reference."""
+    from hid_drake.robots import make_robot_plant, standing_state
+    plant, instance = make_robot_plant(description)
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, standing_state(plant, description))
+    com = plant.CalcCenterOfMassPositionInWorld(context, [instance])
+    return np.concatenate([com + np.asarray(com_offset, dtype=float), np.zeros(6)])
+
+
+def build_hardware_diagram(scenario, *, lcm=None, config: Optional[HardwareStationConfig] = None):
+    """(diagram, station, controller): the controller diagram of ``scenario``
+    (``make_controller_diagram(scenario)``, imported lazily) against a HardwareStation,
+    with a constant ``com_reference`` at the standing CoM (+ ``scenario.com_offset``).
+
+    ``config``: default ``scenario.hardware_station`` or HardwareStationConfig(); ``lcm`` as
+    for make_hardware_station.  Raises SimulationNotAvailable without the controller
+    diagram, ValueError when its inputs do not fit the station.
+    """
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from hid_drake.robots import load_robot_description
+    make_controller_diagram = controller_diagram_factory()
+    description = load_robot_description(scenario.robot,
+                                         packages=getattr(scenario, "packages", None))
+    if config is None:
+        config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
+    station = make_hardware_station(description, config, lcm=lcm,
+                                    control_period=scenario.control_period)
+    controller = make_controller_diagram(scenario)
+    builder = DiagramBuilder()
+    builder.AddSystem(station)
+    builder.AddSystem(controller)
+    unconnected = connect_controller(builder, station, controller)
+    if "com_reference" in unconnected:
+        source = builder.AddNamedSystem("com_reference", ConstantVectorSource(
+            standing_com_reference(description, getattr(scenario, "com_offset", (0, 0, 0)))))
+        builder.Connect(source.get_output_port(), controller.GetInputPort("com_reference"))
+        unconnected.remove("com_reference")
+    if unconnected:
+        raise ValueError(f"the controller diagram has inputs the hardware station does not "
+                         f"provide: {unconnected}")
+    diagram = builder.Build()
+    diagram.set_name("hardware")
+    return diagram, station, controller

@@ -53,7 +53,7 @@ from hid_drake.systems.lcm_codec import (
 )
 
 __all__ = ["RobotStandInConfig", "RobotStandIn", "make_robot_stand_in", "LcmLoopbackStation",
-           "make_lcm_loopback_station", "DEFAULT_LOOPBACK_URL"]
+           "make_lcm_loopback_station", "make_simulated_robot_stand_in", "DEFAULT_LOOPBACK_URL"]
 
 DEFAULT_LOOPBACK_URL = "memq://hid_drake_loopback"
 
@@ -289,3 +289,22 @@ def make_lcm_loopback_station(simulated_station, robot,
         robot = robot_interface(robot)
     return LcmLoopbackStation(simulated_station, robot, hardware_config, stand_in_config,
                               lcm_url, control_period)
+
+
+def make_simulated_robot_stand_in(scenario, *, lcm=None,
+                                  config: Optional[RobotStandInConfig] = None,
+                                  **simulated_station_options) -> RobotStandIn:
+    """The simulated station of ``scenario`` (``make_simulated_station``, imported lazily;
+    SimulationNotAvailable without it) as a robot on LCM (``lcm`` as for make_robot_stand_in).
+
+    The simulated station must start standing from its default context (the stand-in sets
+    no initial state).
+    """
+    from hid_drake.diagrams.hardware import simulated_station_factory
+    from hid_drake.robots import load_robot_description
+    make_simulated_station = simulated_station_factory()
+    description = load_robot_description(scenario.robot,
+                                         packages=getattr(scenario, "packages", None))
+    robot = robot_interface(description)
+    station = make_simulated_station(scenario, **simulated_station_options)
+    return make_robot_stand_in(station, robot.joint_names, config, lcm=lcm)

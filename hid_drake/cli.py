@@ -1,4 +1,5 @@
-"""The ``hid-drake`` command line: ``hid-drake balance`` and ``hid-drake robots``.
+"""The ``hid-drake`` command line: ``balance``, ``robots``, and over LCM ``hardware``,
+``robot-sim`` and ``lcm-loopback``.
 
 Every user error (a bad flag value, a missing or broken file, an unknown key)
 is reported as one line on stderr naming the flag or the file and key, with
@@ -12,6 +13,7 @@ import logging
 import math
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 EXIT_SURVIVED, EXIT_FELL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -23,6 +25,11 @@ Hierarchical inverse dynamics control of a torque-controlled biped on Drake
   hid-drake balance   the balance experiment of Sect. IV-B in simulation: the
                       robot stands, is pushed at the pelvis, and recovers.
   hid-drake robots    list the shipped robots (or use your own: --robot FILE.yaml)
+
+over LCM (README: 'Deployment'):
+  hid-drake hardware      the controller against a robot (--lcm-url URL)
+  hid-drake robot-sim     the simulated robot as a robot on LCM (--lcm-url URL)
+  hid-drake lcm-loopback  the balance experiment through LCM in one process (memq://)
 """
 
 BALANCE_DESCRIPTION = """\
@@ -98,9 +105,9 @@ def _package(text):
     return name, folder
 
 
-def _balance_parser(sub) -> None:
-    p = sub.add_parser("balance", help="simulated balance experiment under pushes (Sect. IV-B)",
-                       description=BALANCE_DESCRIPTION, epilog=EXIT_CODES,
+def _balance_parser(sub, name="balance", help="simulated balance experiment under pushes "
+                                                "(Sect. IV-B)", description=BALANCE_DESCRIPTION):
+    p = sub.add_parser(name, help=help, description=description, epilog=EXIT_CODES,
                        formatter_class=_HelpFormatter)
     p.add_argument("--scenario", metavar="NAME|YAML",
                    help="a shipped scenario (balance_push, balance_constant_push) or a scenario "
@@ -138,6 +145,7 @@ def _balance_parser(sub) -> None:
                         "the run)")
     p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
     p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
+    return p
 
 
 def _robots_parser(sub) -> None:
@@ -151,10 +159,12 @@ def _robots_parser(sub) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hid-drake", description=DESCRIPTION, epilog=EXIT_CODES,
                      formatter_class=_HelpFormatter)
-    sub = parser.add_subparsers(dest="command", required=True, metavar="{balance,robots}",
+    sub = parser.add_subparsers(dest="command", required=True,
+                                metavar="{balance,robots,hardware,robot-sim,lcm-loopback}",
                                 parser_class=_Parser)
     _balance_parser(sub)
     _robots_parser(sub)
+    _lcm_parsers(sub)
     return parser
 
 
@@ -301,7 +311,7 @@ class _Progress:
             self.stream.flush()
 
 
-def run_balance_command(args) -> int:
+def run_balance_command(args, through_lcm: bool = False) -> int:
     from hid_drake.diagrams.simulation import build_simulation
     from hid_drake.experiments import balance
     from hid_drake.robots import load_robot_description
@@ -313,6 +323,8 @@ def run_balance_command(args) -> int:
         flag = "--robot" if args.robot else "scenario robot"
         raise UserError(f"{flag} {scenario.robot}: {e}") from None
     output_dir = check_output_dir(args.output_dir)
+    if through_lcm:
+        _check_loopback_available()
 
     drake_logger = logging.getLogger("drake")
     quiet_drake = _DropDrakeInfo()
@@ -325,7 +337,10 @@ def run_balance_command(args) -> int:
             params.host = "localhost"
             meshcat = Meshcat(params)
         try:
-            sim = build_simulation(scenario, meshcat=meshcat)
+            if through_lcm:
+                sim, loopback, monitor = _build_loopback(scenario, meshcat, args.lcm_url)
+            else:
+                sim = build_simulation(scenario, meshcat=meshcat)
         except ValueError as e:  # the robot and hierarchy do not fit together
             raise UserError(f"{scenario.robot} with hierarchy {scenario.hierarchy_name}: {e}") \
                 from None
@@ -343,6 +358,9 @@ def run_balance_command(args) -> int:
             progress.done()
     finally:
         drake_logger.removeFilter(quiet_drake)
+    if through_lcm:
+        from hid_drake.experiments.lcm_loopback import lcm_statistics
+        run.summary["lcm"] = lcm_statistics(loopback, run.context, monitor)
     paths = balance.write_outputs(run, output_dir)
     s = run.summary
     tick = s["controller_tick_ms"]
@@ -365,6 +383,8 @@ def run_balance_command(args) -> int:
         print(f"controller tick: median {tick['median']:.3f} ms, p99 {tick['p99']:.3f} ms, "
               f"max {tick['max']:.3f} ms; simulated {s['simulated_time_s']:.2f} s in "
               f"{run.wall_time_s:.1f} s")
+    if through_lcm:
+        _print_lcm_line(run.summary["lcm"])
     print("wrote: " + ", ".join(str(p) for p in paths))
     if meshcat is not None:
         if sys.stdin is not None and sys.stdin.isatty():
@@ -389,12 +409,270 @@ def run_robots_command(args) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------- over LCM
+
+LOOPBACK_DESCRIPTION = """\
+The balance experiment of 'hid-drake balance' with the robot behind LCM, in one
+process: the simulated station runs inside a robot stand-in that publishes its
+sensors and applies the valve currents it receives, and the controller reads
+and commands it through the hardware station (status decoder, safety
+supervisor, command encoder) over an in-process memq:// bus. Writes the same
+plots, summary.json and log.npz as 'hid-drake balance'; summary.json adds
+"lcm": messages, dropped, rejected, safe-mode entries, the supervisor's
+transitions and the end-to-end latency (command published -> first status
+naming it), median and p99.
+"""
+
+HARDWARE_DESCRIPTION = """\
+The controller diagram of the scenario (estimator -> HID -> Eq. 15 torque loop)
+against a robot over LCM: waits up to --first-status-timeout for a well-formed
+status on HID_ROBOT_STATUS, starts from it, and then runs at --realtime-rate,
+sending valve currents on HID_ROBOT_COMMAND through the safety supervisor (off
+before the first valid status, damp on a stale stream, a velocity runaway or a
+bad command; latched: restart the command to leave it). Runs for --duration or
+until Ctrl-C, then prints the link's statistics (JSON) on stdout. Exit code 0:
+the supervisor never entered damp; 1: it did; 2: a user error, or no robot.
+"""
+
+ROBOT_SIM_DESCRIPTION = """\
+The simulated robot of the scenario as a robot on LCM (the stand-in for the
+real one): publishes its sensors on HID_ROBOT_STATUS at 1 kHz and applies the
+valve currents of HID_ROBOT_COMMAND in run or damp mode (zero current when
+off, or when no command came for 20 ms: the robot's own watchdog). Runs for
+--duration or until Ctrl-C at --realtime-rate, then prints what it received.
+"""
+
+
+def _lcm_url(text):
+    if "://" not in text:
+        raise argparse.ArgumentTypeError(f"expected an LCM URL such as udpm://239.255.76.67:7667"
+                                         f"?ttl=0 or memq://, got {text!r}")
+    return text
+
+
+def _memq_url(text):
+    url = _lcm_url(text)
+    if not url.startswith("memq://"):
+        raise argparse.ArgumentTypeError(f"the loopback runs in one process: needs a memq:// "
+                                         f"URL, got {text!r}")
+    return url
+
+
+def _add_robot_options(p, pushes: bool) -> None:
+    p.add_argument("--scenario", metavar="NAME|YAML",
+                   help="a shipped scenario or a scenario YAML file; the flags override it")
+    p.add_argument("--robot", metavar="NAME|YAML", help="a shipped robot or your robot's YAML")
+    p.add_argument("--package", action="append", type=_package, default=[], metavar="NAME=DIR",
+                   help="folder of the URDF package NAME (package://NAME/...); repeatable")
+    if pushes:
+        p.add_argument("--push-force", type=_nonnegative, metavar="N",
+                       help="push magnitude in N; 0 = no push (default: the scenario's)")
+        p.add_argument("--push-duration", type=_positive, metavar="S", help="push duration in s")
+        p.add_argument("--push-direction", type=_finite, metavar="DEG",
+                       help="push direction in degrees: 0 forward, 90 left")
+        p.add_argument("--push-time", type=_nonnegative, metavar="S", help="push start time in s")
+    p.add_argument("--duration", type=_positive, metavar="S",
+                   help="run this long (s); default: until Ctrl-C")
+    p.add_argument("--realtime-rate", type=_positive, default=1.0, metavar="RATE",
+                   help="target real-time rate (a robot runs at 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+
+
+def _lcm_parsers(sub) -> None:
+    loopback = _balance_parser(sub, "lcm-loopback",
+                               help="the balance experiment through LCM in one process (memq://)",
+                               description=LOOPBACK_DESCRIPTION)
+    loopback.add_argument("--lcm-url", type=_memq_url, default="memq://hid_drake_loopback",
+                          metavar="URL", help="the in-process bus")
+    hardware = sub.add_parser("hardware", help="the controller against a robot over LCM",
+                              description=HARDWARE_DESCRIPTION, formatter_class=_HelpFormatter)
+    hardware.add_argument("--lcm-url", type=_lcm_url, required=True, metavar="URL",
+                          help="the robot's LCM bus, e.g. udpm://239.255.76.67:7667?ttl=1")
+    _add_robot_options(hardware, pushes=False)
+    hardware.add_argument("--controller", choices=["hid", "baseline"],
+                          help="hid or baseline (default: the scenario's)")
+    hardware.add_argument("--hierarchy", metavar="NAME|YAML", help="a hierarchy preset or YAML")
+    hardware.add_argument("--formulation", choices=["full", "decomposed"])
+    hardware.add_argument("--first-status-timeout", type=_positive, default=5.0, metavar="S",
+                          help="how long to wait for the robot's first status")
+    robot_sim = sub.add_parser("robot-sim", help="the simulated robot as a robot on LCM",
+                               description=ROBOT_SIM_DESCRIPTION, formatter_class=_HelpFormatter)
+    robot_sim.add_argument("--lcm-url", type=_lcm_url, required=True, metavar="URL",
+                           help="the bus the controller listens on")
+    _add_robot_options(robot_sim, pushes=True)
+
+
+def _scenario_for_lcm_command(args):
+    """scenario_from_args for the commands without all of balance's flags."""
+    for name in ("controller", "hierarchy", "formulation", "push_force", "push_duration",
+                 "push_direction", "push_time"):
+        if not hasattr(args, name):
+            setattr(args, name, None)
+    run_duration = args.duration
+    args.duration = None  # the scenario keeps its own duration (checked against its pushes)
+    args.no_meshcat = True
+    scenario = scenario_from_args(args)
+    args.duration = run_duration
+    if run_duration is not None:
+        scenario.duration = run_duration
+    return scenario
+
+
+def _simulation_missing(command: str, error) -> UserError:
+    return UserError(f"{command}: {error} (README: 'Deployment')")
+
+
+def _check_loopback_available() -> None:
+    """Before Meshcat starts or anything is built."""
+    import inspect
+
+    from hid_drake.diagrams import simulation
+    from hid_drake.diagrams.hardware import SimulationNotAvailable, simulated_station_factory
+    try:
+        simulated_station_factory()
+        if "wrap_station" not in inspect.signature(simulation.build_simulation).parameters:
+            raise SimulationNotAvailable("build_simulation takes no wrap_station (the station "
+                                         "it puts between the robot and the controller)")
+    except SimulationNotAvailable as e:
+        raise _simulation_missing("lcm-loopback", e) from None
+
+
+def _build_loopback(scenario, meshcat, lcm_url):
+    from hid_drake.diagrams.hardware import SimulationNotAvailable
+    from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation
+    try:
+        return build_lcm_loopback_simulation(scenario, meshcat=meshcat, lcm_url=lcm_url)
+    except SimulationNotAvailable as e:
+        raise _simulation_missing("lcm-loopback", e) from None
+
+
+def _print_lcm_line(stats) -> None:
+    latency = stats["end_to_end_latency_ms"]
+    text = (f"lcm: {stats['status_messages']} statuses, {stats['command_messages']} commands; "
+            f"dropped {stats['statuses']['dropped']}, rejected {stats['statuses']['rejected']}, "
+            f"safe-mode entries {stats['safe_mode_entries']}")
+    if latency["median"] is not None:
+        text += f"; latency median {latency['median']:.2f} ms, p99 {latency['p99']:.2f} ms"
+    print(text)
+
+
+def _run_realtime(simulator, duration, rate, quiet, context_time):
+    """AdvanceTo(duration or forever) at ``rate``; Ctrl-C stops it.  True if interrupted."""
+    from pydrake.systems.framework import EventStatus
+    simulator.set_target_realtime_rate(rate)
+    if not quiet:
+        progress = _Progress(sys.stderr)
+        start, last = time.perf_counter(), [time.perf_counter()]
+
+        def monitor(root_context):
+            now = time.perf_counter()
+            if now - last[0] >= 1.0:
+                last[0] = now
+                progress(root_context.get_time(), duration or math.inf, now - start)
+            return EventStatus.Succeeded()
+
+        simulator.set_monitor(monitor)
+    interrupted = False
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration if duration is not None else math.inf)
+    except KeyboardInterrupt:
+        interrupted = True
+    if not quiet:
+        progress.done()
+    print(f"stopped at t = {context_time():.3f} s" + (" (Ctrl-C)" if interrupted else ""),
+          file=sys.stderr)
+    return interrupted
+
+
+def _check_robot(scenario, args):
+    from hid_drake.robots import load_robot_description
+    try:
+        return load_robot_description(scenario.robot, packages=scenario.packages)
+    except ValueError as e:
+        flag = "--robot" if args.robot else "scenario robot"
+        raise UserError(f"{flag} {scenario.robot}: {e}") from None
+
+
+def run_hardware_command(args) -> int:
+    from pydrake.lcm import DrakeLcmParams
+    from pydrake.systems.analysis import Simulator
+
+    from hid_drake.diagrams.hardware import (
+        HardwareStationConfig,
+        SimulationNotAvailable,
+        build_hardware_diagram,
+    )
+    from hid_drake.experiments.lcm_loopback import LcmTrafficMonitor, lcm_statistics
+
+    scenario = _scenario_for_lcm_command(args)
+    _check_robot(scenario, args)
+    config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
+    config.lcm_buses = {**config.lcm_buses, config.lcm_bus: DrakeLcmParams(lcm_url=args.lcm_url)}
+    config.first_status_timeout = args.first_status_timeout
+    try:
+        diagram, station, _ = build_hardware_diagram(scenario, config=config)
+    except SimulationNotAvailable as e:
+        raise _simulation_missing("hardware", e) from None
+    except ValueError as e:
+        raise UserError(f"hardware: {e}") from None
+    monitor = LcmTrafficMonitor(station.lcm, config.status_channel, config.command_channel)
+    if not args.quiet:
+        print(f"waiting for the robot's first status on {config.status_channel} at "
+              f"{args.lcm_url} ...", file=sys.stderr, flush=True)
+    try:
+        first = station.wait_for_first_status()
+    except TimeoutError as e:
+        raise UserError(f"hardware: {e}; is the robot (or 'hid-drake robot-sim') running on "
+                        f"this URL?") from None
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    station.set_initial_status(context, first)
+    _run_realtime(simulator, args.duration, args.realtime_rate, args.quiet, context.get_time)
+    stats = lcm_statistics(station, context, monitor)
+    print(json.dumps(stats, indent=2))
+    return EXIT_SURVIVED if stats["safe_mode_entries"] == 0 else EXIT_FELL
+
+
+def run_robot_sim_command(args) -> int:
+    from pydrake.lcm import DrakeLcmParams
+    from pydrake.systems.analysis import Simulator
+
+    from hid_drake.diagrams.hardware import SimulationNotAvailable
+    from hid_drake.diagrams.robot_stand_in import RobotStandInConfig, make_simulated_robot_stand_in
+    from hid_drake.systems.lcm_codec import CommandInfo
+
+    scenario = _scenario_for_lcm_command(args)
+    _check_robot(scenario, args)
+    config = RobotStandInConfig(lcm_buses={"default": DrakeLcmParams(lcm_url=args.lcm_url)})
+    try:
+        stand_in = make_simulated_robot_stand_in(scenario, config=config)
+    except SimulationNotAvailable as e:
+        raise _simulation_missing("robot-sim", e) from None
+    simulator = Simulator(stand_in)
+    context = simulator.get_mutable_context()
+    if not args.quiet:
+        print(f"publishing {config.status_channel}, listening to {config.command_channel} at "
+              f"{args.lcm_url}", file=sys.stderr, flush=True)
+    _run_realtime(simulator, args.duration, args.realtime_rate, args.quiet, context.get_time)
+    info = stand_in.GetOutputPort("command_info").Eval(context)
+    print(json.dumps({name.lower(): float(info[index]) for name, index in
+                      CommandInfo.__members__.items()}, indent=2))
+    return 0
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
         if args.command == "balance":
             return run_balance_command(args)
+        if args.command == "lcm-loopback":
+            return run_balance_command(args, through_lcm=True)
+        if args.command == "hardware":
+            return run_hardware_command(args)
+        if args.command == "robot-sim":
+            return run_robot_sim_command(args)
         return run_robots_command(args)
     except SystemExit as e:  # --help
         return e.code if isinstance(e.code, int) else 0

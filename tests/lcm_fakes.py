@@ -24,37 +24,39 @@ N = len(NAMES)
 C = 2
 DT = 1e-3
 IMU_AT_REST = np.array([1.0, 0, 0, 0, 0, 0, 0, 0, 0, 9.81])
-STANDING_WRENCHES = np.tile([0.0, 0.0, 250.0, 0.0, 0.0, 0.0], C)
+STANDING_WRENCHES = np.tile([0.0, 0.0, 500.0 / C, 0.0, 0.0, 0.0], C)
 
 
 class FirstOrderRobot(LeafSystem):
-    def __init__(self, q0=None, speed_per_ma=0.2, force_per_ma=30.0, period=DT):
+    def __init__(self, q0=None, speed_per_ma=0.2, force_per_ma=30.0, period=DT, n=N, c=C):
         super().__init__()
+        self.n = n
         self.speed_per_ma = float(speed_per_ma)
         self.force_per_ma = float(force_per_ma)
         self.period = float(period)
-        q0 = np.zeros(N) if q0 is None else np.asarray(q0, dtype=float)
+        q0 = np.zeros(n) if q0 is None else np.asarray(q0, dtype=float)
         # [q; v; i (the current that produced v)]
-        self._state = self.DeclareDiscreteState(np.concatenate([q0, np.zeros(2 * N)]))
-        self.DeclareVectorInputPort("valve_command", N)
+        self._state = self.DeclareDiscreteState(np.concatenate([q0, np.zeros(2 * n)]))
+        self.DeclareVectorInputPort("valve_command", n)
         held = {self.xd_ticket()}
 
         def out(sl, scale=1.0):
             return lambda c, o: o.SetFromVector(scale * c.get_discrete_state(self._state).value()[sl])
 
-        self.DeclareVectorOutputPort("joint_position", N, out(slice(0, N)),
+        self.DeclareVectorOutputPort("joint_position", n, out(slice(0, n)),
                                      prerequisites_of_calc=held)
-        self.DeclareVectorOutputPort("joint_velocity", N, out(slice(N, 2 * N)),
+        self.DeclareVectorOutputPort("joint_velocity", n, out(slice(n, 2 * n)),
                                      prerequisites_of_calc=held)
-        self.DeclareVectorOutputPort("load_cell_force", N,
-                                     out(slice(2 * N, 3 * N), self.force_per_ma),
+        self.DeclareVectorOutputPort("load_cell_force", n,
+                                     out(slice(2 * n, 3 * n), self.force_per_ma),
                                      prerequisites_of_calc=held)
-        self.DeclareVectorOutputPort("imu", 10, lambda c, o: o.SetFromVector(IMU_AT_REST),
+        self.DeclareVectorOutputPort("imu", 10, lambda _, o: o.SetFromVector(IMU_AT_REST),
                                      prerequisites_of_calc={self.nothing_ticket()})
-        self.DeclareVectorOutputPort("foot_wrenches", 6 * C,
-                                     lambda c, o: o.SetFromVector(STANDING_WRENCHES),
+        wrenches = np.tile([0.0, 0.0, 500.0 / c, 0.0, 0.0, 0.0], c)
+        self.DeclareVectorOutputPort("foot_wrenches", 6 * c,
+                                     lambda _, o: o.SetFromVector(wrenches),
                                      prerequisites_of_calc={self.nothing_ticket()})
-        self.DeclareVectorOutputPort("true_state", 2 * N, out(slice(0, 2 * N)),
+        self.DeclareVectorOutputPort("true_state", 2 * n, out(slice(0, 2 * n)),
                                      prerequisites_of_calc=held)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
 
@@ -62,7 +64,7 @@ class FirstOrderRobot(LeafSystem):
         x = context.get_discrete_state(self._state).value()
         i = self.get_input_port().Eval(context)
         v = self.speed_per_ma * i
-        discrete_state.set_value(self._state, np.concatenate([x[:N] + self.period * v, v, i]))
+        discrete_state.set_value(self._state, np.concatenate([x[:self.n] + self.period * v, v, i]))
         return EventStatus.Succeeded()
 
 
@@ -81,19 +83,20 @@ def make_fake_station(**kwargs):
 
 class PdValveController(LeafSystem):
     def __init__(self, q_target, kp=20.0, kd=0.0, runaway_time=math.inf, runaway_current=10.0,
-                 period=DT):
+                 period=DT, c=C):
         super().__init__()
         self.q_target = np.asarray(q_target, dtype=float)
+        n = self.q_target.size
         self.kp, self.kd = float(kp), float(kd)
         self.runaway_time = float(runaway_time)
         self.runaway_current = float(runaway_current)
-        self._q = self.DeclareVectorInputPort("joint_position", N)
-        self._v = self.DeclareVectorInputPort("joint_velocity", N)
-        for name, size in (("load_cell_force", N), ("imu", 10), ("foot_wrenches", 6 * C)):
+        self._q = self.DeclareVectorInputPort("joint_position", n)
+        self._v = self.DeclareVectorInputPort("joint_velocity", n)
+        for name, size in (("load_cell_force", n), ("imu", 10), ("foot_wrenches", 6 * c)):
             self.DeclareVectorInputPort(name, size)
-        self._command = self.DeclareDiscreteState(N)
+        self._command = self.DeclareDiscreteState(n)
         self.DeclareVectorOutputPort(
-            "valve_command", N,
+            "valve_command", n,
             lambda c, o: o.SetFromVector(c.get_discrete_state(self._command).value()),
             prerequisites_of_calc={self.xd_ticket()})
         self.DeclareInitializationDiscreteUpdateEvent(self._update)
@@ -101,19 +104,10 @@ class PdValveController(LeafSystem):
 
     def command(self, time, q, v):
         if time >= self.runaway_time:
-            return np.full(N, self.runaway_current)
+            return np.full(self.q_target.size, self.runaway_current)
         return self.kp * (self.q_target - q) - self.kd * v
 
     def _update(self, context, discrete_state):
         discrete_state.set_value(self._command, self.command(
             context.get_time(), self._q.Eval(context), self._v.Eval(context)))
         return EventStatus.Succeeded()
-
-
-def connect_controller(builder, station, controller):
-    """Connects the controller's inputs to the station outputs of the same names, and its
-    valve_command to the station's (by port name, as the top-level diagrams do)."""
-    for i in range(controller.num_input_ports()):
-        name = controller.get_input_port(i).get_name()
-        builder.Connect(station.GetOutputPort(name), controller.get_input_port(i))
-    builder.Connect(controller.GetOutputPort("valve_command"), station.GetInputPort("valve_command"))

@@ -25,7 +25,6 @@ from lcm_fakes import (
     STANDING_WRENCHES,
     N,
     PdValveController,
-    connect_controller,
     make_fake_station,
 )
 from pydrake.common.yaml import yaml_load_typed
@@ -37,6 +36,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from hid_drake.diagrams.hardware import (
     HardwareStation,
+    connect_controller,
     HardwareStationConfig,
     RobotInterface,
     SimulationNotAvailable,
@@ -204,11 +204,12 @@ def test_make_station_builds_the_simulated_station_otherwise(monkeypatch):
 # ---------------------------------------------------------- the station on its own
 
 
-def _status(sequence, q=None, v=None, **overrides):
+def _status(sequence, q=None, v=None, command_sequence=0, **overrides):
     q = np.full(N, 0.1) if q is None else q
     v = np.zeros(N) if v is None else v
     msg = make_status_message(NAMES, q, v, np.zeros(N), IMU_AT_REST, STANDING_WRENCHES,
-                              utime=1000 * sequence, sequence=sequence)
+                              utime=1000 * sequence, sequence=sequence,
+                              command_sequence=command_sequence)
     for name, value in overrides.items():
         setattr(msg, name, value)
     return msg
@@ -635,3 +636,168 @@ def test_both_sides_on_a_bus_made_by_apply_lcm_bus_config():
     applied = stand_in.GetOutputPort("applied_valve_command").Eval(
         stand_in.GetMyContextFromRoot(context))
     assert (applied != 0).all()
+
+
+# ------------------------------------------------------------ statistics and latency
+
+
+def test_message_headers_read_by_the_monitor_match_the_decoded_fields():
+    from hid_drake.experiments.lcm_loopback import _COMMAND_HEADER, _STATUS_HEADER
+    status = _status(77, command_sequence=5)
+    status.utime = 123456789
+    assert _STATUS_HEADER.unpack_from(status.encode(), 8) == (123456789, 77, 5)
+    command = lcmt_hydraulic_robot_command()
+    command.utime, command.sequence, command.num_joints = 987654321, 42, 2
+    command.valve_current, command.mode = [1.0, 2.0], int(RUN)
+    assert _COMMAND_HEADER.unpack_from(command.encode(), 8) == (987654321, 42)
+
+
+def test_statistics_and_end_to_end_latency_of_a_faulty_loop():
+    from hid_drake.experiments.lcm_loopback import LcmTrafficMonitor, lcm_statistics
+    corrupted = {10, 20}
+
+    def network(msg):
+        if msg.sequence in corrupted:
+            msg.joint_position = [np.nan] * N
+        return [msg]
+
+    loop = _Loop("memq://loop_statistics", status_policy=network)
+    # the hardware side's traffic (what a monitor next to the controller sees)
+    monitor = LcmTrafficMonitor(loop.station.lcm, DEFAULT_STATUS_CHANNEL, DEFAULT_COMMAND_CHANNEL)
+    loop.run(0.0305)
+    stats = lcm_statistics(loop.station, loop.context, monitor)
+    # 31 statuses published at 0 .. 30 ms (the first one also arrived at initialization)
+    assert stats["status_messages"] == 31 and stats["command_messages"] == 31
+    assert stats["statuses"] == {"accepted": 29, "rejected": 2, "malformed": 2,
+                                 "out_of_order": 0, "dropped": 2}
+    assert stats["commands"] == {"accepted": 31, "rejected": 0, "dropped": 0,
+                                 "watchdog_trips": 0}
+    assert stats["safe_mode_entries"] == 0 and stats["mode"] == "run"
+    assert stats["transitions"] == [{"time_s": 0.0, "from": "off", "to": "run",
+                                     "reason": "first_valid_status"}]
+    # command k, published at (k-1) ms, is applied by the robot's update at k ms and named
+    # by the status sampled at (k+1) ms: 2 ms, for every command named by a delivered status
+    latency = stats["end_to_end_latency_ms"]
+    assert latency["median"] == pytest.approx(2.0) and latency["max"] == pytest.approx(2.0)
+    # statuses 3 .. 31 name commands 1 .. 29 (the monitor reads every status's header,
+    # malformed or not: the latency is the link's)
+    assert latency["samples"] == 29
+    np.testing.assert_allclose(monitor.latencies, 2e-3, rtol=0, atol=1e-12)
+    assert (monitor.wall_latencies > 0).all()
+    json_ready = __import__("json").dumps(stats)
+    assert "end_to_end_latency_wall_ms" in json_ready
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def _one_error_line(capsys, argv, *expected):
+    from hid_drake.cli import main
+    code = main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    for text in expected:
+        assert text in err[0], (text, err[0])
+
+
+def test_cli_lcm_commands_without_the_simulated_station_are_one_line_errors(
+        capsys, tmp_path, monkeypatch):
+    monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
+                        ("hid_drake.diagrams.no_such_station", "make_simulated_station"))
+    monkeypatch.setattr("hid_drake.diagrams.hardware.CONTROLLER_DIAGRAM_FACTORY",
+                        ("hid_drake.diagrams.no_such_station", "make_controller_diagram"))
+    _one_error_line(capsys, ["lcm-loopback", "--no-meshcat", "--output-dir", str(tmp_path)],
+                    "lcm-loopback:", "simulated station is not available")
+    _one_error_line(capsys, ["hardware", "--lcm-url", "memq://cli"],
+                    "hardware:", "controller diagram is not available")
+    _one_error_line(capsys, ["robot-sim", "--lcm-url", "memq://cli"],
+                    "robot-sim:", "simulated station is not available")
+
+
+@pytest.mark.parametrize("argv,expected", [
+    (["lcm-loopback", "--lcm-url", "udpm://239.255.76.67:7667"], "needs a memq:// URL"),
+    (["hardware", "--lcm-url", "robot.local"], "expected an LCM URL"),
+    (["hardware"], "--lcm-url"),
+    (["robot-sim", "--lcm-url", "memq://x", "--realtime-rate", "0"], "--realtime-rate"),
+    (["hardware", "--lcm-url", "memq://x", "--robot", "no_such_robot"], "--robot no_such_robot"),
+])
+def test_cli_lcm_usage_errors(capsys, argv, expected):
+    _one_error_line(capsys, argv, expected)
+
+
+def _fake_simulation_module(monkeypatch):
+    """diagrams/station.py stand-ins for sarcos_lower_body (14 joints, 2 feet)."""
+    from pydrake.systems.primitives import PassThrough
+    module = types.ModuleType("fake_simulation_for_cli")
+
+    def make_controller_diagram(scenario):
+        builder = DiagramBuilder()
+        controller = builder.AddSystem(PdValveController(np.zeros(14), kp=1.0, c=2))
+        for i in range(controller.num_input_ports()):
+            port = controller.get_input_port(i)
+            builder.ExportInput(port, port.get_name())
+        com = builder.AddSystem(PassThrough(9))
+        builder.ExportInput(com.get_input_port(), "com_reference")
+        builder.ExportOutput(controller.get_output_port(), "valve_command")
+        return builder.Build()
+
+    module.make_controller_diagram = make_controller_diagram
+    module.make_simulated_station = lambda scenario: make_fake_station(n=14, c=2)
+    monkeypatch.setitem(__import__("sys").modules, "fake_simulation_for_cli", module)
+    for name in ("SIMULATED_STATION_FACTORY", "CONTROLLER_DIAGRAM_FACTORY"):
+        spec = getattr(__import__("hid_drake.diagrams.hardware", fromlist=[name]), name)
+        monkeypatch.setattr(f"hid_drake.diagrams.hardware.{name}",
+                            ("fake_simulation_for_cli", spec[1]))
+
+
+def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes_silent(
+        capsys, monkeypatch):
+    """One status, then nothing: RUN at t0, DAMP when the status is 20 ms old; exit 1."""
+    import json
+
+    from hid_drake.cli import main
+    _fake_simulation_module(monkeypatch)
+    lcm = DrakeLcm("memq://cli_hardware")
+    monkeypatch.setattr("hid_drake.diagrams.hardware.make_lcm",
+                        lambda buses, bus, lcm_url=None: (lcm, LcmBuses()))
+    names = robot_interface(load_robot_description("sarcos_lower_body")).joint_names
+    status = make_status_message(names, np.zeros(14), np.zeros(14), np.zeros(14), IMU_AT_REST,
+                                 np.zeros(12), utime=5, sequence=1)
+    wait = HardwareStation.wait_for_first_status
+
+    def robot_answers_once(station, timeout=None):
+        # memq drops a message nobody subscribes to: publish once the station listens
+        lcm.Publish(DEFAULT_STATUS_CHANNEL, status.encode())
+        return wait(station, timeout)
+
+    monkeypatch.setattr(HardwareStation, "wait_for_first_status", robot_answers_once)
+    code = main(["hardware", "--lcm-url", "memq://cli_hardware", "--duration", "0.05",
+                 "--realtime-rate", "1000", "--quiet", "--first-status-timeout", "1"])
+    captured = capsys.readouterr()
+    assert captured.out.startswith("{"), (code, captured.err)
+    stats = json.loads(captured.out)
+    assert code == 1
+    assert [(t["to"], t["reason"]) for t in stats["transitions"]] == [
+        ("run", "first_valid_status"), ("damp", "status_timeout")]
+    # the status was received at t0; the default timeout is 20 ms (damp at the first
+    # control tick where its age exceeds it)
+    assert stats["transitions"][1]["time_s"] == pytest.approx(0.021, abs=1.5e-3)
+    # commands at 0 .. 50 ms; the last one is not pumped (seen) before the run ends
+    assert stats["statuses"]["accepted"] == 1 and stats["command_messages"] == 50
+
+
+def test_cli_hardware_without_a_robot_is_a_one_line_error(capsys, monkeypatch):
+    _fake_simulation_module(monkeypatch)
+    _one_error_line(capsys, ["hardware", "--lcm-url", "memq://nobody", "--first-status-timeout",
+                             "0.05", "--quiet"], "no well-formed status", "robot-sim")
+
+
+def test_cli_robot_sim_runs_the_simulated_station_on_lcm(capsys, monkeypatch):
+    import json
+
+    from hid_drake.cli import main
+    _fake_simulation_module(monkeypatch)
+    code = main(["robot-sim", "--lcm-url", "memq://cli_robot", "--duration", "0.02",
+                 "--realtime-rate", "1000", "--quiet"])
+    info = json.loads(capsys.readouterr().out)
+    assert code == 0 and info["accepted"] == 0 and info["applied_mode"] == OFF

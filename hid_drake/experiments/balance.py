@@ -33,6 +33,7 @@ class BalanceRun:
     summary: dict
     wall_time_s: float
     simulation: Simulation
+    context: object = None   # the root context at the end of the run
 
 
 #: Seconds of wall-clock time between two calls of a `simulate` progress callback.
@@ -191,7 +192,7 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 
     simulated = float(context.get_time())
     summary["simulated_time_s"] = simulated
     summary["realtime_factor"] = simulated / wall if wall > 0 else None
-    return BalanceRun(scenario, log, summary, wall, sim)
+    return BalanceRun(scenario, log, summary, wall, sim, context)
 
 
 def write_outputs(run: BalanceRun, output_dir) -> list[Path]:
