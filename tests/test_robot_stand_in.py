@@ -192,6 +192,27 @@ def test_receiver_watchdog_zeroes_the_valves_counts_once_and_recovers():
     assert rx.info()[CommandInfo.WATCHDOG_TRIPS] == 1
 
 
+def test_receiver_obeys_a_restarted_controller_only_after_its_watchdog_tripped():
+    rx = _Receiver(timeout=0.0105)
+    for sequence in range(1, 6):
+        rx.give(_command(sequence, [1.0] * N))
+        rx.step()
+    rx.give(_command(1, [3.0] * N, utime=99))   # a new controller, while the old is fresh
+    rx.step()
+    assert rx.info()[CommandInfo.OUT_OF_ORDER] == 1 and rx.applied()[0] == 1.0
+    rx.step(11)                                   # silence: the watchdog trips
+    assert rx.info()[CommandInfo.TIMED_OUT] == 1
+    rx.give(_command(1, [2.0] * N, utime=100))
+    rx.step()
+    info = rx.info()
+    np.testing.assert_array_equal(rx.applied(), np.full(N, 2.0))
+    assert info[CommandInfo.RESTARTS] == 1 and info[CommandInfo.SEQUENCE] == 1
+    assert info[CommandInfo.SEQUENCE_GAPS] == 0 and info[CommandInfo.TIMED_OUT] == 0
+    rx.give(_command(2, [2.5] * N, utime=101))
+    rx.step()
+    assert rx.applied()[0] == 2.5 and rx.info()[CommandInfo.RESTARTS] == 1
+
+
 @pytest.mark.parametrize("kwargs", [dict(num_joints=0), dict(num_joints=1.5),
                                     dict(num_joints=2, command_timeout=0.0),
                                     dict(num_joints=2, command_timeout=np.nan)])

@@ -595,6 +595,8 @@ class CommandInfo(IntEnum):
     WATCHDOG_TRIPS  times the latest accepted command became older than the timeout
     TIMED_OUT       1 while the latest accepted command is older than the timeout
     RECEIPT_TIME    [s] context time of the latest accepted command (NaN before the first)
+    RESTARTS        commands accepted with a sequence not above the latest one because the
+                    watchdog had tripped (a restarted controller numbering from 1 again)
     """
 
     VALID = 0
@@ -609,6 +611,7 @@ class CommandInfo(IntEnum):
     WATCHDOG_TRIPS = 9
     TIMED_OUT = 10
     RECEIPT_TIME = 11
+    RESTARTS = 12
 
 
 COMMAND_INFO_SIZE = len(CommandInfo)
@@ -629,6 +632,7 @@ class _Commands(IntEnum):
     SEQUENCE_GAPS = 9
     WATCHDOG_TRIPS = 10
     TIMED_OUT = 11
+    RESTARTS = 12
 
 
 _APPLIED_MODES = (float(CommandMode.DAMP), float(CommandMode.RUN))
@@ -642,8 +646,10 @@ class RobotCommandReceiver(LeafSystem):
     examined once (identified by (sequence, utime); the subscriber's all-zero default is never
     examined), as the RobotStatusDecoder does with statuses: it is **accepted** when
     ``num_joints`` = n with n currents, all finite, the mode is OFF, DAMP or RUN and
-    sequence >= 1, and its sequence is above the latest accepted one; otherwise it is
-    rejected, counted and never applied.
+    sequence >= 1, and its sequence is above the latest accepted one -- or the watchdog
+    has tripped (below): then a well-formed command starts a new session whatever its
+    sequence, so that a restarted controller, numbering from 1 again, is obeyed once it has
+    been silent for the timeout; otherwise it is rejected, counted and never applied.
 
     The valves get the latest accepted command's currents when its mode is RUN or DAMP, and
     zero current (spool at null, the servo valve's fail-safe: the joint is hydraulically
@@ -732,7 +738,8 @@ class RobotCommandReceiver(LeafSystem):
         new_message = not ((msg.sequence == 0 and msg.utime == 0)  # the "no message" default
                            or (msg.sequence == stream[K.LAST_SEEN_SEQUENCE]
                                and msg.utime == stream[K.LAST_SEEN_UTIME]))
-        trips = self._timed_out(stream, now) and not stream[K.TIMED_OUT]
+        timed_out = self._timed_out(stream, now)
+        trips = timed_out and not stream[K.TIMED_OUT]
         if not (new_message or trips):
             return EventStatus.DidNothing()
         stream = stream.copy()
@@ -743,12 +750,15 @@ class RobotCommandReceiver(LeafSystem):
             stream[K.LAST_SEEN_SEQUENCE] = msg.sequence
             stream[K.LAST_SEEN_UTIME] = msg.utime
             currents = self._well_formed_currents(msg)
+            restart = bool(stream[K.VALID]) and msg.sequence <= stream[K.SEQUENCE]
             if currents is None:
                 stream[K.MALFORMED] += 1
-            elif stream[K.VALID] and msg.sequence <= stream[K.SEQUENCE]:
+            elif restart and not timed_out:
                 stream[K.OUT_OF_ORDER] += 1
             else:
-                if stream[K.VALID]:
+                if restart:
+                    stream[K.RESTARTS] += 1
+                elif stream[K.VALID]:
                     stream[K.SEQUENCE_GAPS] += msg.sequence - stream[K.SEQUENCE] - 1
                 stream[K.VALID] = 1.0
                 stream[K.SEQUENCE] = msg.sequence
@@ -772,7 +782,7 @@ class RobotCommandReceiver(LeafSystem):
         now = context.get_time()
         info = np.empty(COMMAND_INFO_SIZE)
         for name in ("VALID", "SEQUENCE", "ACCEPTED", "MALFORMED", "OUT_OF_ORDER",
-                     "SEQUENCE_GAPS", "WATCHDOG_TRIPS", "RECEIPT_TIME"):
+                     "SEQUENCE_GAPS", "WATCHDOG_TRIPS", "RECEIPT_TIME", "RESTARTS"):
             info[I[name]] = stream[K[name]]
         info[I.REJECTED] = stream[K.MALFORMED] + stream[K.OUT_OF_ORDER]
         timed_out = self._timed_out(stream, now)
