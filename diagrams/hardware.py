@@ -49,7 +49,11 @@ from pydrake.lcm import DrakeLcm, DrakeLcmInterface, DrakeLcmParams
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmBuses, LcmInterfaceSystem
 
-from hid_drake.lcm import DEFAULT_COMMAND_CHANNEL, DEFAULT_STATUS_CHANNEL, lcmt_hydraulic_robot_status
+from hid_drake.lcm import (
+    DEFAULT_COMMAND_CHANNEL,
+    DEFAULT_STATUS_CHANNEL,
+    lcmt_hydraulic_robot_status,
+)
 from hid_drake.systems.lcm_codec import (
     DEFAULT_QUATERNION_NORM_TOLERANCE,
     IMU_SIZE,
@@ -328,7 +332,8 @@ class HardwareStation(Diagram):
         self._encoder, _ = add_command_sender(builder, lcm, n, channel=config.command_channel,
                                               publish_period=control_period)
         decoder, supervisor, encoder = self._decoder, self._supervisor, self._encoder
-        builder.Connect(decoder.GetOutputPort("status_info"), supervisor.GetInputPort("status_info"))
+        builder.Connect(decoder.GetOutputPort("status_info"),
+                        supervisor.GetInputPort("status_info"))
         builder.Connect(decoder.GetOutputPort("joint_velocity"),
                         supervisor.GetInputPort("joint_velocity"))
         builder.Connect(supervisor.GetOutputPort("valve_command"),
@@ -476,7 +481,8 @@ def connect_controller(builder, station, controller) -> list[str]:
             builder.Connect(station.GetOutputPort(port.get_name()), port)
         else:
             unconnected.append(port.get_name())
-    builder.Connect(controller.GetOutputPort("valve_command"), station.GetInputPort("valve_command"))
+    builder.Connect(controller.GetOutputPort("valve_command"),
+                    station.GetInputPort("valve_command"))
     return unconnected
 
 

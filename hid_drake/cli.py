@@ -595,7 +595,6 @@ def _check_robot(scenario, args):
 
 
 def run_hardware_command(args) -> int:
-    from pydrake.lcm import DrakeLcmParams
     from pydrake.systems.analysis import Simulator
 
     from hid_drake.diagrams.hardware import (
@@ -608,10 +607,9 @@ def run_hardware_command(args) -> int:
     scenario = _scenario_for_lcm_command(args)
     _check_robot(scenario, args)
     config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
-    config.lcm_buses = {**config.lcm_buses, config.lcm_bus: DrakeLcmParams(lcm_url=args.lcm_url)}
     config.first_status_timeout = args.first_status_timeout
     try:
-        diagram, station, _ = build_hardware_diagram(scenario, config=config)
+        diagram, station, _ = build_hardware_diagram(scenario, lcm=args.lcm_url, config=config)
     except SimulationNotAvailable as e:
         raise _simulation_missing("hardware", e) from None
     except ValueError as e:

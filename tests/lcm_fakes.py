@@ -17,7 +17,7 @@ every joint (a controller gone wrong).
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, DiagramBuilder, EventStatus, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 
 NAMES = ("l_hip", "l_knee", "r_hip", "r_knee")
 N = len(NAMES)
@@ -41,7 +41,8 @@ class FirstOrderRobot(LeafSystem):
         held = {self.xd_ticket()}
 
         def out(sl, scale=1.0):
-            return lambda c, o: o.SetFromVector(scale * c.get_discrete_state(self._state).value()[sl])
+            return lambda context, output: output.SetFromVector(
+                scale * context.get_discrete_state(self._state).value()[sl])
 
         self.DeclareVectorOutputPort("joint_position", n, out(slice(0, n)),
                                      prerequisites_of_calc=held)

@@ -12,7 +12,6 @@ controller's update at t + 1 ms; a command published at t is applied by the robo
 at t + 1 ms.
 """
 
-import math
 import types
 
 import numpy as np
@@ -58,7 +57,12 @@ from hid_drake.lcm import (
     lcmt_hydraulic_robot_status,
 )
 from hid_drake.robots import load_robot_description, make_robot_plant
-from hid_drake.systems.lcm_codec import STATUS_INFO_SIZE, CommandInfo, StatusInfo, make_status_message
+from hid_drake.systems.lcm_codec import (
+    STATUS_INFO_SIZE,
+    CommandInfo,
+    StatusInfo,
+    make_status_message,
+)
 from hid_drake.systems.safety_supervisor import (
     SUPERVISOR_STATUS_SIZE,
     SafetySupervisorConfig,
@@ -622,7 +626,8 @@ def test_both_sides_on_a_bus_made_by_apply_lcm_bus_config():
     stand_in = builder.AddSystem(make_robot_stand_in(make_fake_station(), NAMES, lcm=buses))
     station = builder.AddSystem(make_hardware_station(ROBOT, lcm=buses))
     assert not any(isinstance(s, LcmInterfaceSystem) for s in station.GetSystems())
-    builder.Connect(stand_in.GetOutputPort("status_message"), station.GetInputPort("initial_status"))
+    builder.Connect(stand_in.GetOutputPort("status_message"),
+                    station.GetInputPort("initial_status"))
     controller = builder.AddSystem(PdValveController(Q_TARGET, kp=KP))
     connect_controller(builder, station, controller)
     diagram = builder.Build()
@@ -801,3 +806,40 @@ def test_cli_robot_sim_runs_the_simulated_station_on_lcm(capsys, monkeypatch):
                  "--realtime-rate", "1000", "--quiet"])
     info = json.loads(capsys.readouterr().out)
     assert code == 0 and info["accepted"] == 0 and info["applied_mode"] == OFF
+
+
+def test_loopback_simulation_wraps_the_simulated_station_of_build_simulation(monkeypatch):
+    """build_lcm_loopback_simulation hands build_simulation a wrap_station that puts the
+    simulated station behind LCM (here a 14-joint fake for sarcos_lower_body)."""
+    from hid_drake.diagrams import simulation
+    from hid_drake.diagrams.robot_stand_in import LcmLoopbackStation
+    from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation, lcm_statistics
+    _fake_simulation_module(monkeypatch)
+
+    def build_simulation(scenario, meshcat=None, wrap_station=None):
+        builder = DiagramBuilder()
+        station = builder.AddSystem(wrap_station(make_fake_station(n=14, c=2)))
+        controller = builder.AddSystem(PdValveController(np.full(14, 0.1), kp=1.0, c=2))
+        connect_controller(builder, station, controller)
+        return types.SimpleNamespace(diagram=builder.Build())
+
+    monkeypatch.setattr(simulation, "build_simulation", build_simulation)
+    scenario = simulation.BalanceScenario()
+    sim, loopback, monitor = build_lcm_loopback_simulation(scenario, lcm_url="memq://wrapped")
+    assert isinstance(loopback, LcmLoopbackStation)
+    assert loopback.hardware.robot.joint_names == robot_interface(
+        load_robot_description("sarcos_lower_body")).joint_names
+    simulator = Simulator(sim.diagram)
+    simulator.AdvanceTo(0.0205)
+    stats = lcm_statistics(loopback, simulator.get_context(), monitor)
+    assert stats["statuses"]["accepted"] == 21 and stats["commands"]["accepted"] == 21
+    assert stats["end_to_end_latency_ms"]["median"] == pytest.approx(2.0)
+
+
+def test_loopback_simulation_needs_a_wrap_station_hook(monkeypatch):
+    from hid_drake.diagrams import simulation
+    from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation
+    _fake_simulation_module(monkeypatch)
+    monkeypatch.setattr(simulation, "build_simulation", lambda scenario, meshcat=None: None)
+    with pytest.raises(SimulationNotAvailable, match="wrap_station"):
+        build_lcm_loopback_simulation(simulation.BalanceScenario())

@@ -17,7 +17,6 @@ from lcm_fakes import (
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
 
 from hid_drake.diagrams.hardware import RobotInterface
 from hid_drake.diagrams.robot_stand_in import (

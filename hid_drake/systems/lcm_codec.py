@@ -711,7 +711,8 @@ class RobotCommandReceiver(LeafSystem):
         return context.get_discrete_state(self._stream_index).value()
 
     def _timed_out(self, stream: np.ndarray, now: float) -> bool:
-        return bool(stream[_Commands.VALID]) and now - stream[_Commands.RECEIPT_TIME] > self._timeout
+        return (bool(stream[_Commands.VALID])
+                and now - stream[_Commands.RECEIPT_TIME] > self._timeout)
 
     def _applying(self, stream: np.ndarray, now: float) -> bool:
         return stream[_Commands.MODE] in _APPLIED_MODES and not self._timed_out(stream, now)
