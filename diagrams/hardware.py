@@ -72,10 +72,12 @@ __all__ = ["HardwareStationConfig", "RobotInterface", "robot_interface", "Hardwa
 STATION_SENSOR_OUTPUTS = ("joint_position", "joint_velocity", "load_cell_force", "imu",
                           "foot_wrenches")
 
-#: Where the simulated station and the controller diagram come from (module, function): the
-#: names agreed with the station Diagram's author.  Imported lazily.
-SIMULATED_STATION_FACTORY = ("hid_drake.diagrams.station", "make_simulated_station")
-CONTROLLER_DIAGRAM_FACTORY = ("hid_drake.diagrams.station", "make_controller_diagram")
+#: Where the simulated station and the controller diagram come from (module, function),
+#: imported lazily: ``make_station(scenario, description, meshcat=None)`` -> Station and
+#: ``make_controller_stack(scenario, description)`` -> ControllerStack, each with the
+#: Diagram in ``.diagram``.
+SIMULATED_STATION_FACTORY = ("hid_drake.diagrams.station", "make_station")
+CONTROLLER_DIAGRAM_FACTORY = ("hid_drake.diagrams.station", "make_controller_stack")
 
 
 class SimulationNotAvailable(ImportError):
@@ -100,12 +102,14 @@ def _factory(spec: tuple[str, str], what: str):
 
 
 def simulated_station_factory():
-    """``make_simulated_station`` (raises SimulationNotAvailable with a one-line reason)."""
+    """The simulated station's factory, SIMULATED_STATION_FACTORY (raises
+    SimulationNotAvailable with a one-line reason)."""
     return _factory(SIMULATED_STATION_FACTORY, "the simulated station")
 
 
 def controller_diagram_factory():
-    """``make_controller_diagram`` (raises SimulationNotAvailable with a one-line reason)."""
+    """The controller diagram's factory, CONTROLLER_DIAGRAM_FACTORY (raises
+    SimulationNotAvailable with a one-line reason)."""
     return _factory(CONTROLLER_DIAGRAM_FACTORY, "the controller diagram")
 
 
@@ -129,6 +133,9 @@ class HardwareStationConfig:
     quaternion_norm_tolerance  of the status decoder (a status whose IMU quaternion is
                           further than this from unit norm is rejected).
     first_status_timeout  [s] how long :meth:`HardwareStation.wait_for_first_status` waits.
+    command_publish_offset  [s] in [0, control period): when, after each control tick, the
+                          command is published; None: half the control period (see
+                          HardwareStation: "Timing").
     """
 
     lcm_buses: dict[str, Optional[DrakeLcmParams]] = field(
@@ -139,6 +146,23 @@ class HardwareStationConfig:
     supervisor: SafetySupervisorConfig = field(default_factory=SafetySupervisorConfig)
     quaternion_norm_tolerance: float = DEFAULT_QUATERNION_NORM_TOLERANCE
     first_status_timeout: float = 5.0
+    command_publish_offset: Optional[float] = None
+
+    def __eq__(self, other) -> bool:
+        """Field by field; the DrakeLcmParams (no ``__eq__`` of their own) by their fields."""
+        if type(other) is not type(self):
+            return NotImplemented
+
+        def buses(config):
+            return {name: None if p is None else (p.lcm_url, p.channel_suffix,
+                                                  p.defer_initialization)
+                    for name, p in config.lcm_buses.items()}
+
+        return buses(self) == buses(other) and all(
+            getattr(self, name) == getattr(other, name)
+            for name in ("lcm_bus", "status_channel", "command_channel", "supervisor",
+                         "quaternion_norm_tolerance", "first_status_timeout",
+                         "command_publish_offset"))
 
     def validate(self) -> None:
         if self.lcm_bus not in self.lcm_buses:
@@ -152,6 +176,10 @@ class HardwareStationConfig:
         if not (np.isfinite(self.first_status_timeout) and self.first_status_timeout > 0):
             raise ValueError(f"hardware station: first_status_timeout must be > 0, "
                              f"got {self.first_status_timeout}")
+        offset = self.command_publish_offset
+        if offset is not None and not (np.isfinite(offset) and offset >= 0):
+            raise ValueError(f"hardware station: command_publish_offset must be None or >= 0, "
+                             f"got {offset}")
 
 
 @dataclass(frozen=True)
@@ -308,6 +336,17 @@ class HardwareStation(Diagram):
     (RobotStatusDecoder), ``safety_supervisor`` (SafetySupervisor, committing at the control
     period), ``robot_command_encoder`` (RobotCommandEncoder) -> ``robot_command_publisher``
     (LcmPublisherSystem at the control period).  Build it with :func:`make_hardware_station`.
+
+    Timing.  Drake publishes at the end of a step, and a bus is pumped after a step's
+    updates.  The controller's periodic update at t_k computes the valve currents; the
+    command is published ``command_publish_offset`` later (default half a period: a
+    publish at offset 0 would leave a whole period after the computation), and a status
+    arriving by then is examined at that time, before the control tick t_(k+1) that reads
+    it.  So in one process with a robot stand-in publishing at mid-period too
+    (RobotStandInConfig), the robot applies the command of t_k at its update t_(k+1), as
+    the simulated station's actuator does, and the controller reads at t_(k+1) the readings
+    the robot sampled after its update at t_k: one period older than in the simulated
+    station, where the controller reads the state its plant has just stepped to.
     """
 
     def __init__(self, robot: RobotInterface, config: HardwareStationConfig, lcm,
@@ -329,8 +368,10 @@ class HardwareStation(Diagram):
         supervisor_config = supervisor_config_for(robot, config.supervisor, control_period)
         self._supervisor = builder.AddNamedSystem("safety_supervisor",
                                                   SafetySupervisor(n, supervisor_config))
-        self._encoder, _ = add_command_sender(builder, lcm, n, channel=config.command_channel,
-                                              publish_period=control_period)
+        offset = config.command_publish_offset
+        self._encoder, _ = add_command_sender(
+            builder, lcm, n, channel=config.command_channel, publish_period=control_period,
+            publish_offset=0.5 * control_period if offset is None else offset)
         decoder, supervisor, encoder = self._decoder, self._supervisor, self._encoder
         builder.Connect(decoder.GetOutputPort("status_info"),
                         supervisor.GetInputPort("status_info"))
@@ -446,24 +487,25 @@ def make_hardware_station(robot, config: Optional[HardwareStationConfig] = None,
                            control_period)
 
 
-def make_station(scenario, *, lcm=None, **simulated_station_options):
-    """The station of ``scenario``: the hardware one when ``scenario.hardware`` is true.
+def make_station(scenario, *, lcm=None, meshcat=None):
+    """The station Diagram of ``scenario``: the hardware one when ``scenario.hardware``.
 
     As ``MakeHardwareStation(scenario, hardware=...)`` in the manipulation course: both have
     the same ports, so the controller diagram connects to either by port name.  The scenario
-    needs ``robot``, ``packages`` (optional) and ``control_period``; the hardware settings are
-    ``scenario.hardware_station`` (a HardwareStationConfig; default if absent).  Otherwise
-    ``make_simulated_station(scenario, **simulated_station_options)`` (imported lazily; raises
-    SimulationNotAvailable when it is not installed).
+    needs ``robot``, ``packages`` and ``control_period``; the hardware settings are
+    ``scenario.hardware_station`` (HardwareStationConfig), ``lcm`` as for
+    make_hardware_station.  Otherwise the simulated station's Diagram
+    (``hid_drake.diagrams.station.make_station(scenario, description, meshcat).diagram``;
+    that function also returns the handles into it: plant, actuator).
     """
+    from hid_drake.robots import load_robot_description
+    description = load_robot_description(scenario.robot,
+                                         packages=getattr(scenario, "packages", None))
     if getattr(scenario, "hardware", False):
-        from hid_drake.robots import load_robot_description
-        description = load_robot_description(scenario.robot,
-                                             packages=getattr(scenario, "packages", None))
         config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
         return make_hardware_station(description, config, lcm=lcm,
                                      control_period=scenario.control_period)
-    return simulated_station_factory()(scenario, **simulated_station_options)
+    return simulated_station_factory()(scenario, description, meshcat=meshcat).diagram
 
 
 # ------------------------------------------------------------ the top-level diagram
@@ -498,9 +540,10 @@ def standing_com_reference(description, com_offset=(0.0, 0.0, 0.0)) -> np.ndarra
 
 
 def build_hardware_diagram(scenario, *, lcm=None, config: Optional[HardwareStationConfig] = None):
-    """(diagram, station, controller): the controller diagram of ``scenario``
-    (``make_controller_diagram(scenario)``, imported lazily) against a HardwareStation,
-    with a constant ``com_reference`` at the standing CoM (+ ``scenario.com_offset``).
+    """(diagram, station, controller): the controller Diagram of ``scenario``
+    (``make_controller_stack(scenario, description).diagram``, imported lazily) against a
+    HardwareStation, with a constant ``com_reference`` at the standing CoM
+    (+ ``scenario.com_offset``).
 
     ``config``: default ``scenario.hardware_station`` or HardwareStationConfig(); ``lcm`` as
     for make_hardware_station.  Raises SimulationNotAvailable without the controller
@@ -509,14 +552,17 @@ def build_hardware_diagram(scenario, *, lcm=None, config: Optional[HardwareStati
     from pydrake.systems.primitives import ConstantVectorSource
 
     from hid_drake.robots import load_robot_description
-    make_controller_diagram = controller_diagram_factory()
+    make_controller_stack = controller_diagram_factory()
     description = load_robot_description(scenario.robot,
                                          packages=getattr(scenario, "packages", None))
     if config is None:
         config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
+    controller = make_controller_stack(scenario, description).diagram
+    if not controller.HasOutputPort("valve_command"):
+        raise ValueError("the controller diagram has no valve_command output: the robot "
+                         "takes valve currents (actuation 'hydraulic')")
     station = make_hardware_station(description, config, lcm=lcm,
                                     control_period=scenario.control_period)
-    controller = make_controller_diagram(scenario)
     builder = DiagramBuilder()
     builder.AddSystem(station)
     builder.AddSystem(controller)

@@ -7,7 +7,8 @@ Sect. III-A): it publishes the sensor readings at 1 kHz and applies the valve cu
 receives.
 
     LcmSubscriberSystem(command) -> RobotCommandReceiver -> station.valve_command
-    station sensor outputs, command_sequence -> RobotStatusEncoder -> LcmPublisherSystem (1 kHz)
+    station sensor outputs, command_sequence -> RobotStatusEncoder -> LcmPublisherSystem
+                                                       (1 kHz, mid-period by default)
 
 - Commands are checked (sizes, finite, known mode, increasing sequence) and applied only in
   RUN or DAMP; OFF, no command yet, or no command for ``command_timeout`` (the robot's own
@@ -53,7 +54,8 @@ from hid_drake.systems.lcm_codec import (
 )
 
 __all__ = ["RobotStandInConfig", "RobotStandIn", "make_robot_stand_in", "LcmLoopbackStation",
-           "make_lcm_loopback_station", "make_simulated_robot_stand_in", "DEFAULT_LOOPBACK_URL"]
+           "make_lcm_loopback_station", "SimulatedRobotStandIn", "make_simulated_robot_stand_in",
+           "DEFAULT_LOOPBACK_URL"]
 
 DEFAULT_LOOPBACK_URL = "memq://hid_drake_loopback"
 
@@ -66,6 +68,9 @@ class RobotStandInConfig:
     status_channel      published (lcmt_hydraulic_robot_status).
     command_channel     subscribed (lcmt_hydraulic_robot_command).
     status_period       [s] > 0: status rate (1 ms = the paper's 1 kHz).
+    status_publish_offset  [s] in [0, status_period): when, after each robot update, the
+                        status is published; None: half the period (HardwareStation:
+                        "Timing").
     command_timeout     [s] > 0: the robot's watchdog; zero current when the latest accepted
                         command is older.
     """
@@ -76,6 +81,7 @@ class RobotStandInConfig:
     status_channel: str = DEFAULT_STATUS_CHANNEL
     command_channel: str = DEFAULT_COMMAND_CHANNEL
     status_period: float = 1e-3
+    status_publish_offset: Optional[float] = None
     command_timeout: float = DEFAULT_COMMAND_TIMEOUT
 
     def validate(self) -> None:
@@ -90,6 +96,15 @@ class RobotStandInConfig:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"robot stand-in: {name} must be > 0, got {value}")
+        offset = self.status_publish_offset
+        if offset is not None and not (np.isfinite(offset) and 0 <= offset < self.status_period):
+            raise ValueError(f"robot stand-in: status_publish_offset must be None or in "
+                             f"[0, status_period), got {offset}")
+
+    @property
+    def effective_status_publish_offset(self) -> float:
+        offset = self.status_publish_offset
+        return 0.5 * self.status_period if offset is None else float(offset)
 
 
 class RobotStandIn(Diagram):
@@ -134,12 +149,14 @@ class RobotStandIn(Diagram):
             LcmSubscriberSystem.Make(config.command_channel, lcmt_hydraulic_robot_command, lcm))
         self._receiver = builder.AddNamedSystem(
             "robot_command_receiver", RobotCommandReceiver(n, config.command_timeout))
+        offset = config.effective_status_publish_offset
         self._encoder = builder.AddNamedSystem(
-            "robot_status_encoder", RobotStatusEncoder(joint_names, c, config.status_period))
+            "robot_status_encoder",
+            RobotStatusEncoder(joint_names, c, config.status_period, offset))
         publisher = builder.AddNamedSystem(
             "robot_status_publisher",
             LcmPublisherSystem.Make(config.status_channel, lcmt_hydraulic_robot_status, lcm,
-                                    publish_period=config.status_period))
+                                    publish_period=config.status_period, publish_offset=offset))
         receiver, encoder = self._receiver, self._encoder
         builder.Connect(subscriber.get_output_port(), receiver.GetInputPort("lcm_command"))
         builder.Connect(receiver.GetOutputPort("valve_command"),
@@ -211,7 +228,8 @@ class LcmLoopbackStation(Diagram):
     commands back.  The stand-in's status at initialization goes to the hardware station's
     ``initial_status`` (the start-up wait of a real robot, in one process).
 
-    Ports: the HardwareStation's (inputs ``valve_command``, ``reset``; outputs
+    Ports: the HardwareStation's (inputs ``valve_command``, ``reset`` (unless
+    ``expose_reset`` is False: then exactly the simulated station's inputs); outputs
     ``joint_position``, ``joint_velocity``, ``load_cell_force``, ``imu``, ``foot_wrenches``,
     ``status_info``, ``supervisor_status``, ``transitions``), and the stand-in's other ports
     (the simulated station's ``true_*`` and other outputs and inputs, ``applied_valve_command``,
@@ -220,7 +238,7 @@ class LcmLoopbackStation(Diagram):
 
     def __init__(self, simulated_station, robot: RobotInterface,
                  hardware_config: HardwareStationConfig, stand_in_config: RobotStandInConfig,
-                 lcm_url: str, control_period: float):
+                 lcm_url: str, control_period: float, expose_reset: bool = True):
         Diagram.__init__(self)
         lcm, _ = make_lcm({"loopback": DrakeLcmParams(lcm_url=lcm_url)}, "loopback")
         if lcm is None:
@@ -237,7 +255,7 @@ class LcmLoopbackStation(Diagram):
         stand_in, hardware = self._stand_in, self._hardware
         builder.Connect(stand_in.GetOutputPort("status_message"),
                         hardware.GetInputPort("initial_status"))
-        for name in ("valve_command", "reset"):
+        for name in ("valve_command", "reset") if expose_reset else ("valve_command",):
             builder.ExportInput(hardware.GetInputPort(name), name)
         hardware_outputs = set()
         for i in range(hardware.num_output_ports()):
@@ -275,7 +293,8 @@ def make_lcm_loopback_station(simulated_station, robot,
                               hardware_config: Optional[HardwareStationConfig] = None,
                               stand_in_config: Optional[RobotStandInConfig] = None, *,
                               lcm_url: str = DEFAULT_LOOPBACK_URL,
-                              control_period: float = 1e-3) -> LcmLoopbackStation:
+                              control_period: float = 1e-3,
+                              expose_reset: bool = True) -> LcmLoopbackStation:
     """``simulated_station`` behind LCM (see LcmLoopbackStation); ``robot`` a RobotDescription
     or RobotInterface.  By default the stand-in uses the hardware station's channels; give a
     ``stand_in_config`` with other channels to put something (a faulty network) between them.
@@ -288,23 +307,60 @@ def make_lcm_loopback_station(simulated_station, robot,
     if not isinstance(robot, RobotInterface):
         robot = robot_interface(robot)
     return LcmLoopbackStation(simulated_station, robot, hardware_config, stand_in_config,
-                              lcm_url, control_period)
+                              lcm_url, control_period, expose_reset)
+
+
+@dataclass
+class SimulatedRobotStandIn:
+    """The simulated robot of a scenario behind LCM, and how it starts.
+
+    ``stand_in`` the RobotStandIn Diagram; ``station`` the simulated station's handles
+    (``hid_drake.diagrams.station.Station``: plant, actuator); ``initial_state`` the
+    standing [q; v]; ``standing_torque`` [N m] (actuator order) what the chambers hold at
+    t = 0 (None: ideal actuation, or not asked by the scenario).
+    """
+
+    stand_in: RobotStandIn
+    station: object
+    initial_state: np.ndarray
+    standing_torque: Optional[np.ndarray] = None
+
+    def set_initial_conditions(self, root_context) -> None:
+        """Before Simulator.Initialize: the robot standing, as in the balance experiment."""
+        plant = self.station.plant
+        plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(root_context),
+                                        self.initial_state)
+        actuator = self.station.actuator
+        if actuator is not None and self.standing_torque is not None:
+            actuator.set_joint_torque(actuator.GetMyMutableContextFromRoot(root_context),
+                                      self.standing_torque)
 
 
 def make_simulated_robot_stand_in(scenario, *, lcm=None,
-                                  config: Optional[RobotStandInConfig] = None,
-                                  **simulated_station_options) -> RobotStandIn:
-    """The simulated station of ``scenario`` (``make_simulated_station``, imported lazily;
-    SimulationNotAvailable without it) as a robot on LCM (``lcm`` as for make_robot_stand_in).
-
-    The simulated station must start standing from its default context (the stand-in sets
-    no initial state).
+                                  config: Optional[RobotStandInConfig] = None
+                                  ) -> SimulatedRobotStandIn:
+    """The simulated station of ``scenario`` (hid_drake.diagrams.station, imported lazily;
+    SimulationNotAvailable without it) as a robot on LCM (``lcm`` as for
+    make_robot_stand_in), starting as the balance experiment does: standing, with the
+    hydraulic chambers holding the torques the controller's first tick asks for.
     """
-    from hid_drake.diagrams.hardware import simulated_station_factory
-    from hid_drake.robots import load_robot_description
+    from hid_drake.diagrams.hardware import simulated_station_factory, standing_com_reference
+    from hid_drake.robots import load_robot_description, standing_state
     make_simulated_station = simulated_station_factory()
     description = load_robot_description(scenario.robot,
                                          packages=getattr(scenario, "packages", None))
     robot = robot_interface(description)
-    station = make_simulated_station(scenario, **simulated_station_options)
-    return make_robot_stand_in(station, robot.joint_names, config, lcm=lcm)
+    station = make_simulated_station(scenario, description)
+    stand_in = make_robot_stand_in(station.diagram, robot.joint_names, config, lcm=lcm)
+    initial_state = standing_state(station.plant, description)
+    standing_torque = None
+    if station.actuator is not None and scenario.actuator_config.start_with_standing_torques:
+        from hid_drake.diagrams.station import make_hid_controller
+        controller = make_hid_controller(scenario, description)
+        model = controller.whole_body_model.plant
+        x0 = standing_state(model, description)
+        q0, v0 = x0[:model.num_positions()], x0[model.num_positions():]
+        references = controller.default_references(
+            standing_com_reference(description, scenario.com_offset), q0)
+        standing_torque = controller.solve(q0, v0, references)[0]
+    return SimulatedRobotStandIn(stand_in, station, initial_state, standing_torque)

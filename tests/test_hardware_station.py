@@ -6,10 +6,11 @@ that corrupts, drops, reorders or stalls messages, and check each defined behavi
 controller only ever sees readings the robot really had, the supervisor's transitions come
 at the times its rules give, and the robot is never commanded from invalid data.
 
-Timing through LCM in one process (Drake publishes at the start of a step, the bus is pumped
-after the step's updates): a status published at t is decoded at t and read by the
-controller's update at t + 1 ms; a command published at t is applied by the robot's update
-at t + 1 ms.
+Timing through LCM in one process (HardwareStation docstring, "Timing"): both sides publish
+at mid-period; a status published at t_k + 0.5 ms (the robot's state after its update at
+t_k) is decoded then and read by the controller's update at t_(k+1); the command computed
+at t_k is published at t_k + 0.5 ms and applied by the robot's update at t_(k+1).  Status
+number s (1 = the one at initialization) is published at (s - 1.5) ms.
 """
 
 import types
@@ -80,6 +81,7 @@ ROBOT = RobotInterface("fake", NAMES, ("left", "right"), np.full(N, VELOCITY_LIM
 Q_TARGET = np.array([0.5, -0.3, 0.4, 0.2])
 KP = 5.0               # mA/rad: |i| <= 2.5 mA, |v| <= 0.5 rad/s in normal operation
 WIRE_STATUS, WIRE_COMMAND = "WIRE_STATUS", "WIRE_COMMAND"
+TIMEOUT = 0.0207       # s; off the 0.5 ms grid of receipt and commit times
 
 
 def _hardware_alone(url, robot=ROBOT, **config):
@@ -187,22 +189,39 @@ def test_make_station_builds_the_hardware_station_for_hardware_true():
 
 
 def test_make_station_builds_the_simulated_station_otherwise(monkeypatch):
-    scenario = types.SimpleNamespace(hardware=False, robot="sarcos_lower_body")
+    from hid_drake.diagrams.scenario import BalanceScenario
+    station = make_station(BalanceScenario(meshcat=False))
+    assert not isinstance(station, HardwareStation) and station.get_name() == "station"
+    assert station_interface_sizes(station) == (14, 2)
+    assert station.HasOutputPort("true_state")
     monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
-                        ("hid_drake.diagrams.no_such_station", "make_simulated_station"))
+                        ("hid_drake.diagrams.no_such_station", "make_station"))
     with pytest.raises(SimulationNotAvailable, match="simulated station is not available"):
-        make_station(scenario)
-    fake_module = types.ModuleType("fake_station_module")
-    fake_module.make_simulated_station = lambda scenario, **options: ("simulated", scenario,
-                                                                      options)
-    monkeypatch.setitem(__import__("sys").modules, "fake_station_module", fake_module)
+        make_station(BalanceScenario(meshcat=False))
     monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
-                        ("fake_station_module", "make_simulated_station"))
-    assert make_station(scenario, meshcat=None) == ("simulated", scenario, {"meshcat": None})
-    monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
-                        ("fake_station_module", "missing_name"))
+                        ("hid_drake.diagrams.station", "missing_name"))
     with pytest.raises(SimulationNotAvailable, match="has no missing_name"):
-        make_station(scenario)
+        make_station(BalanceScenario(meshcat=False))
+
+
+def test_the_scenario_selects_the_hardware_station_from_yaml(tmp_path):
+    from hid_drake.diagrams.scenario import BalanceScenario, load_scenario
+    path = tmp_path / "robot.yaml"
+    path.write_text("""hardware: true
+hardware_station:
+  lcm_buses: {default: {lcm_url: "memq://scenario_yaml"}}
+  supervisor: {status_timeout: 0.01}
+""")
+    scenario = load_scenario(path)
+    assert scenario.hardware and scenario.hardware_station.supervisor.status_timeout == 0.01
+    station = make_station(scenario)
+    assert isinstance(station, HardwareStation)
+    assert station.lcm.get_lcm_url() == "memq://scenario_yaml"
+    assert station.supervisor.status_timeout == 0.01
+    assert BalanceScenario().hardware is False and BalanceScenario() == BalanceScenario()
+    path.write_text("hardware_station: {lcm_bus: robot}\n")
+    with pytest.raises(ValueError, match="lcm_bus 'robot'"):
+        load_scenario(path)
 
 
 # ---------------------------------------------------------- the station on its own
@@ -235,11 +254,13 @@ def test_only_off_before_the_first_valid_status_then_run():
             lcm.Publish(DEFAULT_STATUS_CHANNEL, _status(2).encode())
         simulator.AdvanceTo((step + 1) * DT)
     lcm.HandleSubscriptions(0)
-    # commands at 0..12 ms; the status published at step 6 is decoded at 6 ms, so the
-    # command of 7 ms is the first RUN one (clamped to the rated current)
-    assert [c.sequence for c in commands] == list(range(1, 14))
+    # commands at 0.5 .. 11.5 ms; the status published before the step from 6 ms is
+    # decoded at 6 ms, so the command of 6.5 ms is the first RUN one (clamped to the
+    # rated current)
+    assert [c.sequence for c in commands] == list(range(1, 13))
+    assert [c.utime for c in commands] == [1000 * k + 500 for k in range(12)]
     for c in commands:
-        if c.utime < 7000:
+        if c.utime < 6500:
             assert c.mode == OFF and list(c.valve_current) == [0.0] * N
         else:
             assert c.mode == RUN and list(c.valve_current) == [5.0, -5.0, 10.0, 1.0]
@@ -317,7 +338,7 @@ class _Loop:
 
     def __init__(self, url, status_policy=None, command_policy=None, controller=None,
                  supervisor=None, command_timeout=0.020, robot=ROBOT, q0=None):
-        supervisor = supervisor or SafetySupervisorConfig(status_timeout=0.0205)
+        supervisor = supervisor or SafetySupervisorConfig(status_timeout=TIMEOUT)
         hardware_config = HardwareStationConfig(supervisor=supervisor)
         stand_in_config = RobotStandInConfig(status_channel=WIRE_STATUS,
                                              command_channel=WIRE_COMMAND,
@@ -383,22 +404,38 @@ def _expected_q(currents_by_robot_update):
     return np.cumsum(DT * SPEED_PER_MA * np.asarray(currents_by_robot_update), axis=0)
 
 
-def test_clean_loop_tracks_the_closed_form_with_two_periods_of_lcm_delay():
+def _direct_loop_states(duration):
+    """The fake robot and the same controller wired directly (no LCM)."""
+    builder = DiagramBuilder()
+    station = builder.AddSystem(make_fake_station(speed_per_ma=SPEED_PER_MA))
+    controller = builder.AddSystem(PdValveController(Q_TARGET, kp=KP))
+    connect_controller(builder, station, controller)
+    log = LogVectorOutput(station.GetOutputPort("true_state"), builder, publish_period=DT)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(duration)
+    return log.FindLog(simulator.get_context()).data()
+
+
+def test_clean_loop_follows_the_closed_form_and_the_direct_wiring():
     loop = _Loop("memq://loop_clean")
     loop.run(0.05)
     t, true = loop.log("true_state")
     _, applied = loop.log("applied_valve_command")
     _, commanded = loop.log("controller_command")
-    # the robot's update at t applies the command the controller computed at t - 2 ms
-    # (published at t - 1 ms, applied by the robot's update at t); nothing before 1 ms
+    # the robot's update at t applies what the controller computed at t - 1 ms (published
+    # at t - 0.5 ms), as with a direct wire; nothing at t = 0 (no command yet)
     np.testing.assert_array_equal(applied[:, 0], np.zeros(N))
-    np.testing.assert_array_equal(applied[:, 1:], commanded[:, :-1])
+    np.testing.assert_array_equal(applied[:, 1:], commanded[:, 1:])
     # q(t_k) = sum of h * 0.2 * i over the robot's updates before t_k
     q = np.vstack([np.zeros(N), _expected_q(applied.T[:-1])]).T
     np.testing.assert_allclose(true[:N], q, rtol=0, atol=1e-15)
-    # the controller's reading at t is the robot's state of t - 1 ms (decoded at t - 1 ms)
+    # the controller reads at t the robot's state at t (sampled after its update at t - 1)
     _, seen_q = loop.log("joint_position")
-    np.testing.assert_array_equal(seen_q[:, 1:], true[:N, :-1])
+    np.testing.assert_array_equal(seen_q, true[:N])
+    # the same trajectory as the direct wiring, but for the missing command at t = 0
+    direct = _direct_loop_states(0.05)
+    np.testing.assert_allclose(true[:N, 1:] - true[:N, 1:2], direct[:N, :-1] - direct[:N, :1],
+                               rtol=0, atol=1e-15)
     _, supervisor = loop.log("supervisor_status")
     assert (supervisor[SupervisorStatus.MODE] == RUN).all()
     assert loop.transitions()[0].reason == R.FIRST_VALID_STATUS
@@ -451,26 +488,28 @@ def test_stalled_status_stream_damps_at_the_timeout_latches_and_resets():
 
     loop = _Loop("memq://loop_stall", status_policy=stall_policy)
     loop.run(0.100)
-    # last status before the stall: sampled (and decoded) at 29 ms; its age exceeds
-    # 20.5 ms first at the control tick of 50 ms
+    # last status before the stall: published (and decoded) at 29.5 ms; DAMP is committed
+    # at the first control tick (1 ms grid) where its age exceeds the timeout
+    last = 0.0295
     damp = loop.transitions()[1]
     assert (damp.from_mode, damp.to_mode, damp.reason) == (RUN, DAMP, R.STATUS_TIMEOUT)
-    assert damp.time == pytest.approx(0.029 + 0.021, abs=1e-12)
+    assert damp.time == pytest.approx(np.ceil((last + TIMEOUT) / DT) * DT, abs=1e-12)
     t, applied = loop.log("applied_valve_command")
     _, info = loop.log("command_info")
-    # the DAMP command (zero current: damping_gain 0) is applied from the robot's update
-    # one period after it is published
-    damped = t > damp.time + 1.5 * DT
-    assert (applied[:, damped] == 0).all() and (applied[:, t < damp.time] != 0).any()
+    # the supervisor's output shows DAMP as soon as the age exceeds the timeout, so the
+    # command published half a period before the commit is DAMP (zero current: damping
+    # gain 0); the valves have it from then on
+    damped = t >= damp.time - 0.5 * DT
+    assert (applied[:, damped] == 0).all() and (applied[:, t < damp.time - DT] != 0).any()
     assert (info[CommandInfo.APPLIED_MODE, damped] == DAMP).all()
     # the robot stops: its position stays where it was
     _, true = loop.log("true_state")
-    after = t > damp.time + 2.5 * DT
+    after = t >= damp.time
     assert (true[:N, after] == true[:N, after][:, :1]).all()
     # statuses are back from 60 ms: DAMP is latched
     _, supervisor = loop.log("supervisor_status")
     assert (supervisor[SupervisorStatus.MODE, t > damp.time + 0.5 * DT] == DAMP).all()
-    assert supervisor[SupervisorStatus.STATUS_AGE, -1] == pytest.approx(DT, abs=1e-12)
+    assert supervisor[SupervisorStatus.STATUS_AGE, -1] == pytest.approx(0.5 * DT, abs=1e-12)
     # a reset edge returns to RUN at the next control tick
     loop.reset(1.0)
     loop.run(0.110)
@@ -518,13 +557,13 @@ def test_dropped_and_reordered_statuses_are_counted_and_old_ones_never_applied()
 
 def test_too_many_sequence_gaps_damp_when_configured():
     loop = _Loop("memq://loop_gaps", status_policy=lambda m: [] if m.sequence % 4 == 0 else [m],
-                 supervisor=SafetySupervisorConfig(status_timeout=0.0205, max_sequence_gaps=3))
+                 supervisor=SafetySupervisorConfig(status_timeout=TIMEOUT, max_sequence_gaps=3))
     loop.run(0.03)
     damp = loop.transitions()[1]
     assert (damp.to_mode, damp.reason) == (DAMP, R.SEQUENCE_GAPS)
-    # status s is sampled at (s - 1) ms; gaps 4, 8, 12, 16: the 4th is seen with status 17
-    # (decoded at 16 ms) and committed at the next control tick
-    assert damp.time == pytest.approx(0.017, abs=1e-12)
+    # gaps 4, 8, 12, 16: the 4th is seen with status 17 (published and decoded at 15.5 ms)
+    # and committed at the next control tick
+    assert damp.time == pytest.approx(0.016, abs=1e-12)
 
 
 @pytest.mark.parametrize("damping_gain", [0.0, 2.0])
@@ -533,7 +572,7 @@ def test_velocity_runaway_damps_after_n_samples_and_the_robot_brakes(damping_gai
     samples = 3
     controller = PdValveController(Q_TARGET, kp=KP, runaway_time=runaway, runaway_current=30.0)
     loop = _Loop(f"memq://loop_runaway_{damping_gain}", controller=controller,
-                 supervisor=SafetySupervisorConfig(status_timeout=0.0205,
+                 supervisor=SafetySupervisorConfig(status_timeout=TIMEOUT,
                                                    velocity_limit_samples=samples,
                                                    damping_gain=[damping_gain]))
     loop.run(0.070)
@@ -570,7 +609,7 @@ def test_damp_currents_oppose_the_velocity_seen():
     gain = 2.0
     controller = PdValveController(Q_TARGET, kp=KP, runaway_time=0.010, runaway_current=30.0)
     loop = _Loop("memq://loop_damp_gain", controller=controller,
-                 supervisor=SafetySupervisorConfig(status_timeout=0.0205, damping_gain=[gain]))
+                 supervisor=SafetySupervisorConfig(status_timeout=TIMEOUT, damping_gain=[gain]))
     loop.run(0.040)
     damp_time = loop.transitions()[1].time
     t, applied = loop.log("applied_valve_command")
@@ -590,23 +629,24 @@ def test_dropped_commands_and_a_command_stall_trip_the_robot_watchdog():
             return []
         return [] if stall[0] * 1e6 <= msg.utime < stall[1] * 1e6 else [msg]
 
-    loop = _Loop("memq://loop_command_stall", command_policy=network, command_timeout=0.0105)
+    loop = _Loop("memq://loop_command_stall", command_policy=network, command_timeout=0.0107)
     loop.run(0.080)
     t, info = loop.log("command_info")
     _, applied = loop.log("applied_valve_command")
     final = info[:, -1]
-    # 5, 6, 9 and the 30 commands of [30, 60) ms
+    # 5, 6, 9 and the 30 commands of [30, 60) ms (published at 30.5 .. 59.5 ms)
     assert final[CommandInfo.SEQUENCE_GAPS] == 3 + 30
     assert final[CommandInfo.WATCHDOG_TRIPS] == 1
-    # the last command before the stall (sent at 29 ms) is received at 29 ms: zero current
-    # once it is older than 10.5 ms, until the first command after the stall
-    tripped = (t > 0.029 + 0.0105) & (t <= 0.060)
+    # the last command before the stall (sent and received at 29.5 ms): zero current once
+    # it is older than 10.7 ms, until the first command after the stall (60.5 ms)
+    tripped = (t > 0.0295 + 0.0107) & (t <= 0.0605)
+    assert tripped.sum() == 20
     assert (applied[:, tripped] == 0).all()
     assert (info[CommandInfo.TIMED_OUT, tripped] == 1).all()
     assert (info[CommandInfo.APPLIED_MODE, tripped] == OFF).all()
     assert (applied[:, t > 0.0605] != 0).any()
     # the dropped single commands: the robot held the previous one
-    assert (info[CommandInfo.TIMED_OUT, t < 0.029] == 0).all()
+    assert (info[CommandInfo.TIMED_OUT, t < 0.0295] == 0).all()
 
 
 def test_same_diagram_same_context_gives_identical_runs():
@@ -632,12 +672,14 @@ def test_both_sides_on_a_bus_made_by_apply_lcm_bus_config():
     connect_controller(builder, station, controller)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    simulator.AdvanceTo(0.0105)
+    simulator.AdvanceTo(0.010)
     context = simulator.get_context()
+    # the initial status and those of 0.5 .. 9.5 ms; the commands of 0.5 .. 9.5 ms
     info = station.GetOutputPort("status_info").Eval(station.GetMyContextFromRoot(context))
     assert info[StatusInfo.ACCEPTED] == 11 and info[StatusInfo.SEQUENCE_GAPS] == 0
+    assert info[StatusInfo.REJECTED] == 0
     commands = stand_in.GetOutputPort("command_info").Eval(stand_in.GetMyContextFromRoot(context))
-    assert commands[CommandInfo.ACCEPTED] == 11
+    assert commands[CommandInfo.ACCEPTED] == 10
     applied = stand_in.GetOutputPort("applied_valve_command").Eval(
         stand_in.GetMyContextFromRoot(context))
     assert (applied != 0).all()
@@ -669,24 +711,25 @@ def test_statistics_and_end_to_end_latency_of_a_faulty_loop():
     loop = _Loop("memq://loop_statistics", status_policy=network)
     # the hardware side's traffic (what a monitor next to the controller sees)
     monitor = LcmTrafficMonitor(loop.station.lcm, DEFAULT_STATUS_CHANNEL, DEFAULT_COMMAND_CHANNEL)
-    loop.run(0.0305)
+    loop.run(0.030)
     stats = lcm_statistics(loop.station, loop.context, monitor)
-    # 31 statuses published at 0 .. 30 ms (the first one also arrived at initialization)
-    assert stats["status_messages"] == 31 and stats["command_messages"] == 31
+    # statuses 2 .. 31 and commands 1 .. 30, published at 0.5 .. 29.5 ms (status 1 is the
+    # one given at initialization, not sent)
+    assert stats["status_messages"] == 30 and stats["command_messages"] == 30
     assert stats["statuses"] == {"accepted": 29, "rejected": 2, "malformed": 2,
                                  "out_of_order": 0, "dropped": 2}
-    assert stats["commands"] == {"accepted": 31, "rejected": 0, "dropped": 0,
+    assert stats["commands"] == {"accepted": 30, "rejected": 0, "dropped": 0,
                                  "watchdog_trips": 0}
     assert stats["safe_mode_entries"] == 0 and stats["mode"] == "run"
     assert stats["transitions"] == [{"time_s": 0.0, "from": "off", "to": "run",
                                      "reason": "first_valid_status"}]
-    # command k, published at (k-1) ms, is applied by the robot's update at k ms and named
-    # by the status sampled at (k+1) ms: 2 ms, for every command named by a delivered status
+    # command k, published at (k - 0.5) ms, is applied by the robot's update at k ms; the
+    # status published at (k + 1.5) ms is the first to name it: 2 ms, for every command
     latency = stats["end_to_end_latency_ms"]
     assert latency["median"] == pytest.approx(2.0) and latency["max"] == pytest.approx(2.0)
-    # statuses 3 .. 31 name commands 1 .. 29 (the monitor reads every status's header,
+    # statuses 4 .. 31 name commands 1 .. 28 (the monitor reads every status's header,
     # malformed or not: the latency is the link's)
-    assert latency["samples"] == 29
+    assert latency["samples"] == 28
     np.testing.assert_allclose(monitor.latencies, 2e-3, rtol=0, atol=1e-12)
     assert (monitor.wall_latencies > 0).all()
     json_ready = __import__("json").dumps(stats)
@@ -708,9 +751,9 @@ def _one_error_line(capsys, argv, *expected):
 def test_cli_lcm_commands_without_the_simulated_station_are_one_line_errors(
         capsys, tmp_path, monkeypatch):
     monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
-                        ("hid_drake.diagrams.no_such_station", "make_simulated_station"))
+                        ("hid_drake.diagrams.no_such_station", "make_station"))
     monkeypatch.setattr("hid_drake.diagrams.hardware.CONTROLLER_DIAGRAM_FACTORY",
-                        ("hid_drake.diagrams.no_such_station", "make_controller_diagram"))
+                        ("hid_drake.diagrams.no_such_station", "make_controller_stack"))
     _one_error_line(capsys, ["lcm-loopback", "--no-meshcat", "--output-dir", str(tmp_path)],
                     "lcm-loopback:", "simulated station is not available")
     _one_error_line(capsys, ["hardware", "--lcm-url", "memq://cli"],
@@ -730,12 +773,12 @@ def test_cli_lcm_usage_errors(capsys, argv, expected):
     _one_error_line(capsys, argv, expected)
 
 
-def _fake_simulation_module(monkeypatch):
-    """diagrams/station.py stand-ins for sarcos_lower_body (14 joints, 2 feet)."""
+def _fake_controller_module(monkeypatch):
+    """A controller_stack stand-in for sarcos_lower_body (14 joints, 2 feet): PD valves."""
     from pydrake.systems.primitives import PassThrough
-    module = types.ModuleType("fake_simulation_for_cli")
+    module = types.ModuleType("fake_controller_for_cli")
 
-    def make_controller_diagram(scenario):
+    def make_controller_stack(scenario, description):
         builder = DiagramBuilder()
         controller = builder.AddSystem(PdValveController(np.zeros(14), kp=1.0, c=2))
         for i in range(controller.num_input_ports()):
@@ -744,15 +787,12 @@ def _fake_simulation_module(monkeypatch):
         com = builder.AddSystem(PassThrough(9))
         builder.ExportInput(com.get_input_port(), "com_reference")
         builder.ExportOutput(controller.get_output_port(), "valve_command")
-        return builder.Build()
+        return types.SimpleNamespace(diagram=builder.Build())
 
-    module.make_controller_diagram = make_controller_diagram
-    module.make_simulated_station = lambda scenario: make_fake_station(n=14, c=2)
-    monkeypatch.setitem(__import__("sys").modules, "fake_simulation_for_cli", module)
-    for name in ("SIMULATED_STATION_FACTORY", "CONTROLLER_DIAGRAM_FACTORY"):
-        spec = getattr(__import__("hid_drake.diagrams.hardware", fromlist=[name]), name)
-        monkeypatch.setattr(f"hid_drake.diagrams.hardware.{name}",
-                            ("fake_simulation_for_cli", spec[1]))
+    module.make_controller_stack = make_controller_stack
+    monkeypatch.setitem(__import__("sys").modules, "fake_controller_for_cli", module)
+    monkeypatch.setattr("hid_drake.diagrams.hardware.CONTROLLER_DIAGRAM_FACTORY",
+                        ("fake_controller_for_cli", "make_controller_stack"))
 
 
 def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes_silent(
@@ -761,7 +801,7 @@ def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes
     import json
 
     from hid_drake.cli import main
-    _fake_simulation_module(monkeypatch)
+    _fake_controller_module(monkeypatch)
     lcm = DrakeLcm("memq://cli_hardware")
     monkeypatch.setattr("hid_drake.diagrams.hardware.make_lcm",
                         lambda buses, bus, lcm_url=None: (lcm, LcmBuses()))
@@ -792,20 +832,48 @@ def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes
 
 
 def test_cli_hardware_without_a_robot_is_a_one_line_error(capsys, monkeypatch):
-    _fake_simulation_module(monkeypatch)
+    _fake_controller_module(monkeypatch)
     _one_error_line(capsys, ["hardware", "--lcm-url", "memq://nobody", "--first-status-timeout",
                              "0.05", "--quiet"], "no well-formed status", "robot-sim")
 
 
-def test_cli_robot_sim_runs_the_simulated_station_on_lcm(capsys, monkeypatch):
+def test_cli_robot_sim_runs_the_simulated_station_on_lcm(capsys):
+    """The real simulated station (hydraulics, sensors) behind LCM; no controller talks to
+    it: nothing is accepted and the valves stay at zero current (mode off)."""
     import json
 
     from hid_drake.cli import main
-    _fake_simulation_module(monkeypatch)
-    code = main(["robot-sim", "--lcm-url", "memq://cli_robot", "--duration", "0.02",
+    code = main(["robot-sim", "--lcm-url", "memq://cli_robot", "--duration", "0.01",
                  "--realtime-rate", "1000", "--quiet"])
     info = json.loads(capsys.readouterr().out)
     assert code == 0 and info["accepted"] == 0 and info["applied_mode"] == OFF
+
+
+def test_simulated_robot_stand_in_starts_standing_and_publishes_its_readings():
+    from hid_drake.diagrams.robot_stand_in import make_simulated_robot_stand_in
+    from hid_drake.diagrams.scenario import BalanceScenario
+    robot = make_simulated_robot_stand_in(BalanceScenario(meshcat=False), lcm="memq://sim_robot")
+    simulator = Simulator(robot.stand_in)
+    context = simulator.get_mutable_context()
+    robot.set_initial_conditions(context)
+    initial = robot.stand_in.GetOutputPort("status_message").Eval(context)
+    statuses = []
+    robot.stand_in.lcm.Subscribe(DEFAULT_STATUS_CHANNEL,
+                                 lambda data: statuses.append(lcmt_hydraulic_robot_status.decode(data)))
+    simulator.AdvanceTo(0.0055)
+    robot.stand_in.lcm.HandleSubscriptions(0)
+    assert [s.sequence for s in statuses] == [2, 3, 4, 5, 6, 7] and initial.sequence == 1
+    description = load_robot_description("sarcos_lower_body")
+    assert list(statuses[0].joint_name) == list(robot_interface(description).joint_names)
+    # the encoders read the standing pose (within their quantisation); at t0 the robot is
+    # at rest: the IMU reads +g up
+    standing = [description.standing_joint_positions.get(name, 0.0)
+                for name in statuses[0].joint_name]
+    np.testing.assert_allclose(statuses[-1].joint_position, standing, atol=2e-3)
+    assert initial.imu_linear_acceleration[2] == pytest.approx(9.81, abs=0.05)
+    # the chambers hold the standing torques: the feet carry the weight (51 kg)
+    weight = 51.0 * 9.81
+    assert sum(w[2] for w in statuses[-1].foot_wrench) == pytest.approx(weight, rel=0.1)
 
 
 def test_loopback_simulation_wraps_the_simulated_station_of_build_simulation(monkeypatch):
@@ -814,7 +882,6 @@ def test_loopback_simulation_wraps_the_simulated_station_of_build_simulation(mon
     from hid_drake.diagrams import simulation
     from hid_drake.diagrams.robot_stand_in import LcmLoopbackStation
     from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation, lcm_statistics
-    _fake_simulation_module(monkeypatch)
 
     def build_simulation(scenario, meshcat=None, wrap_station=None):
         builder = DiagramBuilder()
@@ -830,16 +897,74 @@ def test_loopback_simulation_wraps_the_simulated_station_of_build_simulation(mon
     assert loopback.hardware.robot.joint_names == robot_interface(
         load_robot_description("sarcos_lower_body")).joint_names
     simulator = Simulator(sim.diagram)
-    simulator.AdvanceTo(0.0205)
+    simulator.AdvanceTo(0.020)
     stats = lcm_statistics(loopback, simulator.get_context(), monitor)
-    assert stats["statuses"]["accepted"] == 21 and stats["commands"]["accepted"] == 21
+    # the initial status and 0.5 .. 19.5 ms
+    assert stats["statuses"]["accepted"] == 21 and stats["commands"]["accepted"] == 20
     assert stats["end_to_end_latency_ms"]["median"] == pytest.approx(2.0)
 
 
 def test_loopback_simulation_needs_a_wrap_station_hook(monkeypatch):
     from hid_drake.diagrams import simulation
     from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation
-    _fake_simulation_module(monkeypatch)
     monkeypatch.setattr(simulation, "build_simulation", lambda scenario, meshcat=None: None)
     with pytest.raises(SimulationNotAvailable, match="wrap_station"):
         build_lcm_loopback_simulation(simulation.BalanceScenario())
+
+
+# ------------------------------------------------- the full chain through LCM (slow)
+
+
+def _hydraulics_with_velocity_gain_scaled(tmp_path, factor):
+    """models/sarcos_lower_body_hydraulics.yaml with every Eq. 15 velocity gain K x factor."""
+    import re
+
+    from hid_drake.systems.hydraulic_actuator import hydraulics_file
+    text = hydraulics_file("sarcos_lower_body").read_text()
+    scaled = re.sub(r"velocity_gain: ([0-9.eE+-]+)",
+                    lambda m: f"velocity_gain: {float(m.group(1)) * factor!r}", text)
+    assert scaled != text
+    path = tmp_path / "sarcos_lower_body_hydraulics.yaml"
+    path.write_text(scaled)
+    return str(path)
+
+
+@pytest.mark.slow
+def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
+    """The simulated station (hydraulics, realistic sensors) behind the robot stand-in, the
+    controller (estimator -> HID -> Eq. 15 loop) behind the hardware station, one memq://
+    bus: the criteria of the simulated full-chain test (tests/test_station.py) hold, and
+    the link is clean (no rejected or dropped message, no safe mode).
+
+    Through LCM the controller reads the readings one period later than in the simulated
+    station (HardwareStation, "Timing").  With the shipped K = 0.8 K_nominal of Eq. 15 that
+    extra period makes the loop marginal: after this push the torque error grows (41 N m
+    RMS, torques to 1.4x their limits, 5 cm of sole slip) and the supervisor damps on a
+    velocity runaway at 1.3 s.  K = 0.6 K_nominal (x 0.75; inside the 0.5-1.1 range the
+    hydraulics file gives for the 1 ms loop) balances as the direct chain does.
+    """
+    from hid_drake.diagrams.scenario import BalanceScenario, PushScenario
+    from hid_drake.experiments.balance import run_balance
+    from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation, lcm_statistics
+    from hid_drake.systems.hid_controller import ControllerStatus
+    scenario = BalanceScenario(duration=2.0, meshcat=False,
+                               pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)])
+    scenario.actuator_config.hydraulics = _hydraulics_with_velocity_gain_scaled(tmp_path, 0.75)
+    sim, loopback, monitor = build_lcm_loopback_simulation(scenario, lcm_url="memq://full_chain")
+    run = run_balance(scenario, sim=sim)
+    s, log = run.summary, run.log
+    assert s["survived"] and s["survival_judged"], s["survival_checks"]
+    assert s["max_com_deviation_m"] > 0.005 and s["recovery_time_s"] is not None
+    assert s["max_sole_slip_m"] < 1e-3 and s["max_sole_tilt_deg"] < 1.0
+    assert s["min_cop_margin_m"] > -1e-4
+    assert np.all(np.abs(log.joint_torque_command) <= log.torque_limit + 1e-9)
+    assert np.all(np.abs(log.joint_torque) <= log.torque_limit)
+    counts = s["controller_status_counts"]
+    assert counts[ControllerStatus.HOLDING.name] == 0 and counts[ControllerStatus.DAMPING.name] == 0
+    assert s["stopped"] is None
+    stats = lcm_statistics(loopback, run.context, monitor)
+    assert stats["mode"] == "run" and stats["safe_mode_entries"] == 0
+    assert stats["statuses"]["rejected"] == 0 and stats["statuses"]["dropped"] == 0
+    assert stats["commands"] == {"accepted": 2000, "rejected": 0, "dropped": 0,
+                                 "watchdog_trips": 0}
+    assert stats["end_to_end_latency_ms"]["max"] == pytest.approx(2.0)

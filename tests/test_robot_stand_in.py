@@ -280,31 +280,31 @@ def test_stand_in_over_memq_against_a_scripted_controller():
             lcm.Publish(DEFAULT_COMMAND_CHANNEL, script[step].encode())
         simulator.AdvanceTo((step + 1) * DT)
     lcm.HandleSubscriptions(0)
-    assert [s.sequence for s in statuses] == list(range(1, 32))
-    assert [s.utime for s in statuses] == [1000 * k for k in range(31)]
+    # published at (k + 0.5) ms, k = 0 .. 29; number 1 is the status at initialization
+    assert [s.sequence for s in statuses] == list(range(2, 32))
+    assert [s.utime for s in statuses] == [1000 * k + 500 for k in range(30)]
     assert all(list(s.joint_name) == list(NAMES) for s in statuses)
     # a command published between the steps to k and k+1 ms is received at k ms, after
-    # the robot's update at k ms: the robot's update at k+1 ms applies it, and over
-    # [k+1, k+2] ms the robot moves at v = 0.2 i
+    # the robot's update at k ms: the robot's update at k+1 ms applies it
     currents = np.zeros((31, N))  # by robot update time (ms)
     for k, msg in script.items():
         applied = np.asarray(msg.valve_current) if msg.mode != OFF else np.zeros(N)
         currents[k + 1:] = applied
     currents[11 + 6:] = 0.0  # watchdog: command 11 (received at 11 ms) older than 5.5 ms
-    velocity = SPEED_PER_MA * currents
-    position = np.vstack([np.zeros(N), np.cumsum(DT * velocity, axis=0)])
+    velocity = SPEED_PER_MA * currents        # over [k, k+1] ms
+    position = np.vstack([np.zeros(N), np.cumsum(DT * velocity, axis=0)])  # at k ms
     for s in statuses:
-        k = s.utime // 1000
-        np.testing.assert_allclose(s.joint_position, position[k], rtol=0, atol=1e-15)
-        np.testing.assert_array_equal(s.joint_velocity, velocity[k - 1] if k else np.zeros(N))
-        np.testing.assert_array_equal(s.load_cell_force,
-                                      30.0 * currents[k - 1] if k else np.zeros(N))
+        k = (s.utime - 500) // 1000
+        # the readings after the robot's update at k ms
+        np.testing.assert_allclose(s.joint_position, position[k + 1], rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(s.joint_velocity, velocity[k])
+        np.testing.assert_array_equal(s.load_cell_force, 30.0 * currents[k])
         np.testing.assert_array_equal(list(s.imu_orientation) + list(s.imu_angular_velocity)
                                       + list(s.imu_linear_acceleration), IMU_AT_REST)
         np.testing.assert_array_equal(np.ravel(s.foot_wrench), STANDING_WRENCHES)
-        # the status at k ms names the command on the valves over [k-1, k] ms: the one
-        # the robot's update at k-1 ms applied (command k-2)
-        expected_sequence = min(k - 2, 11) if k >= 3 else 0
+        # command_sequence: the command whose currents produced these readings (the one the
+        # robot's update at k ms applied: command k - 1), 0 before any
+        expected_sequence = min(k - 1, 11) if k >= 2 else 0
         assert s.command_sequence == expected_sequence, k
     context = stand_in.GetMyContextFromRoot(simulator.get_context())
     info = stand_in.GetOutputPort("command_info").Eval(context)

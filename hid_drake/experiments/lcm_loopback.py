@@ -148,9 +148,10 @@ def lcm_statistics(station, root_context, monitor: LcmTrafficMonitor | None = No
 def build_lcm_loopback_simulation(scenario, meshcat=None, lcm_url: str | None = None):
     """(Simulation, LcmLoopbackStation, LcmTrafficMonitor) of ``scenario`` through LCM.
 
-    Needs the simulated station (``make_simulated_station``) and a ``build_simulation`` that
-    takes ``wrap_station``, a function from the simulated station Diagram to the Diagram put
-    in its place (same ports); raises SimulationNotAvailable with a one-line reason otherwise.
+    ``build_simulation(scenario, meshcat, wrap_station=...)`` builds the experiment with the
+    simulated station Diagram replaced by the loopback station around it (same ports; no
+    ``reset`` input: DAMP stays latched for the run).  Raises SimulationNotAvailable with a
+    one-line reason without the simulated station.
     """
     from hid_drake.diagrams import simulation
     from hid_drake.diagrams.hardware import (
@@ -174,7 +175,7 @@ def build_lcm_loopback_simulation(scenario, meshcat=None, lcm_url: str | None = 
     def wrap_station(station):
         loopback = make_lcm_loopback_station(
             station, robot, config, lcm_url=lcm_url or DEFAULT_LOOPBACK_URL,
-            control_period=scenario.control_period)
+            control_period=scenario.control_period, expose_reset=False)
         made["station"] = loopback
         made["monitor"] = LcmTrafficMonitor(loopback.lcm, config.status_channel,
                                             config.command_channel)

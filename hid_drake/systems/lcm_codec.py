@@ -382,6 +382,13 @@ class RobotStatusDecoder(LeafSystem):
         output.SetFromVector(info)
 
 
+def _check_period_and_offset(owner: str, period: float, offset: float) -> None:
+    if not (np.isfinite(period) and period > 0):
+        raise ValueError(f"{owner}: publish_period must be > 0, got {period}")
+    if not (np.isfinite(offset) and 0 <= offset < period):
+        raise ValueError(f"{owner}: publish_offset must be in [0, publish_period), got {offset}")
+
+
 class RobotCommandEncoder(LeafSystem):
     """Packs the (supervised) valve currents and mode into a robot command message.
 
@@ -390,9 +397,10 @@ class RobotCommandEncoder(LeafSystem):
     SafetySupervisor, which also chooses the mode.
 
     The sequence number is discrete state, starting at 1 and incremented by a periodic
-    update with ``publish_period``: connect the output to an ``LcmPublisherSystem`` with the
-    same period and zero offset (:func:`add_command_sender` does), then the k-th published
-    command (k = 1, 2, ...) carries sequence k.  ``utime`` is the context time in
+    update with ``publish_period`` and ``publish_offset``: connect the output to an
+    ``LcmPublisherSystem`` with the same period and offset (:func:`add_command_sender`
+    does), then the k-th published command (k = 1, 2, ...) carries sequence k (Drake
+    publishes at t before it updates at t).  ``utime`` is the context time in
     microseconds.  Defensive repacking: a mode that is not OFF/DAMP/RUN or any non-finite
     current gives an OFF command, and an OFF command always carries zero currents.
 
@@ -404,18 +412,20 @@ class RobotCommandEncoder(LeafSystem):
       - ``lcm_command`` (abstract, ``lcmt_hydraulic_robot_command``): for
         ``LcmPublisherSystem.Make(channel, lcmt_hydraulic_robot_command, lcm, publish_period)``.
 
-    Raises ValueError at construction for n < 1 or a non-positive period.
+    Raises ValueError at construction for n < 1, a non-positive period or an offset outside
+    [0, period).
     """
 
-    def __init__(self, num_joints: int, publish_period: float = 1e-3):
+    def __init__(self, num_joints: int, publish_period: float = 1e-3,
+                 publish_offset: float = 0.0):
         super().__init__()
         if int(num_joints) != num_joints or num_joints < 1:
             raise ValueError(f"RobotCommandEncoder: num_joints must be an integer >= 1, "
                              f"got {num_joints}")
-        if not (np.isfinite(publish_period) and publish_period > 0):
-            raise ValueError("RobotCommandEncoder: publish_period must be > 0")
+        _check_period_and_offset("RobotCommandEncoder", publish_period, publish_offset)
         self._n = int(num_joints)
         self._period = float(publish_period)
+        self._offset = float(publish_offset)
         self._valve_port = self.DeclareVectorInputPort("valve_command", self._n)
         self._mode_port = self.DeclareVectorInputPort("mode", 1)
         self._sequence_index = self.DeclareDiscreteState(np.ones(1))
@@ -424,11 +434,15 @@ class RobotCommandEncoder(LeafSystem):
             self._calc_command,
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
                                    self.time_ticket()})
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._advance_sequence)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, self._offset, self._advance_sequence)
 
     @property
     def publish_period(self) -> float:
         return self._period
+
+    @property
+    def publish_offset(self) -> float:
+        return self._offset
 
     def _advance_sequence(self, context, discrete_state):
         sequence = context.get_discrete_state(self._sequence_index).value()
@@ -469,17 +483,18 @@ def add_status_receiver(builder, lcm, joint_names: Sequence[str], num_contacts: 
 
 
 def add_command_sender(builder, lcm, num_joints: int, channel: str = DEFAULT_COMMAND_CHANNEL,
-                       publish_period: float = 1e-3):
-    """Adds :class:`RobotCommandEncoder` -> ``LcmPublisherSystem`` at ``publish_period``.
+                       publish_period: float = 1e-3, publish_offset: float = 0.0):
+    """Adds :class:`RobotCommandEncoder` -> ``LcmPublisherSystem`` at ``publish_period``
+    (and ``publish_offset``).
 
     Returns (encoder, publisher); connect ``valve_command`` and ``mode`` of the encoder.
     """
-    encoder = builder.AddNamedSystem("robot_command_encoder",
-                                     RobotCommandEncoder(num_joints, publish_period))
+    encoder = builder.AddNamedSystem(
+        "robot_command_encoder", RobotCommandEncoder(num_joints, publish_period, publish_offset))
     publisher = builder.AddNamedSystem(
         "robot_command_publisher",
         LcmPublisherSystem.Make(channel, lcmt_hydraulic_robot_command, lcm,
-                                publish_period=publish_period))
+                                publish_period=publish_period, publish_offset=publish_offset))
     builder.Connect(encoder.GetOutputPort("lcm_command"), publisher.get_input_port())
     return encoder, publisher
 
@@ -497,13 +512,15 @@ class RobotStatusEncoder(LeafSystem):
     controller's RobotStatusDecoder judges it).
 
     ``sequence`` is discrete state starting at 1, incremented by a periodic update with
-    ``publish_period``: connect the output to an ``LcmPublisherSystem`` with the same period
-    (zero offset), then the k-th published status carries sequence k; ``utime`` is the
-    context time [us] (the robot clock).  ``command_sequence`` is sampled by the same update:
-    a status published at t carries the ``command_sequence`` input as it was at the update at
-    t - publish_period, i.e. the command that was on the valves during the sample period
-    that ended with these readings (when the robot's actuators update at the same period):
-    the first status that says k is the first one whose readings command k could affect.
+    ``publish_period`` and ``publish_offset``: connect the output to an
+    ``LcmPublisherSystem`` with the same period and offset, then the k-th published status
+    carries sequence k + 1: the status at initialization is number 1 (an initialization
+    event counts it), as the robot's status that a controller waits for before it starts
+    (HardwareStation's ``initial_status``); ``utime`` is the context time [us] (the robot
+    clock).  ``command_sequence`` is sampled by the same update: a status published at t
+    carries the ``command_sequence`` input as it was at the update at t - publish_period,
+    i.e. a command that was on the valves for at least the whole period before these
+    readings.
 
     Input ports:
       - ``joint_position`` (n) [rad], ``joint_velocity`` (n) [rad/s],
@@ -517,11 +534,11 @@ class RobotStatusEncoder(LeafSystem):
       - ``lcm_status`` (abstract, ``lcmt_hydraulic_robot_status``).
 
     Raises ValueError at construction for no or duplicate joint names, a negative contact
-    count or a non-positive period.
+    count, a non-positive period or an offset outside [0, period).
     """
 
     def __init__(self, joint_names: Sequence[str], num_contacts: int,
-                 publish_period: float = 1e-3):
+                 publish_period: float = 1e-3, publish_offset: float = 0.0):
         super().__init__()
         joint_names = tuple(joint_names)
         if not joint_names or len(set(joint_names)) != len(joint_names) \
@@ -530,11 +547,11 @@ class RobotStatusEncoder(LeafSystem):
         if int(num_contacts) != num_contacts or num_contacts < 0:
             raise ValueError(f"RobotStatusEncoder: num_contacts must be an integer >= 0, "
                              f"got {num_contacts}")
-        if not (np.isfinite(publish_period) and publish_period > 0):
-            raise ValueError("RobotStatusEncoder: publish_period must be > 0")
+        _check_period_and_offset("RobotStatusEncoder", publish_period, publish_offset)
         self._joint_names = list(joint_names)
         n, c = len(joint_names), int(num_contacts)
         self._period = float(publish_period)
+        self._offset = float(publish_offset)
         self._ports = {name: self.DeclareVectorInputPort(name, size) for name, size in (
             ("joint_position", n), ("joint_velocity", n), ("load_cell_force", n),
             ("imu", IMU_SIZE), ("foot_wrenches", 6 * c))}
@@ -546,11 +563,16 @@ class RobotStatusEncoder(LeafSystem):
             self._calc_status,
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
                                    self.time_ticket()})
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._advance)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, self._offset, self._advance)
+        self.DeclareInitializationDiscreteUpdateEvent(self._advance)
 
     @property
     def publish_period(self) -> float:
         return self._period
+
+    @property
+    def publish_offset(self) -> float:
+        return self._offset
 
     def _command_sequence(self, context) -> float:
         if not self._command_sequence_port.HasValue(context):

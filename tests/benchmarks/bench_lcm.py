@@ -14,6 +14,9 @@
    possible and at real-time rate 1: command published -> first status naming it in
    command_sequence, by the messages' clocks (simulated time) and by the wall clock, and the
    cost per tick of the whole loop.
+3. The full chain (the simulated station with hydraulics and sensors, the controller
+   Diagram) of the balance experiment with a 100 N push, directly wired and through LCM
+   (``build_lcm_loopback_simulation``): thread CPU and wall time per tick, and the latency.
 
 Prints figures; asserts nothing.
 """
@@ -131,13 +134,44 @@ def bench_loop_latency(seconds: float, realtime_rate: float):
           f"safe-mode entries {stats['safe_mode_entries']}")
 
 
+def bench_full_chain(seconds: float):
+    from hid_drake.diagrams.scenario import BalanceScenario, PushScenario
+    from hid_drake.diagrams.simulation import build_simulation
+    from hid_drake.experiments.balance import run_balance
+    from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation
+    scenario = BalanceScenario(duration=seconds, meshcat=False,
+                               pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)])
+    print(f"Full chain (hydraulics, realistic sensors, leg-kinematics estimator, HID), "
+          f"{seconds:g} s with a 100 N push:")
+    for label in ("direct", "through LCM"):
+        if label == "direct":
+            sim, monitor = build_simulation(scenario), None
+        else:
+            sim, _, monitor = build_lcm_loopback_simulation(scenario, lcm_url="memq://bench_full")
+        w0, c0 = time.perf_counter(), time.thread_time()
+        run = run_balance(scenario, sim=sim)   # simulation + log extraction and metrics
+        cpu, wall = time.thread_time() - c0, time.perf_counter() - w0
+        ticks = seconds / DT
+        text = (f"  {label:12s} per tick (incl. evaluation): wall {wall / ticks * 1e3:.3f} ms, "
+                f"CPU {cpu / ticks * 1e3:.3f} ms (simulation alone: wall "
+                f"{run.wall_time_s / ticks * 1e3:.3f} ms); survived {run.summary['survived']}, max CoM "
+                f"deviation {run.summary['max_com_deviation_m'] * 1e3:.1f} mm")
+        if monitor is not None:
+            text += f"; latency {_stats(monitor.latencies)}"
+        print(text)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0)
+    parser.add_argument("--full-chain-seconds", type=float, default=1.0,
+                        help="simulated time of part 3 (0: skip it)")
     args = parser.parse_args()
     bench_station_tick(int(args.seconds / DT))
     bench_loop_latency(args.seconds, 0.0)
     bench_loop_latency(min(args.seconds, 1.0), 1.0)
+    if args.full_chain_seconds > 0:
+        bench_full_chain(args.full_chain_seconds)
 
 
 if __name__ == "__main__":
