@@ -38,6 +38,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.visualization import VisualizationConfig
 
+from hid_drake.diagrams.hardware import HardwareStationConfig
 from hid_drake.systems.sensors import RobotSensorsConfig
 from hid_drake.systems.state_estimator import StateEstimatorConfig
 
@@ -150,6 +151,10 @@ class BalanceScenario:
     estimator_config: `StateEstimatorConfig`; its ``kind`` is set from
         ``estimator`` and its ``joint_velocity_filter_time_constant`` from the
         sensors (the values in this config are replaced).
+    hardware: the robot over LCM instead of the simulated one
+        (``hid_drake.diagrams.hardware.make_station``; ``hid-drake hardware``).
+    hardware_station: `HardwareStationConfig` of the LCM link (buses, channels,
+        safety supervisor); also used by ``hid-drake lcm-loopback``.
     """
     robot: str = "sarcos_lower_body"
     controller: str = "hid"
@@ -174,6 +179,8 @@ class BalanceScenario:
     sensor_config: RobotSensorsConfig = field(default_factory=RobotSensorsConfig)
     actuator_config: HydraulicActuationConfig = field(default_factory=HydraulicActuationConfig)
     estimator_config: StateEstimatorConfig = field(default_factory=StateEstimatorConfig)
+    hardware: bool = False
+    hardware_station: HardwareStationConfig = field(default_factory=HardwareStationConfig)
 
     def __eq__(self, other) -> bool:
         """Field by field; Drake's configs (no ``__eq__`` of their own) by their fields."""
@@ -222,7 +229,7 @@ class BalanceScenario:
             if p.start_time >= self.duration:
                 raise ValueError(f"{where}.start_time ({p.start_time} s): the push starts after "
                                  f"the run ends (duration {self.duration} s)")
-        for name in ("sensor_config", "actuator_config"):
+        for name in ("sensor_config", "actuator_config", "hardware_station"):
             try:
                 getattr(self, name).validate()
             except ValueError as e:

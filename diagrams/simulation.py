@@ -100,14 +100,19 @@ class Simulation:
 
 
 def build_simulation(scenario: BalanceScenario, meshcat=None,
-                     solver_options: dict | None = None) -> Simulation:
+                     solver_options: dict | None = None, wrap_station=None) -> Simulation:
     """The whole closed loop of one scenario, with loggers on every signal the
-    experiment's metrics and figures need."""
+    experiment's metrics and figures need.
+
+    ``wrap_station``: optional function from the station Diagram to the Diagram put in
+    its place, with the same ports (``hid-drake lcm-loopback``: the station behind LCM,
+    `hid_drake.experiments.lcm_loopback`)."""
     scenario.validate()
     description = load_robot_description(scenario.robot, packages=scenario.packages)
     builder = DiagramBuilder()
     station = make_station(scenario, description, meshcat=meshcat)
-    builder.AddSystem(station.diagram)
+    station_diagram = station.diagram if wrap_station is None else wrap_station(station.diagram)
+    builder.AddSystem(station_diagram)
     stack = make_controller_stack(scenario, description, solver_options)
     builder.AddSystem(stack.diagram)
     plant, instance, controller = station.plant, station.instance, stack.hid
@@ -119,7 +124,7 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     com_reference = np.concatenate([com0 + np.asarray(scenario.com_offset), np.zeros(6)])
     com_source = builder.AddSystem(ConstantVectorSource(com_reference))
     com_source.set_name("com_reference")
-    connect_station_and_controller(builder, station.diagram, stack.diagram, com_source.get_output_port())
+    connect_station_and_controller(builder, station_diagram, stack.diagram, com_source.get_output_port())
 
     standing_torque = None
     if station.actuator is not None and scenario.actuator_config.start_with_standing_torques:
@@ -138,7 +143,7 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
         builder.Connect(port, sink.get_input_port())
         loggers[name] = sink
 
-    station_out, control_out = station.diagram.GetOutputPort, stack.diagram.GetOutputPort
+    station_out, control_out = station_diagram.GetOutputPort, stack.diagram.GetOutputPort
     log("robot_state", station_out("true_state"))
     log("centers_of_pressure", station_out("true_centers_of_pressure"))
     log("foot_normal_forces", station_out("true_foot_normal_forces"))
