@@ -139,12 +139,15 @@ torque_loops:
   # ki = 80 kp [1/s] (integral zero at 13 Hz: removes the steady error the null
   # leakage causes); kd = 0 (no phase to gain through a filtered derivative
   # between the spool lag and the delay; the filter is configured anyway);
-  # K = 0.8 K_nominal, K_nominal = i_rated A / (K_v sqrt(p_s/2)): the current whose
+  # K = 0.6 K_nominal, K_nominal = i_rated A / (K_v sqrt(p_s/2)): the current whose
   # no-load flow matches the piston's displacement flow. Linearised stability of
   # the discrete loop (actuator + controller + the joint's inertia, 1 ms) holds for
   # 0.5 < K/K_nominal < 1.1 over every stroke position and 1-100x the free-floating
   # inertia; below, the stroke-end hip/knee loops oscillate at ~100 Hz, above, the
-  # joint runs away. d = 0: the modelled valve has no null bias and the cylinders
+  # joint runs away. 0.6 rather than the window's middle: over LCM the controller reads
+  # the robot one period later, and with 0.8 the loop ran away after a 100 N push
+  # (tests/test_hardware_station.py); on the simulated station 0.6 and 0.8 balance
+  # alike. d = 0: the modelled valve has no null bias and the cylinders
   # equal areas, so no holding current is needed.
   # Measured on a blocked joint (tests/test_joint_torque_controller.py): a 5 Hz
   # sine of half the effort limit is tracked within 4 % amplitude and 10 deg.
@@ -153,49 +156,49 @@ torque_loops:
     ki: 0.0118
     kd: 0.0
     derivative_cutoff: 100.0
-    velocity_gain: 8.63
+    velocity_gain: 6.4725
     bias: 0.0
   hip_adduction:    # K_F = 2.107e6 N/(s mA), K_nominal = 8.706 mA/(m/s)
     kp: 8.95e-05
     ki: 0.00716
     kd: 0.0
     derivative_cutoff: 100.0
-    velocity_gain: 6.96
+    velocity_gain: 5.22
     bias: 0.0
   hip_rotation:     # K_F = 1.675e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000113
     ki: 0.009
     kd: 0.0
     derivative_cutoff: 100.0
-    velocity_gain: 6.09
+    velocity_gain: 4.5675
     bias: 0.0
   knee_flexion:     # K_F = 1.716e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
     kp: 0.00011
     ki: 0.00879
     kd: 0.0
     derivative_cutoff: 100.0
-    velocity_gain: 8.63
+    velocity_gain: 6.4725
     bias: 0.0
   ankle_rotation:   # K_F = 1.155e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000163
     ki: 0.0131
     kd: 0.0
     derivative_cutoff: 100.0
-    velocity_gain: 6.09
+    velocity_gain: 4.5675
     bias: 0.0
   ankle_flexion:    # K_F = 1.020e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000185
     ki: 0.0148
     kd: 0.0
     derivative_cutoff: 100.0
-    velocity_gain: 6.09
+    velocity_gain: 4.5675
     bias: 0.0
   ankle_adduction:  # K_F = 1.205e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000156
     ki: 0.0125
     kd: 0.0
     derivative_cutoff: 100.0
-    velocity_gain: 6.09
+    velocity_gain: 4.5675
     bias: 0.0
 joints:
   # Lever arms: 4 cm at the hips and knee (a 0.74 m leg with 5-8 cm link

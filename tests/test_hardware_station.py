@@ -915,20 +915,6 @@ def test_loopback_simulation_needs_a_wrap_station_hook(monkeypatch):
 # ------------------------------------------------- the full chain through LCM (slow)
 
 
-def _hydraulics_with_velocity_gain_scaled(tmp_path, factor):
-    """models/sarcos_lower_body_hydraulics.yaml with every Eq. 15 velocity gain K x factor."""
-    import re
-
-    from hid_drake.systems.hydraulic_actuator import hydraulics_file
-    text = hydraulics_file("sarcos_lower_body").read_text()
-    scaled = re.sub(r"velocity_gain: ([0-9.eE+-]+)",
-                    lambda m: f"velocity_gain: {float(m.group(1)) * factor!r}", text)
-    assert scaled != text
-    path = tmp_path / "sarcos_lower_body_hydraulics.yaml"
-    path.write_text(scaled)
-    return str(path)
-
-
 @pytest.mark.slow
 def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
     """The simulated station (hydraulics, realistic sensors) behind the robot stand-in, the
@@ -937,11 +923,11 @@ def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
     the link is clean (no rejected or dropped message, no safe mode).
 
     Through LCM the controller reads the readings one period later than in the simulated
-    station (HardwareStation, "Timing").  With the shipped K = 0.8 K_nominal of Eq. 15 that
-    extra period makes the loop marginal: after this push the torque error grows (41 N m
-    RMS, torques to 1.4x their limits, 5 cm of sole slip) and the supervisor damps on a
-    velocity runaway at 1.3 s.  K = 0.6 K_nominal (x 0.75; inside the 0.5-1.1 range the
-    hydraulics file gives for the 1 ms loop) balances as the direct chain does.
+    station (HardwareStation, "Timing").  With K = 0.8 K_nominal of Eq. 15 that extra
+    period made the loop marginal: after this push the torque error grew (41 N m RMS,
+    torques to 1.4x their limits, 5 cm of sole slip) and the supervisor damped on a
+    velocity runaway at 1.3 s.  The shipped K = 0.6 K_nominal (inside the 0.5-1.1 range
+    the hydraulics file gives for the 1 ms loop) balances as the direct chain does.
     """
     from hid_drake.diagrams.scenario import BalanceScenario, PushScenario
     from hid_drake.experiments.balance import run_balance
@@ -949,7 +935,6 @@ def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
     from hid_drake.systems.hid_controller import ControllerStatus
     scenario = BalanceScenario(duration=2.0, meshcat=False,
                                pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)])
-    scenario.actuator_config.hydraulics = _hydraulics_with_velocity_gain_scaled(tmp_path, 0.75)
     sim, loopback, monitor = build_lcm_loopback_simulation(scenario, lcm_url="memq://full_chain")
     run = run_balance(scenario, sim=sim)
     s, log = run.summary, run.log
