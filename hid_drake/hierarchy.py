@@ -183,8 +183,9 @@ def build_levels(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
     """The `hid_drake.hqp.Level` stack of one control tick.
 
     Every task writes its rows for ``problem.layout``; tasks of one priority
-    are stacked, each row weighted by the task weight times the task's row
-    weights (the diagonals of V and W). Tasks that do not apply to the layout
+    are stacked, each row multiplied in place by the task weight times the
+    task's row weights (the diagonals of V and W): the levels hold the weighted
+    rows V A, V a, W B, W b (their weight fields are None). Tasks that do not apply to the layout
     (Eq. 12 in the decomposed layout) are left out, and so are levels left
     with no rows. In the full layout, a hierarchy without Eq. (12) gets it
     added to its first level: there τ is a variable and Eq. (12) is what ties
@@ -214,23 +215,25 @@ def build_levels(hierarchy: Hierarchy, problem: TaskProblem) -> list[Level]:
         out = []
         for kind in (0, 1):
             if not counts[kind]:
-                out.append((None, None, None))
+                out.append((None, None))
                 continue
             M = np.zeros((counts[kind], size))
             vec = np.zeros(counts[kind])
-            w = np.empty(counts[kind])
             row = 0
             for entry, nr in parts[kind]:
                 task = entry.task
                 sl = slice(row, row + nr)
                 task.write_rows(problem, M[sl], vec[sl])
-                if has_unit_row_weights(task):
-                    w[sl] = entry.weight
-                else:
-                    w[sl] = entry.weight * task.row_weights(problem, nr)
+                # the weights (diagonals of V, W) folded into the rows as they are written
+                if not has_unit_row_weights(task):
+                    w = entry.weight * task.row_weights(problem, nr)
+                    M[sl] *= w[:, None]
+                    vec[sl] *= w
+                elif entry.weight != 1.0:
+                    M[sl] *= entry.weight
+                    vec[sl] *= entry.weight
                 row += nr
-            out.append((M, vec, w))
-        (A, a, wa), (B, b, wb) = out
-        levels.append(Level(A=A, a=a, B=B, b=b, inequality_weights=wa, equality_weights=wb,
-                            name=spec.name))
+            out.append((M, vec))
+        (A, a), (B, b) = out
+        levels.append(Level(A=A, a=a, B=B, b=b, name=spec.name))
     return levels

@@ -147,11 +147,25 @@ def _perturbed_state(plant, description, rng):
     return x
 
 
+def _weighted_rows(level):
+    """(V A, V a, W B, W b) of a level (weights None = already weighted)."""
+    out = []
+    for M, v, w in ((level.A, level.a, level.inequality_weights),
+                    (level.B, level.b, level.equality_weights)):
+        if M is None:
+            out += [None, None]
+        elif w is None:
+            out += [np.asarray(M), np.asarray(v)]
+        else:
+            out += [np.asarray(w)[:, None] * M, np.asarray(w) * v]
+    return out
+
+
 def _assert_levels_equal(fast, reference):
     assert [lv.name for lv in fast] == [lv.name for lv in reference]
     for a, b in zip(fast, reference):
-        for field in ("A", "a", "B", "b", "inequality_weights", "equality_weights"):
-            x, y = getattr(a, field), getattr(b, field)
+        assert a.inequality_weights is None and a.equality_weights is None  # folded in
+        for field, x, y in zip(("VA", "Va", "WB", "Wb"), _weighted_rows(a), _weighted_rows(b)):
             assert (x is None) == (y is None), field
             if x is not None:
                 assert x.shape == y.shape, field
