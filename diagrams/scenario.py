@@ -39,6 +39,7 @@ from pydrake.systems.analysis import SimulatorConfig
 from pydrake.visualization import VisualizationConfig
 
 from hid_drake.diagrams.hardware import HardwareStationConfig
+from hid_drake.model_error import ModelErrorConfig
 from hid_drake.systems.sensors import RobotSensorsConfig
 from hid_drake.systems.state_estimator import StateEstimatorConfig
 
@@ -155,6 +156,9 @@ class BalanceScenario:
         (``hid_drake.diagrams.hardware.make_station``; ``hid-drake hardware``).
     hardware_station: `HardwareStationConfig` of the LCM link (buses, channels,
         safety supervisor); also used by ``hid-drake lcm-loopback``.
+    model_error: `ModelErrorConfig` (default: none): wrong masses, inertias and CoMs in
+        the controller's model (on top of ``model_mass_scale``), unmodelled joint
+        friction in the simulated robot (`hid_drake.model_error`).
     """
     robot: str = "sarcos_lower_body"
     controller: str = "hid"
@@ -181,6 +185,7 @@ class BalanceScenario:
     estimator_config: StateEstimatorConfig = field(default_factory=StateEstimatorConfig)
     hardware: bool = False
     hardware_station: HardwareStationConfig = field(default_factory=HardwareStationConfig)
+    model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
 
     def __eq__(self, other) -> bool:
         """Field by field; Drake's configs (no ``__eq__`` of their own) by their fields."""
@@ -229,7 +234,7 @@ class BalanceScenario:
             if p.start_time >= self.duration:
                 raise ValueError(f"{where}.start_time ({p.start_time} s): the push starts after "
                                  f"the run ends (duration {self.duration} s)")
-        for name in ("sensor_config", "actuator_config", "hardware_station"):
+        for name in ("sensor_config", "actuator_config", "hardware_station", "model_error"):
             try:
                 getattr(self, name).validate()
             except ValueError as e:

@@ -156,6 +156,13 @@ def add_simulated_robot(builder: DiagramBuilder, scenario: BalanceScenario, desc
     push.set_name("push_disturbance")
     builder.Connect(push.GetOutputPort("applied_spatial_force"),
                     plant.get_applied_spatial_force_input_port())
+    if scenario.model_error.has_friction:   # unmodelled joint friction (hid_drake.model_error)
+        from hid_drake.model_error import JointFriction
+        friction = builder.AddSystem(JointFriction(plant, scenario.model_error, instance))
+        friction.set_name("joint_friction")
+        builder.Connect(plant.get_state_output_port(), friction.GetInputPort("plant_state"))
+        builder.Connect(friction.GetOutputPort("generalized_force"),
+                        plant.get_applied_generalized_force_input_port())
 
     sensor = builder.AddSystem(FootWrenchSensor(plant, description.contacts))
     sensor.set_name("foot_wrench_sensor")
@@ -239,14 +246,15 @@ def make_station(scenario: BalanceScenario, description, meshcat=None) -> Statio
 # ---------------------------------------------------------------------- controller
 
 def make_hid_controller(scenario: BalanceScenario, description, solver_options: dict | None = None):
-    """The HID controller on its own model of the robot (masses scaled as asked);
+    """The HID controller on its own model of the robot (masses scaled as asked, with the
+    inertial errors of ``scenario.model_error``);
     ``solver_options``: keyword arguments of `hid_drake.hqp.HierarchicalQpSolver`."""
     from pydrake.multibody.plant import MultibodyPlant
 
     from hid_drake.hierarchy import load_hierarchy
     from hid_drake.systems.hid_controller import HierarchicalInverseDynamicsController
     plant = MultibodyPlant(0.0)
-    add_robot(plant, description, mass_scale=scenario.model_mass_scale)
+    add_robot(plant, description, mass_scale=scenario.model_mass_scale, model_error=scenario.model_error)
     plant.Finalize()
     names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
     nominal = np.array([description.standing_joint_positions.get(n, 0.0) for n in names])

@@ -746,7 +746,7 @@ def _urdf_text(urdf: Path, mass_scale: float, strip_collision: bool) -> str:
 
 
 def _parse(plant: MultibodyPlant, description: RobotDescription, mass_scale: float = 1.0,
-           rename: bool = False) -> ModelInstanceIndex:
+           rename: bool = False, model_error=None) -> ModelInstanceIndex:
     parser = Parser(plant)
     package_map = parser.package_map()
     for name, folder in {MODELS_PACKAGE_NAME: str(models_dir()), **description.package_paths}.items():
@@ -759,11 +759,15 @@ def _parse(plant: MultibodyPlant, description: RobotDescription, mass_scale: flo
     if rename:
         parser.SetAutoRenaming(True)
     strip = description.collision == "sole_points"
-    if mass_scale == 1.0 and not strip:
+    inertial_error = model_error is not None and model_error.has_inertial_error
+    if mass_scale == 1.0 and not strip and not inertial_error:
         instances = parser.AddModels(file_name=description.urdf)
     else:
-        instances = parser.AddModelsFromString(
-            _urdf_text(Path(description.urdf), mass_scale, strip), "urdf")
+        text = _urdf_text(Path(description.urdf), mass_scale, strip)
+        if inertial_error:
+            from hid_drake.model_error import model_error_urdf
+            text = model_error_urdf(text, model_error)
+        instances = parser.AddModelsFromString(text, "urdf")
     if len(instances) != 1:
         raise ValueError(f"{description.urdf}: expected exactly one model, got {len(instances)}")
     return instances[0]
@@ -782,7 +786,7 @@ def _sole_point_properties() -> ProximityProperties:
 
 def add_robot(plant: MultibodyPlant, description: RobotDescription,
               model_instance_name: str | None = None,
-              mass_scale: float = 1.0) -> ModelInstanceIndex:
+              mass_scale: float = 1.0, model_error=None) -> ModelInstanceIndex:
     """Parse the robot's URDF into ``plant`` and add its configuration; returns
     its model instance.
 
@@ -790,13 +794,16 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription,
     with ``collision: sole_points`` the sole contact spheres, if the plant has
     a SceneGraph); the caller finalizes. With ``model_instance_name`` the
     instance is renamed, e.g. to add the same robot twice. ``mass_scale`` ≠ 1
-    scales every link's mass and inertia (see `scaled_mass_urdf`).
+    scales every link's mass and inertia (see `scaled_mass_urdf`); ``model_error``
+    (a `hid_drake.model_error.ModelErrorConfig`) applies its inertial errors
+    (`hid_drake.model_error.model_error_urdf`; its friction is the station's).
     """
     if not (np.isfinite(mass_scale) and mass_scale > 0):
         raise ValueError(f"mass_scale must be a positive number, got {mass_scale}")
     if model_instance_name is not None and plant.HasModelInstanceNamed(model_instance_name):
         raise ValueError(f"the plant already has a model instance named '{model_instance_name}'")
-    mi = _parse(plant, description, mass_scale, rename=model_instance_name is not None)
+    mi = _parse(plant, description, mass_scale, rename=model_instance_name is not None,
+                model_error=model_error)
     if model_instance_name is not None:
         plant.RenameModelInstance(mi, model_instance_name)
     for c in description.contacts:
