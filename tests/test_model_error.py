@@ -140,3 +140,15 @@ def test_short_model_error_experiment_balances_and_predicts_loaded_cops(tmp_path
     assert result.summary["balance_holds_with_model_error"]
     paths = write_outputs(result, tmp_path)
     assert {p.name for p in paths} == {"summary.json", "model_error_cop.png"}
+
+
+def test_cli_model_error_writes_summary_and_figure(tmp_path, capsys):
+    import json
+
+    from hid_drake.cli import main
+    assert main(["model-error", "--short", "--output-dir", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert set(summary["runs"]) == {"perfect_model", "model_error"}
+    assert summary["paper_cop_prediction_error_m"] == 0.02
+    assert (tmp_path / "model_error_cop.png").stat().st_size > 0
+    assert "model_error" in capsys.readouterr().out
