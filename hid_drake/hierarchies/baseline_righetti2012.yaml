@@ -1,11 +1,23 @@
-# The non-hierarchical baseline of the balance experiment: inverse dynamics
-# with optimal distribution of contact forces (Righetti & Schaal 2012, the
-# paper's reference [8]). It is ONE quadratic program: a weighted objective
-# (desired accelerations from joint-space PD on the posture, a contact-force
-# regularizer) under hard physical constraints, with no momentum or CoM task.
-# A QP with hard constraints is exactly a two-level cascade whose first level
-# holds the constraints (when they are feasible), so it is written that way;
-# all objectives share one level and are traded off by weights only.
+# The non-hierarchical baseline of the balance experiment: inverse dynamics with
+# optimal distribution of contact forces, Righetti & Schaal, Humanoids 2012 (the
+# paper's reference [8]). Mapping of [8] onto this cascade:
+#  - [8]'s hard constraints (rigid-body dynamics, contacts that do not move,
+#    torque limits, unilateral contact forces with the CoP inside the sole,
+#    friction cones) -> level 1 "constraints";
+#  - [8]'s desired accelerations from an outer controller, held as HARD (the
+#    optimisation only chooses among the ways to realise them) -> level 2,
+#    strictly above the force cost: the outer loop of the kind [8] used for
+#    balancing, a PD on the CoM (kinematic form, J_com qdd = xdd_ref) plus a
+#    joint-space PD on the posture and the base orientation. They are jointly
+#    over-determined with two feet on the ground, so they are met in least
+#    squares, and only that optimum is passed down (a hard constraint);
+#  - [8]'s cost on the contact forces -> level 3 (the regulariser of the
+#    contact wrenches, an even share of the weight, small moments).
+# Not in [8]: no momentum task (no angular-momentum control), no hierarchy among
+# the motion tasks. Deviation: [8] also penalises the joint torques; there is no
+# torque-cost task yet (the decomposed layout has no tau to penalise).
+# Before issue 10 the baseline had no CoM loop and traded the posture against the
+# force regulariser by weights in one level; both fall at 210 N from behind.
 name: baseline_righetti2012
 levels:
   - name: constraints
@@ -15,9 +27,12 @@ levels:
       - {type: torque_limits}
       - {type: center_of_pressure, margin: 0.005}
       - {type: friction_cone, friction_coefficient: 0.5}
-  - name: weighted_objective
+  - name: desired_accelerations
     tasks:
       - {type: joint_acceleration_limits, time_horizon: 0.05}
+      - {type: center_of_mass, form: kinematic, weight: 1.0, kp: 40.0, kd: 12.0}
       - {type: posture, weight: 1.0, kp_joint: 20.0, kd_joint: 6.0, kp_base_rotation: 30.0,
          kd_base_rotation: 8.0, kp_base_position: 0.0, kd_base_position: 0.0}
-      - {type: contact_wrench_regularizer, weight: 0.002, moment_weight: 10.0}
+  - name: contact_force_cost
+    tasks:
+      - {type: contact_wrench_regularizer, weight: 1.0, moment_weight: 10.0}
