@@ -24,6 +24,7 @@ diagram will expose the same station port names over LCM.
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
@@ -37,6 +38,8 @@ from hid_drake.robots import (
     load_robot_description,
     standing_state,
 )
+from hid_drake.diagrams.scenes import SCENES, add_scene, scene_robot_description
+from hid_drake.systems.com_trajectory import SinusoidalComTrajectory
 from hid_drake.systems.foot_wrench_sensor import FootWrenchSensor
 from hid_drake.systems.hid_controller import HierarchicalInverseDynamicsController
 from hid_drake.systems.push_disturbance import PushDisturbance, push_from_direction
@@ -56,6 +59,18 @@ class PushScenario:
 
 
 @dataclass
+class ComTrajectoryScenario:
+    """A sinusoidal CoM reference about the initial CoM (Sect. IV-C; see
+    `hid_drake.systems.com_trajectory.SinusoidalComTrajectory`): per-axis
+    amplitude (m; x forward, y left, z up) and frequency (Hz), faded in over
+    ramp_duration from start_time so that it starts at rest."""
+    amplitude: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.03])
+    frequency_hz: float = 0.3
+    start_time: float = 0.5
+    ramp_duration: float = 1.0
+
+
+@dataclass
 class BalanceScenario:
     """Everything that defines one simulated balance run (YAML-loadable).
 
@@ -67,6 +82,14 @@ class BalanceScenario:
         this (1 = perfect model); the simulated robot is unchanged.
     robot: a shipped robot's name or a robot YAML path (hid_drake/robots.py).
     packages: package name -> folder, for the robot URDF's package:// URIs.
+    com_trajectory: a moving CoM reference (the tracking experiment); None =
+        constant at the initial CoM + com_offset.
+    scene: what the robot stands on (diagrams/scenes.py: "" or "flat" = the
+        ground, "block", "rolling_platform", "balance_board_lateral",
+        "balance_board_sagittal").
+    crouch: the robot starts (and the posture task holds it) with its CoM this
+        much (m) below the standing pose's, soles in place (solved by inverse
+        kinematics; the tracking experiment needs the room to rise).
     """
     robot: str = "sarcos_lower_body"
     controller: str = "hid"
@@ -82,6 +105,9 @@ class BalanceScenario:
     log_period: float = 2e-3
     meshcat: bool = True
     packages: dict[str, str] = field(default_factory=dict)
+    com_trajectory: Optional[ComTrajectoryScenario] = None
+    scene: str = ""
+    crouch: float = 0.0
 
     def validate(self) -> None:
         if self.controller not in CONTROLLER_HIERARCHIES:
@@ -93,6 +119,22 @@ class BalanceScenario:
                 raise ValueError(f"scenario.{name} must be a positive number, got {value}")
         if len(self.com_offset) != 3:
             raise ValueError("scenario.com_offset needs 3 values")
+        if self.com_trajectory is not None:
+            traj = self.com_trajectory
+            if len(traj.amplitude) != 3 or not all(np.isfinite(a) and a >= 0 for a in traj.amplitude):
+                raise ValueError(f"scenario.com_trajectory.amplitude needs 3 numbers >= 0 (m), "
+                                 f"got {traj.amplitude}")
+            if not (np.isfinite(traj.frequency_hz) and traj.frequency_hz > 0):
+                raise ValueError(f"scenario.com_trajectory.frequency_hz must be > 0, "
+                                 f"got {traj.frequency_hz}")
+            for name in ("start_time", "ramp_duration"):
+                value = getattr(traj, name)
+                if not (np.isfinite(value) and value >= 0):
+                    raise ValueError(f"scenario.com_trajectory.{name} must be >= 0, got {value}")
+        if not (np.isfinite(self.crouch) and self.crouch >= 0):
+            raise ValueError(f"scenario.crouch must be a number >= 0 (m), got {self.crouch}")
+        if self.scene not in ("",) + SCENES:
+            raise ValueError(f"scenario.scene must be one of {list(SCENES)}, got {self.scene!r}")
         if not (np.isfinite(self.friction) and self.friction > 0):
             raise ValueError(f"scenario.friction must be a positive number, got {self.friction}")
         for i, p in enumerate(self.pushes):
@@ -163,6 +205,7 @@ def build_station(builder: DiagramBuilder, scenario: BalanceScenario, descriptio
     plant.set_name("simulated_robot")
     instance = add_robot(plant, description)
     add_ground(plant, static_friction=scenario.friction, dynamic_friction=scenario.friction)
+    scene = add_scene(plant, scenario.scene, description, friction=scenario.friction)  # diagrams/scenes.py
     plant.Finalize()
 
     pushes = [push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)
@@ -188,6 +231,7 @@ def build_station(builder: DiagramBuilder, scenario: BalanceScenario, descriptio
         "foot_normal_forces": sensor.GetOutputPort("foot_normal_forces"),
         "push_force": push.GetOutputPort("push_force"),
     }
+    ports.update(scene.connect(builder, plant))  # prescribed scene motion: true_scene_state
     return plant, scene_graph, instance, ports
 
 
@@ -213,6 +257,8 @@ def build_simulation(scenario: BalanceScenario, meshcat=None) -> Simulation:
     experiment's metrics and figures need."""
     scenario.validate()
     description = load_robot_description(scenario.robot, packages=scenario.packages)
+    # the standing pose on the scene (e.g. one foot raised onto the block), crouched if asked
+    description = scene_robot_description(description, scenario.scene, scenario.crouch)
     builder = DiagramBuilder()
     plant, scene_graph, instance, station = build_station(builder, scenario, description)
 
@@ -222,10 +268,16 @@ def build_simulation(scenario: BalanceScenario, meshcat=None) -> Simulation:
 
     initial_state = standing_state(plant, description)
     scratch = plant.CreateDefaultContext()
-    plant.SetPositionsAndVelocities(scratch, instance, initial_state)
+    plant.SetPositionsAndVelocities(scratch, initial_state)  # the whole plant (scene too)
     com0 = plant.CalcCenterOfMassPositionInWorld(scratch, [instance])
     com_reference = np.concatenate([com0 + np.asarray(scenario.com_offset), np.zeros(6)])
-    com_source = builder.AddSystem(ConstantVectorSource(com_reference))
+    if scenario.com_trajectory is None:
+        com_source = builder.AddSystem(ConstantVectorSource(com_reference))
+    else:
+        traj = scenario.com_trajectory
+        com_source = builder.AddSystem(SinusoidalComTrajectory(
+            com_reference[:3], traj.amplitude, traj.frequency_hz, traj.start_time,
+            traj.ramp_duration))
     com_source.set_name("com_reference")
     builder.Connect(com_source.get_output_port(), controller.GetInputPort("com_reference"))
 
@@ -242,6 +294,9 @@ def build_simulation(scenario: BalanceScenario, meshcat=None) -> Simulation:
     log("foot_normal_forces", station["foot_normal_forces"])
     log("push_force", station["push_force"])
     log("joint_torque_command", controller.GetOutputPort("joint_torque_command"))
+    log("com_reference", com_source.get_output_port())
+    if "true_scene_state" in station:
+        log("scene_state", station["true_scene_state"])
     # Every tick's diagnostics (its wall-clock time is one of them).
     sink = builder.AddSystem(VectorLogSink(controller.diagnostics_layout.size, scenario.control_period))
     sink.set_name("log_diagnostics")

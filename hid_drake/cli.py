@@ -22,6 +22,7 @@ Hierarchical inverse dynamics control of a torque-controlled biped on Drake
 
   hid-drake balance   the balance experiment of Sect. IV-B in simulation: the
                       robot stands, is pushed at the pelvis, and recovers.
+  hid-drake track     the CoM tracking experiment of Sect. IV-C (Table III, Fig. 6)
   hid-drake robots    list the shipped robots (or use your own: --robot FILE.yaml)
 """
 
@@ -140,6 +141,48 @@ def _balance_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
 
 
+TRACK_DESCRIPTION = """\
+The CoM tracking experiment of Sect. IV-C in simulation, with the five
+priorities of Table III (table3_tracking): the CoM follows a sine about its
+initial position, faded in from rest over --ramp-periods periods, then
+--periods periods over which the RMSEs are taken. Motions (the paper's):
+  forward_vertical  0.3 Hz, 0.02 m forward + 0.03 m vertical (paper RMSE 0.0058 m)
+  vertical          0.25 Hz, 0.06 m vertical (paper RMSE 0.0094 m)
+The robot starts crouched (forward_vertical 0.05 m, vertical 0.08 m lower CoM
+than the standing pose) so that the crest does not need a stretched knee.
+Writes fig6.png (desired vs actual position and velocity), summary.json
+(com_rmse_m, com_velocity_rmse_mps, controller_tick_ms, survived, ...) and
+log.npz into --output-dir, and prints our numbers next to the paper's.
+"""
+
+
+def _track_parser(sub) -> None:
+    p = sub.add_parser("track", help="CoM tracking experiment (Sect. IV-C, Table III, Fig. 6)",
+                       description=TRACK_DESCRIPTION, epilog=EXIT_CODES,
+                       formatter_class=_HelpFormatter)
+    p.add_argument("--motion", choices=["forward_vertical", "vertical"], default="vertical",
+                   help="which of the paper's sines")
+    p.add_argument("--periods", type=_positive, default=2.0, metavar="K",
+                   help="periods of the sine after the fade-in (the RMSE window)")
+    p.add_argument("--ramp-periods", type=_nonnegative, default=1.0, metavar="K",
+                   help="periods over which the sine is faded in from rest")
+    p.add_argument("--duration", type=_positive, metavar="S",
+                   help="simulated time in s (overrides --periods)")
+    p.add_argument("--crouch", type=_nonnegative, metavar="M",
+                   help="start with the CoM this much below the standing pose (default: the "
+                        "motion's, 0.05 or 0.08 m)")
+    p.add_argument("--formulation", choices=["full", "decomposed"], default="decomposed",
+                   help="full: y = [qdd, lambda, tau]; decomposed: tau eliminated by Eq. 14")
+    p.add_argument("--hierarchy", metavar="NAME|YAML", default="table3_tracking",
+                   help="a hierarchy preset or YAML file")
+    p.add_argument("--realtime-rate", type=_nonnegative, default=0.0, metavar="RATE",
+                   help="target real-time rate; 0 = as fast as possible")
+    p.add_argument("--output-dir", default="hid_drake_output/track", metavar="DIR",
+                   help="where fig6.png, summary.json and log.npz go")
+    p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
+    p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
+
+
 def _robots_parser(sub) -> None:
     sub.add_parser("robots", help="list the shipped robots",
                    description="List the robots shipped with hid_drake (models/*.yaml), with "
@@ -151,9 +194,10 @@ def _robots_parser(sub) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hid-drake", description=DESCRIPTION, epilog=EXIT_CODES,
                      formatter_class=_HelpFormatter)
-    sub = parser.add_subparsers(dest="command", required=True, metavar="{balance,robots}",
-                                parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", required=True,
+                                metavar="{balance,track,robots}", parser_class=_Parser)
     _balance_parser(sub)
+    _track_parser(sub)
     _robots_parser(sub)
     return parser
 
@@ -377,6 +421,78 @@ def run_balance_command(args) -> int:
     return EXIT_SURVIVED if s["survived"] else EXIT_FELL
 
 
+def _open_meshcat(enabled: bool):
+    if not enabled:
+        return None
+    from pydrake.geometry import Meshcat, MeshcatParams
+    params = MeshcatParams()
+    params.host = "localhost"
+    meshcat = Meshcat(params)
+    print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
+    return meshcat
+
+
+def _wait_for_meshcat(meshcat) -> None:
+    if meshcat is None:
+        return
+    if sys.stdin is not None and sys.stdin.isatty():
+        input("Replay the recording in Meshcat; press Enter to quit. ")
+    else:
+        print(f"note: stdin is not a terminal, so the command does not wait: the Meshcat "
+              f"recording at {meshcat.web_url()} ends with the process", file=sys.stderr)
+
+
+def _fmt(value, scale: float = 1.0, digits: int = 4) -> str:
+    return "n/a" if value is None else f"{value * scale:.{digits}f}"
+
+
+def run_track_command(args) -> int:
+    from hid_drake.experiments.tracking import TRACKING_MOTIONS, run_tracking, \
+        write_tracking_outputs
+    _check_hierarchy(args.hierarchy, "--hierarchy")
+    output_dir = check_output_dir(args.output_dir)
+    motion = TRACKING_MOTIONS[args.motion]
+    fields = {"formulation": args.formulation, "hierarchy": args.hierarchy}
+    if args.crouch is not None:
+        fields["crouch"] = args.crouch
+    drake_logger = logging.getLogger("drake")
+    quiet_drake = _DropDrakeInfo()
+    drake_logger.addFilter(quiet_drake)
+    try:
+        meshcat = _open_meshcat(not args.no_meshcat)
+        progress = None if args.quiet else _Progress(sys.stderr)
+        try:
+            run = run_tracking(args.motion, periods=args.periods, ramp_periods=args.ramp_periods,
+                               duration=args.duration, meshcat=meshcat, progress=progress,
+                               realtime_rate=args.realtime_rate, **fields)
+        except ValueError as e:  # e.g. no crouched pose, a hierarchy that does not fit
+            raise UserError(str(e)) from None
+        if progress is not None:
+            progress.done()
+    finally:
+        drake_logger.removeFilter(quiet_drake)
+    paths = write_tracking_outputs(run, output_dir)
+    s = run.summary
+    tick, cpu = s["controller_tick_ms"], s["controller_tick_cpu_ms"]
+    print(f"CoM tracking, {args.motion}: {motion.frequency_hz} Hz, amplitude {motion.amplitude} m; "
+          f"RMSE window {s['evaluation_window_s'][0]:.2f}-{s['evaluation_window_s'][1]:.2f} s")
+    print(f"{'':34s}{'ours':>12s}{'paper':>12s}")
+    print(f"{'CoM position RMSE, vertical [mm]':34s}{_fmt(s['com_vertical_rmse_m'], 1e3, 2):>12s}"
+          f"{motion.paper_rmse_m * 1e3:>12.2f}")
+    print(f"{'CoM position RMSE, 3-D [mm]':34s}{_fmt(s['com_rmse_m'], 1e3, 2):>12s}{'':>12s}")
+    print(f"{'CoM velocity RMSE, 3-D [mm/s]':34s}"
+          f"{_fmt(s['com_velocity_rmse_mps'], 1e3, 2):>12s}{'':>12s}")
+    print(f"{'controller tick, mean [ms]':34s}{_fmt(tick['mean'], digits=3):>12s}{0.9:>12.3f}")
+    print(f"{'controller tick, sd [ms]':34s}{_fmt(tick['sd'], digits=3):>12s}{0.045:>12.3f}")
+    print(f"{'controller tick CPU, mean [ms]':34s}{_fmt(cpu['mean'], digits=3):>12s}{'':>12s}")
+    print(f"{'survived':34s}{str(s['survived']):>12s}{'True':>12s}")
+    print("wrote: " + ", ".join(str(p) for p in paths))
+    _wait_for_meshcat(meshcat)
+    if s["stopped"] and s["stopped"]["reason"] == "interrupted":
+        return EXIT_INTERRUPTED
+    return EXIT_SURVIVED if s["survived"] else EXIT_FELL
+
+
 def run_robots_command(args) -> int:
     from hid_drake.robots import load_robot_description, make_robot_plant, shipped_robots
     for name in shipped_robots():
@@ -395,6 +511,8 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
         if args.command == "balance":
             return run_balance_command(args)
+        if args.command == "track":
+            return run_track_command(args)
         return run_robots_command(args)
     except SystemExit as e:  # --help
         return e.code if isinstance(e.code, int) else 0

@@ -33,6 +33,7 @@ class BalanceRun:
     summary: dict
     wall_time_s: float
     simulation: Simulation
+    context: object = None   # the root context at the end (its loggers hold every signal)
 
 
 #: Seconds of wall-clock time between two calls of a `simulate` progress callback.
@@ -92,6 +93,9 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
     t = state_log.sample_times()
     X = state_log.data().T
     plant = sim.plant
+    if plant.num_multibody_states() != X.shape[1]:  # a scene with moving bodies: robot alone
+        from hid_drake.robots import make_robot_plant
+        plant = make_robot_plant(sim.description)[0]
     nq = plant.num_positions()
     model = WholeBodyModel(plant, sim.description.contacts)
     names = model.contact_names
@@ -136,7 +140,9 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
         push = push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)
         pushes.append((push.start_time, push.duration, push.force_world))
     return BalanceLog(
-        time=t, com=com, com_reference=np.tile(sim.com_reference[:3], (len(t), 1)),
+        time=t, com=com, com_reference=(resample("com_reference")[:, 0:3]
+                                        if "com_reference" in sim.loggers
+                                        else np.tile(sim.com_reference[:3], (len(t), 1))),
         momentum=momentum,
         cop_measured={n: cops[:, 2 * i:2 * i + 2] for i, n in enumerate(names)},
         cop_predicted={n: cop_pred[:, 2 * i:2 * i + 2] for i, n in enumerate(names)},
@@ -181,17 +187,18 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 
         summary["controller_tick_cpu_ms"] = {"median": float(np.median(cpu_ms)),
                                              "p99": float(np.percentile(cpu_ms, 99)),
                                              "max": float(cpu_ms.max())}
+    summary["experiment"] = "balance"
     summary["scenario"] = {
         "controller": scenario.controller, "hierarchy": scenario.hierarchy_name,
         "robot": scenario.robot, "formulation": scenario.formulation,
         "duration_s": scenario.duration,
-        "pushes": [vars(p) for p in scenario.pushes],
+        "pushes": [vars(p) for p in scenario.pushes], "scene": scenario.scene or "flat",
     }
     summary["wall_time_s"] = wall
     simulated = float(context.get_time())
     summary["simulated_time_s"] = simulated
     summary["realtime_factor"] = simulated / wall if wall > 0 else None
-    return BalanceRun(scenario, log, summary, wall, sim)
+    return BalanceRun(scenario, log, summary, wall, sim, context)
 
 
 def write_outputs(run: BalanceRun, output_dir) -> list[Path]:

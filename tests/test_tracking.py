@@ -1,0 +1,108 @@
+"""The CoM tracking experiment (Sect. IV-C, Table III, Fig. 6).
+
+The metrics are checked on signals with a known RMSE; the closed loop is
+checked against the simulated plant's CoM (ground truth) and the reference
+against the analytic sine.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hid_drake.cli import main as cli_main
+from hid_drake.experiments.tracking import (
+    TRACKING_MOTIONS,
+    run_tracking,
+    tick_statistics,
+    tracking_metrics,
+    tracking_scenario,
+)
+
+
+def test_metrics_of_a_known_error():
+    """An error a sin(w t) on z and b cos(w t) on x over whole periods:
+    RMSE_z = a / sqrt 2, RMSE_x = b / sqrt 2, 3-D RMSE = sqrt((a^2 + b^2) / 2)."""
+    t = np.linspace(0.0, 4.0, 40001)
+    w = 2 * np.pi * 0.5
+    a, b = 0.01, 0.004
+    reference = np.column_stack([np.zeros_like(t), np.zeros_like(t), 0.8 + 0.03 * np.sin(w * t)])
+    actual = reference + np.column_stack([b * np.cos(w * t), np.zeros_like(t), a * np.sin(w * t)])
+    v_ref = np.zeros_like(reference)
+    v = np.column_stack([np.zeros_like(t), np.zeros_like(t), a * w * np.cos(w * t)])
+    m = tracking_metrics(t, actual, v, reference, v_ref, window=(0.0, 4.0))
+    assert m["com_vertical_rmse_m"] == pytest.approx(a / np.sqrt(2), rel=1e-4)
+    assert m["com_rmse_axis_m"]["x"] == pytest.approx(b / np.sqrt(2), rel=1e-4)
+    assert m["com_rmse_m"] == pytest.approx(np.sqrt((a**2 + b**2) / 2), rel=1e-4)
+    assert m["com_velocity_rmse_mps"] == pytest.approx(a * w / np.sqrt(2), rel=1e-4)
+    # the window selects samples: the first half period only
+    half = tracking_metrics(t, actual, v, reference, v_ref, window=(0.0, 1.0))
+    assert half["evaluation_window_s"] == [0.0, 1.0]
+    with pytest.raises(ValueError):
+        tracking_metrics(t, actual, v, reference, v_ref, window=(5.0, 6.0))
+
+
+def test_tick_statistics():
+    s = tick_statistics([1e-3, 2e-3, 3e-3])
+    assert s["mean"] == pytest.approx(2.0) and s["sd"] == pytest.approx(np.sqrt(2 / 3))
+    assert tick_statistics([])["mean"] is None
+
+
+def test_scenario_is_table3_with_the_papers_sine():
+    for name, motion in TRACKING_MOTIONS.items():
+        s = tracking_scenario(name, periods=2, ramp_periods=1)
+        assert s.hierarchy_name == "table3_tracking" and not s.pushes
+        assert s.com_trajectory.amplitude == list(motion.amplitude)
+        assert s.com_trajectory.frequency_hz == motion.frequency_hz
+        assert s.duration == pytest.approx(s.com_trajectory.start_time + 3 / motion.frequency_hz)
+    with pytest.raises(ValueError):
+        tracking_scenario("sideways")
+
+
+def test_short_tracking_run_through_the_cli(tmp_path):
+    """forward_vertical, 2 s: the CoM (from the simulated plant) stays within 1 mm RMS
+    of the sine (the paper: 5.8 mm on the robot), and the reference the controller
+    got is the paper's sine (0.02 m forward, 0.03 m vertical, 0.3 Hz)."""
+    code = cli_main(["track", "--motion", "forward_vertical", "--duration", "2.0",
+                     "--ramp-periods", "0.3", "--no-meshcat", "--quiet",
+                     "--output-dir", str(tmp_path)])
+    assert code == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("com_rmse_m", "com_velocity_rmse_mps", "controller_tick_ms", "survived",
+                "controller_tick_cpu_ms", "paper"):
+        assert key in s
+    assert s["survived"] and s["survival_judged"]
+    assert s["com_rmse_m"] < 1e-3 and s["com_velocity_rmse_mps"] < 5e-3
+    assert s["max_sole_slip_m"] < 1e-3 and s["min_cop_margin_m"] > -1e-4
+    assert s["controller_status_counts"]["OK"] == 2000
+    assert set(s["controller_tick_ms"]) >= {"mean", "sd", "median", "p99", "max"}
+    assert (tmp_path / "fig6.png").stat().st_size > 1000
+    # the logged reference against the analytic sine (after the 1 s fade-in: t >= 1.5 s)
+    with np.load(tmp_path / "log.npz") as log:
+        t, ref = log["time"], log["com_reference"]
+    late = t >= 1.5
+    w = 2 * np.pi * 0.3
+    expected = ref[0] + np.outer(np.sin(w * (t[late] - 0.5)), [0.02, 0.0, 0.03])
+    np.testing.assert_allclose(ref[late], expected, atol=1e-9)
+
+
+def test_cli_rejects_bad_tracking_options(tmp_path, capsys):
+    assert cli_main(["track", "--motion", "sideways", "--output-dir", str(tmp_path)]) == 2
+    assert "--motion" in capsys.readouterr().err
+    assert cli_main(["track", "--periods", "-1", "--output-dir", str(tmp_path)]) == 2
+    assert cli_main(["track", "--hierarchy", "nope", "--no-meshcat",
+                     "--output-dir", str(tmp_path)]) == 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motion", ["vertical", "forward_vertical"])
+def test_full_tracking_runs_beat_the_papers_rmse(motion):
+    """The paper's runs (one period of fade-in, two periods measured) with ideal
+    actuators and a perfect model track better than the robot did."""
+    run = run_tracking(motion, periods=2.0, ramp_periods=1.0)
+    s = run.summary
+    assert s["survived"]
+    assert s["com_vertical_rmse_m"] < TRACKING_MOTIONS[motion].paper_rmse_m
+    assert s["controller_status_counts"]["DAMPING"] == 0
