@@ -23,6 +23,7 @@ Hierarchical inverse dynamics control of a torque-controlled biped on Drake
   hid-drake balance   the balance experiment of Sect. IV-B in simulation: the
                       robot stands, is pushed at the pelvis, and recovers.
   hid-drake track     the CoM tracking experiment of Sect. IV-C (Table III, Fig. 6)
+  hid-drake envelope  the push-survival envelope of the HID and the baseline [8]
   hid-drake robots    list the shipped robots (or use your own: --robot FILE.yaml)
 """
 
@@ -183,6 +184,70 @@ def _track_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
 
 
+ENVELOPE_DESCRIPTION = """\
+The push-survival envelope: for the HID (Table II) and the baseline of
+Righetti & Schaal 2012 [8], the largest impulse (a 0.1 s push at the pelvis)
+survived in each of 8 directions, found by bisection on the force in
+[0, --force-max] N (--force-max itself tried first). The trials of a round run
+in parallel (--workers processes); the unit of work is the pure function
+hid_drake.experiments.envelope.push_trial (scenario -> summary), so the same
+sweep runs on Dask or Ray by passing their map (see that module). Writes
+envelope.png (polar plot) and summary.json into --output-dir.
+"""
+
+
+def _direction_list(text):
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated degrees, got {text!r}") \
+            from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected comma-separated degrees, got {text!r}")
+    return values
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _nonnegative_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _envelope_parser(sub) -> None:
+    import os
+    p = sub.add_parser("envelope", help="push-survival envelope, HID vs baseline (8 directions)",
+                       description=ENVELOPE_DESCRIPTION, formatter_class=_HelpFormatter)
+    p.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, metavar="N",
+                   help="parallel simulation processes (1: in this process)")
+    p.add_argument("--force-max", type=_positive, default=400.0, metavar="N",
+                   help="top of the bisection bracket (N)")
+    p.add_argument("--iterations", type=_nonnegative_int, default=6, metavar="K",
+                   help="bisection steps (resolution force-max / 2^K)")
+    p.add_argument("--directions", type=_direction_list, metavar="DEG,DEG,...",
+                   default=[0, 45, 90, 135, 180, 225, 270, 315],
+                   help="push directions (0 forward, 90 left)")
+    p.add_argument("--controllers", choices=["both", "hid", "baseline"], default="both")
+    p.add_argument("--settle-time", type=_positive, default=1.5, metavar="S",
+                   help="simulated time after the push (>= 1.5 s for judged survival)")
+    p.add_argument("--output-dir", default="hid_drake_output/envelope", metavar="DIR",
+                   help="where envelope.png and summary.json go")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
 def _robots_parser(sub) -> None:
     sub.add_parser("robots", help="list the shipped robots",
                    description="List the robots shipped with hid_drake (models/*.yaml), with "
@@ -195,9 +260,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hid-drake", description=DESCRIPTION, epilog=EXIT_CODES,
                      formatter_class=_HelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True,
-                                metavar="{balance,track,robots}", parser_class=_Parser)
+                                metavar="{balance,track,envelope,robots}", parser_class=_Parser)
     _balance_parser(sub)
     _track_parser(sub)
+    _envelope_parser(sub)
     _robots_parser(sub)
     return parser
 
@@ -493,6 +559,59 @@ def run_track_command(args) -> int:
     return EXIT_SURVIVED if s["survived"] else EXIT_FELL
 
 
+class _ProgressBar:
+    """A text progress bar on a stream: ``[#####.....] 5/16 text  12 s``
+    (rewritten in place on a terminal, one line per update otherwise)."""
+
+    def __init__(self, stream, width: int = 30):
+        import time
+        self.stream, self.width, self.start = stream, width, time.perf_counter()
+        self.tty = stream.isatty() if hasattr(stream, "isatty") else False
+
+    def __call__(self, done: int, total: int, text: str = ""):
+        import time
+        filled = int(round(self.width * done / total)) if total else self.width
+        line = (f"[{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} {text}  "
+                f"{time.perf_counter() - self.start:.0f} s")
+        self.stream.write(("\r" + line) if self.tty else (line + "\n"))
+        self.stream.flush()
+
+    def done(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run_envelope_command(args) -> int:
+    from hid_drake.experiments.envelope import EnvelopeSettings, survival_envelope, \
+        write_envelope_outputs
+    output_dir = check_output_dir(args.output_dir)
+    settings = EnvelopeSettings(force_max=args.force_max, iterations=args.iterations,
+                                settle_time=args.settle_time)
+    controllers = ("hid", "baseline") if args.controllers == "both" else (args.controllers,)
+    bar = None if args.quiet else _ProgressBar(sys.stderr)
+    summary = survival_envelope(controllers, args.directions, settings, workers=args.workers,
+                                progress=bar)
+    if bar is not None:
+        bar.done()
+    paths = write_envelope_outputs(summary, output_dir)
+    duration = settings.push_duration
+    print(f"largest survived {duration:g} s push [N] (impulse [N s]); resolution "
+          f"{summary['resolution_n']:.1f} N; {summary['num_trials']} trials in "
+          f"{summary['wall_time_s']:.0f} s with {args.workers} worker(s)")
+    print(f"{'direction':>10s}" + "".join(f"{c:>20s}" for c in controllers))
+    for d in args.directions:
+        key = f"{float(d):g}"
+        cells = []
+        for c in controllers:
+            e = summary["results"][c][key]
+            mark = ">=" if e["lower_bound_only"] else ""
+            cells.append(f"{mark}{e['max_survived_force_n']:.0f} ({e['max_survived_impulse_ns']:.1f})")
+        print(f"{key + ' deg':>10s}" + "".join(f"{cell:>20s}" for cell in cells))
+    print("wrote: " + ", ".join(str(p) for p in paths))
+    return 0
+
+
 def run_robots_command(args) -> int:
     from hid_drake.robots import load_robot_description, make_robot_plant, shipped_robots
     for name in shipped_robots():
@@ -513,6 +632,8 @@ def main(argv=None) -> int:
             return run_balance_command(args)
         if args.command == "track":
             return run_track_command(args)
+        if args.command == "envelope":
+            return run_envelope_command(args)
         return run_robots_command(args)
     except SystemExit as e:  # --help
         return e.code if isinstance(e.code, int) else 0

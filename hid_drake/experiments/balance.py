@@ -40,8 +40,38 @@ class BalanceRun:
 PROGRESS_PERIOD_S = 0.5
 
 
+def fall_detector(sim: Simulation):
+    """A `simulate` stop condition: returns "fallen" once a survival criterion of
+    `compute_balance_metrics` has failed for good (the pelvis below
+    ``min_pelvis_height_fraction`` of its initial height, or the CoM more than
+    ``max_com_horizontal_deviation_m`` from the scenario's initial CoM reference,
+    horizontally), else None. For constant CoM references (pushes); the ground
+    truth is read from the simulated plant."""
+    from hid_drake.experiments.metrics import SURVIVAL_CRITERIA
+    plant = sim.plant
+    base = plant.GetBodyByName(sim.description.floating_base_body)
+    instance = base.model_instance()
+    scratch = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(scratch, sim.initial_state)
+    min_height = SURVIVAL_CRITERIA["min_pelvis_height_fraction"] * \
+        base.EvalPoseInWorld(scratch).translation()[2]
+    max_xy = SURVIVAL_CRITERIA["max_com_horizontal_deviation_m"]
+    reference_xy = np.asarray(sim.com_reference[:2])
+
+    def fallen(root_context) -> str | None:
+        plant_context = plant.GetMyContextFromRoot(root_context)
+        if base.EvalPoseInWorld(plant_context).translation()[2] < min_height:
+            return "fallen"
+        com = plant.CalcCenterOfMassPositionInWorld(plant_context, [instance])
+        if np.linalg.norm(com[:2] - reference_xy) >= max_xy:
+            return "fallen"
+        return None
+
+    return fallen
+
+
 def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False,
-             progress=None, stop: dict | None = None):
+             progress=None, stop: dict | None = None, stop_condition=None):
     """Run the diagram from the robot's standing state; returns the root context.
 
     ``progress(simulated_time, duration, wall_time)`` is called from a
@@ -50,6 +80,8 @@ def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False,
     or when the simulation itself fails (e.g. a push so large that the state or
     the QP data overflow): then ``stop`` (if given) receives ``reason``
     ("interrupted" or "simulation_failed"), ``time_s`` and ``message``.
+    ``stop_condition(root_context)`` (e.g. `fall_detector`), checked every step,
+    ends the run when it returns a reason (a string), which goes to ``stop``.
     """
     simulator = Simulator(sim.diagram)
     context = simulator.get_mutable_context()
@@ -57,14 +89,21 @@ def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False,
     sim.plant.SetPositionsAndVelocities(plant_context, sim.initial_state)
     sim.controller.profiler.clear()
     simulator.set_target_realtime_rate(realtime_rate)
-    if progress is not None:
+    if progress is not None or stop_condition is not None:
         start, last = time.perf_counter(), [time.perf_counter()]
 
         def monitor(root_context):
             now = time.perf_counter()
-            if now - last[0] >= PROGRESS_PERIOD_S:
+            if progress is not None and now - last[0] >= PROGRESS_PERIOD_S:
                 last[0] = now
                 progress(root_context.get_time(), sim.scenario.duration, now - start)
+            if stop_condition is not None:
+                reason = stop_condition(root_context)
+                if reason:
+                    if stop is not None:
+                        stop.update(reason=reason, time_s=root_context.get_time(),
+                                    message=f"stopped: {reason}")
+                    return EventStatus.ReachedTermination(sim.diagram, reason)
             return EventStatus.Succeeded()
 
         simulator.set_monitor(monitor)
@@ -162,24 +201,28 @@ def controller_status_counts(sim: Simulation, context) -> dict:
 
 
 def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 0.0,
-                progress=None, sim: Simulation | None = None) -> BalanceRun:
+                progress=None, sim: Simulation | None = None,
+                stop_when_fallen: bool = False) -> BalanceRun:
     """Build (unless ``sim`` is given), simulate and evaluate one balance scenario.
 
     A run stopped early (Ctrl-C, or a simulation failure such as an
     overflowing push) still returns its log and summary: ``summary["stopped"]``
-    says why and when, and a failed simulation counts as a fall.
+    says why and when, and a failed simulation counts as a fall. With
+    ``stop_when_fallen`` the run also ends as soon as it has fallen for good
+    (`fall_detector`; reason "fallen", survived false): sweeps save the time.
     """
     if sim is None:
         sim = build_simulation(scenario, meshcat=meshcat)
     stop = {}
     start = time.perf_counter()
     context = simulate(sim, realtime_rate=realtime_rate, record=meshcat is not None,
-                       progress=progress, stop=stop)
+                       progress=progress, stop=stop,
+                       stop_condition=fall_detector(sim) if stop_when_fallen else None)
     wall = time.perf_counter() - start
     log = extract_log(sim, context)
     summary = compute_balance_metrics(log)
     summary["stopped"] = stop or None
-    if stop.get("reason") == "simulation_failed":
+    if stop.get("reason") in ("simulation_failed", "fallen"):
         summary["survived"] = False
     summary["controller_status_counts"] = controller_status_counts(sim, context)
     cpu_ms = sim.controller.profiler.cpu_times() * 1e3

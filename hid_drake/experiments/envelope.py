@@ -1,0 +1,279 @@
+"""The push-survival envelope: the largest survivable impulse per direction (issue 10).
+
+For each controller (the HID with the Table II hierarchy, and the baseline of
+Righetti & Schaal 2012 [8]) and each of 8 horizontal directions (0 = a force
+forward, +x; 90 = to the left), the largest force of a `EnvelopeSettings.push_duration`
+(0.1 s) push at the pelvis that the robot survives is found by bisection on the
+force; the impulse is force x duration. "Survives" is ``summary["survived"]`` of
+`compute_balance_metrics` (pelvis above 0.7 of its height, no sole tilted past
+30 deg, CoM within 0.25 m horizontally, over a record that goes on
+``settle_time`` after the push; a simulation failure is a fall); falls are cut
+short by `fall_detector`.
+
+Parallel and distributed runs
+-----------------------------
+The unit of work is the pure function `push_trial`: ``BalanceScenario -> dict``
+(a small JSON-able summary); it has no side effects, and the same scenario gives
+the same summary. A sweep is rounds of bisection; in each round the midpoints of
+every open bracket are mapped over `push_trial` at once, so the parallelism is
+(controllers x directions) per round. ``map_fn(function, scenarios)`` is anything
+that maps a function over a list and returns the results in order:
+
+- default: ``concurrent.futures.ProcessPoolExecutor(workers).map`` (spawned
+  processes; ``workers=1`` runs in this process with the built-in ``map``);
+- Dask: ``client = dask.distributed.Client(address)`` then
+  ``map_fn=lambda f, xs: client.gather(client.map(f, xs))`` (or
+  ``client.get_executor().map``);
+- Ray: ``from ray.util.multiprocessing import Pool`` then ``map_fn=Pool().map``
+  (or ``map_fn=lambda f, xs: ray.get([ray.remote(f).remote(x) for x in xs])``).
+
+Each worker needs ``hid_drake`` installed (the scenarios and summaries are plain
+dataclasses and dicts, so they pickle); nothing else changes, and no scheduler
+is written here.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hid_drake.diagrams.simulation import BalanceScenario, PushScenario
+
+__all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "EnvelopeSettings", "Bracket",
+           "push_scenario", "push_trial", "process_pool_map", "survival_envelope",
+           "plot_envelope", "write_envelope_outputs"]
+
+DIRECTIONS_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
+SAGITTAL_DIRECTIONS_DEG = (0.0, 180.0)
+
+
+@dataclass(frozen=True)
+class EnvelopeSettings:
+    """force_max: the top of the bisection bracket [N] (checked first when
+    ``check_force_max``; a direction that survives it is reported as ">=").
+    iterations: bisection steps after that (resolution force_max / 2^iterations).
+    push_start, push_duration [s]; settle_time [s]: how long the record goes on
+    after the push (>= 1.5 s for survival to be judged by the balance metrics)."""
+    force_max: float = 400.0
+    iterations: int = 6
+    check_force_max: bool = True
+    push_start: float = 0.5
+    push_duration: float = 0.1
+    settle_time: float = 1.5
+    body: str = "pelvis"
+
+    def validate(self) -> None:
+        for name in ("force_max", "push_duration", "settle_time"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be > 0, got {value}")
+        if not (np.isfinite(self.push_start) and self.push_start >= 0):
+            raise ValueError(f"push_start must be >= 0, got {self.push_start}")
+        if int(self.iterations) != self.iterations or self.iterations < 0:
+            raise ValueError(f"iterations must be an integer >= 0, got {self.iterations}")
+
+
+@dataclass
+class Bracket:
+    """The bisection state of one (controller, direction): ``survived`` [N] is the
+    largest force survived so far, ``fell`` [N] the smallest that made it fall
+    (None if none did: then ``survived`` is a lower bound only)."""
+    controller: str
+    direction_deg: float
+    survived: float = 0.0
+    fell: float | None = None
+    trials: list = field(default_factory=list)
+
+    def next_force(self, settings: EnvelopeSettings) -> float:
+        top = settings.force_max if self.fell is None else self.fell
+        return 0.5 * (self.survived + top)
+
+    def record(self, force: float, summary: dict) -> None:
+        self.trials.append({"force_n": force, **summary})
+        if summary["survived"]:
+            self.survived = max(self.survived, force)
+        else:
+            self.fell = force if self.fell is None else min(self.fell, force)
+
+
+def push_scenario(controller: str, direction_deg: float, force: float,
+                  settings: EnvelopeSettings = EnvelopeSettings(), **fields) -> BalanceScenario:
+    """The scenario of one trial: one push of ``force`` N in ``direction_deg``."""
+    return BalanceScenario(
+        controller=controller, meshcat=False,
+        duration=settings.push_start + settings.push_duration + settings.settle_time,
+        pushes=[PushScenario(start_time=settings.push_start, duration=settings.push_duration,
+                             force=float(force), direction_deg=float(direction_deg),
+                             body=settings.body)],
+        **fields)
+
+
+#: The summary keys a trial returns.
+TRIAL_KEYS = ("survived", "survival_judged", "stopped", "max_com_deviation_m",
+              "recovery_time_s", "max_sole_slip_m", "min_cop_margin_m", "max_sole_tilt_deg",
+              "controller_tick_ms", "wall_time_s", "simulated_time_s")
+
+
+def push_trial(scenario: BalanceScenario) -> dict:
+    """The unit of work: simulate one scenario and return its summary (a JSON-able
+    dict of `TRIAL_KEYS`). Pure: no side effects, same scenario -> same summary
+    (apart from the timings). Falls end early (`fall_detector`)."""
+    from hid_drake.experiments.balance import run_balance
+    run = run_balance(scenario, stop_when_fallen=True)
+    return {k: run.summary.get(k) for k in TRIAL_KEYS}
+
+
+def process_pool_map(workers: int | None):
+    """``map_fn`` over a ProcessPoolExecutor of ``workers`` spawned processes (None: one
+    per core); ``workers=1``: the built-in map, in this process. Returns (map_fn,
+    close)."""
+    if workers == 1:
+        return map, (lambda: None)
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"))
+    return pool.map, pool.shutdown
+
+
+def survival_envelope(controllers=("hid", "baseline"), directions_deg=DIRECTIONS_DEG,
+                      settings: EnvelopeSettings = EnvelopeSettings(), workers: int | None = None,
+                      map_fn=None, progress=None, trial=None, **scenario_fields) -> dict:
+    """Bisect the largest survivable push for every (controller, direction).
+
+    ``map_fn(trial, scenarios) -> summaries`` (in order) runs each round; by
+    default a process pool of ``workers`` (see the module docstring for Dask and
+    Ray). ``progress(done, total, text)`` is called after every trial (``total``
+    is the planned number of trials; results arrive in order). Other ``BalanceScenario`` fields (robot,
+    formulation, ...) by keyword. ``trial`` replaces `push_trial` (a picklable
+    function scenario -> dict with "survived"). Returns the envelope summary.
+    """
+    settings.validate()
+    if not controllers or not directions_deg:
+        raise ValueError("need at least one controller and one direction")
+    trial = push_trial if trial is None else trial
+    brackets = [Bracket(c, float(d)) for c in controllers for d in directions_deg]
+    rounds = settings.iterations + (1 if settings.check_force_max else 0)
+    total, done = rounds * len(brackets), 0
+    close = lambda: None  # noqa: E731
+    if map_fn is None:
+        map_fn, close = process_pool_map(workers)
+    start = time.perf_counter()
+    try:
+        for r in range(rounds):
+            if settings.check_force_max and r == 0:
+                forces = [settings.force_max] * len(brackets)
+            else:
+                forces = [b.next_force(settings) for b in brackets]
+            scenarios = [push_scenario(b.controller, b.direction_deg, f, settings,
+                                       **scenario_fields) for b, f in zip(brackets, forces)]
+            for bracket, force, summary in zip(brackets, forces, map_fn(trial, scenarios)):
+                bracket.record(force, summary)
+                done += 1
+                if progress is not None:
+                    progress(done, total, f"round {r + 1}/{rounds}")
+    finally:
+        close()
+    return _envelope_summary(brackets, settings, controllers, directions_deg,
+                             time.perf_counter() - start, scenario_fields)
+
+
+def _envelope_summary(brackets, settings, controllers, directions, wall, fields) -> dict:
+    results = {c: {} for c in controllers}
+    for b in brackets:
+        results[b.controller][f"{b.direction_deg:g}"] = {
+            "direction_deg": b.direction_deg,
+            "max_survived_force_n": b.survived,
+            "min_fallen_force_n": b.fell,
+            "max_survived_impulse_ns": b.survived * settings.push_duration,
+            "lower_bound_only": b.fell is None,
+            "trials": b.trials,
+        }
+    ranking = {}
+    if "hid" in results and "baseline" in results:
+        for d in directions:
+            key = f"{float(d):g}"
+            ranking[key] = (results["hid"][key]["max_survived_force_n"]
+                            - results["baseline"][key]["max_survived_force_n"])
+    return {
+        "experiment": "envelope",
+        "settings": asdict(settings),
+        "resolution_n": settings.force_max / 2 ** settings.iterations,
+        "scenario_fields": dict(fields),
+        "results": results,
+        "hid_minus_baseline_force_n": ranking,
+        "num_trials": sum(len(b.trials) for b in brackets),
+        "wall_time_s": wall,
+        "paper": "no numbers: the HID recovered from pushes under which [8] fell (Sect. IV-B)",
+    }
+
+
+def plot_envelope(summary: dict, path, dpi: int = 130) -> Path:
+    """Polar plot of the largest survivable impulse [N s] per push direction, one closed
+    line per controller; 0 deg (a push forward) at the top, 90 deg (to the left) on
+    the left, as seen from above; the band reaches to the smallest impulse that made
+    the robot fall (the bisection bracket)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    duration = summary["settings"]["push_duration"]
+    fig = plt.figure(figsize=(6.4, 6.0), layout="constrained")
+    ax = fig.add_subplot(projection="polar")
+    ax.set_theta_zero_location("N")
+    ax.set_theta_direction(1)
+    colors = {"hid": "tab:blue", "baseline": "tab:red"}
+    labels = {"hid": "HID (Table II)", "baseline": "baseline [8]"}
+    for controller, per_direction in summary["results"].items():
+        entries = sorted(per_direction.values(), key=lambda e: e["direction_deg"])
+        theta = np.radians([e["direction_deg"] for e in entries])
+        low = np.array([e["max_survived_impulse_ns"] for e in entries])
+        high = np.array([(e["min_fallen_force_n"] or e["max_survived_force_n"]) * duration
+                         for e in entries])
+        closed = lambda a: np.append(a, a[:1])  # noqa: E731
+        color = colors.get(controller, None)
+        ax.plot(closed(theta), closed(low), "o-", color=color, lw=1.6,
+                label=labels.get(controller, controller))
+        ax.fill_between(closed(theta), closed(low), closed(high), color=color, alpha=0.15)
+        for e, t, r in zip(entries, theta, low):
+            if e["lower_bound_only"]:
+                ax.annotate("≥", (t, r), xytext=(4, 4), textcoords="offset points", color=color)
+    ax.set_xticks(np.radians(DIRECTIONS_DEG))
+    ax.set_xticklabels(["0° forward", "45°", "90° left", "135°", "180° backward", "225°",
+                        "270° right", "315°"], fontsize=8)
+    ax.set_rlabel_position(112)
+    ax.set_title(f"Largest survivable impulse [N s] of a {duration:g} s push at the "
+                 f"{summary['settings']['body']}\n(direction of the force, seen from above; "
+                 f"band: bisection bracket, resolution {summary['resolution_n'] * duration:.2g}"
+                 f" N s)", fontsize=9)
+    ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.12), fontsize=8)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return path
+
+
+def write_envelope_outputs(summary: dict, output_dir) -> list[Path]:
+    """envelope.png and summary.json into ``output_dir``."""
+    out = Path(output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = [plot_envelope(summary, out / "envelope.png")]
+    path = out / "summary.json"
+    path.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    paths.append(path)
+    return paths
+
+
+def _json_default(value):
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    raise TypeError(f"not JSON serializable: {type(value)}")

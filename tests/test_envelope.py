@@ -1,0 +1,89 @@
+"""The push-survival envelope: bisection, the engine-agnostic map, and the
+ranking of the HID above the baseline [8] in the sagittal directions."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import pytest
+
+from hid_drake.cli import main as cli_main
+from hid_drake.experiments.envelope import (
+    SAGITTAL_DIRECTIONS_DEG,
+    EnvelopeSettings,
+    push_scenario,
+    push_trial,
+    survival_envelope,
+    write_envelope_outputs,
+)
+
+#: A made-up robot that survives pushes below a threshold that depends on the
+#: controller and the direction (N).
+THRESHOLDS = {("hid", 0.0): 237.0, ("hid", 90.0): 151.0, ("baseline", 0.0): 180.5,
+              ("baseline", 90.0): 500.0}
+
+
+def threshold_trial(scenario) -> dict:
+    push = scenario.pushes[0]
+    return {"survived": push.force < THRESHOLDS[(scenario.controller, push.direction_deg)]}
+
+
+def test_bisection_brackets_every_threshold():
+    """With a known threshold the bisection ends with survived < threshold <= fell and
+    fell - survived = force_max / 2^iterations; a threshold above force_max gives a
+    lower bound only. The sweep goes through any map (here the built-in one)."""
+    settings = EnvelopeSettings(force_max=400.0, iterations=5)
+    calls = []
+
+    def recording_map(fn, scenarios):
+        calls.append(len(scenarios))
+        return map(fn, scenarios)
+
+    summary = survival_envelope(("hid", "baseline"), (0.0, 90.0), settings,
+                                map_fn=recording_map, trial=threshold_trial)
+    # one call per round, each with every (controller, direction)
+    assert calls == [4] * 6
+    resolution = 400.0 / 2**5
+    for (controller, direction), threshold in THRESHOLDS.items():
+        e = summary["results"][controller][f"{direction:g}"]
+        if threshold > 400.0:
+            assert e["lower_bound_only"] and e["max_survived_force_n"] == 400.0
+            continue
+        assert e["max_survived_force_n"] < threshold <= e["min_fallen_force_n"]
+        assert e["min_fallen_force_n"] - e["max_survived_force_n"] == pytest.approx(resolution)
+        assert e["max_survived_impulse_ns"] == pytest.approx(0.1 * e["max_survived_force_n"])
+    assert summary["hid_minus_baseline_force_n"]["0"] > 0
+
+
+def test_trial_is_a_pure_function_of_a_picklable_scenario():
+    settings = EnvelopeSettings(push_start=0.2, settle_time=0.2)
+    scenario = push_scenario("hid", 45.0, 80.0, settings)
+    copy = pickle.loads(pickle.dumps(scenario))
+    first, second = push_trial(scenario), push_trial(copy)
+    assert first["survived"] == second["survived"]
+    assert first["max_com_deviation_m"] == second["max_com_deviation_m"]
+    assert json.dumps(first)  # JSON-able
+
+
+def test_hid_ranks_above_the_baseline_in_the_sagittal_directions(tmp_path):
+    """The coarsest bisection (one step in [0, 400] N: a 200 N push) in two processes:
+    forward and backward, the HID survives a larger push than the baseline."""
+    settings = EnvelopeSettings(force_max=400.0, iterations=1, check_force_max=False)
+    progress = []
+    summary = survival_envelope(("hid", "baseline"), SAGITTAL_DIRECTIONS_DEG, settings,
+                                workers=2, progress=lambda done, total, text:
+                                progress.append((done, total)))
+    assert progress[-1] == (4, 4)
+    for direction in ("0", "180"):
+        hid = summary["results"]["hid"][direction]["max_survived_force_n"]
+        baseline = summary["results"]["baseline"][direction]["max_survived_force_n"]
+        assert hid > baseline, (direction, hid, baseline)
+    paths = write_envelope_outputs(summary, tmp_path)
+    assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_cli_rejects_bad_envelope_options(tmp_path, capsys):
+    assert cli_main(["envelope", "--workers", "0", "--output-dir", str(tmp_path)]) == 2
+    assert "--workers" in capsys.readouterr().err
+    assert cli_main(["envelope", "--directions", "0,north", "--output-dir", str(tmp_path)]) == 2
