@@ -24,6 +24,7 @@ Hierarchical inverse dynamics control of a torque-controlled biped on Drake
                       robot stands, is pushed at the pelvis, and recovers.
   hid-drake track     the CoM tracking experiment of Sect. IV-C (Table III, Fig. 6)
   hid-drake envelope  the push-survival envelope of the HID and the baseline [8]
+  hid-drake compare   the strict cascade against one weighted QP (Sect. V-B)
   hid-drake robots    list the shipped robots (or use your own: --robot FILE.yaml)
 """
 
@@ -248,6 +249,34 @@ def _envelope_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+COMPARE_DESCRIPTION = """\
+The strict cascade against one weighted QP (Sect. V-B): the same tasks (the
+Table III hierarchy by default) as the cascade and as one QP whose weights
+encode the priorities (--priority-ratio per priority; the physical constraints
+stay hard unless --soft-constraints), on a 60 N push and on forward_vertical
+CoM tracking. Reports the controller time per tick (wall and CPU) and, at the
+cascade's states, how much each task is violated by either formulation.
+Writes compare.png and summary.json into --output-dir.
+"""
+
+
+def _compare_parser(sub) -> None:
+    p = sub.add_parser("compare", help="strict cascade vs one weighted QP (Sect. V-B)",
+                       description=COMPARE_DESCRIPTION, formatter_class=_HelpFormatter)
+    p.add_argument("--hierarchy", metavar="NAME|YAML", default="table3_tracking",
+                   help="the hierarchy compared (a preset or YAML file)")
+    p.add_argument("--priority-ratio", type=_positive, default=1e3, metavar="R",
+                   help="weight ratio between consecutive priorities in the weighted QP (>= 1)")
+    p.add_argument("--soft-constraints", action="store_true",
+                   help="the weighted QP holds the physical constraints as weighted rows too")
+    p.add_argument("--replay-stride", type=_positive_int, default=20, metavar="K",
+                   help="evaluate the task violations at every K-th logged state")
+    p.add_argument("--short", action="store_true", help="brief runs (a quick look)")
+    p.add_argument("--output-dir", default="hid_drake_output/compare", metavar="DIR",
+                   help="where compare.png, summary.json and the weighted hierarchy go")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
 def _robots_parser(sub) -> None:
     sub.add_parser("robots", help="list the shipped robots",
                    description="List the robots shipped with hid_drake (models/*.yaml), with "
@@ -260,10 +289,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hid-drake", description=DESCRIPTION, epilog=EXIT_CODES,
                      formatter_class=_HelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True,
-                                metavar="{balance,track,envelope,robots}", parser_class=_Parser)
+                                metavar="{balance,track,envelope,compare,robots}",
+                                parser_class=_Parser)
     _balance_parser(sub)
     _track_parser(sub)
     _envelope_parser(sub)
+    _compare_parser(sub)
     _robots_parser(sub)
     return parser
 
@@ -612,6 +643,40 @@ def run_envelope_command(args) -> int:
     return 0
 
 
+def run_compare_command(args) -> int:
+    from hid_drake.experiments.compare import compare_formulations, write_comparison_outputs
+    _check_hierarchy(args.hierarchy, "--hierarchy")
+    if args.priority_ratio < 1:
+        raise UserError(f"--priority-ratio {args.priority_ratio:g}: must be >= 1")
+    output_dir = check_output_dir(args.output_dir)
+    bar = None if args.quiet else _ProgressBar(sys.stderr)
+    summary = compare_formulations(args.hierarchy, args.priority_ratio,
+                                   hard_constraints=not args.soft_constraints, short=args.short,
+                                   replay_stride=args.replay_stride, progress=bar,
+                                   work_dir=output_dir)
+    if bar is not None:
+        bar.done()
+    paths = write_comparison_outputs(summary, output_dir)
+    for case, c in summary["cases"].items():
+        print(f"{case}: {'':26s}{'cascade':>12s}{'weighted':>12s}")
+        for label, key in (("survived", "survived"), ("CoM RMSE [mm]", "com_rmse_m")):
+            values = [c[f][key] for f in ("cascade", "weighted")]
+            cells = [str(v) if isinstance(v, bool) else f"{v * 1e3:.3f}" for v in values]
+            print(f"  {label:32s}" + "".join(f"{x:>12s}" for x in cells))
+        for label, key in (("tick wall, mean [ms]", "controller_tick_ms"),
+                           ("tick CPU, mean [ms]", "controller_tick_cpu_ms")):
+            print(f"  {label:32s}" + "".join(f"{c[f][key]['mean']:>12.3f}"
+                                             for f in ("cascade", "weighted")))
+        print("  mean violation at the cascade's states (task units), by priority:")
+        for task in summary["task_order"]:
+            level = summary["task_levels"][task]
+            print(f"    {task + ' (' + str(level) + ')':30s}" + "".join(
+                f"{c[f]['task_violation_mean'].get(task, float('nan')):>12.2e}"
+                for f in ("cascade", "weighted")))
+    print("wrote: " + ", ".join(str(p) for p in paths))
+    return 0
+
+
 def run_robots_command(args) -> int:
     from hid_drake.robots import load_robot_description, make_robot_plant, shipped_robots
     for name in shipped_robots():
@@ -634,6 +699,8 @@ def main(argv=None) -> int:
             return run_track_command(args)
         if args.command == "envelope":
             return run_envelope_command(args)
+        if args.command == "compare":
+            return run_compare_command(args)
         return run_robots_command(args)
     except SystemExit as e:  # --help
         return e.code if isinstance(e.code, int) else 0
