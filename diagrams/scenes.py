@@ -1,111 +1,97 @@
 """What the robot stands on in the balance experiments (Sect. IV-B): the scenes.
 
+The bodies are SDFormat models in ``models/scenes/`` (geometry, inertia, joints,
+PD gains, contact parameters); this module places them, drives the moving ones
+and gives the robot its standing pose on them.
+
 - ``flat`` (or ""): the ground only.
-- ``block``: the first contact (the left foot of the shipped robots) stands on a
-  box `BLOCK.height` high, the other on the ground: non-coplanar feet. The
-  standing pose is solved by inverse kinematics (`solve_standing_pose`);
-  the controller's contacts, sole frames and support polygons stay the feet's.
-- ``rolling_platform``: the feet stand on a platform that translates (x, y) and
-  rotates (yaw) under the robot with fast changes of direction (`PLATFORM`).
-- ``balance_board_lateral`` / ``balance_board_sagittal``: the feet stand on a board
-  whose slope is driven through +-9.5 deg (Fig. 5) about the world x axis
-  (the robot's forward axis: motion in the lateral plane) or the y axis (sagittal
-  plane) (`BOARD`).
+- ``block``: the first contact (the left foot of the shipped robots) stands on
+  ``block.sdf`` (`BLOCK_HEIGHT` high, welded under that sole), the other on the
+  ground: non-coplanar feet. The standing pose is solved by inverse kinematics
+  (`solve_standing_pose`); the controller's contacts, sole frames and support
+  polygons stay the feet's.
+- ``rolling_platform``: the feet stand on ``rolling_platform.sdf``, which
+  translates (x, y) and rotates (yaw) under the robot with fast changes of
+  direction (`PLATFORM`).
+- ``balance_board_lateral`` / ``balance_board_sagittal``: the feet stand on
+  ``balance_board.sdf``, whose slope is driven through +-9.5 deg (Fig. 5) about
+  the world x axis (the robot's forward axis: motion in the lateral plane) or,
+  welded turned by 90 deg, about the y axis (sagittal plane) (`BOARD`).
 
 Prescribed motion (the choice and why): the platform and the board are bodies of
 the simulated plant on prismatic / revolute joints, each joint driven by Drake's
-implicit PD controller of its ``JointActuator`` (``set_controller_gains``), whose
-set point is the plant's desired-state input of the scene's model instance, fed by a
-``TrajectorySource`` of a shape-preserving cubic through the scene's knots (so the
-desired velocity is the spline's exact derivative). The discrete SAP plant
-integrates these PD forces implicitly, so very stiff gains are stable and the body
-follows its trajectory within ~0.1 mm / ~1e-4 rad under the robot's load, while the
-contact forces between feet and body remain those of the simulation (a kinematic
-"mobilizer velocity" approach would have to bypass the contact solver). The
-controller is not told that anything moves: as on the real robot, it assumes
-stationary feet (Eq. 2) and the CoM reference stays fixed in the world.
+implicit PD controller of its ``JointActuator`` (``drake:controller_gains`` in the
+SDF), whose set point is the plant's desired-state input of the scene's model
+instance, fed by a ``TrajectorySource`` of a shape-preserving cubic through the
+scene's knots (so the desired velocity is the spline's exact derivative). The
+discrete SAP plant integrates these PD forces implicitly, so very stiff gains are
+stable and the body follows its set point within ~0.1 mm / ~1e-4 rad under the
+robot's load, while the forces between the feet and the body remain those of the
+contact simulation. The controller is not told that anything moves: as on the
+real robot, it assumes stationary feet (Eq. 2) and the CoM reference stays fixed
+in the world.
 
-The scene geometry has the ground's contact parameters (`GROUND_CONTACT_PARAMETERS`)
-and the scenario's friction. Moving supports are raised (`support_height`) so
-that they never touch the ground; the robot's standing pose is raised with them.
+The scene surfaces have the ground's contact parameters and friction 1.0 (the
+scenario's ``friction`` sets the ground's only). Moving supports are raised
+(`MovingScene.support_height`) so that they never touch the ground; the robot's
+standing pose is raised with them, and rotations pivot about an axis in the top
+face through the feet's midpoint.
 
 Used by ``diagrams/simulation.py``: `scene_robot_description` (the standing pose
 on the scene), `add_scene` (ONE call before ``Finalize``) and
-`SceneHandle.connect` (after it: the motion source, and the ``true_scene_state``
-port of a moving scene).
+`SceneHandle.connect` (after it: the set-point source, and the
+``true_scene_state`` port of a moving scene).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from pydrake.geometry import AddContactMaterial, Box, ProximityProperties
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.plant import CoulombFriction
-from pydrake.multibody.tree import (
-    PdControllerGains,
-    PrismaticJoint,
-    RevoluteJoint,
-    SpatialInertia,
-)
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-__all__ = ["SCENES", "MOVING_SCENES", "BLOCK", "PLATFORM", "BOARD", "BlockScene", "MovingScene",
-           "SceneHandle", "add_scene", "scene_robot_description", "scene_motion",
-           "moving_intervals", "support_pose_in_world", "solve_standing_pose"]
+__all__ = ["SCENES", "MOVING_SCENES", "BLOCK_HEIGHT", "PLATFORM", "BOARD", "MovingScene",
+           "SceneHandle", "scene_file", "add_scene", "scene_robot_description", "scene_motion",
+           "moving_intervals", "motion_trajectory", "solve_standing_pose"]
 
 SCENES = ("flat", "block", "rolling_platform", "balance_board_lateral", "balance_board_sagittal")
 MOVING_SCENES = ("rolling_platform", "balance_board_lateral", "balance_board_sagittal")
 
-SCENE_MODEL_INSTANCE = "scene"
-SCENE_COLOR = np.array([0.55, 0.45, 0.35, 1.0])
-
-
-@dataclass(frozen=True)
-class BlockScene:
-    """A box under the first contact's standing sole position: ``height`` [m], footprint
-    ``size_xy`` [m] centred on that sole (large enough for the sole, clear of the other
-    foot)."""
-    height: float = 0.05
-    size_xy: tuple = (0.34, 0.12)
+#: The height of ``models/scenes/block.sdf`` [m] (its top face is at this height).
+BLOCK_HEIGHT = 0.05
 
 
 @dataclass(frozen=True)
 class MovingScene:
-    """A support body on joints, driven through ``knots`` at ``times``.
+    """A support body of a model in ``models/scenes/`` on joints, driven through
+    ``knots`` at ``times``.
 
-    joints: (name, kind, axis) with kind "prismatic" or "revolute", chained from
-        the world in this order (the last one carries the support body); axes in
-        the world frame at zero position, all through (0, 0, support_height).
-    knots: (k, len(joints)) joint positions [m or rad] at ``times`` [s] (increasing,
-        first at 0; the last two knots equal, so the trajectory holds after them).
-    size: the support box [m]; its top face is at support_height, centred on the
-        joint origin (the robot's feet midpoint), so rotations pivot in the sole plane.
-    mass: the support body's mass [kg]; kp, kd: PD gains of every joint
-        (N/m, N s/m or N m/rad, N m s/rad).
+    sdf: the file in models/scenes/; joints: its joint names, in the order of the
+        knots' columns (and of the model instance's actuators);
+    support_body: the link the feet stand on (link frame at its top-face centre);
+    support_height: the weld height of the model's "origin" link [m] (its joint
+        axes pass through (0, 0, support_height)); yaw_deg: the weld's yaw;
+    times [s] (increasing, from 0) and knots (k, len(joints)) joint positions
+        [m or rad]; the last two knots are equal so the set point holds after them.
     """
+    sdf: str
     joints: tuple
+    support_body: str
+    support_height: float
+    yaw_deg: float
     times: tuple
     knots: tuple
-    size: tuple
-    support_height: float
-    mass: float
-    kp: float
-    kd: float
 
-
-BLOCK = BlockScene()
 
 _DEG = np.pi / 180.0
 #: The rolling platform: x reversals (+-3 cm), then y reversals (+-3 cm), then yaw
 #: reversals (+-8 deg), then all three at once; each change of direction takes 0.4 s.
 PLATFORM = MovingScene(
-    joints=(("platform_x", "prismatic", (1.0, 0.0, 0.0)),
-            ("platform_y", "prismatic", (0.0, 1.0, 0.0)),
-            ("platform_yaw", "revolute", (0.0, 0.0, 1.0))),
+    sdf="rolling_platform.sdf", joints=("platform_x", "platform_y", "platform_yaw"),
+    support_body="platform", support_height=0.1, yaw_deg=0.0,
     times=(0.0, 0.5, 0.9, 1.3, 1.7, 2.1, 2.5, 2.9, 3.3, 3.7, 4.1, 4.5, 4.9, 5.3, 5.7, 6.1, 6.5,
            7.0),
     knots=((0.0, 0.0, 0.0), (0.0, 0.0, 0.0),
@@ -113,23 +99,22 @@ PLATFORM = MovingScene(
            (0.0, 0.03, 0.0), (0.0, -0.03, 0.0), (0.0, 0.0, 0.0),
            (0.0, 0.0, 8 * _DEG), (0.0, 0.0, -8 * _DEG), (0.0, 0.0, 0.0),
            (0.02, 0.02, 5 * _DEG), (-0.02, -0.02, -5 * _DEG), (0.02, -0.02, 5 * _DEG),
-           (-0.02, 0.02, -5 * _DEG), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
-    size=(0.8, 0.8, 0.05), support_height=0.1, mass=50.0, kp=2e6, kd=4e4)
+           (-0.02, 0.02, -5 * _DEG), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
 
 #: The balance board (Fig. 5): hold, tilt up to +9.5 deg, hold, down to -9.5 deg, hold,
-#: back to level. Its axis is set per scene (lateral: world x; sagittal: world y).
+#: back to level.
 BOARD_TIMES = (0.0, 0.5, 2.0, 3.0, 5.0, 6.0, 7.5, 8.0)
 BOARD_ANGLES_DEG = (0.0, 0.0, 9.5, 9.5, -9.5, -9.5, 0.0, 0.0)
 
 
-def _board(axis) -> MovingScene:
-    return MovingScene(joints=(("board_tilt", "revolute", axis),), times=BOARD_TIMES,
-                       knots=tuple((a * _DEG,) for a in BOARD_ANGLES_DEG),
-                       size=(0.7, 0.6, 0.03), support_height=0.15, mass=20.0, kp=2e5, kd=6e3)
+def _board(yaw_deg: float) -> MovingScene:
+    return MovingScene(sdf="balance_board.sdf", joints=("board_tilt",), support_body="board",
+                       support_height=0.15, yaw_deg=yaw_deg, times=BOARD_TIMES,
+                       knots=tuple((a * _DEG,) for a in BOARD_ANGLES_DEG))
 
 
-BOARD = {"balance_board_lateral": _board((1.0, 0.0, 0.0)),
-         "balance_board_sagittal": _board((0.0, 1.0, 0.0))}
+#: lateral: the board's axis along the world x axis; sagittal: turned 90 deg (world y).
+BOARD = {"balance_board_lateral": _board(0.0), "balance_board_sagittal": _board(90.0)}
 
 
 def scene_motion(name: str) -> MovingScene | None:
@@ -143,6 +128,12 @@ def scene_motion(name: str) -> MovingScene | None:
 def _check_name(name: str) -> None:
     if name not in ("",) + SCENES:
         raise ValueError(f"unknown scene {name!r}; scenes: {', '.join(SCENES)}")
+
+
+def scene_file(sdf: str):
+    """The path of a scene model in the shipped models/scenes/."""
+    from hid_drake.resources import models_dir
+    return models_dir() / "scenes" / sdf
 
 
 def moving_intervals(name: str) -> list[tuple[float, float]]:
@@ -171,58 +162,27 @@ def motion_trajectory(motion: MovingScene) -> PiecewisePolynomial:
                                                     zero_end_point_derivatives=True)
 
 
-def _axis_rotation(axis, angle) -> RotationMatrix:
-    from pydrake.common.eigen_geometry import AngleAxis
-    return RotationMatrix(AngleAxis(angle, np.asarray(axis, dtype=float)))
-
-
-def support_pose_in_world(name: str, scene_positions) -> RigidTransform:
-    """X_WS of the support body's top-centre frame S (the frame the feet stand on)
-    from the scene's joint positions (moving scenes), analytically: the chain of
-    joint transforms through (0, 0, support_height)."""
-    motion = scene_motion(name)
-    if motion is None:
-        return RigidTransform()
-    q = np.asarray(scene_positions, dtype=float).reshape(-1)
-    if q.shape != (len(motion.joints),):
-        raise ValueError(f"scene {name!r} has {len(motion.joints)} joint positions, got {q.shape}")
-    X = RigidTransform([0.0, 0.0, motion.support_height])
-    for (_, kind, axis), value in zip(motion.joints, q):
-        if kind == "prismatic":
-            X = X @ RigidTransform(np.asarray(axis, dtype=float) * value)
-        else:
-            X = X @ RigidTransform(_axis_rotation(axis, value), np.zeros(3))
-    return X
-
-
-def _surface_properties(friction: float) -> ProximityProperties:
-    from hid_drake.robots import GROUND_CONTACT_PARAMETERS
-    p = GROUND_CONTACT_PARAMETERS
-    props = ProximityProperties()
-    AddContactMaterial(dissipation=p["hunt_crossley_dissipation"],
-                       point_stiffness=p["point_contact_stiffness"],
-                       friction=CoulombFriction(friction, friction), properties=props)
-    props.AddProperty("material", "relaxation_time", p["relaxation_time"])
-    return props
-
-
 @dataclass
 class SceneHandle:
-    """What `add_scene` built: its model instance (moving scenes) and what
-    `connect` needs after ``Finalize``."""
+    """What `add_scene` built: the scene's model instance and what `connect` needs
+    after ``Finalize``."""
     name: str
     model_instance: object = None
     motion: MovingScene | None = None
-    actuator_names: tuple = field(default_factory=tuple)
 
     def connect(self, builder, plant) -> dict:
         """After ``plant.Finalize()``: the set-point source of a moving scene,
         connected to the plant's desired-state input of the scene's model
-        instance. Returns the station ports it adds: {"true_scene_state": the
-        scene's [q; v] (ground truth, never for the controller)} for a moving
-        scene, {} otherwise."""
+        instance (its actuators are in the order of ``motion.joints``, checked).
+        Returns the station ports it adds: {"true_scene_state": the scene's [q; v]
+        (ground truth, never for the controller)} for a moving scene, {} otherwise."""
         if self.motion is None:
             return {}
+        names = [plant.get_joint_actuator(i).joint().name()
+                 for i in plant.GetJointActuatorIndices(self.model_instance)]
+        if tuple(names) != tuple(self.motion.joints):
+            raise ValueError(f"scene {self.name}: actuators {names}, expected "
+                             f"{list(self.motion.joints)}")
         source = builder.AddSystem(TrajectorySource(motion_trajectory(self.motion),
                                                     output_derivative_order=1))
         source.set_name(f"{self.name}_set_point")
@@ -231,65 +191,59 @@ class SceneHandle:
         return {"true_scene_state": plant.get_state_output_port(self.model_instance)}
 
 
-def add_scene(plant, name: str, description=None, friction: float = 1.0) -> SceneHandle:
-    """Add the scene's bodies, joints, actuators and geometry to ``plant`` (before
-    ``Finalize``; the plant needs a SceneGraph). ``description`` (the robot, for the
-    block's place under the first contact) is needed by "block" only."""
+def _parse(plant, sdf: str):
+    from pydrake.multibody.parsing import Parser
+    parser = Parser(plant)
+    parser.SetAutoRenaming(True)
+    (instance,) = parser.AddModels(str(scene_file(sdf)))
+    return instance
+
+
+def add_scene(plant, name: str, description=None) -> SceneHandle:
+    """Add the scene's model (models/scenes/*.sdf) to ``plant`` and weld it in place
+    (before ``Finalize``; the plant should have a SceneGraph for the geometry to
+    take part in contact). ``description`` (the robot: the block goes under its
+    first contact's standing sole) is needed by "block" only."""
     _check_name(name)
-    if not (np.isfinite(friction) and friction > 0):
-        raise ValueError(f"scene friction must be > 0, got {friction}")
     if name in ("", "flat"):
         return SceneHandle(name or "flat")
-    if not plant.geometry_source_is_registered():
-        raise ValueError("add_scene: the plant is not registered with a SceneGraph")
-    props = _surface_properties(friction)
+    world = plant.world_frame()
     if name == "block":
         if description is None:
             raise ValueError("add_scene('block') needs the robot description")
         x, y = _standing_sole_positions(description)[0][:2]
-        box = Box(BLOCK.size_xy[0], BLOCK.size_xy[1], BLOCK.height)
-        X_WB = RigidTransform([x, y, BLOCK.height / 2])
-        plant.RegisterCollisionGeometry(plant.world_body(), X_WB, box, "block_collision", props)
-        plant.RegisterVisualGeometry(plant.world_body(), X_WB, box, "block_visual", SCENE_COLOR)
-        return SceneHandle(name)
-
+        instance = _parse(plant, "block.sdf")
+        plant.WeldFrames(world, plant.GetFrameByName("block", instance),
+                         RigidTransform([x, y, BLOCK_HEIGHT]))
+        return SceneHandle(name, instance)
     motion = scene_motion(name)
-    instance = plant.AddModelInstance(SCENE_MODEL_INSTANCE)
-    parent = plant.world_frame()
-    X_parent = RigidTransform([0.0, 0.0, motion.support_height])
-    names = []
-    for k, (joint_name, kind, axis) in enumerate(motion.joints):
-        last = k == len(motion.joints) - 1
-        if last:
-            sx, sy, sz = motion.size
-            body = plant.AddRigidBody(f"{name}_support", instance,
-                                      SpatialInertia.SolidBoxWithMass(motion.mass, sx, sy, sz))
-            # body frame at the top-centre of the box: geometry below it
-            X_BG = RigidTransform([0.0, 0.0, -sz / 2])
-            plant.RegisterCollisionGeometry(body, X_BG, Box(sx, sy, sz), f"{name}_collision",
-                                            props)
-            plant.RegisterVisualGeometry(body, X_BG, Box(sx, sy, sz), f"{name}_visual",
-                                         SCENE_COLOR)
-        else:  # a light carriage between two joints of the chain
-            body = plant.AddRigidBody(f"{joint_name}_carriage", instance,
-                                      SpatialInertia.SolidBoxWithMass(1.0, 0.1, 0.1, 0.1))
-        if kind == "prismatic":
-            joint = PrismaticJoint(joint_name, parent if k else _offset(plant, parent, X_parent),
-                                   body.body_frame(), axis)
-        else:
-            joint = RevoluteJoint(joint_name, parent if k else _offset(plant, parent, X_parent),
-                                  body.body_frame(), axis)
-        joint = plant.AddJoint(joint)
-        actuator = plant.AddJointActuator(joint_name, joint)
-        actuator.set_controller_gains(PdControllerGains(p=motion.kp, d=motion.kd))
-        names.append(joint_name)
-        parent = body.body_frame()
-    return SceneHandle(name, instance, motion, tuple(names))
+    instance = _parse(plant, motion.sdf)
+    plant.WeldFrames(world, plant.GetFrameByName("origin", instance),
+                     RigidTransform(RollPitchYaw(0.0, 0.0, motion.yaw_deg * _DEG),
+                                    [0.0, 0.0, motion.support_height]))
+    return SceneHandle(name, instance, motion)
 
 
-def _offset(plant, parent, X_PF):
-    from pydrake.multibody.tree import FixedOffsetFrame
-    return plant.AddFrame(FixedOffsetFrame("scene_joint_origin", parent, X_PF))
+def support_poses(name: str, scene_states) -> list[RigidTransform]:
+    """X_WS of the support body's top-face frame S at each scene state (rows [q; v] of
+    the scene's model instance, as on ``true_scene_state``), from a plant holding the
+    scene alone; for static scenes the identity (the feet stand on world-fixed
+    surfaces)."""
+    from pydrake.multibody.plant import MultibodyPlant
+    states = np.atleast_2d(np.asarray(scene_states, dtype=float))
+    motion = scene_motion(name)
+    if motion is None:
+        return [RigidTransform() for _ in states]
+    plant = MultibodyPlant(0.0)
+    add_scene(plant, name)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    body = plant.GetBodyByName(motion.support_body)
+    poses = []
+    for x in states:
+        plant.SetPositionsAndVelocities(context, x)
+        poses.append(body.EvalPoseInWorld(context))
+    return poses
 
 
 # ------------------------------------------------------------ standing on the scene
@@ -312,7 +266,7 @@ def scene_robot_description(description, name: str, crouch: float = 0.0):
     _check_name(name)
     if not (np.isfinite(crouch) and crouch >= 0):
         raise ValueError(f"crouch must be a number >= 0 (m), got {crouch}")
-    raise_first = BLOCK.height if name == "block" else 0.0
+    raise_first = BLOCK_HEIGHT if name == "block" else 0.0
     if raise_first or crouch:
         description = solve_standing_pose(description, raise_first, crouch)
     motion = scene_motion(name)
@@ -331,7 +285,7 @@ def solve_standing_pose(description, first_sole_raise: float = 0.0, crouch: floa
     as in the standing pose, and the CoM horizontally where it is in the flat standing
     pose and ``crouch`` [m] lower. Raises ValueError if no such pose exists."""
     from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
-    from pydrake.solvers import Solve
+    from pydrake.solvers import IpoptSolver, SnoptSolver, Solve, SolverOptions
     from hid_drake.robots import make_robot_plant, standing_positions
 
     for what, value in (("first_sole_raise", first_sole_raise), ("crouch", crouch)):
@@ -350,10 +304,10 @@ def solve_standing_pose(description, first_sole_raise: float = 0.0, crouch: floa
         X_WS = frame.CalcPoseInWorld(context)
         target = X_WS.translation() + ([0.0, 0.0, first_sole_raise] if i == 0 else 0.0)
         ik.AddPositionConstraint(frame, np.zeros(3), world, target, target)
-        ik.AddOrientationConstraint(world, X_WS.rotation(), frame, RotationMatrix(), 1e-4)
+        ik.AddOrientationConstraint(world, X_WS.rotation(), frame, RotationMatrix(), 1e-6)
     base = plant.GetBodyByName(description.floating_base_body, instance)
     ik.AddOrientationConstraint(world, base.EvalPoseInWorld(context).rotation(),
-                                base.body_frame(), RotationMatrix(), 1e-4)
+                                base.body_frame(), RotationMatrix(), 1e-6)
     prog = ik.get_mutable_prog()
     com_context = plant.CreateDefaultContext()
     com = prog.NewContinuousVariables(3, "com")
@@ -366,7 +320,11 @@ def solve_standing_pose(description, first_sole_raise: float = 0.0, crouch: floa
     prog.AddQuadraticErrorCost(np.eye(len(q0)), q0, q)
     prog.SetInitialGuess(q, q0)
     prog.SetInitialGuess(com, com0)
-    result = Solve(prog)
+    options = SolverOptions()   # tight feasibility: the soles sit on their surfaces to ~10 um
+    options.SetOption(SnoptSolver().solver_id(), "Major feasibility tolerance", 1e-9)
+    options.SetOption(SnoptSolver().solver_id(), "Major optimality tolerance", 1e-6)
+    options.SetOption(IpoptSolver().solver_id(), "tol", 1e-9)
+    result = Solve(prog, None, options)
     if not result.is_success():
         raise ValueError(f"no standing pose of {description.name} with the first sole raised "
                          f"{first_sole_raise} m and the CoM {crouch} m lower "

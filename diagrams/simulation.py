@@ -205,7 +205,7 @@ def build_station(builder: DiagramBuilder, scenario: BalanceScenario, descriptio
     plant.set_name("simulated_robot")
     instance = add_robot(plant, description)
     add_ground(plant, static_friction=scenario.friction, dynamic_friction=scenario.friction)
-    scene = add_scene(plant, scenario.scene, description, friction=scenario.friction)  # diagrams/scenes.py
+    scene = add_scene(plant, scenario.scene, description)  # diagrams/scenes.py
     plant.Finalize()
 
     pushes = [push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)

@@ -111,6 +111,12 @@ def _balance_parser(sub) -> None:
     p.add_argument("--robot", metavar="NAME|YAML",
                    help="a shipped robot (see 'hid-drake robots') or your robot's YAML file "
                         "(README: 'Your own robot'); default: the scenario's, sarcos_lower_body")
+    p.add_argument("--scene", choices=["flat", "block", "rolling_platform",
+                                       "balance_board_lateral", "balance_board_sagittal"],
+                   help="what the robot stands on (diagrams/scenes.py): one foot on a block, a "
+                        "rolling platform, a balance board tilting +-9.5 deg in the lateral or "
+                        "sagittal plane (Fig. 5); without --scenario no push and the scene's "
+                        "duration unless given; writes fig5.png too (default: flat)")
     p.add_argument("--package", action="append", type=_package, default=[], metavar="NAME=DIR",
                    help="folder of the URDF package NAME (package://NAME/...); repeatable")
     p.add_argument("--controller", choices=["hid", "baseline"],
@@ -378,6 +384,13 @@ def scenario_from_args(args):
             push.start_time = args.push_time
         if push.force == 0.0:
             scenario.pushes = []
+    if args.scene is not None:
+        from hid_drake.experiments.scene_balance import default_scene_duration
+        scenario.scene = "" if args.scene == "flat" else args.scene
+        if not args.scenario and not any(v is not None for v in push_flags):
+            scenario.pushes = []
+        if not args.scenario and args.duration is None:
+            scenario.duration = default_scene_duration(args.scene)
     for i, push in enumerate(scenario.pushes):
         if push.start_time >= scenario.duration:
             flag = "--push-time" if (args.push_time is not None and i == 0) else \
@@ -484,13 +497,19 @@ def run_balance_command(args) -> int:
             progress.done()
     finally:
         drake_logger.removeFilter(quiet_drake)
-    paths = balance.write_outputs(run, output_dir)
+    if scenario.scene:
+        from hid_drake.experiments.scene_balance import scene_metrics, write_scene_outputs
+        run.summary.update(scene_metrics(run))
+        paths = write_scene_outputs(run, output_dir)
+    else:
+        paths = balance.write_outputs(run, output_dir)
     s = run.summary
     tick = s["controller_tick_ms"]
     print(json.dumps({k: s[k] for k in (
         "survived", "survival_judged", "max_com_deviation_m", "recovery_time_s",
         "min_cop_margin_m", "max_sole_slip_m", "max_sole_tilt_deg", "max_abs_torque_ratio",
-        "stopped")}, indent=2))
+        "stopped", "max_sole_slip_on_support_m", "max_sole_tilt_on_support_deg",
+        "feet_stationary") if k in s}, indent=2))
     failed = bool(s["stopped"]) and s["stopped"]["reason"] == "simulation_failed"
     if failed:
         print(f"note: the robot fell: the simulation failed at t = {s['stopped']['time_s']:.3f} s "
