@@ -25,6 +25,7 @@ Hierarchical inverse dynamics control of a torque-controlled biped on Drake
   hid-drake track     the CoM tracking experiment of Sect. IV-C (Table III, Fig. 6)
   hid-drake envelope  the push-survival envelope of the HID and the baseline [8]
   hid-drake compare   the strict cascade against one weighted QP (Sect. V-B)
+  hid-drake report    the latest summaries under a folder as one markdown table
   hid-drake robots    list the shipped robots (or use your own: --robot FILE.yaml)
 """
 
@@ -283,6 +284,18 @@ def _compare_parser(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
+def _report_parser(sub) -> None:
+    p = sub.add_parser("report", help="our numbers next to the paper's (markdown)",
+                       description="Collect the latest summary.json of every experiment under "
+                                   "ROOT (recursively) into one markdown table of our numbers "
+                                   "next to the paper's; print it and write it to --output.",
+                       formatter_class=_HelpFormatter)
+    p.add_argument("root", nargs="?", default="hid_drake_output", metavar="ROOT",
+                   help="the output root to search")
+    p.add_argument("--output", metavar="FILE", help="also write the report here "
+                                                    "(default: ROOT/report.md)")
+
+
 def _robots_parser(sub) -> None:
     sub.add_parser("robots", help="list the shipped robots",
                    description="List the robots shipped with hid_drake (models/*.yaml), with "
@@ -295,12 +308,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hid-drake", description=DESCRIPTION, epilog=EXIT_CODES,
                      formatter_class=_HelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True,
-                                metavar="{balance,track,envelope,compare,robots}",
+                                metavar="{balance,track,envelope,compare,report,robots}",
                                 parser_class=_Parser)
     _balance_parser(sub)
     _track_parser(sub)
     _envelope_parser(sub)
     _compare_parser(sub)
+    _report_parser(sub)
     _robots_parser(sub)
     return parser
 
@@ -696,6 +710,22 @@ def run_compare_command(args) -> int:
     return 0
 
 
+def run_report_command(args) -> int:
+    from hid_drake.experiments.report import report_markdown
+    root = Path(args.root).expanduser()
+    if not root.is_dir():
+        raise UserError(f"ROOT {args.root}: not a directory")
+    text = report_markdown(args.root)
+    output = Path(args.output).expanduser() if args.output else root / "report.md"
+    try:
+        output.write_text(text)
+    except OSError as e:
+        raise UserError(f"--output {output}: not writable ({e.strerror or e})") from None
+    print(text, end="")
+    print(f"wrote: {output}", file=sys.stderr)
+    return 0
+
+
 def run_robots_command(args) -> int:
     from hid_drake.robots import load_robot_description, make_robot_plant, shipped_robots
     for name in shipped_robots():
@@ -720,6 +750,8 @@ def main(argv=None) -> int:
             return run_envelope_command(args)
         if args.command == "compare":
             return run_compare_command(args)
+        if args.command == "report":
+            return run_report_command(args)
         return run_robots_command(args)
     except SystemExit as e:  # --help
         return e.code if isinstance(e.code, int) else 0
