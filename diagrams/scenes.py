@@ -285,7 +285,7 @@ def solve_standing_pose(description, first_sole_raise: float = 0.0, crouch: floa
     as in the standing pose, and the CoM horizontally where it is in the flat standing
     pose and ``crouch`` [m] lower. Raises ValueError if no such pose exists."""
     from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
-    from pydrake.solvers import IpoptSolver, SnoptSolver, Solve, SolverOptions
+    from pydrake.solvers import Solve
     from hid_drake.robots import make_robot_plant, standing_positions
 
     for what, value in (("first_sole_raise", first_sole_raise), ("crouch", crouch)):
@@ -304,10 +304,10 @@ def solve_standing_pose(description, first_sole_raise: float = 0.0, crouch: floa
         X_WS = frame.CalcPoseInWorld(context)
         target = X_WS.translation() + ([0.0, 0.0, first_sole_raise] if i == 0 else 0.0)
         ik.AddPositionConstraint(frame, np.zeros(3), world, target, target)
-        ik.AddOrientationConstraint(world, X_WS.rotation(), frame, RotationMatrix(), 1e-6)
+        ik.AddOrientationConstraint(world, X_WS.rotation(), frame, RotationMatrix(), 1e-5)
     base = plant.GetBodyByName(description.floating_base_body, instance)
     ik.AddOrientationConstraint(world, base.EvalPoseInWorld(context).rotation(),
-                                base.body_frame(), RotationMatrix(), 1e-6)
+                                base.body_frame(), RotationMatrix(), 1e-5)
     prog = ik.get_mutable_prog()
     com_context = plant.CreateDefaultContext()
     com = prog.NewContinuousVariables(3, "com")
@@ -320,16 +320,20 @@ def solve_standing_pose(description, first_sole_raise: float = 0.0, crouch: floa
     prog.AddQuadraticErrorCost(np.eye(len(q0)), q0, q)
     prog.SetInitialGuess(q, q0)
     prog.SetInitialGuess(com, com0)
-    options = SolverOptions()   # tight feasibility: the soles sit on their surfaces to ~10 um
-    options.SetOption(SnoptSolver().solver_id(), "Major feasibility tolerance", 1e-9)
-    options.SetOption(SnoptSolver().solver_id(), "Major optimality tolerance", 1e-6)
-    options.SetOption(IpoptSolver().solver_id(), "tol", 1e-9)
-    result = Solve(prog, None, options)
+    result = Solve(prog)
     if not result.is_success():
         raise ValueError(f"no standing pose of {description.name} with the first sole raised "
                          f"{first_sole_raise} m and the CoM {crouch} m lower "
                          f"({result.get_solution_result()})")
-    q_new = result.GetSolution(q)
+    targets = []
+    for i, c in enumerate(description.contacts):
+        X_WS = plant.GetFrameByName(c.frame, instance).CalcPoseInWorld(context)
+        targets.append((plant.GetFrameByName(c.frame, instance),
+                        X_WS.translation() + ([0.0, 0.0, first_sole_raise] if i == 0 else 0.0),
+                        X_WS.rotation().matrix()))
+    com_target = np.r_[com0[:2], com0[2] - crouch] if crouch else com0[:2]
+    q_new = _polish_pose(plant, context, instance, result.GetSolution(q), targets, base,
+                         base.EvalPoseInWorld(context).rotation().matrix(), com_target)
     plant.SetPositions(context, q_new)
     joints = dict(description.standing_joint_positions)
     for index in plant.GetJointActuatorIndices(instance):
@@ -338,3 +342,43 @@ def solve_standing_pose(description, first_sole_raise: float = 0.0, crouch: floa
     base_position = base.EvalPoseInWorld(context).translation().copy()
     return dataclasses.replace(description, standing_joint_positions=joints,
                                standing_base_position=base_position)
+
+
+def _polish_pose(plant, context, instance, q, sole_targets, base, base_rotation, com_target,
+                 iterations: int = 20, tolerance: float = 1e-12) -> np.ndarray:
+    """Gauss-Newton on the pose equalities from the IK solution (whose solver stops at
+    ~1e-6): sole positions and orientations, base orientation, CoM (x, y[, z]).
+    Minimum-norm steps in v with Drake's Jacobians; q advanced with
+    MapVelocityToQDot, the base quaternion renormalized. Converges to ~1e-12 m
+    in a few steps, so the soles sit exactly on their surfaces at t = 0."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+    from hid_drake.tasks.motion import rotation_error
+    world = plant.world_frame()
+    q = np.array(q, dtype=float)
+    quaternion = slice(base.floating_positions_start(), base.floating_positions_start() + 4)
+    for _ in range(iterations):
+        plant.SetPositions(context, q)
+        rows, residual = [], []
+        for frame, p_target, R_target in sole_targets:
+            X = frame.CalcPoseInWorld(context)
+            J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, frame,
+                                                  np.zeros(3), world, world)
+            rows += [J[:3], J[3:]]
+            residual += [rotation_error(R_target, X.rotation().matrix()),
+                         p_target - X.translation()]
+        J = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kV, base.body_frame(),
+                                              np.zeros(3), world, world)
+        rows.append(J[:3])
+        residual.append(rotation_error(base_rotation, base.EvalPoseInWorld(context).rotation().matrix()))
+        J_com = plant.CalcJacobianCenterOfMassTranslationalVelocity(
+            context, [instance], JacobianWrtVariable.kV, world, world)
+        k = len(com_target)
+        rows.append(J_com[:k])
+        residual.append(com_target - plant.CalcCenterOfMassPositionInWorld(context, [instance])[:k])
+        A, r = np.vstack(rows), np.concatenate(residual)
+        if np.max(np.abs(r)) < tolerance:
+            break
+        dv = np.linalg.lstsq(A, r, rcond=None)[0]
+        q = q + plant.MapVelocityToQDot(context, dv)
+        q[quaternion] /= np.linalg.norm(q[quaternion])
+    return q

@@ -76,15 +76,15 @@ def test_standing_on_the_block_and_crouched():
     soles0, _, _, com0 = _pose_facts(ROBOT)
     block = scene_robot_description(ROBOT, "block")
     soles, tilts, R_base, com = _pose_facts(block)
-    np.testing.assert_allclose(soles[0], soles0[0] + [0, 0, BLOCK_HEIGHT], atol=1e-5)
-    np.testing.assert_allclose(soles[1], soles0[1], atol=1e-5)
+    np.testing.assert_allclose(soles[0], soles0[0] + [0, 0, BLOCK_HEIGHT], atol=1e-9)
+    np.testing.assert_allclose(soles[1], soles0[1], atol=1e-9)
     assert np.all(tilts < 1e-3)
-    np.testing.assert_allclose(R_base, np.eye(3), atol=1e-5)
-    np.testing.assert_allclose(com[:2], com0[:2], atol=1e-5)
+    np.testing.assert_allclose(R_base, np.eye(3), atol=1e-9)
+    np.testing.assert_allclose(com[:2], com0[:2], atol=1e-9)
     crouched = solve_standing_pose(ROBOT, crouch=0.05)
     soles, tilts, _, com = _pose_facts(crouched)
-    np.testing.assert_allclose(soles, soles0, atol=1e-5)
-    assert com[2] == pytest.approx(com0[2] - 0.05, abs=1e-5)
+    np.testing.assert_allclose(soles, soles0, atol=1e-9)
+    assert com[2] == pytest.approx(com0[2] - 0.05, abs=1e-9)
     with pytest.raises(ValueError):
         solve_standing_pose(ROBOT, crouch=0.6)   # no leg is that long the other way
     with pytest.raises(ValueError):
