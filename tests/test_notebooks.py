@@ -1,7 +1,8 @@
-"""Every notebook runs top to bottom (in its short test mode)."""
+"""Every notebook runs top to bottom (in its short test mode) and its metrics hold."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import nbformat
@@ -11,18 +12,58 @@ from nbclient import NotebookClient
 NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
 
 
+def _summary(folder: Path, relative: str) -> dict:
+    return json.loads((folder / relative).read_text())
+
+
+def check_balance(folder):
+    assert _summary(folder, "balance_output/summary.json")["survived"]
+
+
+def check_tracking(folder):
+    s = _summary(folder, "tracking_output/summary.json")
+    assert s["survived"] and s["com_rmse_m"] < 1e-3
+
+
+def check_envelope(folder):
+    s = _summary(folder, "envelope_output/summary.json")
+    assert (s["results"]["hid"]["0"]["max_survived_force_n"]
+            > s["results"]["baseline"]["0"]["max_survived_force_n"])
+
+
+def check_compare(folder):
+    s = _summary(folder, "compare_output/summary.json")
+    for case in s["cases"].values():
+        assert case["cascade"]["survived"] and case["weighted"]["survived"]
+        assert (case["cascade"]["task_violation_mean"]["center_of_mass"]
+                < case["weighted"]["task_violation_mean"]["center_of_mass"])
+
+
+def check_scenes(folder):
+    for name in ("block", "rolling_platform", "balance_board_lateral", "balance_board_sagittal"):
+        s = _summary(folder, f"scenes_output/{name}/summary.json")
+        assert s["survived"] and s["feet_stationary"] and s["min_cop_margin_m"] > 0
+
+
+CHECKS = {"balance": check_balance, "tracking": check_tracking, "envelope": check_envelope,
+          "compare": check_compare, "scenes": check_scenes}
+
+
 def test_there_are_notebooks():
     assert NOTEBOOKS
+    assert {p.stem for p in NOTEBOOKS} == set(CHECKS)
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("HID_DRAKE_NOTEBOOK_TEST", "1")
     notebook = nbformat.read(path, as_version=4)
+    assert all(not cell.get("outputs") for cell in notebook.cells if cell.cell_type == "code"), \
+        "notebooks are saved without outputs"
     client = NotebookClient(notebook, timeout=600, kernel_name="python3",
                             resources={"metadata": {"path": str(tmp_path)}})
     client.execute()
     errors = [o for cell in notebook.cells if cell.cell_type == "code"
               for o in cell.get("outputs", []) if o.get("output_type") == "error"]
     assert not errors
-    assert (tmp_path / "balance_output" / "summary.json").exists() or path.stem != "balance"
+    CHECKS[path.stem](tmp_path)

@@ -103,9 +103,11 @@ class Bracket:
 
 def push_scenario(controller: str, direction_deg: float, force: float,
                   settings: EnvelopeSettings = EnvelopeSettings(), **fields) -> BalanceScenario:
-    """The scenario of one trial: one push of ``force`` N in ``direction_deg``."""
+    """The scenario of one trial: one push of ``force`` N in ``direction_deg`` (headless
+    unless ``meshcat=True`` is given)."""
+    fields.setdefault("meshcat", False)
     return BalanceScenario(
-        controller=controller, meshcat=False,
+        controller=controller,
         duration=settings.push_start + settings.push_duration + settings.settle_time,
         pushes=[PushScenario(start_time=settings.push_start, duration=settings.push_duration,
                              force=float(force), direction_deg=float(direction_deg),
