@@ -37,10 +37,11 @@ scenario's ``friction`` sets the ground's only). Moving supports are raised
 standing pose is raised with them, and rotations pivot about an axis in the top
 face through the feet's midpoint.
 
-Used by ``diagrams/simulation.py``: `scene_robot_description` (the standing pose
-on the scene), `add_scene` (ONE call before ``Finalize``) and
-`SceneHandle.connect` (after it: the set-point source, and the
-``true_scene_state`` port of a moving scene).
+Used by ``diagrams/station.py`` (`add_simulated_robot`): `add_scene` (ONE call
+before ``Finalize``) and `SceneHandle.connect` (after it: the set-point source,
+and the plant port exported as the station's ``true_scene_state`` output for a
+moving scene); and by ``diagrams/simulation.py`` (`build_simulation`):
+`scene_robot_description` (the standing pose on the scene, and the crouch).
 """
 
 from __future__ import annotations

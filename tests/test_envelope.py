@@ -60,6 +60,12 @@ def test_trial_is_a_pure_function_of_a_picklable_scenario():
     settings = EnvelopeSettings(push_start=0.2, settle_time=0.2)
     scenario = push_scenario("hid", 45.0, 80.0, settings)
     copy = pickle.loads(pickle.dumps(scenario))
+    assert copy == scenario
+    odd = push_scenario("hid", 45.0, 80.0, settings)
+    odd.plant_config.time_step = 1.0 / 3000   # Drake's configs travel as YAML, exactly
+    assert pickle.loads(pickle.dumps(odd)).plant_config.time_step == 1.0 / 3000
+    assert (scenario.actuation, scenario.estimator, scenario.sensors) == \
+        ("ideal", "ground_truth", "ideal")   # a study of the controllers: IDEAL_LOOP
     first, second = push_trial(scenario), push_trial(copy)
     assert first["survived"] == second["survived"]
     assert first["max_com_deviation_m"] == second["max_com_deviation_m"]

@@ -54,7 +54,13 @@ def test_there_are_notebooks():
     assert {p.stem for p in NOTEBOOKS} == set(CHECKS)
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+#: Notebooks whose short mode takes ~10 s or more each (their experiment functions have
+#: fast tests of their own in test_compare, test_envelope, test_scenes): slow.
+SLOW_NOTEBOOKS = {"compare", "envelope", "scenes"}
+
+
+@pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW_NOTEBOOKS
+                                  else p for p in NOTEBOOKS], ids=lambda p: p.stem)
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("HID_DRAKE_NOTEBOOK_TEST", "1")
     notebook = nbformat.read(path, as_version=4)

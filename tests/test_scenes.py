@@ -23,13 +23,15 @@ from hid_drake.diagrams.scenes import (
     PLATFORM,
     SCENES,
     add_scene,
+    motion_trajectory,
     moving_intervals,
     scene_robot_description,
     solve_standing_pose,
     support_poses,
 )
-from hid_drake.diagrams.simulation import BalanceScenario
-from hid_drake.experiments.scene_balance import run_scene
+from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario
+from hid_drake.diagrams.station import ROBOT_OUTPUTS, make_station
+from hid_drake.experiments.scene_balance import run_scene, scene_scenario
 from hid_drake.robots import load_robot_description, make_robot_plant, standing_positions
 
 ROBOT = load_robot_description("sarcos_lower_body")
@@ -149,6 +151,7 @@ def test_cli_balance_on_a_scene(tmp_path):
     assert code == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["scene"] == "balance_board_sagittal" and s["scenario"]["pushes"] == []
+    assert (s["actuation"], s["estimator"], s["sensors"]) == ("ideal", "ground_truth", "ideal")
     assert (tmp_path / "fig5.png").stat().st_size > 1000
     with pytest.raises(ValueError):
         BalanceScenario(scene="trampoline").validate()
@@ -163,3 +166,43 @@ def test_whole_scene_motion(name):
     assert s["survived"] and s["feet_stationary"]
     assert s["min_cop_margin_m"] > 0.0 and s["max_sole_tilt_on_support_deg"] < 0.5
     assert s["final_com_error_m"] < 0.005
+
+
+def test_the_station_exports_a_moving_scenes_state_on_true_scene_state():
+    """Only a moving scene adds an output (its model instance's [q; v]); the robot's
+    interface is the same on every scene."""
+    for name, size in (("", None), ("block", None), ("rolling_platform", 6),
+                       ("balance_board_sagittal", 2)):
+        station = make_station(BalanceScenario(**IDEAL_LOOP, scene=name), ROBOT)
+        diagram = station.diagram
+        for port in ROBOT_OUTPUTS[:2] + ("imu", "foot_wrenches", "true_state"):
+            assert diagram.HasOutputPort(port)
+        assert diagram.HasInputPort("joint_torque_command")
+        if size is None:
+            assert not diagram.HasOutputPort("true_scene_state")
+        else:
+            assert diagram.GetOutputPort("true_scene_state").size() == size
+            plant = station.plant
+            scene = plant.GetModelInstanceByName(
+                {"rolling_platform": "rolling_platform"}.get(name, "balance_board"))
+            assert plant.num_multibody_states(scene) == size
+    block = scene_scenario("block")
+    assert {k: getattr(block, k) for k in IDEAL_LOOP} == IDEAL_LOOP
+
+
+def test_the_full_chain_balances_on_the_tilting_board():
+    """full_chain: hydraulics behind the Eq. 15 loop, realistic sensors and the
+    leg-kinematics estimator, on the board tilting up (0.5-1.2 s); the board follows
+    its set-point spline (the TrajectorySource's, evaluated here by Drake)."""
+    run = run_scene("balance_board_lateral", duration=1.2, full_chain=True)
+    s = run.summary
+    assert (s["actuation"], s["estimator"], s["sensors"]) == ("hydraulic", "leg_kinematics",
+                                                             "realistic")
+    assert s["survived"] and s["controller_status_counts"]["OK"] == 1200
+    assert s["max_sole_tilt_on_support_deg"] < 0.1 and s["feet_stationary"]
+    assert s["estimator_velocity_rmse_mps"] < 0.01
+    log = run.simulation.loggers["scene_state"].FindLog(run.context)
+    spline = motion_trajectory(BOARD["balance_board_lateral"])
+    expected = np.array([spline.value(t)[0, 0] for t in log.sample_times()])
+    assert np.max(expected) > np.radians(3.0)                  # it did tilt
+    np.testing.assert_allclose(log.data()[0], expected, atol=np.radians(0.05))

@@ -59,6 +59,13 @@ def test_scenario_is_table3_with_the_papers_sine():
         assert s.duration == pytest.approx(s.com_trajectory.start_time + 3 / motion.frequency_hz)
     with pytest.raises(ValueError):
         tracking_scenario("sideways")
+    # a study of the controller: the ideal loop unless the full chain is asked for
+    ideal = tracking_scenario("vertical")
+    assert (ideal.actuation, ideal.estimator, ideal.sensors) == ("ideal", "ground_truth", "ideal")
+    full = tracking_scenario("vertical", full_chain=True)
+    assert (full.actuation, full.estimator, full.sensors) == ("hydraulic", "leg_kinematics",
+                                                              "realistic")
+    assert tracking_scenario("vertical", estimator="paper").actuation == "ideal"
 
 
 def test_short_tracking_run_through_the_cli(tmp_path):
@@ -106,3 +113,19 @@ def test_full_tracking_runs_beat_the_papers_rmse(motion):
     assert s["survived"]
     assert s["com_vertical_rmse_m"] < TRACKING_MOTIONS[motion].paper_rmse_m
     assert s["controller_status_counts"]["DAMPING"] == 0
+
+
+def test_tracking_with_the_full_chain(tmp_path):
+    """--full-chain: the hydraulic robot with its sensors and estimator still follows the
+    sine within the paper's RMSE (forward_vertical, 1.5 s); the torque loop's tracking
+    and the estimator's error are in the summary."""
+    code = cli_main(["track", "--motion", "forward_vertical", "--duration", "1.5",
+                     "--ramp-periods", "0.2", "--full-chain", "--no-meshcat", "--quiet",
+                     "--output-dir", str(tmp_path)])
+    assert code == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert (s["actuation"], s["estimator"], s["sensors"]) == ("hydraulic", "leg_kinematics",
+                                                             "realistic")
+    assert s["survived"] and s["controller_status_counts"]["OK"] == 1500
+    assert s["com_rmse_m"] < TRACKING_MOTIONS["forward_vertical"].paper_rmse_m
+    assert s["torque_tracking_rmse_nm"]["max"] > 0 and s["estimator_velocity_rmse_mps"] > 0

@@ -3,8 +3,10 @@
 `run_balance` builds the scenario's diagram (``hid_drake.diagrams.simulation``),
 simulates it, and turns the loggers into a `BalanceLog` (ground-truth CoM,
 centroidal momentum and sole poses are recomputed from the logged robot
-state with the simulated plant's `WholeBodyModel`). `write_outputs` writes
-the Fig. 4-style plots, ``summary.json`` and the raw ``log.npz``.
+state with the simulated plant's `WholeBodyModel`; the commanded and applied
+torques and, with an estimator, its floating-base errors come along).
+`write_outputs` writes the Fig. 4-style plots, the torque tracking (Fig. 2)
+and estimator error plots, ``summary.json`` and the raw ``log.npz``.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
 from hid_drake.diagrams.simulation import BalanceScenario, Simulation, build_simulation
@@ -33,7 +35,7 @@ class BalanceRun:
     summary: dict
     wall_time_s: float
     simulation: Simulation
-    context: object = None   # the root context at the end (its loggers hold every signal)
+    context: object = None     # the root context at the end (the loggers' data live in it)
 
 
 #: Seconds of wall-clock time between two calls of a `simulate` progress callback.
@@ -70,9 +72,23 @@ def fall_detector(sim: Simulation):
     return fallen
 
 
-def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False,
+def make_simulator(sim: Simulation) -> Simulator:
+    """A Simulator of ``sim.diagram`` with the scenario's ``simulator_config``
+    (``ApplySimulatorConfig``) and `Simulation.set_initial_conditions` in its context
+    (not yet initialized)."""
+    simulator = Simulator(sim.diagram)
+    ApplySimulatorConfig(sim.scenario.simulator_config, simulator)
+    sim.set_initial_conditions(simulator.get_mutable_context())
+    return simulator
+
+
+def simulate(sim: Simulation, realtime_rate: float | None = None, record: bool = False,
              progress=None, stop: dict | None = None, stop_condition=None):
     """Run the diagram from the robot's standing state; returns the root context.
+
+    The Simulator is `make_simulator`'s (the scenario's ``simulator_config``, the initial
+    conditions of `Simulation.set_initial_conditions`); ``realtime_rate``, if given,
+    overrides its target real-time rate.
 
     ``progress(simulated_time, duration, wall_time)`` is called from a
     Simulator monitor at most every `PROGRESS_PERIOD_S` of wall-clock time. The
@@ -83,12 +99,11 @@ def simulate(sim: Simulation, realtime_rate: float = 0.0, record: bool = False,
     ``stop_condition(root_context)`` (e.g. `fall_detector`), checked every step,
     ends the run when it returns a reason (a string), which goes to ``stop``.
     """
-    simulator = Simulator(sim.diagram)
+    simulator = make_simulator(sim)
     context = simulator.get_mutable_context()
-    plant_context = sim.plant.GetMyMutableContextFromRoot(context)
-    sim.plant.SetPositionsAndVelocities(plant_context, sim.initial_state)
     sim.controller.profiler.clear()
-    simulator.set_target_realtime_rate(realtime_rate)
+    if realtime_rate is not None:
+        simulator.set_target_realtime_rate(realtime_rate)
     if progress is not None or stop_condition is not None:
         start, last = time.perf_counter(), [time.perf_counter()]
 
@@ -131,10 +146,7 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
     state_log = sim.loggers["robot_state"].FindLog(context)
     t = state_log.sample_times()
     X = state_log.data().T
-    plant = sim.plant
-    if plant.num_multibody_states() != X.shape[1]:  # a scene with moving bodies: robot alone
-        from hid_drake.robots import make_robot_plant
-        plant = make_robot_plant(sim.description)[0]
+    plant = robot_state_plant(sim)
     nq = plant.num_positions()
     model = WholeBodyModel(plant, sim.description.contacts)
     names = model.contact_names
@@ -168,11 +180,16 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
         return log.data().T[idx]
 
     cops = resample("centers_of_pressure")
-    diag_log = sim.loggers["diagnostics"].FindLog(context)
     layout = sim.controller.diagnostics_layout
     diag = resample("diagnostics")
     cop_pred = diag[:, layout["centers_of_pressure"]]
-    tau = resample("joint_torque_command")
+    tau_command = resample("joint_torque_command")
+    tau = resample("true_joint_torque") if "true_joint_torque" in sim.loggers else tau_command
+    robot = plant.GetBodyByName(sim.description.floating_base_body).model_instance()
+    joint_names = tuple(plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices(robot))
+    estimate = {}
+    if "estimated_state" in sim.loggers:
+        estimate = base_estimate_errors(sim, X[:len(t)], resample("estimated_state"), plant)
     ticks = sim.controller.profiler.wall_times()
     pushes = []
     for p in sim.scenario.pushes:
@@ -189,7 +206,50 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
         support_polygon={c.name: np.asarray(c.support_polygon) for c in sim.description.contacts},
         pelvis_height=base_z, joint_torque=tau,
         torque_limit=sim.controller.whole_body_model.torque_limit.copy(),
-        controller_tick_s=ticks, pushes=pushes, contact_names=names)
+        controller_tick_s=ticks, pushes=pushes, contact_names=names,
+        joint_torque_command=tau_command, joint_names=joint_names, **estimate)
+
+
+def robot_state_plant(sim: Simulation):
+    """A plant in the layout of the ``robot_state`` log (the station's ``true_state``, the
+    robot's model instance): the simulated plant when nothing else in it has states (flat
+    ground, the welded block), else (a moving scene) a plant of the robot alone."""
+    plant = sim.plant
+    instance = plant.GetBodyByName(sim.description.floating_base_body).model_instance()
+    if plant.num_multibody_states() == plant.num_multibody_states(instance):
+        return plant
+    from hid_drake.robots import make_robot_plant
+    return make_robot_plant(sim.description)[0]
+
+
+def _floating_base_rows(plant, body_name: str):
+    """Rows of the floating base's quaternion (wxyz) and of its translational velocity
+    v_WBo (world frame) in x = [q; v] (Drake's quaternion floating joint: q = [qw qx qy qz
+    p], v = [ω; v], at the body's own position/velocity starts)."""
+    body = plant.GetBodyByName(body_name)
+    q0 = body.floating_positions_start()
+    v0 = plant.num_positions() + body.floating_velocities_start_in_v()
+    return np.arange(q0, q0 + 4), np.arange(v0 + 3, v0 + 6)
+
+
+def base_estimate_errors(sim: Simulation, true_states: np.ndarray, estimated_states: np.ndarray,
+                         true_plant=None) -> dict:
+    """The estimator's floating-base errors, sample by sample (both (T, nx), each in its
+    own plant's layout: ``true_plant``'s, default `robot_state_plant`, and the controller
+    model's): ``base_velocity_true``, ``base_velocity_estimated`` (T, 3) [m/s]
+    and ``base_orientation_error`` (T,) [rad] = the angle of R_est R_trueᵀ,
+    2 acos |<q_est, q_true>|."""
+    body = sim.description.floating_base_body
+    if true_plant is None:
+        true_plant = robot_state_plant(sim)
+    q_true, v_true = _floating_base_rows(true_plant, body)
+    q_est, v_est = _floating_base_rows(sim.controller.whole_body_model.plant, body)
+    quaternion_true = true_states[:, q_true]
+    quaternion_est = estimated_states[:, q_est]
+    dot = np.abs(np.sum(quaternion_true * quaternion_est, axis=1)) / (
+        np.linalg.norm(quaternion_true, axis=1) * np.linalg.norm(quaternion_est, axis=1))
+    return {"base_velocity_true": true_states[:, v_true], "base_velocity_estimated": estimated_states[:, v_est],
+            "base_orientation_error": 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))}
 
 
 def controller_status_counts(sim: Simulation, context) -> dict:
@@ -200,7 +260,7 @@ def controller_status_counts(sim: Simulation, context) -> dict:
     return {s.name: int(np.sum(status == s.value)) for s in ControllerStatus}
 
 
-def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 0.0,
+def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float | None = None,
                 progress=None, sim: Simulation | None = None,
                 stop_when_fallen: bool = False) -> BalanceRun:
     """Build (unless ``sim`` is given), simulate and evaluate one balance scenario.
@@ -231,9 +291,17 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 
                                              "p99": float(np.percentile(cpu_ms, 99)),
                                              "max": float(cpu_ms.max())}
     summary["experiment"] = "balance"
+    summary["actuation"] = scenario.actuation
+    summary["estimator"] = scenario.estimator
+    summary["sensors"] = scenario.sensors
+    summary["torque_tracking_rmse_nm"] = torque_tracking_summary(log) if scenario.actuation == "hydraulic" else None
+    summary["estimator_velocity_rmse_mps"] = estimator_velocity_rmse(log)
+    summary["estimator_orientation_max_deg"] = (None if log.base_orientation_error is None else
+                                                float(np.degrees(np.max(log.base_orientation_error))))
     summary["scenario"] = {
         "controller": scenario.controller, "hierarchy": scenario.hierarchy_name,
         "robot": scenario.robot, "formulation": scenario.formulation,
+        "actuation": scenario.actuation, "estimator": scenario.estimator, "sensors": scenario.sensors,
         "duration_s": scenario.duration,
         "pushes": [vars(p) for p in scenario.pushes], "scene": scenario.scene or "flat",
     }
@@ -244,12 +312,30 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float = 
     return BalanceRun(scenario, log, summary, wall, sim, context)
 
 
+def torque_tracking_summary(log: BalanceLog) -> dict:
+    """``{"per_joint": {joint: RMS of actual − commanded torque [N m]}, "max": ...}`` over the
+    whole run (summary.json ``torque_tracking_rmse_nm``)."""
+    from hid_drake.experiments.torque_tracking import torque_tracking_rmse
+    per_joint, worst = torque_tracking_rmse(log.joint_torque_command.T, log.joint_torque.T)
+    return {"per_joint": {name: float(e) for name, e in zip(log.joint_names, per_joint)}, "max": worst}
+
+
+def estimator_velocity_rmse(log: BalanceLog) -> float | None:
+    """RMS over the run of ‖v_est − v_true‖ of the floating-base origin [m/s] (None
+    without an estimator)."""
+    if log.base_velocity_true is None:
+        return None
+    error = np.linalg.norm(log.base_velocity_estimated - log.base_velocity_true, axis=1)
+    return float(np.sqrt(np.mean(error ** 2)))
+
+
 def write_outputs(run: BalanceRun, output_dir) -> list[Path]:
     """Fig. 4-style plots, summary.json and log.npz into ``output_dir``."""
-    from hid_drake.experiments.plots import plot_balance
+    from hid_drake.experiments.plots import plot_balance, plot_station
     output_dir = Path(output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
     paths = list(plot_balance(run.log, output_dir))
+    paths.extend(plot_station(run.log, output_dir, torque_tracking=run.scenario.actuation == "hydraulic"))
     summary_path = output_dir / "summary.json"
     summary_path.write_text(json.dumps(run.summary, indent=2, default=_json_default) + "\n")
     paths.append(summary_path)

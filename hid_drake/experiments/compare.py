@@ -25,6 +25,10 @@ every task's rows of the original hierarchy are evaluated at each solution
 y: equality tasks ||B y + b||, inequality tasks ||max(A y + a, 0)|| (in the task's
 own units: N, N m, m/s^2, rad/s^2). The tasks are listed by priority, so the
 violation of each higher-priority task by the weighted QP is read off directly.
+
+The loop: the comparison is between two controllers, so both run on `IDEAL_LOOP`
+(ideal torques, the true state, ideal sensors): the replayed states are then exactly
+the states each controller saw.
 """
 
 from __future__ import annotations
@@ -160,9 +164,11 @@ COMPARISON_PUSH_N = 60.0
 
 
 def _cases(short: bool, hierarchy: str):
-    from hid_drake.diagrams.simulation import BalanceScenario, PushScenario
+    from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario
     from hid_drake.experiments.tracking import tracking_scenario
-    push = BalanceScenario(hierarchy=hierarchy, meshcat=False, duration=1.0 if short else 3.0,
+    # (tracking_scenario is on IDEAL_LOOP by default)
+    push = BalanceScenario(**IDEAL_LOOP, hierarchy=hierarchy, meshcat=False,
+                           duration=1.0 if short else 3.0,
                            pushes=[PushScenario(start_time=0.3 if short else 0.5, duration=0.1,
                                                 force=COMPARISON_PUSH_N, direction_deg=0.0)])
     track = tracking_scenario("forward_vertical", hierarchy=hierarchy, meshcat=False,

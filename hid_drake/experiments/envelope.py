@@ -10,6 +10,12 @@ force; the impulse is force x duration. "Survives" is ``summary["survived"]`` of
 ``settle_time`` after the push; a simulation failure is a fall); falls are cut
 short by `fall_detector`.
 
+The loop: the envelope compares two controllers, so every trial runs on
+`IDEAL_LOOP` (ideal torques, the true state, ideal sensors) unless the sweep's
+scenario fields say otherwise (e.g. ``actuation="hydraulic",
+estimator="leg_kinematics", sensors="realistic"``: the full chain, where the
+hydraulics and the estimator lower every threshold).
+
 Parallel and distributed runs
 -----------------------------
 The unit of work is the pure function `push_trial`: ``BalanceScenario -> dict``
@@ -42,7 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.simulation import BalanceScenario, PushScenario
+from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario
 
 __all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "EnvelopeSettings", "Bracket",
            "push_scenario", "push_trial", "process_pool_map", "survival_envelope",
@@ -104,8 +110,11 @@ class Bracket:
 def push_scenario(controller: str, direction_deg: float, force: float,
                   settings: EnvelopeSettings = EnvelopeSettings(), **fields) -> BalanceScenario:
     """The scenario of one trial: one push of ``force`` N in ``direction_deg`` (headless
-    unless ``meshcat=True`` is given)."""
+    unless ``meshcat=True`` is given; `IDEAL_LOOP` unless ``fields`` set actuation,
+    estimator or sensors)."""
     fields.setdefault("meshcat", False)
+    for key, value in IDEAL_LOOP.items():
+        fields.setdefault(key, value)
     return BalanceScenario(
         controller=controller,
         duration=settings.push_start + settings.push_duration + settings.settle_time,

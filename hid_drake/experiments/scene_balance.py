@@ -18,6 +18,12 @@ platform "the CoM was moving away from its desired position initially, the
 momentum change was damped out and the robot kept standing ... The stationary
 feet indicated that forces were applied that were consistent with our CoP
 boundaries"; one foot on a block: the robot balanced with non-coplanar feet.
+
+The loop: these runs study the controller on moving and non-coplanar supports, so
+they use `IDEAL_LOOP` by default (ideal torques, the true robot state, ideal
+sensors); ``full_chain=True`` runs the scenario's full chain instead (hydraulics,
+realistic sensors, the leg-kinematics estimator, which then assumes stationary
+feet on a support that moves).
 """
 
 from __future__ import annotations
@@ -27,9 +33,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.scenes import MOVING_SCENES, moving_intervals, scene_motion, \
+from hid_drake.diagrams.scenes import moving_intervals, scene_motion, \
     support_poses
-from hid_drake.diagrams.simulation import BalanceScenario
+from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario
 from hid_drake.experiments.balance import BalanceRun, run_balance
 
 __all__ = ["SCENE_NAMES", "default_scene_duration", "scene_scenario", "run_scene",
@@ -55,11 +61,17 @@ def default_scene_duration(name: str) -> float:
     return 3.0 if motion is None else float(motion.times[-1]) + 1.0
 
 
-def scene_scenario(name: str, duration: float | None = None, **fields) -> BalanceScenario:
-    """A `BalanceScenario` on scene ``name`` (no push unless given)."""
+def scene_scenario(name: str, duration: float | None = None, full_chain: bool = False,
+                   **fields) -> BalanceScenario:
+    """A `BalanceScenario` on scene ``name`` (no push unless given), on `IDEAL_LOOP`
+    unless ``full_chain`` (then the scenario's defaults: hydraulics, realistic sensors,
+    estimator); other fields by keyword (they win over both)."""
     if name not in SCENE_NAMES:
         raise ValueError(f"scene must be one of {SCENE_NAMES}, got {name!r}")
     fields.setdefault("pushes", [])
+    if not full_chain:
+        for key, value in IDEAL_LOOP.items():
+            fields.setdefault(key, value)
     return BalanceScenario(scene=name, duration=duration or default_scene_duration(name),
                            **fields)
 
@@ -118,11 +130,12 @@ def scene_metrics(run: BalanceRun) -> dict:
 
 
 def run_scene(name: str, duration: float | None = None, meshcat=None, progress=None,
-              realtime_rate: float = 0.0, **fields) -> BalanceRun:
-    """Balance on scene ``name``; the summary has `compute_balance_metrics`' and
-    `scene_metrics`' keys."""
+              realtime_rate: float | None = None, full_chain: bool = False,
+              **fields) -> BalanceRun:
+    """Balance on scene ``name`` (`scene_scenario`: `IDEAL_LOOP` unless ``full_chain``);
+    the summary has `compute_balance_metrics`' and `scene_metrics`' keys."""
     fields.setdefault("meshcat", meshcat is not None)
-    run = run_balance(scene_scenario(name, duration, **fields), meshcat=meshcat,
+    run = run_balance(scene_scenario(name, duration, full_chain, **fields), meshcat=meshcat,
                       progress=progress, realtime_rate=realtime_rate)
     run.summary.update(scene_metrics(run))
     return run
