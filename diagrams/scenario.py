@@ -44,6 +44,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.visualization import VisualizationConfig
 
+from hid_drake.diagrams.hardware import HardwareStationConfig
 from hid_drake.diagrams.scenes import SCENES
 from hid_drake.systems.sensors import RobotSensorsConfig
 from hid_drake.systems.state_estimator import StateEstimatorConfig
@@ -191,6 +192,10 @@ class BalanceScenario:
     crouch: the robot starts (and the posture task holds it) with its CoM this
         much (m) below the standing pose's, soles in place (solved by inverse
         kinematics; the tracking experiment needs the room to rise).
+    hardware: the robot over LCM instead of the simulated one
+        (``hid_drake.diagrams.hardware.make_station``; ``hid-drake hardware``).
+    hardware_station: `HardwareStationConfig` of the LCM link (buses, channels,
+        safety supervisor); also used by ``hid-drake lcm-loopback``.
     """
     robot: str = "sarcos_lower_body"
     controller: str = "hid"
@@ -218,6 +223,8 @@ class BalanceScenario:
     com_trajectory: Optional[ComTrajectoryScenario] = None
     scene: str = ""
     crouch: float = 0.0
+    hardware: bool = False
+    hardware_station: HardwareStationConfig = field(default_factory=HardwareStationConfig)
 
     def __eq__(self, other) -> bool:
         """Field by field; Drake's configs (no ``__eq__`` of their own) by their fields."""
@@ -225,10 +232,11 @@ class BalanceScenario:
             return NotImplemented
         return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
 
-    #: The embedded Drake configs and their types: pydrake's bound classes do not pickle,
-    #: so a pickled scenario holds them as YAML (``yaml_dump_typed``; doubles round-trip).
+    #: The fields holding Drake's configs (pydrake's bound classes, also the DrakeLcmParams
+    #: inside hardware_station, do not pickle), with their types: a pickled scenario holds
+    #: them as YAML (``yaml_dump_typed``; doubles round-trip exactly).
     _DRAKE_CONFIGS = {"plant_config": MultibodyPlantConfig, "simulator_config": SimulatorConfig,
-                      "visualization": VisualizationConfig}
+                      "visualization": VisualizationConfig, "hardware_station": HardwareStationConfig}
 
     def __getstate__(self) -> dict:
         """For pickle (process pools, Dask, Ray): the fields, Drake's configs as YAML."""
@@ -290,7 +298,7 @@ class BalanceScenario:
             if p.start_time >= self.duration:
                 raise ValueError(f"{where}.start_time ({p.start_time} s): the push starts after "
                                  f"the run ends (duration {self.duration} s)")
-        for name in ("sensor_config", "actuator_config"):
+        for name in ("sensor_config", "actuator_config", "hardware_station"):
             try:
                 getattr(self, name).validate()
             except ValueError as e:

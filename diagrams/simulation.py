@@ -113,16 +113,21 @@ class Simulation:
 
 
 def build_simulation(scenario: BalanceScenario, meshcat=None,
-                     solver_options: dict | None = None) -> Simulation:
+                     solver_options: dict | None = None, wrap_station=None) -> Simulation:
     """The whole closed loop of one scenario, with loggers on every signal the
-    experiment's metrics and figures need."""
+    experiment's metrics and figures need.
+
+    ``wrap_station``: optional function from the station Diagram to the Diagram put in
+    its place, with the same ports (``hid-drake lcm-loopback``: the station behind LCM,
+    `hid_drake.experiments.lcm_loopback`)."""
     scenario.validate()
     description = load_robot_description(scenario.robot, packages=scenario.packages)
     # the standing pose on the scene (e.g. one foot raised onto the block), crouched if asked
     description = scene_robot_description(description, scenario.scene, scenario.crouch)
     builder = DiagramBuilder()
     station = make_station(scenario, description, meshcat=meshcat)
-    builder.AddSystem(station.diagram)
+    station_diagram = station.diagram if wrap_station is None else wrap_station(station.diagram)
+    builder.AddSystem(station_diagram)
     stack = make_controller_stack(scenario, description, solver_options)
     builder.AddSystem(stack.diagram)
     plant, instance, controller = station.plant, station.instance, stack.hid
@@ -142,7 +147,7 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
             traj.ramp_duration))
         first_com_reference = com_source.evaluate(0.0)
     com_source.set_name("com_reference")
-    connect_station_and_controller(builder, station.diagram, stack.diagram, com_source.get_output_port())
+    connect_station_and_controller(builder, station_diagram, stack.diagram, com_source.get_output_port())
 
     standing_torque = None
     if station.actuator is not None and scenario.actuator_config.start_with_standing_torques:
@@ -161,7 +166,7 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
         builder.Connect(port, sink.get_input_port())
         loggers[name] = sink
 
-    station_out, control_out = station.diagram.GetOutputPort, stack.diagram.GetOutputPort
+    station_out, control_out = station_diagram.GetOutputPort, stack.diagram.GetOutputPort
     log("robot_state", station_out("true_state"))
     log("centers_of_pressure", station_out("true_centers_of_pressure"))
     log("foot_normal_forces", station_out("true_foot_normal_forces"))
@@ -169,7 +174,7 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     log("true_joint_torque", station_out("true_joint_torque"))
     log("joint_torque_command", control_out("joint_torque_command"))
     log("com_reference", com_source.get_output_port())
-    if station.diagram.HasOutputPort("true_scene_state"):
+    if station_diagram.HasOutputPort("true_scene_state"):
         log("scene_state", station_out("true_scene_state"))
     if stack.estimator is not None:
         log("estimated_state", control_out("estimated_state"))
