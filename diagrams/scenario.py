@@ -14,6 +14,10 @@ and its hierarchy, and how the simulated robot is made:
   quantisation as configured) or "ideal" (``sensor_config`` with every noise,
   bias and resolution zero and the true joint velocity).
 
+The experiments of Sect. IV add: ``com_trajectory`` (a sinusoidal CoM reference,
+`ComTrajectoryScenario`, the tracking experiment), ``scene`` (what the robot stands
+on, `hid_drake.diagrams.scenes`) and ``crouch`` (a standing pose with a lower CoM).
+
 Drake's own configs are embedded as they are: ``plant_config``
 (`MultibodyPlantConfig`, applied by ``AddMultibodyPlant``), ``simulator_config``
 (`SimulatorConfig`, applied by ``ApplySimulatorConfig``) and ``visualization``
@@ -32,13 +36,16 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.visualization import VisualizationConfig
 
 from hid_drake.diagrams.hardware import HardwareStationConfig
+from hid_drake.diagrams.scenes import SCENES
 from hid_drake.model_error import ModelErrorConfig
 from hid_drake.systems.sensors import RobotSensorsConfig
 from hid_drake.systems.state_estimator import StateEstimatorConfig
@@ -51,6 +58,7 @@ __all__ = [
     "CONTROLLER_CONTACT_STATES",
     "IDEAL_LOOP",
     "PushScenario",
+    "ComTrajectoryScenario",
     "HydraulicActuationConfig",
     "BalanceScenario",
     "load_scenario",
@@ -93,6 +101,30 @@ class PushScenario:
     direction_deg: float = 0.0
     body: str = "pelvis"
     height: float = 0.0
+
+
+@dataclass
+class ComTrajectoryScenario:
+    """A sinusoidal CoM reference about the initial CoM (Sect. IV-C; see
+    `hid_drake.systems.com_trajectory.SinusoidalComTrajectory`): per-axis
+    amplitude (m; x forward, y left, z up) and frequency (Hz), faded in over
+    ramp_duration from start_time so that it starts at rest."""
+    amplitude: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.03])
+    frequency_hz: float = 0.3
+    start_time: float = 0.5
+    ramp_duration: float = 1.0
+
+    def validate(self) -> None:
+        if len(self.amplitude) != 3 or not all(np.isfinite(a) and a >= 0 for a in self.amplitude):
+            raise ValueError(f"scenario.com_trajectory.amplitude needs 3 numbers >= 0 (m), "
+                             f"got {self.amplitude}")
+        if not (np.isfinite(self.frequency_hz) and self.frequency_hz > 0):
+            raise ValueError(f"scenario.com_trajectory.frequency_hz must be > 0, "
+                             f"got {self.frequency_hz}")
+        for name in ("start_time", "ramp_duration"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"scenario.com_trajectory.{name} must be >= 0, got {value}")
 
 
 @dataclass
@@ -152,6 +184,15 @@ class BalanceScenario:
     estimator_config: `StateEstimatorConfig`; its ``kind`` is set from
         ``estimator`` and its ``joint_velocity_filter_time_constant`` from the
         sensors (the values in this config are replaced).
+    com_trajectory: a moving CoM reference (the tracking experiment); None =
+        constant at the initial CoM + com_offset.
+    scene: what the robot stands on (`hid_drake.diagrams.scenes`: "" or "flat" =
+        the ground, "block", "rolling_platform", "balance_board_lateral",
+        "balance_board_sagittal"); a moving scene's state is the station's
+        ``true_scene_state`` output (ground truth).
+    crouch: the robot starts (and the posture task holds it) with its CoM this
+        much (m) below the standing pose's, soles in place (solved by inverse
+        kinematics; the tracking experiment needs the room to rise).
     hardware: the robot over LCM instead of the simulated one
         (``hid_drake.diagrams.hardware.make_station``; ``hid-drake hardware``).
     hardware_station: `HardwareStationConfig` of the LCM link (buses, channels,
@@ -183,6 +224,9 @@ class BalanceScenario:
     sensor_config: RobotSensorsConfig = field(default_factory=RobotSensorsConfig)
     actuator_config: HydraulicActuationConfig = field(default_factory=HydraulicActuationConfig)
     estimator_config: StateEstimatorConfig = field(default_factory=StateEstimatorConfig)
+    com_trajectory: Optional[ComTrajectoryScenario] = None
+    scene: str = ""
+    crouch: float = 0.0
     hardware: bool = False
     hardware_station: HardwareStationConfig = field(default_factory=HardwareStationConfig)
     model_error: ModelErrorConfig = field(default_factory=ModelErrorConfig)
@@ -192,6 +236,25 @@ class BalanceScenario:
         if type(other) is not type(self):
             return NotImplemented
         return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+
+    #: The fields holding Drake's configs (pydrake's bound classes, also the DrakeLcmParams
+    #: inside hardware_station, do not pickle), with their types: a pickled scenario holds
+    #: them as YAML (``yaml_dump_typed``; doubles round-trip exactly).
+    _DRAKE_CONFIGS = {"plant_config": MultibodyPlantConfig, "simulator_config": SimulatorConfig,
+                      "visualization": VisualizationConfig, "hardware_station": HardwareStationConfig}
+
+    def __getstate__(self) -> dict:
+        """For pickle (process pools, Dask, Ray): the fields, Drake's configs as YAML."""
+        state = dict(self.__dict__)
+        for name in self._DRAKE_CONFIGS:
+            state[name] = yaml_dump_typed(state[name])
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        state = dict(state)
+        for name, schema in self._DRAKE_CONFIGS.items():
+            state[name] = yaml_load_typed(schema=schema, data=state[name])
+        self.__dict__.update(state)
 
     @property
     def time_step(self) -> float:
@@ -218,6 +281,12 @@ class BalanceScenario:
                              f"sensors sample it and the actuator steps with it), got {step}")
         if len(self.com_offset) != 3:
             raise ValueError("scenario.com_offset needs 3 values")
+        if self.com_trajectory is not None:
+            self.com_trajectory.validate()
+        if not (np.isfinite(self.crouch) and self.crouch >= 0):
+            raise ValueError(f"scenario.crouch must be a number >= 0 (m), got {self.crouch}")
+        if self.scene not in ("",) + SCENES:
+            raise ValueError(f"scenario.scene must be one of {list(SCENES)}, got {self.scene!r}")
         if not (np.isfinite(self.friction) and self.friction > 0):
             raise ValueError(f"scenario.friction must be a positive number, got {self.friction}")
         for i, p in enumerate(self.pushes):

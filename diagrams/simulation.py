@@ -7,15 +7,21 @@ Structure (see DESIGN.md and `hid_drake.diagrams.station`):
       station (Diagram)  --joint_position, joint_velocity, load_cell_force,-->  controller (Diagram)
                             imu, foot_wrenches (by name)                        estimator -> HID
                          <--valve_command (ideal: joint_torque_command)-------  -> torque loop
-      com_reference source -> controller
-      loggers on the station's true_* outputs and the controller's monitoring outputs
-      (+ with a Meshcat: the CoM/CoP markers of `BalanceVisualizer`)
+      com_reference source -> controller (constant, or with ``com_trajectory`` a
+        `SinusoidalComTrajectory`)
+      loggers on the station's true_* outputs, the controller's monitoring outputs and
+      the com_reference (+ with a Meshcat: the CoM/CoP markers of `BalanceVisualizer`)
 
 The scenario (`BalanceScenario`, `load_scenario`: ``hid_drake.diagrams.scenario``,
 re-exported here) chooses ``actuation`` (hydraulic | ideal), ``estimator``
 (leg_kinematics | paper | ground_truth) and ``sensors`` (realistic | ideal).
 `IDEAL_LOOP` (ideal, ground_truth, ideal) is the loop of the controller alone:
 its torques straight into the plant, the true state as its feedback.
+
+The experiments' scenario fields are applied here and in the station: ``scene``
+(`hid_drake.diagrams.scenes`: the scene's bodies in the station's plant, the robot's
+standing pose on it from `scene_robot_description`), ``crouch`` (the standing pose
+with a lower CoM, the same function) and ``com_trajectory`` (the com_reference source).
 """
 
 
@@ -32,11 +38,13 @@ from hid_drake.diagrams.scenario import (  # noqa: F401  (re-exported: the scena
     IDEAL_LOOP,
     SENSOR_KINDS,
     BalanceScenario,
+    ComTrajectoryScenario,
     HydraulicActuationConfig,
     PushScenario,
     load_scenario,
     scenario_file,
 )
+from hid_drake.diagrams.scenes import scene_robot_description
 from hid_drake.diagrams.station import (
     ControllerStack,
     Station,
@@ -46,7 +54,8 @@ from hid_drake.diagrams.station import (
     make_hid_controller,
     make_station,
 )
-from hid_drake.robots import load_robot_description, standing_state
+from hid_drake.robots import load_robot_description, make_robot_plant, standing_state
+from hid_drake.systems.com_trajectory import SinusoidalComTrajectory
 from hid_drake.systems.hid_controller import HierarchicalInverseDynamicsController
 
 #: The physics of the station added to a builder (plant, push, true foot wrenches):
@@ -62,8 +71,12 @@ class Simulation:
 
     ``loggers`` (name -> VectorLogSink): robot_state (the true state), centers_of_pressure,
     foot_normal_forces (true), push_force, joint_torque_command (the HID's τ),
-    diagnostics (every tick), true_joint_torque (the torque driving the plant), and with
-    an estimator estimated_state, contact_state.
+    diagnostics (every tick), true_joint_torque (the torque driving the plant),
+    com_reference (what the controller was asked), with an estimator estimated_state,
+    contact_state, and on a moving scene scene_state (the station's true_scene_state).
+
+    ``initial_state`` is the whole simulated plant's [q; v] (a moving scene's joints
+    too); the robot_state logger holds the robot's model instance only.
     """
     diagram: object
     scenario: BalanceScenario
@@ -109,6 +122,8 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     `hid_drake.experiments.lcm_loopback`)."""
     scenario.validate()
     description = load_robot_description(scenario.robot, packages=scenario.packages)
+    # the standing pose on the scene (e.g. one foot raised onto the block), crouched if asked
+    description = scene_robot_description(description, scenario.scene, scenario.crouch)
     builder = DiagramBuilder()
     station = make_station(scenario, description, meshcat=meshcat)
     station_diagram = station.diagram if wrap_station is None else wrap_station(station.diagram)
@@ -119,10 +134,18 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
 
     initial_state = standing_state(plant, description)
     scratch = plant.CreateDefaultContext()
-    plant.SetPositionsAndVelocities(scratch, instance, initial_state)
+    plant.SetPositionsAndVelocities(scratch, initial_state)  # the whole plant (scene too)
     com0 = plant.CalcCenterOfMassPositionInWorld(scratch, [instance])
     com_reference = np.concatenate([com0 + np.asarray(scenario.com_offset), np.zeros(6)])
-    com_source = builder.AddSystem(ConstantVectorSource(com_reference))
+    if scenario.com_trajectory is None:
+        com_source = builder.AddSystem(ConstantVectorSource(com_reference))
+        first_com_reference = com_reference
+    else:
+        traj = scenario.com_trajectory
+        com_source = builder.AddSystem(SinusoidalComTrajectory(
+            com_reference[:3], traj.amplitude, traj.frequency_hz, traj.start_time,
+            traj.ramp_duration))
+        first_com_reference = com_source.evaluate(0.0)
     com_source.set_name("com_reference")
     connect_station_and_controller(builder, station_diagram, stack.diagram, com_source.get_output_port())
 
@@ -133,7 +156,7 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
         model = stack.plant
         x0 = standing_state(model, description)
         q0, v0 = x0[:model.num_positions()], x0[model.num_positions():]
-        standing_torque = controller.solve(q0, v0, controller.default_references(com_reference, q0))[0]
+        standing_torque = controller.solve(q0, v0, controller.default_references(first_com_reference, q0))[0]
 
     loggers = {}
 
@@ -150,6 +173,9 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     log("push_force", station_out("true_push_force"))
     log("true_joint_torque", station_out("true_joint_torque"))
     log("joint_torque_command", control_out("joint_torque_command"))
+    log("com_reference", com_source.get_output_port())
+    if station_diagram.HasOutputPort("true_scene_state"):
+        log("scene_state", station_out("true_scene_state"))
     if stack.estimator is not None:
         log("estimated_state", control_out("estimated_state"))
         log("contact_state", control_out("contact_state"))
@@ -159,8 +185,11 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     visualizer = None
     if meshcat is not None:
         from hid_drake.systems.balance_visualizer import BalanceVisualizer
+        # its plant holds the robot alone: true_state is the robot's model instance
+        # (a moving scene adds states to the simulated plant) and its CoM the robot's
         visualizer = builder.AddSystem(BalanceVisualizer(
-            meshcat, plant, description.contacts, publish_period=scenario.visualization.publish_period))
+            meshcat, make_robot_plant(description)[0], description.contacts,
+            publish_period=scenario.visualization.publish_period))
         visualizer.set_name("balance_visualizer")
         builder.Connect(station_out("true_state"), visualizer.GetInputPort("plant_state"))
         builder.Connect(station_out("true_centers_of_pressure"), visualizer.GetInputPort("centers_of_pressure"))

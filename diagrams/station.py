@@ -19,8 +19,13 @@ The station is the simulated robot behind exactly the interface the real one has
               true_push_force (3) [N]           the push (world frame)
               true_piston_force (n) [N], true_chamber_pressures (2 n) [Pa]
                                                 (hydraulic only)
+              true_scene_state (nq_s + nv_s)    a moving scene's [q; v] (its model
+                                                instance; scene rolling_platform or
+                                                balance_board_*, `hid_drake.diagrams.scenes`)
 
-    inside: MultibodyPlant (``plant_config``) + SceneGraph + ground, PushDisturbance,
+    inside: MultibodyPlant (``plant_config``) + SceneGraph + ground + the scenario's scene
+    (`add_scene` before ``Finalize``; a moving scene's set-point source drives its
+    joints through the plant's desired-state input), PushDisturbance,
     FootWrenchSensor (true contact wrenches), HydraulicActuator (valve -> torque, on
     the true joint positions and velocities), the sensors of `add_robot_sensors`
     (encoders, IMU from Drake's Accelerometer/Gyroscope, load cells on the piston
@@ -62,6 +67,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, PassThrough
 
 from hid_drake.diagrams.scenario import BalanceScenario
+from hid_drake.diagrams.scenes import add_scene
 from hid_drake.robots import add_ground, add_robot, standing_state
 from hid_drake.systems.foot_wrench_sensor import FootWrenchSensor
 from hid_drake.systems.hydraulic_actuator import (
@@ -134,17 +140,21 @@ def hydraulics_config_for(scenario: BalanceScenario, description) -> HydraulicsC
 
 def add_simulated_robot(builder: DiagramBuilder, scenario: BalanceScenario, description):
     """Add the physics of the simulated robot to ``builder``: the plant (``plant_config``)
-    with the robot and the ground, the push and the true foot wrenches.
+    with the robot, the ground and the scenario's scene (`add_scene`), the push and the
+    true foot wrenches.
 
-    Returns (plant, scene_graph, instance, ports) with ports: ``joint_torque_command``
-    (the plant's actuation input of the robot), ``robot_state`` (true [q; v]),
-    ``foot_wrenches``, ``centers_of_pressure``, ``foot_normal_forces`` (true, from the
-    contact results) and ``push_force``. (`build_station` is this function.)
+    Returns (plant, scene_graph, instance, ports) with ports:
+    ``joint_torque_command`` (the plant's actuation input of the robot), ``robot_state``
+    (true [q; v] of the robot's model instance), ``foot_wrenches``,
+    ``centers_of_pressure``, ``foot_normal_forces`` (true, from the contact results),
+    ``push_force``, and for a moving scene ``true_scene_state`` (the scene's [q; v]).
+    (`build_station` is this function.)
     """
     plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
     plant.set_name("plant")
     instance = add_robot(plant, description)
     add_ground(plant, static_friction=scenario.friction, dynamic_friction=scenario.friction)
+    scene = add_scene(plant, scenario.scene, description)  # before Finalize
     plant.Finalize()
 
     pushes = [push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)
@@ -177,6 +187,7 @@ def add_simulated_robot(builder: DiagramBuilder, scenario: BalanceScenario, desc
         "foot_normal_forces": sensor.GetOutputPort("foot_normal_forces"),
         "push_force": push.GetOutputPort("push_force"),
     }
+    ports.update(scene.connect(builder, plant))  # prescribed scene motion: true_scene_state
     return plant, scene_graph, instance, ports
 
 
@@ -229,6 +240,8 @@ def make_station(scenario: BalanceScenario, description, meshcat=None) -> Statio
     builder.ExportOutput(physics["foot_normal_forces"], "true_foot_normal_forces")
     builder.ExportOutput(true_torque, "true_joint_torque")
     builder.ExportOutput(physics["push_force"], "true_push_force")
+    if "true_scene_state" in physics:
+        builder.ExportOutput(physics["true_scene_state"], "true_scene_state")
     if actuator is not None:
         builder.ExportOutput(actuator.GetOutputPort("piston_force"), "true_piston_force")
         builder.ExportOutput(actuator.GetOutputPort("chamber_pressures"), "true_chamber_pressures")

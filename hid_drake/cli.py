@@ -24,6 +24,10 @@ Hierarchical inverse dynamics control of a torque-controlled biped on Drake
 
   hid-drake balance   the balance experiment of Sect. IV-B in simulation: the
                       robot stands, is pushed at the pelvis, and recovers.
+  hid-drake track     the CoM tracking experiment of Sect. IV-C (Table III, Fig. 6)
+  hid-drake envelope  the push-survival envelope of the HID and the baseline [8]
+  hid-drake compare   the strict cascade against one weighted QP (Sect. V-B)
+  hid-drake report    the latest summaries under a folder as one markdown table
   hid-drake robots    list the shipped robots (or use your own: --robot FILE.yaml)
 
 over LCM (README: 'Deployment'):
@@ -120,6 +124,15 @@ def _balance_parser(sub, name="balance", help="simulated balance experiment unde
     p.add_argument("--robot", metavar="NAME|YAML",
                    help="a shipped robot (see 'hid-drake robots') or your robot's YAML file "
                         "(README: 'Your own robot'); default: the scenario's, sarcos_lower_body")
+    p.add_argument("--scene", choices=["flat", "block", "rolling_platform",
+                                       "balance_board_lateral", "balance_board_sagittal"],
+                   help="what the robot stands on (diagrams/scenes.py): one foot on a block, a "
+                        "rolling platform, a balance board tilting +-9.5 deg in the lateral or "
+                        "sagittal plane (Fig. 5); without --scenario no push, the scene's "
+                        "duration and the ideal loop (ideal actuation, ground_truth "
+                        "estimator, ideal sensors: a study of the controller) unless given "
+                        "(--actuation, --estimator, --sensors); writes fig5.png too "
+                        "(default: flat)")
     p.add_argument("--package", action="append", type=_package, default=[], metavar="NAME=DIR",
                    help="folder of the URDF package NAME (package://NAME/...); repeatable")
     p.add_argument("--controller", choices=["hid", "baseline"],
@@ -167,6 +180,158 @@ def _balance_parser(sub, name="balance", help="simulated balance experiment unde
     return p
 
 
+TRACK_DESCRIPTION = """\
+The CoM tracking experiment of Sect. IV-C in simulation, with the five
+priorities of Table III (table3_tracking): the CoM follows a sine about its
+initial position, faded in from rest over --ramp-periods periods, then
+--periods periods over which the RMSEs are taken. Motions (the paper's):
+  forward_vertical  0.3 Hz, 0.02 m forward + 0.03 m vertical (paper RMSE 0.0058 m)
+  vertical          0.25 Hz, 0.06 m vertical (paper RMSE 0.0094 m)
+The robot starts crouched (forward_vertical 0.05 m, vertical 0.08 m lower CoM
+than the standing pose) so that the crest does not need a stretched knee.
+The run studies the controller: ideal torques, the true state and ideal sensors
+(the ideal loop) unless --full-chain (hydraulic actuators behind the Eq. 15
+torque loop, realistic sensors, the leg-kinematics estimator).
+Writes fig6.png (desired vs actual position and velocity), summary.json
+(com_rmse_m, com_velocity_rmse_mps, controller_tick_ms, survived, ...) and
+log.npz into --output-dir, and prints our numbers next to the paper's.
+"""
+
+
+def _track_parser(sub) -> None:
+    p = sub.add_parser("track", help="CoM tracking experiment (Sect. IV-C, Table III, Fig. 6)",
+                       description=TRACK_DESCRIPTION, epilog=EXIT_CODES,
+                       formatter_class=_HelpFormatter)
+    p.add_argument("--motion", choices=["forward_vertical", "vertical"], default="vertical",
+                   help="which of the paper's sines")
+    p.add_argument("--periods", type=_positive, default=2.0, metavar="K",
+                   help="periods of the sine after the fade-in (the RMSE window)")
+    p.add_argument("--ramp-periods", type=_nonnegative, default=1.0, metavar="K",
+                   help="periods over which the sine is faded in from rest")
+    p.add_argument("--duration", type=_positive, metavar="S",
+                   help="simulated time in s (overrides --periods)")
+    p.add_argument("--crouch", type=_nonnegative, metavar="M",
+                   help="start with the CoM this much below the standing pose (default: the "
+                        "motion's, 0.05 or 0.08 m)")
+    p.add_argument("--formulation", choices=["full", "decomposed"], default="decomposed",
+                   help="full: y = [qdd, lambda, tau]; decomposed: tau eliminated by Eq. 14")
+    p.add_argument("--hierarchy", metavar="NAME|YAML", default="table3_tracking",
+                   help="a hierarchy preset or YAML file")
+    p.add_argument("--full-chain", action="store_true",
+                   help="run the full chain of the paper's robot (hydraulics, realistic "
+                        "sensors, state estimator) instead of the ideal loop")
+    p.add_argument("--realtime-rate", type=_nonnegative, default=0.0, metavar="RATE",
+                   help="target real-time rate; 0 = as fast as possible")
+    p.add_argument("--output-dir", default="hid_drake_output/track", metavar="DIR",
+                   help="where fig6.png, summary.json and log.npz go")
+    p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
+    p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
+
+
+ENVELOPE_DESCRIPTION = """\
+The push-survival envelope: for the HID (Table II) and the baseline of
+Righetti & Schaal 2012 [8], the largest impulse (a 0.1 s push at the pelvis)
+survived in each of 8 directions, found by bisection on the force in
+[0, --force-max] N (--force-max itself tried first). The trials of a round run
+in parallel (--workers processes); the unit of work is the pure function
+hid_drake.experiments.envelope.push_trial (scenario -> summary), so the same
+sweep runs on Dask or Ray by passing their map (see that module). Writes
+envelope.png (polar plot) and summary.json into --output-dir.
+"""
+
+
+def _direction_list(text):
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated degrees, got {text!r}") \
+            from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected comma-separated degrees, got {text!r}")
+    return values
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+    return value
+
+
+def _nonnegative_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    return value
+
+
+def _envelope_parser(sub) -> None:
+    import os
+    p = sub.add_parser("envelope", help="push-survival envelope, HID vs baseline (8 directions)",
+                       description=ENVELOPE_DESCRIPTION, formatter_class=_HelpFormatter)
+    p.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1, metavar="N",
+                   help="parallel simulation processes (1: in this process)")
+    p.add_argument("--force-max", type=_positive, default=400.0, metavar="N",
+                   help="top of the bisection bracket (N)")
+    p.add_argument("--iterations", type=_nonnegative_int, default=6, metavar="K",
+                   help="bisection steps (resolution force-max / 2^K)")
+    p.add_argument("--directions", type=_direction_list, metavar="DEG,DEG,...",
+                   default=[0, 45, 90, 135, 180, 225, 270, 315],
+                   help="push directions (0 forward, 90 left)")
+    p.add_argument("--controllers", choices=["both", "hid", "baseline"], default="both")
+    p.add_argument("--settle-time", type=_positive, default=1.5, metavar="S",
+                   help="simulated time after the push (>= 1.5 s for judged survival)")
+    p.add_argument("--output-dir", default="hid_drake_output/envelope", metavar="DIR",
+                   help="where envelope.png and summary.json go")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+COMPARE_DESCRIPTION = """\
+The strict cascade against one weighted QP (Sect. V-B): the same tasks (the
+Table III hierarchy by default) as the cascade and as one QP whose weights
+encode the priorities (--priority-ratio per priority; the physical constraints
+stay hard unless --soft-constraints), on a 60 N push and on forward_vertical
+CoM tracking. Reports the controller time per tick (wall and CPU) and, at the
+cascade's states, how much each task is violated by either formulation.
+Writes compare.png and summary.json into --output-dir.
+"""
+
+
+def _compare_parser(sub) -> None:
+    p = sub.add_parser("compare", help="strict cascade vs one weighted QP (Sect. V-B)",
+                       description=COMPARE_DESCRIPTION, formatter_class=_HelpFormatter)
+    p.add_argument("--hierarchy", metavar="NAME|YAML", default="table3_tracking",
+                   help="the hierarchy compared (a preset or YAML file)")
+    p.add_argument("--priority-ratio", type=_positive, default=1e3, metavar="R",
+                   help="weight ratio between consecutive priorities in the weighted QP (>= 1)")
+    p.add_argument("--soft-constraints", action="store_true",
+                   help="the weighted QP holds the physical constraints as weighted rows too")
+    p.add_argument("--replay-stride", type=_positive_int, default=20, metavar="K",
+                   help="evaluate the task violations at every K-th logged state")
+    p.add_argument("--short", action="store_true", help="brief runs (a quick look)")
+    p.add_argument("--output-dir", default="hid_drake_output/compare", metavar="DIR",
+                   help="where compare.png, summary.json and the weighted hierarchy go")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _report_parser(sub) -> None:
+    p = sub.add_parser("report", help="our numbers next to the paper's (markdown)",
+                       description="Collect the latest summary.json of every experiment under "
+                                   "ROOT (recursively) into one markdown table of our numbers "
+                                   "next to the paper's; print it and write it to --output.",
+                       formatter_class=_HelpFormatter)
+    p.add_argument("root", nargs="?", default="hid_drake_output", metavar="ROOT",
+                   help="the output root to search")
+    p.add_argument("--output", metavar="FILE", help="also write the report here "
+                                                    "(default: ROOT/report.md)")
+
+
 def _robots_parser(sub) -> None:
     sub.add_parser("robots", help="list the shipped robots",
                    description="List the robots shipped with hid_drake (models/*.yaml), with "
@@ -179,9 +344,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="hid-drake", description=DESCRIPTION, epilog=EXIT_CODES,
                      formatter_class=_HelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True,
-                                metavar="{balance,robots,hardware,robot-sim,lcm-loopback,model-error}",
+                                metavar="{balance,track,envelope,compare,report,model-error,robots,hardware,robot-sim,lcm-loopback}",
                                 parser_class=_Parser)
     _balance_parser(sub)
+    _track_parser(sub)
+    _envelope_parser(sub)
+    _compare_parser(sub)
+    _report_parser(sub)
     _robots_parser(sub)
     _lcm_parsers(sub)
     _model_error_parser(sub)
@@ -268,6 +437,21 @@ def scenario_from_args(args):
             push.start_time = args.push_time
         if push.force == 0.0:
             scenario.pushes = []
+    scene = getattr(args, "scene", None)   # (hardware and robot-sim have no --scene)
+    if scene is not None:
+        from hid_drake.experiments.scene_balance import default_scene_duration
+        scenario.scene = "" if scene == "flat" else scene
+        if not args.scenario and not any(v is not None for v in push_flags):
+            scenario.pushes = []
+        if not args.scenario and args.duration is None:
+            scenario.duration = default_scene_duration(scene)
+        if not args.scenario and scenario.scene and args.command == "balance":
+            # the scene experiment studies the controller: IDEAL_LOOP unless asked otherwise
+            # (not lcm-loopback: the LCM link carries valve commands, the full chain)
+            from hid_drake.diagrams.simulation import IDEAL_LOOP
+            for attr, value in IDEAL_LOOP.items():
+                if getattr(args, attr) is None:
+                    setattr(scenario, attr, value)
     for i, push in enumerate(scenario.pushes):
         if push.start_time >= scenario.duration:
             flag = "--push-time" if (args.push_time is not None and i == 0) else \
@@ -382,13 +566,19 @@ def run_balance_command(args, through_lcm: bool = False) -> int:
     if through_lcm:
         from hid_drake.experiments.lcm_loopback import lcm_statistics
         run.summary["lcm"] = lcm_statistics(loopback, run.context, monitor)
-    paths = balance.write_outputs(run, output_dir)
+    if scenario.scene:
+        from hid_drake.experiments.scene_balance import scene_metrics, write_scene_outputs
+        run.summary.update(scene_metrics(run))
+        paths = write_scene_outputs(run, output_dir)
+    else:
+        paths = balance.write_outputs(run, output_dir)
     s = run.summary
     tick = s["controller_tick_ms"]
     print(json.dumps({k: s[k] for k in (
         "survived", "survival_judged", "max_com_deviation_m", "recovery_time_s",
         "min_cop_margin_m", "max_sole_slip_m", "max_sole_tilt_deg", "max_abs_torque_ratio",
-        "stopped")}, indent=2))
+        "stopped", "max_sole_slip_on_support_m", "max_sole_tilt_on_support_deg",
+        "feet_stationary") if k in s}, indent=2))
     failed = bool(s["stopped"]) and s["stopped"]["reason"] == "simulation_failed"
     if failed:
         print(f"note: the robot fell: the simulation failed at t = {s['stopped']['time_s']:.3f} s "
@@ -423,6 +613,182 @@ def run_balance_command(args, through_lcm: bool = False) -> int:
     if s["stopped"] and s["stopped"]["reason"] == "interrupted":
         return EXIT_INTERRUPTED
     return EXIT_SURVIVED if s["survived"] else EXIT_FELL
+
+
+def _open_meshcat(enabled: bool):
+    if not enabled:
+        return None
+    from pydrake.geometry import Meshcat, MeshcatParams
+    params = MeshcatParams()
+    params.host = "localhost"
+    meshcat = Meshcat(params)
+    print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
+    return meshcat
+
+
+def _wait_for_meshcat(meshcat) -> None:
+    if meshcat is None:
+        return
+    if sys.stdin is not None and sys.stdin.isatty():
+        input("Replay the recording in Meshcat; press Enter to quit. ")
+    else:
+        print(f"note: stdin is not a terminal, so the command does not wait: the Meshcat "
+              f"recording at {meshcat.web_url()} ends with the process", file=sys.stderr)
+
+
+def _fmt(value, scale: float = 1.0, digits: int = 4) -> str:
+    return "n/a" if value is None else f"{value * scale:.{digits}f}"
+
+
+def run_track_command(args) -> int:
+    from hid_drake.experiments.tracking import TRACKING_MOTIONS, run_tracking, \
+        write_tracking_outputs
+    _check_hierarchy(args.hierarchy, "--hierarchy")
+    output_dir = check_output_dir(args.output_dir)
+    motion = TRACKING_MOTIONS[args.motion]
+    fields = {"formulation": args.formulation, "hierarchy": args.hierarchy,
+              "full_chain": args.full_chain}
+    if args.crouch is not None:
+        fields["crouch"] = args.crouch
+    drake_logger = logging.getLogger("drake")
+    quiet_drake = _DropDrakeInfo()
+    drake_logger.addFilter(quiet_drake)
+    try:
+        meshcat = _open_meshcat(not args.no_meshcat)
+        progress = None if args.quiet else _Progress(sys.stderr)
+        try:
+            run = run_tracking(args.motion, periods=args.periods, ramp_periods=args.ramp_periods,
+                               duration=args.duration, meshcat=meshcat, progress=progress,
+                               realtime_rate=args.realtime_rate, **fields)
+        except ValueError as e:  # e.g. no crouched pose, a hierarchy that does not fit
+            raise UserError(str(e)) from None
+        if progress is not None:
+            progress.done()
+    finally:
+        drake_logger.removeFilter(quiet_drake)
+    paths = write_tracking_outputs(run, output_dir)
+    s = run.summary
+    tick, cpu = s["controller_tick_ms"], s["controller_tick_cpu_ms"]
+    print(f"CoM tracking, {args.motion}: {motion.frequency_hz} Hz, amplitude {motion.amplitude} m; "
+          f"RMSE window {s['evaluation_window_s'][0]:.2f}-{s['evaluation_window_s'][1]:.2f} s")
+    print(f"{'':34s}{'ours':>12s}{'paper':>12s}")
+    print(f"{'CoM position RMSE, vertical [mm]':34s}{_fmt(s['com_vertical_rmse_m'], 1e3, 2):>12s}"
+          f"{motion.paper_rmse_m * 1e3:>12.2f}")
+    print(f"{'CoM position RMSE, 3-D [mm]':34s}{_fmt(s['com_rmse_m'], 1e3, 2):>12s}{'':>12s}")
+    print(f"{'CoM velocity RMSE, 3-D [mm/s]':34s}"
+          f"{_fmt(s['com_velocity_rmse_mps'], 1e3, 2):>12s}{'':>12s}")
+    print(f"{'controller tick, mean [ms]':34s}{_fmt(tick['mean'], digits=3):>12s}{0.9:>12.3f}")
+    print(f"{'controller tick, sd [ms]':34s}{_fmt(tick['sd'], digits=3):>12s}{0.045:>12.3f}")
+    print(f"{'controller tick CPU, mean [ms]':34s}{_fmt(cpu['mean'], digits=3):>12s}{'':>12s}")
+    print(f"{'survived':34s}{str(s['survived']):>12s}{'True':>12s}")
+    print("wrote: " + ", ".join(str(p) for p in paths))
+    _wait_for_meshcat(meshcat)
+    if s["stopped"] and s["stopped"]["reason"] == "interrupted":
+        return EXIT_INTERRUPTED
+    return EXIT_SURVIVED if s["survived"] else EXIT_FELL
+
+
+class _ProgressBar:
+    """A text progress bar on a stream: ``[#####.....] 5/16 text  12 s``
+    (rewritten in place on a terminal, one line per update otherwise)."""
+
+    def __init__(self, stream, width: int = 30):
+        import time
+        self.stream, self.width, self.start = stream, width, time.perf_counter()
+        self.tty = stream.isatty() if hasattr(stream, "isatty") else False
+
+    def __call__(self, done: int, total: int, text: str = ""):
+        import time
+        filled = int(round(self.width * done / total)) if total else self.width
+        line = (f"[{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} {text}  "
+                f"{time.perf_counter() - self.start:.0f} s")
+        self.stream.write(("\r" + line) if self.tty else (line + "\n"))
+        self.stream.flush()
+
+    def done(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def run_envelope_command(args) -> int:
+    from hid_drake.experiments.envelope import EnvelopeSettings, survival_envelope, \
+        write_envelope_outputs
+    output_dir = check_output_dir(args.output_dir)
+    settings = EnvelopeSettings(force_max=args.force_max, iterations=args.iterations,
+                                settle_time=args.settle_time)
+    controllers = ("hid", "baseline") if args.controllers == "both" else (args.controllers,)
+    bar = None if args.quiet else _ProgressBar(sys.stderr)
+    summary = survival_envelope(controllers, args.directions, settings, workers=args.workers,
+                                progress=bar)
+    if bar is not None:
+        bar.done()
+    paths = write_envelope_outputs(summary, output_dir)
+    duration = settings.push_duration
+    print(f"largest survived {duration:g} s push [N] (impulse [N s]); resolution "
+          f"{summary['resolution_n']:.1f} N; {summary['num_trials']} trials in "
+          f"{summary['wall_time_s']:.0f} s with {args.workers} worker(s)")
+    print(f"{'direction':>10s}" + "".join(f"{c:>20s}" for c in controllers))
+    for d in args.directions:
+        key = f"{float(d):g}"
+        cells = []
+        for c in controllers:
+            e = summary["results"][c][key]
+            mark = ">=" if e["lower_bound_only"] else ""
+            cells.append(f"{mark}{e['max_survived_force_n']:.0f} ({e['max_survived_impulse_ns']:.1f})")
+        print(f"{key + ' deg':>10s}" + "".join(f"{cell:>20s}" for cell in cells))
+    print("wrote: " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def run_compare_command(args) -> int:
+    from hid_drake.experiments.compare import compare_formulations, write_comparison_outputs
+    _check_hierarchy(args.hierarchy, "--hierarchy")
+    if args.priority_ratio < 1:
+        raise UserError(f"--priority-ratio {args.priority_ratio:g}: must be >= 1")
+    output_dir = check_output_dir(args.output_dir)
+    bar = None if args.quiet else _ProgressBar(sys.stderr)
+    summary = compare_formulations(args.hierarchy, args.priority_ratio,
+                                   hard_constraints=not args.soft_constraints, short=args.short,
+                                   replay_stride=args.replay_stride, progress=bar,
+                                   work_dir=output_dir)
+    if bar is not None:
+        bar.done()
+    paths = write_comparison_outputs(summary, output_dir)
+    for case, c in summary["cases"].items():
+        print(f"{case}: {'':26s}{'cascade':>12s}{'weighted':>12s}")
+        for label, key in (("survived", "survived"), ("CoM RMSE [mm]", "com_rmse_m")):
+            values = [c[f][key] for f in ("cascade", "weighted")]
+            cells = [str(v) if isinstance(v, bool) else f"{v * 1e3:.3f}" for v in values]
+            print(f"  {label:32s}" + "".join(f"{x:>12s}" for x in cells))
+        for label, key in (("tick wall, mean [ms]", "controller_tick_ms"),
+                           ("tick CPU, mean [ms]", "controller_tick_cpu_ms")):
+            print(f"  {label:32s}" + "".join(f"{c[f][key]['mean']:>12.3f}"
+                                             for f in ("cascade", "weighted")))
+        print("  mean violation at the cascade's states (task units), by priority:")
+        for task in summary["task_order"]:
+            level = summary["task_levels"][task]
+            print(f"    {task + ' (' + str(level) + ')':30s}" + "".join(
+                f"{c[f]['task_violation_mean'].get(task, float('nan')):>12.2e}"
+                for f in ("cascade", "weighted")))
+    print("wrote: " + ", ".join(str(p) for p in paths))
+    return 0
+
+
+def run_report_command(args) -> int:
+    from hid_drake.experiments.report import report_markdown
+    root = Path(args.root).expanduser()
+    if not root.is_dir():
+        raise UserError(f"ROOT {args.root}: not a directory")
+    text = report_markdown(args.root)
+    output = Path(args.output).expanduser() if args.output else root / "report.md"
+    try:
+        output.write_text(text)
+    except OSError as e:
+        raise UserError(f"--output {output}: not writable ({e.strerror or e})") from None
+    print(text, end="")
+    print(f"wrote: {output}", file=sys.stderr)
+    return 0
 
 
 def run_robots_command(args) -> int:
@@ -740,6 +1106,14 @@ def main(argv=None) -> int:
         args = parser.parse_args(argv)
         if args.command == "balance":
             return run_balance_command(args)
+        if args.command == "track":
+            return run_track_command(args)
+        if args.command == "envelope":
+            return run_envelope_command(args)
+        if args.command == "compare":
+            return run_compare_command(args)
+        if args.command == "report":
+            return run_report_command(args)
         if args.command == "lcm-loopback":
             return run_balance_command(args, through_lcm=True)
         if args.command == "hardware":

@@ -42,6 +42,36 @@ class BalanceRun:
 PROGRESS_PERIOD_S = 0.5
 
 
+def fall_detector(sim: Simulation):
+    """A `simulate` stop condition: returns "fallen" once a survival criterion of
+    `compute_balance_metrics` has failed for good (the pelvis below
+    ``min_pelvis_height_fraction`` of its initial height, or the CoM more than
+    ``max_com_horizontal_deviation_m`` from the scenario's initial CoM reference,
+    horizontally), else None. For constant CoM references (pushes); the ground
+    truth is read from the simulated plant."""
+    from hid_drake.experiments.metrics import SURVIVAL_CRITERIA
+    plant = sim.plant
+    base = plant.GetBodyByName(sim.description.floating_base_body)
+    instance = base.model_instance()
+    scratch = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(scratch, sim.initial_state)
+    min_height = SURVIVAL_CRITERIA["min_pelvis_height_fraction"] * \
+        base.EvalPoseInWorld(scratch).translation()[2]
+    max_xy = SURVIVAL_CRITERIA["max_com_horizontal_deviation_m"]
+    reference_xy = np.asarray(sim.com_reference[:2])
+
+    def fallen(root_context) -> str | None:
+        plant_context = plant.GetMyContextFromRoot(root_context)
+        if base.EvalPoseInWorld(plant_context).translation()[2] < min_height:
+            return "fallen"
+        com = plant.CalcCenterOfMassPositionInWorld(plant_context, [instance])
+        if np.linalg.norm(com[:2] - reference_xy) >= max_xy:
+            return "fallen"
+        return None
+
+    return fallen
+
+
 def make_simulator(sim: Simulation) -> Simulator:
     """A Simulator of ``sim.diagram`` with the scenario's ``simulator_config``
     (``ApplySimulatorConfig``) and `Simulation.set_initial_conditions` in its context
@@ -53,7 +83,7 @@ def make_simulator(sim: Simulation) -> Simulator:
 
 
 def simulate(sim: Simulation, realtime_rate: float | None = None, record: bool = False,
-             progress=None, stop: dict | None = None):
+             progress=None, stop: dict | None = None, stop_condition=None):
     """Run the diagram from the robot's standing state; returns the root context.
 
     The Simulator is `make_simulator`'s (the scenario's ``simulator_config``, the initial
@@ -66,20 +96,29 @@ def simulate(sim: Simulation, realtime_rate: float | None = None, record: bool =
     or when the simulation itself fails (e.g. a push so large that the state or
     the QP data overflow): then ``stop`` (if given) receives ``reason``
     ("interrupted" or "simulation_failed"), ``time_s`` and ``message``.
+    ``stop_condition(root_context)`` (e.g. `fall_detector`), checked every step,
+    ends the run when it returns a reason (a string), which goes to ``stop``.
     """
     simulator = make_simulator(sim)
     context = simulator.get_mutable_context()
     sim.controller.profiler.clear()
     if realtime_rate is not None:
         simulator.set_target_realtime_rate(realtime_rate)
-    if progress is not None:
+    if progress is not None or stop_condition is not None:
         start, last = time.perf_counter(), [time.perf_counter()]
 
         def monitor(root_context):
             now = time.perf_counter()
-            if now - last[0] >= PROGRESS_PERIOD_S:
+            if progress is not None and now - last[0] >= PROGRESS_PERIOD_S:
                 last[0] = now
                 progress(root_context.get_time(), sim.scenario.duration, now - start)
+            if stop_condition is not None:
+                reason = stop_condition(root_context)
+                if reason:
+                    if stop is not None:
+                        stop.update(reason=reason, time_s=root_context.get_time(),
+                                    message=f"stopped: {reason}")
+                    return EventStatus.ReachedTermination(sim.diagram, reason)
             return EventStatus.Succeeded()
 
         simulator.set_monitor(monitor)
@@ -107,7 +146,7 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
     state_log = sim.loggers["robot_state"].FindLog(context)
     t = state_log.sample_times()
     X = state_log.data().T
-    plant = sim.plant
+    plant = robot_state_plant(sim)
     nq = plant.num_positions()
     model = WholeBodyModel(plant, sim.description.contacts)
     names = model.contact_names
@@ -146,17 +185,20 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
     cop_pred = diag[:, layout["centers_of_pressure"]]
     tau_command = resample("joint_torque_command")
     tau = resample("true_joint_torque") if "true_joint_torque" in sim.loggers else tau_command
-    joint_names = tuple(plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices())
+    robot = plant.GetBodyByName(sim.description.floating_base_body).model_instance()
+    joint_names = tuple(plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices(robot))
     estimate = {}
     if "estimated_state" in sim.loggers:
-        estimate = base_estimate_errors(sim, X[:len(t)], resample("estimated_state"))
+        estimate = base_estimate_errors(sim, X[:len(t)], resample("estimated_state"), plant)
     ticks = sim.controller.profiler.wall_times()
     pushes = []
     for p in sim.scenario.pushes:
         push = push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)
         pushes.append((push.start_time, push.duration, push.force_world))
     return BalanceLog(
-        time=t, com=com, com_reference=np.tile(sim.com_reference[:3], (len(t), 1)),
+        time=t, com=com, com_reference=(resample("com_reference")[:, 0:3]
+                                        if "com_reference" in sim.loggers
+                                        else np.tile(sim.com_reference[:3], (len(t), 1))),
         momentum=momentum,
         cop_measured={n: cops[:, 2 * i:2 * i + 2] for i, n in enumerate(names)},
         cop_predicted={n: cop_pred[:, 2 * i:2 * i + 2] for i, n in enumerate(names)},
@@ -166,6 +208,18 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
         torque_limit=sim.controller.whole_body_model.torque_limit.copy(),
         controller_tick_s=ticks, pushes=pushes, contact_names=names,
         joint_torque_command=tau_command, joint_names=joint_names, **estimate)
+
+
+def robot_state_plant(sim: Simulation):
+    """A plant in the layout of the ``robot_state`` log (the station's ``true_state``, the
+    robot's model instance): the simulated plant when nothing else in it has states (flat
+    ground, the welded block), else (a moving scene) a plant of the robot alone."""
+    plant = sim.plant
+    instance = plant.GetBodyByName(sim.description.floating_base_body).model_instance()
+    if plant.num_multibody_states() == plant.num_multibody_states(instance):
+        return plant
+    from hid_drake.robots import make_robot_plant
+    return make_robot_plant(sim.description)[0]
 
 
 def _floating_base_rows(plant, body_name: str):
@@ -178,13 +232,17 @@ def _floating_base_rows(plant, body_name: str):
     return np.arange(q0, q0 + 4), np.arange(v0 + 3, v0 + 6)
 
 
-def base_estimate_errors(sim: Simulation, true_states: np.ndarray, estimated_states: np.ndarray) -> dict:
+def base_estimate_errors(sim: Simulation, true_states: np.ndarray, estimated_states: np.ndarray,
+                         true_plant=None) -> dict:
     """The estimator's floating-base errors, sample by sample (both (T, nx), each in its
-    own plant's layout): ``base_velocity_true``, ``base_velocity_estimated`` (T, 3) [m/s]
+    own plant's layout: ``true_plant``'s, default `robot_state_plant`, and the controller
+    model's): ``base_velocity_true``, ``base_velocity_estimated`` (T, 3) [m/s]
     and ``base_orientation_error`` (T,) [rad] = the angle of R_est R_trueᵀ,
     2 acos |<q_est, q_true>|."""
     body = sim.description.floating_base_body
-    q_true, v_true = _floating_base_rows(sim.plant, body)
+    if true_plant is None:
+        true_plant = robot_state_plant(sim)
+    q_true, v_true = _floating_base_rows(true_plant, body)
     q_est, v_est = _floating_base_rows(sim.controller.whole_body_model.plant, body)
     quaternion_true = true_states[:, q_true]
     quaternion_est = estimated_states[:, q_est]
@@ -203,24 +261,28 @@ def controller_status_counts(sim: Simulation, context) -> dict:
 
 
 def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float | None = None,
-                progress=None, sim: Simulation | None = None) -> BalanceRun:
+                progress=None, sim: Simulation | None = None,
+                stop_when_fallen: bool = False) -> BalanceRun:
     """Build (unless ``sim`` is given), simulate and evaluate one balance scenario.
 
     A run stopped early (Ctrl-C, or a simulation failure such as an
     overflowing push) still returns its log and summary: ``summary["stopped"]``
-    says why and when, and a failed simulation counts as a fall.
+    says why and when, and a failed simulation counts as a fall. With
+    ``stop_when_fallen`` the run also ends as soon as it has fallen for good
+    (`fall_detector`; reason "fallen", survived false): sweeps save the time.
     """
     if sim is None:
         sim = build_simulation(scenario, meshcat=meshcat)
     stop = {}
     start = time.perf_counter()
     context = simulate(sim, realtime_rate=realtime_rate, record=meshcat is not None,
-                       progress=progress, stop=stop)
+                       progress=progress, stop=stop,
+                       stop_condition=fall_detector(sim) if stop_when_fallen else None)
     wall = time.perf_counter() - start
     log = extract_log(sim, context)
     summary = compute_balance_metrics(log)
     summary["stopped"] = stop or None
-    if stop.get("reason") == "simulation_failed":
+    if stop.get("reason") in ("simulation_failed", "fallen"):
         summary["survived"] = False
     summary["controller_status_counts"] = controller_status_counts(sim, context)
     cpu_ms = sim.controller.profiler.cpu_times() * 1e3
@@ -228,6 +290,7 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float | 
         summary["controller_tick_cpu_ms"] = {"median": float(np.median(cpu_ms)),
                                              "p99": float(np.percentile(cpu_ms, 99)),
                                              "max": float(cpu_ms.max())}
+    summary["experiment"] = "balance"
     summary["actuation"] = scenario.actuation
     summary["estimator"] = scenario.estimator
     summary["sensors"] = scenario.sensors
@@ -240,7 +303,7 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float | 
         "robot": scenario.robot, "formulation": scenario.formulation,
         "actuation": scenario.actuation, "estimator": scenario.estimator, "sensors": scenario.sensors,
         "duration_s": scenario.duration,
-        "pushes": [vars(p) for p in scenario.pushes],
+        "pushes": [vars(p) for p in scenario.pushes], "scene": scenario.scene or "flat",
     }
     summary["wall_time_s"] = wall
     simulated = float(context.get_time())
