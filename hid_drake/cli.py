@@ -27,6 +27,7 @@ Hierarchical inverse dynamics control of a torque-controlled biped on Drake
   hid-drake track     the CoM tracking experiment of Sect. IV-C (Table III, Fig. 6)
   hid-drake envelope  the push-survival envelope of the HID and the baseline [8]
   hid-drake compare   the strict cascade against one weighted QP (Sect. V-B)
+  hid-drake model-error  the push with a wrong controller model (Sect. III-C)
   hid-drake report    the latest summaries under a folder as one markdown table
   hid-drake robots    list the shipped robots (or use your own: --robot FILE.yaml)
 
