@@ -148,3 +148,17 @@ def test_lateral_push_outcome_does_not_depend_on_solver_options():
     com = {name: r.log.com for name, r in runs.items()}
     np.testing.assert_allclose(com["tight"], com["default"], atol=1e-7)  # 0.1 um
     assert np.abs(com["fallback"] - com["default"]).max() < 1e-3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("direction", [0.0, 135.0])
+def test_table3_preset_recovers_from_a_100_n_push(direction):
+    """The Table III (tracking, five priorities) preset stands and recovers from a 100 N
+    x 0.1 s push, every tick solved. (It fell with kd = 12 1/s, and again when the
+    cascade met near-flat working-row combinations with 1e8x flat moves.)"""
+    r = run(hierarchy="table3_tracking", duration=2.0, pushes=[
+        PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=direction)])
+    s = r.summary
+    assert s["survived"] and only_ok_ticks(s), (s["max_com_deviation_m"], s["controller_status_counts"])
+    assert s["max_com_deviation_m"] < 0.03 and s["recovery_time_s"] < 1.0
+    assert s["max_sole_slip_m"] < 0.005

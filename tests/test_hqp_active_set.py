@@ -45,8 +45,8 @@ def check_levels_against_clarabel(solver, result, rel=2e-7):
     level's own MathematicalProgram (to 2e-7 relative), and its point is feasible there.
 
     Why not tighter: a combination of working rows whose component in the flat
-    directions is below 1e-8 (relative) is left to the ranked coordinates, since
-    meeting it with the flat ones would take 1e8 times the residual; that can leave a
+    directions is below 1e-7 (relative) is left to the ranked coordinates, since
+    meeting it with the flat ones would take 1e7 times the residual; that can leave a
     level above the exact optimum. Worst measured on the recorded cascades: 1.2e-7
     (Table III's posture level mid-push); all other levels agree to 1e-9.
     """

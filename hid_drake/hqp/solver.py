@@ -448,8 +448,10 @@ def _eqp(qp: LevelQp, W: np.ndarray, reference):
         U, s, Vt = np.linalg.svd(Af, full_matrices=True)
         smax = s[0] if s.size else 0.0
         # a working-row combination whose flat component is this small is left to the
-        # ranked coordinates (satisfying it with the flat ones would take 1/s of them)
-        rank_f = int(np.count_nonzero(s > 1e-8 * max(smax, 1.0)))
+        # ranked coordinates: meeting it with the flat ones takes 1/s times its residual,
+        # exact for this level but ruinous for the lower ones (with 1e-8 the Table III
+        # preset fell under a 100 N push: tests/test_balance.py)
+        rank_f = int(np.count_nonzero(s > 1e-7 * max(smax, 1.0)))
     else:
         U, s, Vt, rank_f = np.eye(k), np.zeros(0), np.zeros((0, 0)), 0
     U2 = U[:, rank_f:]
