@@ -73,9 +73,10 @@ def test_trial_is_a_pure_function_of_a_picklable_scenario():
 
 
 def test_hid_ranks_above_the_baseline_in_the_sagittal_directions(tmp_path):
-    """The coarsest bisection (one step in [0, 400] N: a 200 N push) in two processes:
-    forward and backward, the HID survives a larger push than the baseline."""
-    settings = EnvelopeSettings(force_max=400.0, iterations=1, check_force_max=False)
+    """The coarsest bisection (one step in [0, 420] N: a 210 N push) in two processes:
+    forward and backward, the HID survives a larger push than the baseline (the
+    baseline of [8], with its outer CoM loop, survives 200 N but not 210 N)."""
+    settings = EnvelopeSettings(force_max=420.0, iterations=1, check_force_max=False)
     progress = []
     summary = survival_envelope(("hid", "baseline"), SAGITTAL_DIRECTIONS_DEG, settings,
                                 workers=2, progress=lambda done, total, text:
