@@ -79,7 +79,8 @@ def test_ports_by_name(setup):
     controller = make_controller(setup)
     description, plant, _ = setup
     n = plant.num_actuators()
-    for name in ("estimated_state", "com_reference", "contact_state", "swing_foot_reference"):
+    for name in ("estimated_state", "com_reference", "contact_state", "swing_foot_reference",
+                 "normal_force_limit"):
         controller.GetInputPort(name)
     assert controller.GetOutputPort("joint_torque_command").size() == n
     assert controller.GetOutputPort("diagnostics").size() == controller.diagnostics_layout.size
@@ -129,6 +130,38 @@ def test_single_support_puts_no_wrench_on_the_swing_foot(setup):
     residual = residual_of_inverse_dynamics(plant, x, diag[layout["qdd"]], wrenches, tau,
                                             controller.contact_names, ("left_foot",))
     assert np.max(np.abs(residual)) < 1e-3
+
+
+def test_normal_force_limit_input_bounds_the_predicted_normal_force(setup):
+    """With the stepping hierarchy (its normal_force_limit task), a limit of 60 N on the
+    right foot: the predicted normal force there is at most 60 N (the left foot takes the
+    rest) and the solution still satisfies Drake's inverse dynamics; +inf = no limit;
+    a NaN limit is bad input (HOLDING, as a NaN state)."""
+    description, plant, _ = setup
+    controller = make_controller(setup, hierarchy="table1_stepping")
+    x = standing_state(plant, description)
+    com_ref = np.concatenate([com_of(plant, x), np.zeros(6)])
+    layout = controller.diagnostics_layout
+    free = fixed_context(controller, x, com_ref)
+    tick(controller, free)
+    fz_free = controller.GetOutputPort("diagnostics").Eval(free)[layout["contact_wrenches"]][2::6]
+    assert np.all(fz_free > 100.0)
+    context = fixed_context(controller, x, com_ref)
+    controller.GetInputPort("normal_force_limit").FixValue(context, [np.inf, 60.0])
+    tick(controller, context)
+    diag = controller.GetOutputPort("diagnostics").Eval(context)
+    assert diag[layout["status"]][0] == ControllerStatus.OK
+    wrenches = diag[layout["contact_wrenches"]]
+    assert wrenches[8] <= 60.0 + 1e-6
+    assert wrenches[2] + wrenches[8] == pytest.approx(fz_free.sum(), rel=1e-3)
+    tau = controller.GetOutputPort("joint_torque_command").Eval(context)
+    residual = residual_of_inverse_dynamics(plant, x, diag[layout["qdd"]], wrenches, tau,
+                                            controller.contact_names, controller.contact_names)
+    assert np.max(np.abs(residual)) < 1e-3
+    controller.GetInputPort("normal_force_limit").FixValue(context, [np.nan, 60.0])
+    tick(controller, context)
+    diag = controller.GetOutputPort("diagnostics").Eval(context)
+    assert diag[layout["status"]][0] == ControllerStatus.HOLDING
 
 
 def test_nan_state_gives_hold_then_safe_damping(setup):

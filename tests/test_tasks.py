@@ -33,6 +33,7 @@ from hid_drake.tasks import (
     JointAccelerationLimits,
     Momentum,
     NewtonEuler,
+    NormalForceLimit,
     Posture,
     TaskProblem,
     TorqueLimits,
@@ -347,6 +348,41 @@ def test_rotation_error_sign_and_posture_restores(robot):
     np.testing.assert_allclose(qdd[model.floating_base_rows[0:3]], [-0.5, 0, 0], atol=1e-12)
     joint_error = -q[model.actuated_position_indices]
     np.testing.assert_allclose(qdd[model.actuated_rows], 10.0 * joint_error, atol=1e-12)
+
+
+def test_normal_force_limit_rows_against_direct_computation(robot):
+    """f_z (sole frame, from Drake's sole pose) <= the per-contact limit; a contact without
+    a limit, or with a NaN one, is bounded by max_force_per_weight m g; negative limits are 0."""
+    description, plant, model = robot
+    rng = np.random.default_rng(5)
+    q, v = random_state(plant, description, rng)   # tilted soles
+    problem = make_problem(model, q, v)
+    weight = model.total_mass * 9.81
+    problem.references.normal_force_limits = {"left_foot": 120.0}
+    task = NormalForceLimit(max_force_per_weight=2.0)
+    A, a = task.rows(problem)
+    assert A.shape == (2, problem.layout.size)
+    for _ in range(300):
+        wrench = rng.normal(scale=[60, 60, 300, 12, 6, 3] * 2) + [0, 0, 200, 0, 0, 0] * 2
+        y = np.concatenate([np.zeros(model.nv), wrench])
+        fz = [sole_frame_wrench(plant, q, frame, wrench[6 * i:6 * i + 3], wrench[6 * i + 3:6 * i + 6])[0][2]
+              for i, frame in enumerate(("l_sole", "r_sole"))]
+        np.testing.assert_allclose(A @ y + a, [fz[0] - 120.0, fz[1] - 2.0 * weight], atol=1e-9)
+    problem.references.normal_force_limits = {"left_foot": -5.0, "right_foot": float("nan")}
+    A, a = task.rows(problem)
+    np.testing.assert_allclose(a, [0.0, -2.0 * weight])
+    with pytest.raises(ValueError, match="max_force_per_weight"):
+        NormalForceLimit(max_force_per_weight=0.0)
+
+
+def test_wrench_regularizer_normal_weight_scales_the_normal_rows(robot):
+    description, plant, model = robot
+    q = standing_positions(plant, description)
+    problem = make_problem(model, q, np.zeros(model.nv))
+    task = ContactWrenchRegularizer(moment_weight=10.0, normal_weight=0.0)
+    np.testing.assert_array_equal(task.row_weights(problem, 12), [1, 1, 0, 10, 10, 10] * 2)
+    with pytest.raises(ValueError, match="normal_weight"):
+        ContactWrenchRegularizer(normal_weight=-1.0)
 
 
 def test_wrench_regularizer_targets_even_weight_share(robot):

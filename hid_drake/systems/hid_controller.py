@@ -179,6 +179,10 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         roll-pitch-yaw (3), spatial velocity (6), spatial acceleration (6)],
         [linear; angular], world frame; read only for swinging contacts.
         Unconnected: swinging contacts are only damped.
+      normal_force_limit (c, optional): the largest normal force (N) each
+        contact may carry, read by a `NormalForceLimit` task (contact switching
+        with ramps, `StepSequencer`); +inf: no limit, negative: 0, NaN: bad
+        input (as a NaN state). Unconnected: no limits.
 
     Output ports (sample and hold of discrete state):
       joint_torque_command (n): τ in actuator order, always finite and
@@ -268,6 +272,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         self._com_port = self.DeclareVectorInputPort("com_reference", 9)
         self._contact_port = self.DeclareVectorInputPort("contact_state", c)
         self._swing_port = self.DeclareVectorInputPort("swing_foot_reference", 18 * c)
+        self._force_limit_port = self.DeclareVectorInputPort("normal_force_limit", c)
 
         self._tau_index = self.DeclareDiscreteState(n)
         initial_diagnostics = np.zeros(self.diagnostics_layout.size)
@@ -414,6 +419,16 @@ class HierarchicalInverseDynamicsController(LeafSystem):
                 velocity=block[6:12], acceleration=block[12:18])
         return refs
 
+    def _normal_force_limits(self, context) -> dict | None:
+        """contact name -> normal force limit (N), {} when unconnected, None when NaN."""
+        if not self._force_limit_port.HasValue(context):
+            return {}
+        limits = self._force_limit_port.Eval(context)
+        if np.any(np.isnan(limits)):
+            return None
+        return {name: float(limit) for name, limit in zip(self._contact_names, limits)
+                if limit < np.inf}
+
     def _initialize(self, context, state):
         return self._update(context, state, prepare=True)
 
@@ -428,16 +443,19 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         q, v = x[:model.nq], x[model.nq:]
         com = self._com_port.Eval(context)
         active = self._active_contacts(context)
+        force_limits = self._normal_force_limits(context)
         diag[layout_d["contact_active"]] = [1.0 if active and n in active else 0.0
                                             for n in self._contact_names]
         last_valid_time = discrete_state.get_value(self._last_valid_index)[0]
         previous_tau = discrete_state.get_value(self._tau_index).copy()
 
         tau, status = None, ControllerStatus.OK
-        if active is not None and np.all(np.isfinite(x)) and np.all(np.isfinite(com)):
+        if active is not None and force_limits is not None and np.all(np.isfinite(x)) \
+                and np.all(np.isfinite(com)):
             try:
                 references = self.default_references(com, q)  # com: the port read above
                 references.swing_feet = self._swing_references(context, active)
+                references.normal_force_limits = force_limits
                 warm = context.get_abstract_state(self._warm_index).get_value()
                 warm_start = warm[1] if warm is not None and warm[0] == active else None
                 scratch = self.get_cache_entry(self._scratch_entry.cache_index()) \

@@ -23,6 +23,7 @@ from hid_drake.tasks.physics import (
     FrictionCone,
     JointAccelerationLimits,
     NewtonEuler,
+    NormalForceLimit,
     TorqueLimits,
     polygon_halfspaces,
 )
@@ -35,6 +36,7 @@ TASK_TYPES = {
     "contact_constraint": ContactConstraint,
     "center_of_pressure": CenterOfPressure,
     "friction_cone": FrictionCone,
+    "normal_force_limit": NormalForceLimit,
     "joint_acceleration_limits": JointAccelerationLimits,
     "momentum": Momentum,
     "center_of_mass": CenterOfMass,
@@ -47,6 +49,6 @@ __all__ = [
     "EQUALITY", "INEQUALITY", "ControlReferences", "SwingFootReference", "Task", "TaskProblem",
     "CenterOfMass", "ContactWrenchRegularizer", "Momentum", "Posture", "SwingFoot",
     "ActuatedDynamics", "CenterOfPressure", "ContactConstraint", "FrictionCone",
-    "JointAccelerationLimits", "NewtonEuler", "TorqueLimits", "TASK_TYPES",
+    "JointAccelerationLimits", "NewtonEuler", "NormalForceLimit", "TorqueLimits", "TASK_TYPES",
     "polygon_halfspaces", "rotation_error",
 ]

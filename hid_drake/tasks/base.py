@@ -49,6 +49,8 @@ class ControlReferences:
     base_position: desired floating-base origin (3,) (used only when the
         posture task has a non-zero base position gain).
     swing_feet: contact name -> SwingFootReference for feet not in contact.
+    normal_force_limits: contact name -> the largest normal force that contact
+        may carry (N), for `NormalForceLimit` (a contact not named: no limit).
     """
     com_position: np.ndarray
     com_velocity: np.ndarray
@@ -57,6 +59,7 @@ class ControlReferences:
     base_rotation: np.ndarray
     base_position: np.ndarray
     swing_feet: dict = field(default_factory=dict)
+    normal_force_limits: dict = field(default_factory=dict)
 
 
 @dataclass

@@ -260,20 +260,27 @@ class ContactWrenchRegularizer(Task):
     In each sole frame: f_x = f_y = 0, f_z = m g / c, m_x = m_y = m_z = 0,
     i.e. small tangential forces and moments and an even share of the
     weight. The rows are in newtons and newton-metres; ``moment_weight``
-    scales the moment rows (a moment of 1 N m is worth 1/moment_weight N).
+    scales the moment rows (a moment of 1 N m costs as much as moment_weight N)
+    and ``normal_weight`` the f_z rows: with 0 the split of the weight between
+    the feet is left to the statics (CoPs near the sole origins, the load moving
+    with the CoM: the stepping task, where an even share would push the stance
+    foot's CoP to its edge while the CoM moves over it).
     """
     kind = EQUALITY
     moment_weight: float = 1.0
+    normal_weight: float = 1.0
     normal_share: bool = True
 
     def __post_init__(self):
         check_fields_finite(self)
         if self.moment_weight < 0:
             raise ValueError("ContactWrenchRegularizer.moment_weight must be >= 0")
+        if self.normal_weight < 0:
+            raise ValueError("ContactWrenchRegularizer.normal_weight must be >= 0")
 
     def row_weights(self, problem: TaskProblem, num_rows: int) -> np.ndarray:
         return cached(self, ("weights", num_rows), lambda: np.tile(
-            [1.0, 1.0, 1.0] + [self.moment_weight] * 3, num_rows // 6))
+            [1.0, 1.0, self.normal_weight] + [self.moment_weight] * 3, num_rows // 6))
 
     def num_rows(self, problem: TaskProblem) -> int:
         return 6 * problem.layout.num_contacts

@@ -278,6 +278,47 @@ class FrictionCone(Task):
 
 
 @dataclass(frozen=True)
+class NormalForceLimit(Task):
+    """An upper bound on each active contact's normal force (1 row per contact):
+
+        f_z ≤ min(limit_i, max_force)        (sole frame)
+
+    with limit_i from ``references.normal_force_limits`` (N). A contact switch is
+    made smooth with it: before a foot lifts off its limit is ramped to 0 so that its
+    load (and with it the torque that held it) is gone at the switch, and after
+    touchdown it is ramped up from 0 (the paper does not say how its stepping task
+    switched contacts; `hid_drake.systems.step_sequencer` makes the ramps). A contact
+    without a limit is bounded by ``max_force`` only, so the row count does not
+    depend on the references.
+
+    Args:
+        max_force_per_weight: max_force in units of the robot's weight m g (> 0).
+    """
+    kind = INEQUALITY
+    max_force_per_weight: float = 3.0
+
+    def __post_init__(self):
+        check_fields_finite(self)
+        if not self.max_force_per_weight > 0:
+            raise ValueError("NormalForceLimit.max_force_per_weight must be > 0")
+
+    def num_rows(self, problem: TaskProblem) -> int:
+        return problem.layout.num_contacts
+
+    def write_rows(self, problem: TaskProblem, A: np.ndarray, a: np.ndarray) -> None:
+        contacts, layout = problem.quantities.contacts, problem.layout
+        max_force = self.max_force_per_weight * problem.quantities.total_mass * \
+            abs(problem.model.gravity_vector[2])
+        limits = problem.references.normal_force_limits
+        for i, name in enumerate(layout.active_contacts):
+            c0 = layout.contact_slice(name).start
+            # f_z (sole) = e_zᵀ R_WCᵀ f_W = (R_WC e_z)ᵀ f_W
+            A[i, c0:c0 + 3] = contacts[name].rotation[:, 2]
+            limit = float(limits.get(name, max_force))
+            a[i] = -min(max(limit, 0.0), max_force) if limit == limit else -max_force
+
+
+@dataclass(frozen=True)
 class JointAccelerationLimits(Task):
     """Joint accelerations that keep q inside its limits (2n inequalities).
 
