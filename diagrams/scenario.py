@@ -59,6 +59,8 @@ __all__ = [
     "IDEAL_LOOP",
     "PushScenario",
     "ComTrajectoryScenario",
+    "StepScenario",
+    "SteppingScenario",
     "HydraulicActuationConfig",
     "BalanceScenario",
     "load_scenario",
@@ -128,6 +130,54 @@ class ComTrajectoryScenario:
 
 
 @dataclass
+class StepScenario:
+    """One step: ``foot`` (a contact name) moves by (dx, dy) m in the world frame."""
+    foot: str = "right_foot"
+    dx: float = 0.1
+    dy: float = 0.0
+
+
+@dataclass
+class SteppingScenario:
+    """A timed stepping plan (`hid_drake.systems.step_sequencer.StepSequencer`: the
+    phases, the swing trajectory and the load ramps); the durations are per step (s)."""
+    steps: list[StepScenario] = field(default_factory=lambda: [
+        StepScenario("right_foot", 0.1, 0.0), StepScenario("left_foot", 0.2, 0.0)])
+    start_time: float = 0.5
+    weight_shift_duration: float = 1.2
+    swing_duration: float = 0.8
+    settle_duration: float = 1.2
+    load_transfer_duration: float = 0.2
+    step_height: float = 0.04
+    com_shift_fraction: float = 1.0
+    touchdown_depth: float = 0.0
+
+    def timing(self):
+        from hid_drake.systems.step_sequencer import StepTiming
+        return StepTiming(self.start_time, self.weight_shift_duration, self.swing_duration,
+                          self.settle_duration, self.load_transfer_duration, self.step_height,
+                          self.com_shift_fraction, self.touchdown_depth)
+
+    def plan(self):
+        from hid_drake.systems.step_sequencer import Step
+        return [Step(s.foot, (s.dx, s.dy)) for s in self.steps]
+
+    def end_time(self) -> float:
+        return self.start_time + len(self.steps) * self.timing().step_duration
+
+    def validate(self) -> None:
+        try:
+            self.timing().validate()
+        except ValueError as e:
+            raise ValueError(f"scenario.stepping: {e}") from None
+        if not self.steps:
+            raise ValueError("scenario.stepping.steps is empty")
+        for i, step in enumerate(self.steps):
+            if not (np.isfinite(step.dx) and np.isfinite(step.dy)):
+                raise ValueError(f"scenario.stepping.steps[{i}]: dx and dy must be finite")
+
+
+@dataclass
 class HydraulicActuationConfig:
     """How ``actuation: hydraulic`` is built.
 
@@ -186,6 +236,9 @@ class BalanceScenario:
         sensors (the values in this config are replaced).
     com_trajectory: a moving CoM reference (the tracking experiment); None =
         constant at the initial CoM + com_offset.
+    stepping: a stepping plan (`SteppingScenario`: the stepping experiment, Table I);
+        the controller's contact_state, swing-foot references, normal force limits
+        and CoM reference come from its `StepSequencer`. None = both feet stay.
     scene: what the robot stands on (`hid_drake.diagrams.scenes`: "" or "flat" =
         the ground, "block", "rolling_platform", "balance_board_lateral",
         "balance_board_sagittal"); a moving scene's state is the station's
@@ -225,6 +278,7 @@ class BalanceScenario:
     actuator_config: HydraulicActuationConfig = field(default_factory=HydraulicActuationConfig)
     estimator_config: StateEstimatorConfig = field(default_factory=StateEstimatorConfig)
     com_trajectory: Optional[ComTrajectoryScenario] = None
+    stepping: Optional[SteppingScenario] = None
     scene: str = ""
     crouch: float = 0.0
     hardware: bool = False
@@ -283,6 +337,14 @@ class BalanceScenario:
             raise ValueError("scenario.com_offset needs 3 values")
         if self.com_trajectory is not None:
             self.com_trajectory.validate()
+        if self.stepping is not None:
+            self.stepping.validate()
+            if self.com_trajectory is not None:
+                raise ValueError("scenario.stepping and scenario.com_trajectory both set: the CoM "
+                                 "reference comes from one of them")
+            if self.controller_contact_state != "planned":
+                raise ValueError("scenario.stepping needs controller_contact_state 'planned' (the "
+                                 "plan says which foot is in contact)")
         if not (np.isfinite(self.crouch) and self.crouch >= 0):
             raise ValueError(f"scenario.crouch must be a number >= 0 (m), got {self.crouch}")
         if self.scene not in ("",) + SCENES:

@@ -25,6 +25,7 @@ with a lower CoM, the same function) and ``com_trajectory`` (the com_reference s
 """
 
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +40,8 @@ from hid_drake.diagrams.scenario import (  # noqa: F401  (re-exported: the scena
     SENSOR_KINDS,
     BalanceScenario,
     ComTrajectoryScenario,
+    SteppingScenario,
+    StepScenario,
     HydraulicActuationConfig,
     PushScenario,
     load_scenario,
@@ -49,6 +52,7 @@ from hid_drake.diagrams.station import (
     ControllerStack,
     Station,
     add_simulated_robot,
+    STEP_PLAN_INPUTS,
     connect_station_and_controller,
     make_controller_stack,
     make_hid_controller,
@@ -57,6 +61,7 @@ from hid_drake.diagrams.station import (
 from hid_drake.robots import load_robot_description, make_robot_plant, standing_state
 from hid_drake.systems.com_trajectory import SinusoidalComTrajectory
 from hid_drake.systems.hid_controller import HierarchicalInverseDynamicsController
+from hid_drake.systems.step_sequencer import StepSequencer
 
 #: The physics of the station added to a builder (plant, push, true foot wrenches):
 #: (plant, scene_graph, instance, ports); see `add_simulated_robot`.
@@ -91,6 +96,8 @@ class Simulation:
     station: Station | None = None
     controller_stack: ControllerStack | None = None
     standing_torque: np.ndarray | None = None   # the controller's first τ (actuator order)
+    step_sequencer: StepSequencer | None = None  # with scenario.stepping
+    shadow_controller: HierarchicalInverseDynamicsController | None = None  # build_simulation
 
     @property
     def actuator(self):
@@ -113,9 +120,16 @@ class Simulation:
 
 
 def build_simulation(scenario: BalanceScenario, meshcat=None,
-                     solver_options: dict | None = None, wrap_station=None) -> Simulation:
+                     solver_options: dict | None = None, wrap_station=None,
+                     shadow_formulation: str | None = None) -> Simulation:
     """The whole closed loop of one scenario, with loggers on every signal the
     experiment's metrics and figures need.
+
+    ``shadow_formulation`` ("full" or "decomposed"): a second HID controller with that
+    formulation, fed exactly the inputs of the one in the loop (estimate, CoM and step
+    references), whose torques drive nothing: the two formulations timed on the same run,
+    tick by tick (the stepping experiment, Fig. 3); ``Simulation.shadow_controller``, its
+    torques logged as ``shadow_joint_torque_command``.
 
     ``wrap_station``: optional function from the station Diagram to the Diagram put in
     its place, with the same ports (``hid-drake lcm-loopback``: the station behind LCM,
@@ -137,7 +151,12 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     plant.SetPositionsAndVelocities(scratch, initial_state)  # the whole plant (scene too)
     com0 = plant.CalcCenterOfMassPositionInWorld(scratch, [instance])
     com_reference = np.concatenate([com0 + np.asarray(scenario.com_offset), np.zeros(6)])
-    if scenario.com_trajectory is None:
+    step_sequencer = None
+    if scenario.stepping is not None:
+        com_source = step_sequencer = builder.AddSystem(
+            make_step_sequencer(scenario.stepping, plant, scratch, instance, description))
+        first_com_reference = step_sequencer.evaluate(0.0)["com_reference"]
+    elif scenario.com_trajectory is None:
         com_source = builder.AddSystem(ConstantVectorSource(com_reference))
         first_com_reference = com_reference
     else:
@@ -146,8 +165,12 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
             com_reference[:3], traj.amplitude, traj.frequency_hz, traj.start_time,
             traj.ramp_duration))
         first_com_reference = com_source.evaluate(0.0)
-    com_source.set_name("com_reference")
-    connect_station_and_controller(builder, station_diagram, stack.diagram, com_source.get_output_port())
+    com_source.set_name("com_reference" if step_sequencer is None else "step_sequencer")
+    com_port = com_source.GetOutputPort("com_reference") if step_sequencer is not None else com_source.get_output_port()
+    references = {"com_reference": com_port}
+    if step_sequencer is not None:
+        references.update({name: step_sequencer.GetOutputPort(name) for name in STEP_PLAN_INPUTS})
+    connect_station_and_controller(builder, station_diagram, stack.diagram, references)
 
     standing_torque = None
     if station.actuator is not None and scenario.actuator_config.start_with_standing_torques:
@@ -173,7 +196,11 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     log("push_force", station_out("true_push_force"))
     log("true_joint_torque", station_out("true_joint_torque"))
     log("joint_torque_command", control_out("joint_torque_command"))
-    log("com_reference", com_source.get_output_port())
+    log("com_reference", com_port)
+    if step_sequencer is not None:
+        log("planned_contact_state", step_sequencer.GetOutputPort("contact_state"))
+        log("normal_force_limit", step_sequencer.GetOutputPort("normal_force_limit"))
+        log("swing_foot_reference", step_sequencer.GetOutputPort("swing_foot_reference"))
     if station_diagram.HasOutputPort("true_scene_state"):
         log("scene_state", station_out("true_scene_state"))
     if stack.estimator is not None:
@@ -181,6 +208,21 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
         log("contact_state", control_out("contact_state"))
     # Every tick's diagnostics (its wall-clock time is one of them).
     log("diagnostics", control_out("diagnostics"), scenario.control_period)
+
+    shadow = None
+    if shadow_formulation is not None:
+        shadow = builder.AddSystem(make_hid_controller(
+            dataclasses.replace(scenario, formulation=shadow_formulation), description, solver_options))
+        shadow.set_name(f"shadow_hid_controller_{shadow_formulation}")
+        estimate = station_out("true_state") if stack.estimator is None else control_out("estimated_state")
+        builder.Connect(estimate, shadow.GetInputPort("estimated_state"))
+        builder.Connect(com_port, shadow.GetInputPort("com_reference"))
+        if step_sequencer is not None:
+            for name in STEP_PLAN_INPUTS:
+                builder.Connect(step_sequencer.GetOutputPort(name), shadow.GetInputPort(name))
+        elif scenario.controller_contact_state == "estimated":
+            builder.Connect(control_out("contact_state"), shadow.GetInputPort("contact_state"))
+        log("shadow_joint_torque_command", shadow.GetOutputPort("joint_torque_command"))
 
     visualizer = None
     if meshcat is not None:
@@ -195,9 +237,24 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
         builder.Connect(station_out("true_centers_of_pressure"), visualizer.GetInputPort("centers_of_pressure"))
         builder.Connect(control_out("predicted_centers_of_pressure"),
                         visualizer.GetInputPort("predicted_centers_of_pressure"))
-        builder.Connect(com_source.get_output_port(), visualizer.GetInputPort("com_reference"))
+        builder.Connect(com_port, visualizer.GetInputPort("com_reference"))
 
     diagram = builder.Build()
     diagram.set_name(f"balance_{scenario.controller}")
     return Simulation(diagram, scenario, description, plant, controller, initial_state,
-                      com_reference, loggers, visualizer, meshcat, station, stack, standing_torque)
+                      com_reference, loggers, visualizer, meshcat, station, stack, standing_torque,
+                      step_sequencer, shadow)
+
+
+def make_step_sequencer(stepping, plant, plant_context, instance, description) -> StepSequencer:
+    """The `StepSequencer` of ``scenario.stepping`` from the robot's pose in
+    ``plant_context`` (its soles, CoM and weight)."""
+    poses = {}
+    for contact in description.contacts:
+        X = plant.GetFrameByName(contact.frame, instance).CalcPoseInWorld(plant_context)
+        poses[contact.name] = (X.translation(), X.rotation().matrix())
+    com = plant.CalcCenterOfMassPositionInWorld(plant_context, [instance])
+    weight = sum(plant.get_body(b).default_mass() for b in plant.GetBodyIndices(instance)) * \
+        abs(plant.gravity_field().gravity_vector()[2])
+    return StepSequencer([c.name for c in description.contacts], poses, com, weight,
+                         stepping.plan(), stepping.timing())

@@ -35,14 +35,15 @@ The station is the simulated robot behind exactly the interface the real one has
       inputs  the station outputs it reads, by the same names (+ com_reference (9))
       StateEstimator -> HierarchicalInverseDynamicsController -> JointTorqueController
       (the HID's contact_state: every contact, "planned", unless the scenario's
-      controller_contact_state is "estimated": then the estimator's)
+      controller_contact_state is "estimated": then the estimator's; with a stepping
+      plan the inputs contact_state, swing_foot_reference and normal_force_limit)
       output  valve_command (n) (actuation ideal: joint_torque_command, no torque loop)
       monitoring outputs: joint_torque_command (the HID's τ), diagnostics,
       predicted_centers_of_pressure, estimated_state, contact_state, estimator_status
       (estimator ground_truth: input true_state goes to the HID, no estimator).
 
 `connect_station_and_controller` wires every controller input to the station
-output of the same name (com_reference excepted) and every station input to the
+output of the same name (the references excepted: com_reference, a step plan's) and every station input to the
 controller output of the same name: nothing else is connected between the two.
 
 Event order at t_k (all periodic at the plant step / control period, offset 0):
@@ -82,6 +83,7 @@ from hid_drake.systems.state_estimator import StateEstimator
 
 __all__ = [
     "ROBOT_OUTPUTS",
+    "STEP_PLAN_INPUTS",
     "STATION_INPUTS",
     "Station",
     "ControllerStack",
@@ -95,6 +97,8 @@ __all__ = [
 
 #: The station's robot outputs (the hardware interface), in documentation order.
 ROBOT_OUTPUTS = ("joint_position", "joint_velocity", "load_cell_force", "imu", "foot_wrenches")
+#: The controller's inputs from a stepping plan (`StepSequencer`), with ``scenario.stepping``.
+STEP_PLAN_INPUTS = ("contact_state", "swing_foot_reference", "normal_force_limit")
 #: The station's one input per actuation.
 STATION_INPUTS = {"hydraulic": "valve_command", "ideal": "joint_torque_command"}
 
@@ -306,7 +310,10 @@ def make_controller_stack(scenario: BalanceScenario, description,
         for name in ("estimated_state", "contact_state", "estimator_status"):
             builder.ExportOutput(estimator.GetOutputPort(name), name)
 
-    if scenario.controller_contact_state == "planned":
+    if scenario.stepping is not None:   # the plan's contacts, swing feet and load ramps
+        for name in STEP_PLAN_INPUTS:
+            builder.ExportInput(hid.GetInputPort(name), name)
+    elif scenario.controller_contact_state == "planned":
         planned = builder.AddSystem(ConstantVectorSource(np.ones(len(description.contacts))))
         planned.set_name("planned_contact_state")
         builder.Connect(planned.get_output_port(), hid.GetInputPort("contact_state"))
@@ -335,15 +342,16 @@ def make_controller_stack(scenario: BalanceScenario, description,
     return ControllerStack(diagram, hid, estimator, torque_controller, model)
 
 
-def connect_station_and_controller(builder: DiagramBuilder, station, controller, com_reference) -> None:
-    """Connect the two Diagrams by port name: every controller input from the station
-    output of that name (``com_reference`` from the given output port), every station
-    input from the controller output of that name. RuntimeError (Drake's) if a name is
-    missing on the other side."""
+def connect_station_and_controller(builder: DiagramBuilder, station, controller, references: dict) -> None:
+    """Connect the two Diagrams by port name: every controller input from the output
+    port of that name in ``references`` (name -> OutputPort: ``com_reference``, and with a
+    stepping plan `STEP_PLAN_INPUTS`) or else from the station output of that name, every
+    station input from the controller output of that name. RuntimeError (Drake's) if a
+    name is missing on the other side."""
     for i in range(controller.num_input_ports()):
         port = controller.get_input_port(i)
-        source = com_reference if port.get_name() == "com_reference" else \
-            station.GetOutputPort(port.get_name())
+        name = port.get_name()
+        source = references[name] if name in references else station.GetOutputPort(name)
         builder.Connect(source, port)
     for i in range(station.num_input_ports()):
         port = station.get_input_port(i)
