@@ -67,10 +67,18 @@ def test_table1_drops_eq12_in_the_decomposed_layout():
     full = build_levels(load_hierarchy("table1_stepping"), make_problem(model, q, v, formulation="full"))
     assert len(full) == len(decomposed) + 1
     assert level_sizes(full)[0] == ("actuated_dynamics", 25, 0)
-    # Single support: one contact fewer, the swing-foot task appears.
+    # The reading of Table I: CoM 4, swing foot 5, posture 6, regularizer 7 (the YAML says
+    # why); the swing-foot level has rows only in single support (an empty level is dropped).
+    assert [s[0] for s in level_sizes(decomposed)] == [
+        "physical_consistency", "contact_forces_and_joint_limits", "center_of_mass", "posture", "regularizer"]
     single = build_levels(load_hierarchy("table1_stepping"),
                           make_problem(model, q, v, contacts=("left_foot",)))
-    assert single[-1].B.shape[0] == 6 + 6  # swing foot + one regularized wrench
+    sizes = {name: (neq, nin) for name, neq, nin in level_sizes(single)}
+    assert sizes["swing_foot"] == (6, 0)
+    assert sizes["regularizer"] == (6, 0)      # one regularized wrench
+    # friction pyramid (4) + torsional (2) + normal force limit (1) per contact, 2 x 25 joint
+    # acceleration bounds
+    assert sizes["contact_forces_and_joint_limits"] == (0, 7 + 50)
 
 
 def test_yaml_round_trip_and_user_file(tmp_path):

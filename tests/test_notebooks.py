@@ -45,8 +45,14 @@ def check_scenes(folder):
         assert s["survived"] and s["feet_stationary"] and s["min_cop_margin_m"] > 0
 
 
+def check_stepping(folder):
+    s = _summary(folder, "stepping_output/summary.json")
+    assert s["survived"] and s["steps_completed"] == s["steps_planned"] == 1
+    assert s["max_stance_slip_m"] < 1e-3
+
+
 CHECKS = {"balance": check_balance, "tracking": check_tracking, "envelope": check_envelope,
-          "compare": check_compare, "scenes": check_scenes}
+          "compare": check_compare, "scenes": check_scenes, "stepping": check_stepping}
 
 
 def test_there_are_notebooks():
@@ -55,8 +61,8 @@ def test_there_are_notebooks():
 
 
 #: Notebooks whose short mode takes ~10 s or more each (their experiment functions have
-#: fast tests of their own in test_compare, test_envelope, test_scenes): slow.
-SLOW_NOTEBOOKS = {"compare", "envelope", "scenes"}
+#: fast tests of their own in test_compare, test_envelope, test_scenes, test_stepping): slow.
+SLOW_NOTEBOOKS = {"compare", "envelope", "scenes", "stepping"}
 
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW_NOTEBOOKS

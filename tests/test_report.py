@@ -54,3 +54,17 @@ def test_cli_report(tmp_path, capsys):
     empty.mkdir()
     assert cli_main(["report", str(empty)]) == 0
     assert "No summaries found" in capsys.readouterr().out
+
+
+def test_stepping_summary_rows(tmp_path):
+    cpu = {"median": 1.6, "p99": 2.1, "max": 3.0}
+    _write(tmp_path / "step", {
+        "experiment": "stepping", "robot": "humanoid25", "steps": [{}, {}], "survived": True,
+        "steps_completed": 2, "steps_planned": 2, "max_landing_error_m": 7e-4,
+        "max_stance_slip_m": 2e-4,
+        "timing": {"full": {"cpu_ms": {"all": dict(cpu, max=5.0)}}, "decomposed": {"cpu_ms": {"all": cpu}},
+                   "reduction": {"worst_case_cpu": 0.4, "p99_cpu": 0.125, "median_cpu": 0.1}}}, 1000.0)
+    text = report_markdown(tmp_path)
+    assert "| stepping (humanoid25, 2 steps) | steps completed / survived | 2/2 / True |" in text
+    assert "40 % / 12 % / 10 % | about 40 % in the worst case" in text
+    assert "1.600 ms / 2.100 ms / 5.000 ms" in text

@@ -1,8 +1,8 @@
 """``hid-drake report``: the latest summary.json of every experiment under an output
 root, as one markdown table of our numbers next to the paper's.
 
-Each ``summary.json`` (written by ``hid-drake balance``, ``track``, ``envelope``,
-``compare``) says which experiment it is (``"experiment"``; a balance summary
+Each ``summary.json`` (written by ``hid-drake balance``, ``track``, ``step``,
+``envelope``, ``compare``) says which experiment it is (``"experiment"``; a balance summary
 without the key counts as "balance"). Runs of the same kind (same experiment and
 variant: the tracking motion, the balance scene / controller / push, ...) are
 represented by the most recently written one.
@@ -28,6 +28,8 @@ PAPER = {
     "scene": "feet flat and stationary, CoPs inside with a margin (Sect. IV-B)",
     "envelope": "no numbers: the HID absorbed pushes under which [8] fell",
     "compare": "no numbers: 'a speed comparison would be very interesting' (Sect. V-B)",
+    "stepping_reduction": "about 40 % in the worst case (Fig. 3, i7-2600)",
+    "stepping": "25-DoF humanoid steps in simulation (Sect. III)",
 }
 
 
@@ -42,6 +44,8 @@ def _variant(summary: dict) -> tuple[str, str]:
                          for p in pushes) or "no push"
         scene = summary.get("scene") or scenario.get("scene") or "flat"
         return experiment, f"{scene}, {scenario.get('controller', 'hid')}, {push}"
+    if experiment == "stepping":
+        return experiment, f"{summary.get('robot', '')}, {len(summary.get('steps', []))} steps"
     if experiment == "compare":
         return experiment, f"{summary.get('hierarchy', '')}, " + \
             ("hard constraints" if summary.get("hard_constraints", True) else "all soft")
@@ -113,6 +117,23 @@ def report_rows(summaries: dict) -> list[tuple[str, str, str, str]]:
             rows.append((where, "controller tick (wall), median / p99",
                          f"{_ms(s.get('controller_tick_ms'), 'median')} / "
                          f"{_ms(s.get('controller_tick_ms'), 'p99')}", PAPER["balance_tick"]))
+        elif experiment == "stepping":
+            rows.append((where, "steps completed / survived",
+                         f"{s.get('steps_completed')}/{s.get('steps_planned')} / {s.get('survived')}",
+                         PAPER["stepping"]))
+            rows.append((where, "landing error max / stance slip max",
+                         f"{_mm(s.get('max_landing_error_m'))} / {_mm(s.get('max_stance_slip_m'))}", ""))
+            timing = s.get("timing", {})
+            for name in ("full", "decomposed"):
+                cpu = timing.get(name, {}).get("cpu_ms", {}).get("all")
+                if cpu:
+                    rows.append((where, f"{name} formulation, tick (thread CPU) median / p99 / max",
+                                 f"{_ms(cpu, 'median')} / {_ms(cpu, 'p99')} / {_ms(cpu, 'max')}", ""))
+            r = timing.get("reduction")
+            if r:
+                rows.append((where, "reduction by the decomposition, worst case / p99 / median",
+                             f"{100 * r['worst_case_cpu']:.0f} % / {100 * r['p99_cpu']:.0f} % / "
+                             f"{100 * r['median_cpu']:.0f} %", PAPER["stepping_reduction"]))
         elif experiment == "envelope":
             results = s.get("results", {})
             duration = s.get("settings", {}).get("push_duration", 0.1)

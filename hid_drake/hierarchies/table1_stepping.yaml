@@ -1,8 +1,19 @@
 # Table I of the paper: the stepping task of the 25-DoF humanoid used for the
-# timing study. The table prints priorities 1, 2, 3, 4, 5, 4, 5; read
-# literally, CoM and posture share priority 4 and the swing foot and the
-# wrench regularizer share priority 5. Eq. (12) is priority 1 in the full
-# layout and disappears in the decomposed one.
+# timing study (Sect. III, Fig. 3; `hid-drake step`). Eq. (12) is priority 1 in
+# the full layout and disappears in the decomposed one.
+#
+# Table I prints the priorities 1, 2, 3, 4, 5, 4, 5: CoM and posture sharing
+# priority 4, the swing foot and the wrench regularizer sharing priority 5. Read
+# literally, priority 4 (3 CoM rows + 25 posture and 6 base rows, all equalities)
+# uses the whole nullspace left by the physics, and in single support the swing
+# foot at priority 5 has nothing left to act on: the foot would not swing. The
+# reading used here keeps the table's order of the tasks and gives each of them
+# its own priority: CoM 4, swing foot 5, posture 6, regularizer 7.
+#
+# Added to the table: normal_force_limit at priority 3 (the contact-switching ramps
+# of `StepSequencer`: a foot is unloaded before lift-off and loaded after touchdown,
+# so that the torques do not jump at the switch; without a limit input it is the
+# harmless f_z <= 3 m g).
 name: table1_stepping
 levels:
   - name: actuated_dynamics
@@ -12,18 +23,26 @@ levels:
     tasks:
       - {type: newton_euler}
       - {type: torque_limits}
-      - {type: contact_constraint}
+      # velocity_gain: a foot that has just landed (or lifted a little under no load)
+      # is brought to rest instead of drifting at its touchdown velocity
+      - {type: contact_constraint, velocity_gain: 20.0}
       - {type: center_of_pressure, margin: 0.005}
   - name: contact_forces_and_joint_limits
     tasks:
-      - {type: friction_cone, friction_coefficient: 0.5}
+      - {type: friction_cone, friction_coefficient: 0.5, torsional_coefficient: 0.01}
+      - {type: normal_force_limit}
       - {type: joint_acceleration_limits, time_horizon: 0.05}
-  - name: com_and_posture
+  - name: center_of_mass
     tasks:
       - {type: center_of_mass, form: kinematic, kp: 40.0, kd: 12.0}
-      - {type: posture, weight: 0.05, kp_joint: 20.0, kd_joint: 6.0, kp_base_rotation: 30.0,
-         kd_base_rotation: 8.0, kp_base_position: 0.0, kd_base_position: 0.0}
-  - name: swing_foot_and_regularizer
+  - name: swing_foot
     tasks:
-      - {type: swing_foot, kp: 100.0, kd: 20.0}
-      - {type: contact_wrench_regularizer, weight: 0.01, moment_weight: 10.0}
+      - {type: swing_foot, kp: 400.0, kd: 40.0}
+  - name: posture
+    tasks:
+      - {type: posture, kp_joint: 20.0, kd_joint: 6.0, kp_base_rotation: 30.0,
+         kd_base_rotation: 8.0, kp_base_position: 0.0, kd_base_position: 0.0}
+  - name: regularizer
+    tasks:
+      # no even share of the weight (normal_weight 0): the load follows the CoM
+      - {type: contact_wrench_regularizer, moment_weight: 10.0, normal_weight: 0.0}

@@ -1,0 +1,86 @@
+"""The stepping experiment (Table I, Fig. 3) in its short mode: one step of humanoid25
+through the command line, with the full formulation timed beside the decomposed one."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hid_drake.cli import main
+from hid_drake.diagrams.simulation import SteppingScenario
+from hid_drake.experiments.stepping import default_steps, stepping_scenario
+
+
+@pytest.fixture(scope="module")
+def one_step(tmp_path_factory):
+    out = tmp_path_factory.mktemp("step")
+    code = main(["step", "--steps", "1", "--no-meshcat", "--quiet", "--output-dir", str(out)])
+    return code, out, json.loads((out / "summary.json").read_text())
+
+
+def test_one_step_is_taken_and_lands_where_planned(one_step):
+    code, out, s = one_step
+    assert code == 0
+    assert s["survived"] and s["steps_completed"] == s["steps_planned"] == 1
+    assert s["controller_status_counts"]["OK"] == sum(s["controller_status_counts"].values())
+    assert s["max_landing_error_m"] < 3e-3
+    assert s["max_swing_tracking_rmse_m"] < 3e-3
+    assert s["max_stance_slip_m"] < 1e-3          # the soles in contact stay put
+    assert s["max_com_tracking_error_m"] < 5e-3
+
+
+def test_contact_switches_do_not_make_the_torques_jump(one_step):
+    """The load ramps: at lift-off and touchdown the commanded torques change per tick no
+    more than they do elsewhere in the run."""
+    _, _, s = one_step
+    assert s["max_torque_step_at_switch_nm"] <= max(5.0, s["max_torque_step_elsewhere_nm"])
+
+
+def test_full_and_decomposed_formulations_agree_and_decomposed_is_not_slower(one_step):
+    """Both controllers solve the same cascade on the same inputs each tick: the same
+    torques; the decomposed one (25 variables fewer) is faster on most ticks of the same
+    run (a sign test on interleaved ticks, robust to a loaded machine)."""
+    _, out, s = one_step
+    assert s["max_formulation_torque_difference_nm"] < 1e-5
+    timing = s["timing"]
+    assert timing["reduction"]["decomposed_faster_ticks_fraction"] > 0.5
+    for name in ("full", "decomposed"):
+        assert timing[name]["cpu_ms"]["single_support"]["ticks"] > 0
+        assert timing[name]["cpu_ms"]["double_support"]["ticks"] > 0
+    data = np.load(out / "timing.npz")
+    assert data["cpu_ms_full"].shape == data["cpu_ms_decomposed"].shape == data["tick_time"].shape
+    for name in ("fig3.png", "stepping.png", "log.npz"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_default_steps_end_side_by_side():
+    steps = default_steps(4, 0.1)
+    assert [s.foot for s in steps] == ["right_foot", "left_foot", "right_foot", "left_foot"]
+    assert [s.dx for s in steps] == [0.1, 0.2, 0.2, 0.1]
+    for bad in (0, -2):
+        with pytest.raises(ValueError, match="num_steps"):
+            default_steps(bad)
+    with pytest.raises(ValueError, match="step_length"):
+        default_steps(2, 1.0)
+
+
+def test_stepping_scenario_checks():
+    scenario = stepping_scenario(2)
+    assert scenario.robot == "humanoid25" and scenario.hierarchy == "table1_stepping"
+    assert scenario.duration == pytest.approx(scenario.stepping.end_time() + 0.5)
+    scenario.validate()
+    bad = stepping_scenario(1, controller_contact_state="estimated", estimator="leg_kinematics")
+    with pytest.raises(ValueError, match="planned"):
+        bad.validate()
+    with pytest.raises(ValueError, match="swing_duration"):
+        stepping_scenario(stepping=SteppingScenario(swing_duration=-1.0)).validate()
+
+
+def test_cli_rejects_bad_step_options(capsys, tmp_path):
+    assert main(["step", "--steps", "0"]) == 2
+    assert "--steps" in capsys.readouterr().err
+    assert main(["step", "--step-length", "0.5", "--no-meshcat", "--quiet",
+                 "--output-dir", str(tmp_path)]) == 2
+    assert "step_length" in capsys.readouterr().err
