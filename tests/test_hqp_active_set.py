@@ -142,6 +142,27 @@ def test_a_wrong_warm_start_still_gives_the_optimum(guess):
         np.testing.assert_allclose(_costs(res), _costs(cold), rtol=1e-8, atol=1e-10)
 
 
+def test_warm_start_is_immutable_so_a_deep_copy_is_itself():
+    """A Drake Context deep-copies its abstract state at every update: the warm start is
+    immutable (read-only mapping and arrays), its deep copy is itself, it pickles."""
+    import copy
+    import pickle
+    rng = np.random.default_rng(4)
+    n, levels = random_hierarchy(rng, n=6, num_levels=3)
+    warm = HierarchicalQpSolver(n).solve(levels).warm_start
+    assert copy.deepcopy(warm) is warm
+    assert warm.working_sets
+    with pytest.raises(TypeError):
+        warm.working_sets[0] = np.zeros(1, bool)
+    for working in warm.working_sets.values():
+        with pytest.raises(ValueError):
+            working[...] = True
+    again = pickle.loads(pickle.dumps(warm))
+    assert again.structure == warm.structure
+    for r, working in warm.working_sets.items():
+        np.testing.assert_array_equal(again.working_sets[r], working)
+
+
 def test_spread_singular_values_leave_no_residual_at_an_active_row():
     """Exactly satisfiable equalities with singular values spread over 1e4 and an
     active inequality: the flat directions satisfy the row at no cost, so the

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Dict, Mapping, Optional, Sequence
 
 import numpy as np
@@ -31,12 +32,28 @@ class HqpWarmStart:
     order, own rows of each level in order), the rows held active at level r's
     optimum. It only seeds the active-set iterations of the next call with the
     same ``structure`` (number of variables and level sizes): the answer is the
-    KKT point they reach, whatever they start from. Treat it as immutable; it
-    is deep-copyable, so it can live in a Drake Context's abstract state.
+    KKT point they reach, whatever they start from. It is immutable (a read-only
+    mapping of read-only arrays), so a deep copy is the object itself: a Drake
+    Context copies its abstract state on every update, and copying the working sets
+    element by element cost ~0.1 ms a tick.
     """
 
     structure: tuple
     working_sets: Mapping[int, np.ndarray]
+
+    def __post_init__(self):
+        frozen = {}
+        for r, working in self.working_sets.items():
+            working = np.array(working, dtype=bool)
+            working.flags.writeable = False
+            frozen[int(r)] = working
+        object.__setattr__(self, "working_sets", MappingProxyType(frozen))
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __reduce__(self):
+        return HqpWarmStart, (self.structure, dict(self.working_sets))
 
 
 class _LevelProgram:

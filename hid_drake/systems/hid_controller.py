@@ -153,6 +153,17 @@ class _Scratch:
         return _Scratch(self.model)
 
 
+@dataclass(frozen=True)
+class _ControllerWarmStart:
+    """The abstract state: the contacts and the cascade's working sets of the last
+    solve. Immutable, so copying it (Drake copies the state on every update) is free."""
+    active_contacts: tuple
+    warm_start: object   # HqpWarmStart (itself immutable)
+
+    def __deepcopy__(self, memo):
+        return self
+
+
 def _make_diagnostics_layout(level_names, nv, contact_names) -> DiagnosticsLayout:
     sizes = [("status", 1), ("num_levels_solved", 1),
              ("inequality_slack_norm", len(level_names)),
@@ -280,7 +291,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         self._diag_index = self.DeclareDiscreteState(BasicVector(initial_diagnostics))
         # [time of the last valid solution]; −inf until the first one.
         self._last_valid_index = self.DeclareDiscreteState(BasicVector([-np.inf]))
-        # (active contacts, HqpWarmStart) of the last solve, or None: the only history
+        # _ControllerWarmStart (active contacts, HqpWarmStart) of the last solve, or None: the only history
         # of the cascade, written by the same update as τ.
         self._warm_index = self.DeclareAbstractState(AbstractValue.Make(None))
         self._scratch_entry = self.DeclareCacheEntry(
@@ -457,12 +468,13 @@ class HierarchicalInverseDynamicsController(LeafSystem):
                 references.swing_feet = self._swing_references(context, active)
                 references.normal_force_limits = force_limits
                 warm = context.get_abstract_state(self._warm_index).get_value()
-                warm_start = warm[1] if warm is not None and warm[0] == active else None
+                warm_start = warm.warm_start if warm is not None and warm.active_contacts == active else None
                 scratch = self.get_cache_entry(self._scratch_entry.cache_index()) \
                     .get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
                 tau, qdd, wrenches, layout, result, quantities = self.solve(
                     q, v, references, active, warm_start, scratch, prepare=prepare)
-                state.get_mutable_abstract_state(self._warm_index).set_value((active, result.warm_start))
+                state.get_mutable_abstract_state(self._warm_index).set_value(
+                    _ControllerWarmStart(active, result.warm_start))
                 self._write_solution_diagnostics(diag, layout, result, qdd, wrenches, quantities)
                 failed = result.failed_level
                 if (failed is not None and failed < self._required_levels) or not np.all(np.isfinite(tau)):
