@@ -163,6 +163,30 @@ def test_warm_start_is_immutable_so_a_deep_copy_is_itself():
         np.testing.assert_array_equal(again.working_sets[r], working)
 
 
+def test_a_vertex_with_a_rounding_error_step_is_optimal_not_a_cycle():
+    """A recorded level QP (the stepping run: a foot's load limit ramped to ~0, so its
+    friction, CoP and limit rows meet at one point; 6 variables, 50 rows): at the vertex
+    the minimiser step has length ~4e-15, whose direction made a row enter and leave
+    the working set until the iteration cap (and the fallback: a 6 ms tick). Now: a KKT
+    point in a few iterations, Clarabel's optimum of the same program."""
+    from hid_drake.hqp.result import LevelQp
+    data = np.load(Path(__file__).parent / "data" / "degenerate_level_qp.npz")
+    qp = LevelQp(data["hessian_diagonal"], data["linear"], float(data["constant"]), data["A"], data["c"],
+                 int(data["num_p"]), int(data["num_v"]), int(data["rank"]), data["row_ids"])
+    solver = HierarchicalQpSolver(qp.num_p)
+    clarabel, options = tight_clarabel()
+    prog = solver.level_program(qp)
+    ref = clarabel.Solve(prog, None, options)
+    assert ref.is_success()
+    ref_cost = qp.cost(ref.GetSolution(prog.decision_variables()))
+    for seed in (None, data["seed"]):
+        x, active, lam, iterations = solver._active_set(qp, seed)   # the level's algorithm
+        assert x is not None and iterations < 20
+        assert qp.cost(x) == pytest.approx(ref_cost, rel=1e-9, abs=1e-9)
+        assert (qp.A @ x - qp.c).max() <= 1e-8 * (1 + np.abs(qp.c).max())
+        assert lam.min() >= -1e-9 * (1 + np.abs(lam).max())
+
+
 def test_spread_singular_values_leave_no_residual_at_an_active_row():
     """Exactly satisfiable equalities with singular values spread over 1e4 and an
     active inequality: the flat directions satisfy the row at no cost, so the

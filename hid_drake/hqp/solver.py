@@ -319,8 +319,9 @@ class HierarchicalQpSolver:
         their bound), step towards the minimiser of the QP on W (`_eqp`, flat
         coordinates moved as little as possible); the first row the step would
         cross (smallest index on ties: Bland's rule, no cycling at degenerate
-        points) stops it and joins W. At the minimiser, the row with the most
-        negative multiplier leaves W; none left means a KKT point. The start is the
+        points) stops it and joins W; a step of rounding-error length blocks
+        nothing. At the minimiser, the row with the most negative multiplier leaves
+        W; none left means a KKT point. The start is the
         previous working set's minimiser when it is feasible (one check on a
         control loop), else x = (0, max(own rows, 0)), always feasible.
         The KKT test (the one acceptance test): every row within
@@ -362,8 +363,15 @@ class HierarchicalQpSolver:
             moving = A @ d
             room = c - A @ x
             # a row blocks the step when the step really moves towards it (in exact
-            # arithmetic a working-set combination never does: A_W d = 0)
-            blocking = (~W) & (moving > 1e-8 * row_norms * math.sqrt(d @ d))
+            # arithmetic a working-set combination never does: A_W d = 0); a step of
+            # rounding-error length (x already the minimiser on W, e.g. at a vertex)
+            # moves towards nothing: taking its direction seriously made a row enter
+            # and leave W forever
+            length = math.sqrt(d @ d)
+            if length <= 1e-12 * (1.0 + math.sqrt(x @ x)):
+                blocking = np.zeros(rows, bool)
+            else:
+                blocking = (~W) & (moving > 1e-8 * row_norms * length)
             step, block = 1.0, -1
             if blocking.any():
                 ratios = np.full(rows, np.inf)
