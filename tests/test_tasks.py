@@ -218,6 +218,61 @@ def test_torsional_friction_rows_against_direct_computation(robot):
         FrictionCone(torsional_coefficient=-0.1)
 
 
+def test_yaw_moment_rows_are_the_wrenches_of_four_corner_forces(robot):
+    """FrictionCone.yaw_moment_bounds with the pyramid and CoP rows (no margin) admit
+    exactly the sole wrenches that four corner forces, each in the pyramid of mu, sum
+    to (checked by a linear program over the corner forces), on a tilted sole and on
+    an off-centre rectangle; a polygon other than an axis-aligned rectangle is refused."""
+    from scipy.optimize import linprog
+
+    from hid_drake.tasks.physics import rectangle_yaw_moment_rows
+
+    description, plant, model = robot
+    rng = np.random.default_rng(21)
+    q, v = random_state(plant, description, rng)   # tilted soles: the frame change matters
+    problem = make_problem(model, q, v)
+    mu = 0.5
+    A, a = FrictionCone(friction_coefficient=mu, yaw_moment_bounds=True).rows(problem)
+    A_cop, a_cop = CenterOfPressure(margin=0.0).rows(problem)
+    assert A.shape[0] == 2 * (4 + 8)
+    polygon = np.asarray(description.contact("left_foot").support_polygon)
+
+    def corner_generators(corners):
+        rays = [np.concatenate([f, np.cross([x, y, 0.0], f)])
+                for x, y in corners for f in ([mu, mu, 1], [mu, -mu, 1], [-mu, mu, 1], [-mu, -mu, 1])]
+        return np.array(rays, dtype=float).T           # (6, 16)
+
+    def realisable(G, w):
+        return linprog(np.zeros(G.shape[1]), A_eq=G, b_eq=w, bounds=(0, None),
+                       method="highs").status == 0
+
+    G = corner_generators(polygon)
+    counts = {True: 0, False: 0}
+    for _ in range(300):
+        # sole-frame wrenches near the cone's boundary: f_z = 100 N, CoP inside the sole
+        w_S = np.array([*rng.uniform(-50, 50, 2), 100.0, 100 * rng.uniform(-0.045, 0.045),
+                        -100 * rng.uniform(-0.125, 0.125), rng.normal(scale=3.0)])
+        wrench = np.zeros(12)
+        for i, frame in enumerate(("l_sole", "r_sole")):
+            R_WS = sole_frame_wrench(plant, q, frame, np.eye(3), np.zeros(3))[0].T
+            wrench[6 * i:6 * i + 3], wrench[6 * i + 3:6 * i + 6] = R_WS @ w_S[:3], R_WS @ w_S[3:]
+        y = np.concatenate([np.zeros(model.nv), wrench])
+        rows_ok = bool(np.all(A @ y + a <= 1e-9) and np.all(A_cop @ y + a_cop <= 1e-9))
+        expected = realisable(G, w_S)
+        assert rows_ok == expected, w_S
+        counts[expected] += 1
+    assert min(counts.values()) > 50, counts
+    # an off-centre rectangle: the rows shift the moments to its centre
+    offset = np.array([[0.2, 0.1], [-0.05, 0.1], [-0.05, -0.02], [0.2, -0.02]])
+    R, G = rectangle_yaw_moment_rows(offset, mu), corner_generators(offset)
+    for _ in range(200):
+        w = np.array([*rng.uniform(-0.5, 0.5, 2), 1.0, rng.uniform(-0.02, 0.1),
+                      -rng.uniform(-0.05, 0.2), rng.normal(scale=0.05)])
+        assert bool(np.all(R @ w <= 1e-12) and np.all(np.abs(w[:2]) <= mu)) == realisable(G, w)
+    with pytest.raises(ValueError, match="rectangular"):
+        rectangle_yaw_moment_rows([[0.1, 0.0], [0.0, 0.1], [-0.1, 0.0], [0.0, -0.1]], mu)
+
+
 def test_momentum_and_com_forms_agree_when_newton_euler_holds(robot):
     description, plant, model = robot
     rng = np.random.default_rng(3)

@@ -219,15 +219,36 @@ class FrictionCone(Task):
     The pyramid with half-width μ is inscribed in the cone of coefficient
     μ·√2; pass μ/√2 for a pyramid inscribed in the cone of coefficient μ.
 
+    The torsional limit bounds m_z about the sole origin, not about the CoP: a
+    foot whose CoP sits in a corner carries its load on that corner alone, and a
+    tangential force there has a moment about the vertical (p × f)_z that no
+    torsional coefficient accounts for. ``yaw_moment_bounds`` adds (8 rows per
+    foot) the yaw rows of the contact wrench cone of a rectangular sole whose
+    four corners each bear a force in the pyramid of μ (Caron, Pham and
+    Nakamura, "Stability of surface contacts for humanoid robots", ICRA 2015).
+    About the rectangle's centre, with half-lengths X, Y:
+
+        τ_min ≤ m_z ≤ τ_max,
+        τ_max = μ (X + Y) f_z − |Y f_x + μ m_x| − |X f_y + μ m_y|,
+        τ_min = −μ (X + Y) f_z + |Y f_x − μ m_x| + |X f_y − μ m_y|;
+
+    with the pyramid rows and the CoP inside the rectangle (`CenterOfPressure`)
+    they are exactly the wrenches the four corners can transmit without
+    sliding or pivoting. The support polygon must be a rectangle with edges
+    along the sole axes (ValueError otherwise).
+
     Args:
         friction_coefficient: μ of the pyramid.
         min_normal_force: lower bound on each f_z (N).
         torsional_coefficient: k (m) of |m_z| ≤ k f_z; 0 leaves m_z free.
+        yaw_moment_bounds: the 8 yaw rows of the rectangular sole's contact
+            wrench cone (above).
     """
     kind = INEQUALITY
     friction_coefficient: float = 0.7
     min_normal_force: float = 0.0
     torsional_coefficient: float = 0.0
+    yaw_moment_bounds: bool = False
 
     def __post_init__(self):
         check_fields_finite(self)
@@ -257,24 +278,67 @@ class FrictionCone(Task):
             offsets = np.append(offsets, [0.0, 0.0])
         return pyramid, offsets
 
+    def _yaw_rows(self, polygon: np.ndarray) -> np.ndarray:
+        """The 8 yaw rows (over the sole-frame wrench [f; m] about the sole origin,
+        each ≤ 0) of the contact wrench cone of a rectangular ``polygon``."""
+        return cached(self, ("yaw", polygon.tobytes()),
+                      lambda: rectangle_yaw_moment_rows(polygon, self.friction_coefficient))
+
     def rows_per_contact(self) -> int:
-        return 4 + (self.min_normal_force > 0) + 2 * (self.torsional_coefficient > 0)
+        return (4 + (self.min_normal_force > 0) + 2 * (self.torsional_coefficient > 0)
+                + 8 * bool(self.yaw_moment_bounds))
 
     def num_rows(self, problem: TaskProblem) -> int:
         return self.rows_per_contact() * problem.layout.num_contacts
 
     def write_rows(self, problem: TaskProblem, A: np.ndarray, a: np.ndarray) -> None:
         pyramid, offsets = cached(self, "pyramid", self._pyramid)
-        k = pyramid.shape[0]
+        p = pyramid.shape[0]
+        k = self.rows_per_contact()
         contacts, layout = problem.quantities.contacts, problem.layout
         for i, name in enumerate(layout.active_contacts):
             c0 = layout.contact_slice(name).start
             RT = contacts[name].rotation.T
+            r0 = k * i
             # rows over the sole-frame wrench [f; m]: times blockdiag(R_WC', R_WC')
-            np.matmul(pyramid[:, 0:3], RT, out=A[k * i:k * i + k, c0:c0 + 3])
+            np.matmul(pyramid[:, 0:3], RT, out=A[r0:r0 + p, c0:c0 + 3])
             if self.torsional_coefficient > 0:
-                np.matmul(pyramid[:, 3:6], RT, out=A[k * i:k * i + k, c0 + 3:c0 + 6])
-            a[k * i:k * i + k] = offsets
+                np.matmul(pyramid[:, 3:6], RT, out=A[r0:r0 + p, c0 + 3:c0 + 6])
+            a[r0:r0 + p] = offsets
+            if self.yaw_moment_bounds:
+                yaw = self._yaw_rows(contacts[name].support_polygon_local)
+                np.matmul(yaw[:, 0:3], RT, out=A[r0 + p:r0 + k, c0:c0 + 3])
+                np.matmul(yaw[:, 3:6], RT, out=A[r0 + p:r0 + k, c0 + 3:c0 + 6])
+                a[r0 + p:r0 + k] = 0.0
+
+
+def rectangle_yaw_moment_rows(polygon, friction_coefficient: float) -> np.ndarray:
+    """(8, 6) rows R with R @ [f; m] ≤ 0 ⇔ τ_min ≤ m_z ≤ τ_max (`FrictionCone`,
+    Caron et al. 2015) for the sole-frame wrench [f; m] about the sole origin, on a
+    rectangle ``polygon`` (4 vertices, edges along the sole's x and y axes, anywhere
+    in the sole plane) with a friction pyramid of half-width ``friction_coefficient``
+    at each corner."""
+    P = np.asarray(polygon, dtype=float)
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    on_corners = np.all(np.isclose(P[:, :, None], np.stack([lo, hi], axis=1)[None], atol=1e-9).any(axis=2))
+    if P.shape != (4, 2) or not on_corners or len({tuple(np.round(v, 9)) for v in P}) != 4 \
+            or np.any(hi - lo <= 0):
+        raise ValueError("FrictionCone.yaw_moment_bounds needs a rectangular support polygon "
+                         f"with edges along the sole axes, got {P.tolist()}")
+    mu = float(friction_coefficient)
+    (X, Y), (cx, cy) = (hi - lo) / 2.0, (hi + lo) / 2.0
+    # The wrench about the centre c = (cx, cy, 0): f, m − c × f, as rows over [f; m].
+    fx, fy, fz = np.eye(6)[0], np.eye(6)[1], np.eye(6)[2]
+    mx = np.eye(6)[3] - cy * fz
+    my = np.eye(6)[4] + cx * fz
+    mz = np.eye(6)[5] - cx * fy + cy * fx
+    rows = []
+    for s1 in (1.0, -1.0):
+        for s2 in (1.0, -1.0):
+            # m_z − τ_max ≤ 0 and τ_min − m_z ≤ 0, each absolute value split by sign
+            rows.append(mz - mu * (X + Y) * fz + s1 * (Y * fx + mu * mx) + s2 * (X * fy + mu * my))
+            rows.append(-mz - mu * (X + Y) * fz + s1 * (Y * fx - mu * mx) + s2 * (X * fy - mu * my))
+    return np.array(rows)
 
 
 @dataclass(frozen=True)
