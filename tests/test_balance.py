@@ -100,6 +100,28 @@ def test_recovers_from_impulsive_pushes(direction_deg):
     assert np.max(np.abs(log.momentum[late, 3:6])) < 0.2    # kg m^2/s
 
 
+FULL_CHAIN = {"actuation": "hydraulic", "estimator": "leg_kinematics", "sensors": "realistic"}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("loop, direction_deg", [("ideal", 45.0 * k) for k in range(8)]
+                         + [("full_chain", 45.0), ("full_chain", 315.0)])
+def test_no_sole_slides_under_a_100_n_push_from_any_side(loop, direction_deg):
+    """100 N for 0.1 s at the pelvis from the 8 directions 0, 45, ..., 315 deg: no sole
+    moves more than 1 mm and the robot stands (a record long enough to judge it).
+    Without the yaw rows of the soles' contact wrench cones (FrictionCone.
+    yaw_moment_bounds) the diagonal pushes pivoted the unloaded foot about the corner
+    that carried its CoP: 3.1 mm (45 deg) and 7.5 mm (135 deg) in the ideal loop; on
+    the full chain (the robot's hydraulics, sensors and estimator) 1.2 / 1.1 mm at
+    45 / 315 deg, its two worst directions (the others were under 0.25 mm)."""
+    push = [PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=direction_deg)]
+    s = run(duration=2.1, pushes=push, **(FULL_CHAIN if loop == "full_chain" else {})).summary
+    assert s["survived"] and s["survival_judged"], s["survival_checks"]
+    assert only_ok_ticks(s), s["controller_status_counts"]
+    assert s["max_sole_slip_m"] <= 1e-3, s["max_sole_slip_m"]
+    assert s["max_sole_tilt_deg"] < 1.0
+
+
 @pytest.mark.slow
 def test_constant_push_gives_way_and_stands():
     push = PushScenario(start_time=0.5, duration=3.0, force=30.0, direction_deg=90.0)

@@ -33,19 +33,21 @@ def test_all_presets_load():
 
 def test_table2_sizes_match_the_paper(robot):
     """Table II, decomposed layout, double support: 32 variables; level 1:
-    6 + 12 equalities and 28 + 8 + 8 inequalities; level 2: 6 + 20 + 12
-    equalities and 28 inequalities."""
+    6 + 12 equalities and 28 + 8 + 8 inequalities, plus the 2 x 8 yaw rows of
+    the soles' contact wrench cones that the preset adds to the paper's friction
+    cones (FrictionCone.yaw_moment_bounds); level 2: 6 + 20 + 12 equalities and
+    28 inequalities."""
     description, plant, model = robot
     x = standing_state(plant, description)
     problem = make_problem(model, x[:plant.num_positions()], x[plant.num_positions():])
     levels = build_levels(load_hierarchy("table2_balance"), problem)
     assert problem.layout.size == 32
-    assert level_sizes(levels) == [("physical_consistency", 18, 44), ("balance", 38, 28)]
+    assert level_sizes(levels) == [("physical_consistency", 18, 28 + 8 + 8 + 16), ("balance", 38, 28)]
     # Full layout: 46 variables and Eq. 12 (14 more equalities) joins level 1.
     full = make_problem(model, x[:plant.num_positions()], x[plant.num_positions():], formulation="full")
     levels_full = build_levels(load_hierarchy("table2_balance"), full)
     assert full.layout.size == 46
-    assert level_sizes(levels_full) == [("physical_consistency", 32, 44), ("balance", 38, 28)]
+    assert level_sizes(levels_full) == [("physical_consistency", 32, 28 + 8 + 8 + 16), ("balance", 38, 28)]
 
 
 def test_table3_sizes_match_the_paper(robot):
