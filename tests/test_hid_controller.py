@@ -297,6 +297,22 @@ def test_missing_effort_limit_is_a_configuration_error(setup):
                                               nominal_joint_positions=nominal)
 
 
+def test_yaw_moment_bounds_need_rectangular_soles(setup):
+    """Table II's friction cones carry the yaw rows of a rectangular sole's contact
+    wrench cone: a sole of another shape is a configuration-time error naming the
+    contact, not a failure at the first tick."""
+    import dataclasses
+    description, plant, nominal = setup
+    diamond = [[0.125, 0.0], [0.0, 0.045], [-0.125, 0.0], [0.0, -0.045]]
+    contacts = [dataclasses.replace(description.contacts[0], support_polygon=np.array(diamond)),
+                *description.contacts[1:]]
+    with pytest.raises(ValueError, match="left_foot.*rectangular"):
+        HierarchicalInverseDynamicsController(plant, contacts, "table2_balance",
+                                              nominal_joint_positions=nominal)
+    HierarchicalInverseDynamicsController(plant, contacts, "table3_tracking",
+                                          nominal_joint_positions=nominal)
+
+
 def test_base_position_gain_needs_and_uses_a_reference(setup):
     from hid_drake.hierarchy import Hierarchy
     description, plant, nominal = setup

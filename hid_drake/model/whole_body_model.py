@@ -313,6 +313,11 @@ class WholeBodyModel:
 
     # ----------------------------------------------------------------------
     @property
+    def support_polygons(self) -> dict[str, np.ndarray]:
+        """Contact name → (k, 2) support polygon in its sole frame (copies)."""
+        return {name: poly.copy() for name, _, _, poly, _ in self._contacts}
+
+    @property
     def context(self):
         """The model's scratch context (state of the last ``compute``)."""
         return self._context
