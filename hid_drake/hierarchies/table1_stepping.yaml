@@ -29,7 +29,9 @@ levels:
       - {type: center_of_pressure, margin: 0.005}
   - name: contact_forces_and_joint_limits
     tasks:
-      - {type: friction_cone, friction_coefficient: 0.5, torsional_coefficient: 0.01}
+      # yaw rows of the rectangular sole's contact wrench cone (as in table2_balance):
+      # without them the unloading foot turns about its loaded corner
+      - {type: friction_cone, friction_coefficient: 0.5, yaw_moment_bounds: true}
       - {type: normal_force_limit}
       - {type: joint_acceleration_limits, time_horizon: 0.05}
   - name: center_of_mass
