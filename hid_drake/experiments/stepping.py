@@ -285,14 +285,14 @@ def plot_fig3(run: SteppingRun, path, dpi: int = 130) -> Path:
     red = run.summary["timing"].get("reduction")
     title = "Time per control cycle, stepping task of Table I (cf. Fig. 3)"
     if red:
-        title += (f": worst case {100 * red['worst_case_cpu']:.0f} % less with the decomposition "
+        title += (f"\nworst case {100 * red['worst_case_cpu']:.0f} % less with the decomposition "
                   f"(p99 {100 * red['p99_cpu']:.0f} %, median {100 * red['median_cpu']:.0f} %; "
                   f"paper ~{100 * PAPER_WORST_CASE_REDUCTION:.0f} %)")
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("thread CPU time per tick [ms]")
-    top = max(np.percentile(ms, 99.9) for ms in run.cpu_ms.values())
-    ax.set_ylim(0, 1.6 * top)
+    top = max(ms.max() for ms in run.cpu_ms.values())
+    ax.set_ylim(0, 1.25 * top)
     ax.legend(fontsize=7, loc="upper right", ncol=3)
     ax.grid(True, lw=0.4, alpha=0.6)
     path = Path(path)

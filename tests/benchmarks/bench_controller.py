@@ -83,7 +83,7 @@ def replay(sims, samples):
             levels = build_levels(controller.hierarchy, TaskProblem(qty, model, layout, refs, p, R))
             c2 = time.thread_time()
             solver = scratch_solver(controller, ctx, layout)
-            solver.solve(levels, None if warm is None else warm[1], validate=False)
+            solver.solve(levels, None if warm is None else warm.warm_start, validate=False)
             c3 = time.thread_time()
             out[name]["model"].append(c1 - c0)
             out[name]["rows"].append(c2 - c1)
