@@ -45,6 +45,12 @@ def check_scenes(folder):
         assert s["survived"] and s["feet_stationary"] and s["min_cop_margin_m"] > 0
 
 
+def check_model_error(folder):
+    s = _summary(folder, "model_error_output/summary.json")
+    assert s["balance_holds_with_model_error"]
+    assert s["loaded_cop_error_mean_m"] < 0.02      # the paper: about 2 cm
+
+
 def check_stepping(folder):
     s = _summary(folder, "stepping_output/summary.json")
     assert s["survived"] and s["steps_completed"] == s["steps_planned"] == 1
@@ -52,7 +58,8 @@ def check_stepping(folder):
 
 
 CHECKS = {"balance": check_balance, "tracking": check_tracking, "envelope": check_envelope,
-          "compare": check_compare, "scenes": check_scenes, "stepping": check_stepping}
+          "compare": check_compare, "scenes": check_scenes, "stepping": check_stepping,
+          "model_error": check_model_error}
 
 
 def test_there_are_notebooks():
@@ -61,8 +68,9 @@ def test_there_are_notebooks():
 
 
 #: Notebooks whose short mode takes ~10 s or more each (their experiment functions have
-#: fast tests of their own in test_compare, test_envelope, test_scenes, test_stepping): slow.
-SLOW_NOTEBOOKS = {"compare", "envelope", "scenes", "stepping"}
+#: fast tests of their own in test_compare, test_envelope, test_scenes, test_stepping,
+#: test_model_error): slow.
+SLOW_NOTEBOOKS = {"compare", "envelope", "scenes", "stepping", "model_error"}
 
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW_NOTEBOOKS

@@ -100,10 +100,11 @@ def default_push(short: bool = False) -> PushScenario:
 
 def run_model_error(error: ModelErrorConfig | None = None, pushes: list[PushScenario] | None = None,
                     duration: float | None = None, short: bool = False,
-                    load_fraction: float = DEFAULT_LOAD_FRACTION, progress=None,
+                    load_fraction: float = DEFAULT_LOAD_FRACTION, progress=None, meshcat=None,
                     **scenario_fields) -> ModelErrorResult:
     """The push with a perfect model and with ``error`` (default `ModelErrorConfig.documented`),
     controller alone (`IDEAL_LOOP`). ``short``: 1.5 s, push at 0.5 s (the tests); else 3 s.
+    ``meshcat``: the run with the model error is shown and recorded there.
     ``scenario_fields`` go to `BalanceScenario` (e.g. ``controller``)."""
     error = ModelErrorConfig.documented() if error is None else error
     error.validate()
@@ -114,7 +115,8 @@ def run_model_error(error: ModelErrorConfig | None = None, pushes: list[PushScen
     for label, model_error in (("perfect_model", ModelErrorConfig()), ("model_error", error)):
         scenario = BalanceScenario(**{**IDEAL_LOOP, **scenario_fields}, duration=duration,
                                    pushes=list(pushes), model_error=model_error)
-        runs[label] = run_balance(scenario, progress=progress)
+        shown = meshcat if label == "model_error" else None
+        runs[label] = run_balance(scenario, progress=progress, meshcat=shown)
         cop[label] = loaded_cop_errors(runs[label], load_fraction)
     result = ModelErrorResult(runs, cop)
     result.summary = _summary(result, error, load_fraction)
