@@ -49,6 +49,7 @@ from hid_drake.diagrams.scenes import SCENES
 from hid_drake.model_error import ModelErrorConfig
 from hid_drake.systems.sensors import RobotSensorsConfig
 from hid_drake.systems.state_estimator import StateEstimatorConfig
+from hid_drake.systems.step_sequencer import Step, StepTiming
 
 __all__ = [
     "CONTROLLER_HIERARCHIES",
@@ -59,7 +60,8 @@ __all__ = [
     "IDEAL_LOOP",
     "PushScenario",
     "ComTrajectoryScenario",
-    "StepScenario",
+    "Step",
+    "StepTiming",
     "SteppingScenario",
     "HydraulicActuationConfig",
     "BalanceScenario",
@@ -130,46 +132,23 @@ class ComTrajectoryScenario:
 
 
 @dataclass
-class StepScenario:
-    """One step: ``foot`` (a contact name) moves by (dx, dy) m in the world frame."""
-    foot: str = "right_foot"
-    dx: float = 0.1
-    dy: float = 0.0
-
-
-@dataclass
 class SteppingScenario:
-    """A timed stepping plan (`hid_drake.systems.step_sequencer.StepSequencer`: the
-    phases, the swing trajectory and the load ramps); the durations are per step (s)."""
-    steps: list[StepScenario] = field(default_factory=lambda: [
-        StepScenario("right_foot", 0.1, 0.0), StepScenario("left_foot", 0.2, 0.0)])
-    start_time: float = 0.5
-    weight_shift_duration: float = 1.2
-    swing_duration: float = 0.8
-    settle_duration: float = 1.2
-    load_transfer_duration: float = 0.2
-    step_height: float = 0.04
-    com_shift_fraction: float = 1.0
-    touchdown_depth: float = 0.0
-
-    def timing(self):
-        from hid_drake.systems.step_sequencer import StepTiming
-        return StepTiming(self.start_time, self.weight_shift_duration, self.swing_duration,
-                          self.settle_duration, self.load_transfer_duration, self.step_height,
-                          self.com_shift_fraction, self.touchdown_depth)
-
-    def plan(self):
-        from hid_drake.systems.step_sequencer import Step
-        return [Step(s.foot, (s.dx, s.dy)) for s in self.steps]
+    """A timed stepping plan: the steps (`Step`: foot, dx, dy) and their timing
+    (`StepTiming`: phase durations per step, swing height, load ramps), as
+    `hid_drake.systems.step_sequencer.StepSequencer` follows them."""
+    steps: list[Step] = field(default_factory=lambda: [Step("right_foot", 0.1, 0.0),
+                                                      Step("left_foot", 0.2, 0.0)])
+    timing: StepTiming = field(default_factory=StepTiming)
 
     def end_time(self) -> float:
-        return self.start_time + len(self.steps) * self.timing().step_duration
+        """When the last step has settled (s)."""
+        return self.timing.start_time + len(self.steps) * self.timing.step_duration
 
     def validate(self) -> None:
         try:
-            self.timing().validate()
+            self.timing.validate()
         except ValueError as e:
-            raise ValueError(f"scenario.stepping: {e}") from None
+            raise ValueError(f"scenario.stepping.timing: {e}") from None
         if not self.steps:
             raise ValueError("scenario.stepping.steps is empty")
         for i, step in enumerate(self.steps):

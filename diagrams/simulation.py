@@ -40,8 +40,9 @@ from hid_drake.diagrams.scenario import (  # noqa: F401  (re-exported: the scena
     SENSOR_KINDS,
     BalanceScenario,
     ComTrajectoryScenario,
+    Step,
     SteppingScenario,
-    StepScenario,
+    StepTiming,
     HydraulicActuationConfig,
     PushScenario,
     load_scenario,
@@ -257,4 +258,4 @@ def make_step_sequencer(stepping, plant, plant_context, instance, description) -
     weight = sum(plant.get_body(b).default_mass() for b in plant.GetBodyIndices(instance)) * \
         abs(plant.gravity_field().gravity_vector()[2])
     return StepSequencer([c.name for c in description.contacts], poses, com, weight,
-                         stepping.plan(), stepping.timing())
+                         stepping.steps, stepping.timing)

@@ -644,6 +644,27 @@ def _fmt(value, scale: float = 1.0, digits: int = 4) -> str:
     return "n/a" if value is None else f"{value * scale:.{digits}f}"
 
 
+def _run_experiment(args, run):
+    """``run(meshcat, progress)`` with Drake's INFO lines dropped, a Meshcat unless
+    --no-meshcat and progress on stderr unless --quiet; a ValueError it raises is the
+    user's (exit 2). Returns (its result, the Meshcat or None)."""
+    drake_logger = logging.getLogger("drake")
+    quiet_drake = _DropDrakeInfo()
+    drake_logger.addFilter(quiet_drake)
+    try:
+        meshcat = _open_meshcat(not args.no_meshcat)
+        progress = None if args.quiet else _Progress(sys.stderr)
+        try:
+            result = run(meshcat, progress)
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        if progress is not None:
+            progress.done()
+    finally:
+        drake_logger.removeFilter(quiet_drake)
+    return result, meshcat
+
+
 def run_track_command(args) -> int:
     from hid_drake.experiments.tracking import TRACKING_MOTIONS, run_tracking, \
         write_tracking_outputs
@@ -654,22 +675,10 @@ def run_track_command(args) -> int:
               "full_chain": args.full_chain}
     if args.crouch is not None:
         fields["crouch"] = args.crouch
-    drake_logger = logging.getLogger("drake")
-    quiet_drake = _DropDrakeInfo()
-    drake_logger.addFilter(quiet_drake)
-    try:
-        meshcat = _open_meshcat(not args.no_meshcat)
-        progress = None if args.quiet else _Progress(sys.stderr)
-        try:
-            run = run_tracking(args.motion, periods=args.periods, ramp_periods=args.ramp_periods,
-                               duration=args.duration, meshcat=meshcat, progress=progress,
-                               realtime_rate=args.realtime_rate, **fields)
-        except ValueError as e:  # e.g. no crouched pose, a hierarchy that does not fit
-            raise UserError(str(e)) from None
-        if progress is not None:
-            progress.done()
-    finally:
-        drake_logger.removeFilter(quiet_drake)
+    # a ValueError: e.g. no crouched pose, a hierarchy that does not fit
+    run, meshcat = _run_experiment(args, lambda meshcat, progress: run_tracking(
+        args.motion, periods=args.periods, ramp_periods=args.ramp_periods, duration=args.duration,
+        meshcat=meshcat, progress=progress, realtime_rate=args.realtime_rate, **fields))
     paths = write_tracking_outputs(run, output_dir)
     s = run.summary
     tick, cpu = s["controller_tick_ms"], s["controller_tick_cpu_ms"]
@@ -738,22 +747,10 @@ def run_step_command(args) -> int:
         write_stepping_outputs,
     )
     output_dir = check_output_dir(args.output_dir)
-    drake_logger = logging.getLogger("drake")
-    quiet_drake = _DropDrakeInfo()
-    drake_logger.addFilter(quiet_drake)
-    try:
-        meshcat = _open_meshcat(not args.no_meshcat)
-        progress = None if args.quiet else _Progress(sys.stderr)
-        try:
-            run = run_stepping(args.steps, args.step_length, meshcat=meshcat, progress=progress,
-                               realtime_rate=args.realtime_rate, full_chain=args.full_chain,
-                               compare_formulations=not args.no_compare)
-        except ValueError as e:
-            raise UserError(str(e)) from None
-        if progress is not None:
-            progress.done()
-    finally:
-        drake_logger.removeFilter(quiet_drake)
+    run, meshcat = _run_experiment(args, lambda meshcat, progress: run_stepping(
+        args.steps, args.step_length, meshcat=meshcat, progress=progress,
+        realtime_rate=args.realtime_rate, full_chain=args.full_chain,
+        compare_formulations=not args.no_compare))
     paths = write_stepping_outputs(run, output_dir)
     s = run.summary
     timing = s["timing"]

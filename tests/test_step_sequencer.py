@@ -11,7 +11,7 @@ COM = np.array([0.003, 0.0, 0.9])
 WEIGHT = 700.0
 TIMING = StepTiming(start_time=0.5, weight_shift_duration=1.0, swing_duration=0.6,
                     settle_duration=1.0, load_transfer_duration=0.2, step_height=0.05)
-STEPS = [Step("right_foot", (0.1, 0.0)), Step("left_foot", (0.2, 0.02))]
+STEPS = [Step("right_foot", 0.1, 0.0), Step("left_foot", 0.2, 0.02)]
 
 
 @pytest.fixture(scope="module")
@@ -108,8 +108,8 @@ def test_touchdown_depth_ends_the_swing_below_the_foothold():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"steps": [Step("nose", (0.1, 0.0))]}, "unknown foot"),
-    ({"steps": [Step("left_foot", (np.nan, 0.0))]}, "displacement"),
+    ({"steps": [Step("nose", 0.1, 0.0)]}, "unknown foot"),
+    ({"steps": [Step("left_foot", np.nan, 0.0)]}, "displacement"),
     ({"timing": StepTiming(swing_duration=0.0)}, "swing_duration"),
     ({"timing": StepTiming(load_transfer_duration=5.0)}, "load_transfer_duration"),
     ({"timing": StepTiming(com_shift_fraction=1.5)}, "com_shift_fraction"),

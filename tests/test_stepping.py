@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hid_drake.cli import main
-from hid_drake.diagrams.simulation import SteppingScenario
+from hid_drake.diagrams.simulation import SteppingScenario, StepTiming
 from hid_drake.experiments.stepping import default_steps, stepping_scenario
 
 
@@ -75,7 +75,7 @@ def test_stepping_scenario_checks():
     with pytest.raises(ValueError, match="planned"):
         bad.validate()
     with pytest.raises(ValueError, match="swing_duration"):
-        stepping_scenario(stepping=SteppingScenario(swing_duration=-1.0)).validate()
+        stepping_scenario(stepping=SteppingScenario(timing=StepTiming(swing_duration=-1.0))).validate()
 
 
 def test_cli_rejects_bad_step_options(capsys, tmp_path):
@@ -84,3 +84,18 @@ def test_cli_rejects_bad_step_options(capsys, tmp_path):
     assert main(["step", "--step-length", "0.5", "--no-meshcat", "--quiet",
                  "--output-dir", str(tmp_path)]) == 2
     assert "step_length" in capsys.readouterr().err
+
+
+def test_stepping_plan_loads_from_a_scenario_yaml(tmp_path):
+    from hid_drake.diagrams.scenario import load_scenario
+    path = tmp_path / "walk.yaml"
+    path.write_text("robot: humanoid25\nhierarchy: table1_stepping\nduration: 8.0\n"
+                    "stepping:\n  steps:\n    - {foot: left_foot, dx: 0.05, dy: 0.01}\n"
+                    "  timing: {swing_duration: 0.6, step_height: 0.03}\n")
+    scenario = load_scenario(path)
+    assert scenario.stepping.steps[0].foot == "left_foot" and scenario.stepping.steps[0].dy == 0.01
+    assert scenario.stepping.timing.swing_duration == 0.6
+    assert scenario.stepping.timing.settle_duration == 1.2          # a default kept
+    path.write_text("stepping:\n  timing: {swing_duration: -1.0}\n")
+    with pytest.raises(ValueError, match="swing_duration"):
+        load_scenario(path)

@@ -40,8 +40,8 @@ import numpy as np
 from hid_drake.diagrams.simulation import (
     IDEAL_LOOP,
     BalanceScenario,
+    Step,
     SteppingScenario,
-    StepScenario,
     build_simulation,
 )
 from hid_drake.experiments.balance import BalanceRun, run_balance
@@ -59,7 +59,7 @@ SWITCH_WINDOW_TICKS = 3
 FINAL_STAND_S = 0.5
 
 
-def default_steps(num_steps: int = 4, step_length: float = 0.1) -> list[StepScenario]:
+def default_steps(num_steps: int = 4, step_length: float = 0.1) -> list[Step]:
     """``num_steps`` steps forward, right foot first: the first and the last step
     are half steps (``step_length``), those between pass the other foot by one
     (2 ``step_length``), so the feet end side by side."""
@@ -71,9 +71,9 @@ def default_steps(num_steps: int = 4, step_length: float = 0.1) -> list[StepScen
     steps = []
     for i in range(num_steps):
         half = i == 0 or i == num_steps - 1
-        steps.append(StepScenario(feet[i % 2], step_length if half else 2 * step_length, 0.0))
+        steps.append(Step(feet[i % 2], step_length if half else 2 * step_length, 0.0))
     if num_steps == 1:
-        steps = [StepScenario("right_foot", step_length, 0.0)]
+        steps = [Step("right_foot", step_length, 0.0)]
     return steps
 
 

@@ -27,8 +27,9 @@ Output ports (contacts in the controller's ``contacts`` order, c of them):
   normal_force_limit (c): N; +inf where no ramp is active.
 """
 
-from __future__ import annotations
-
+# No "from __future__ import annotations": yaml_load_typed reads the dataclass field
+# types of Step and StepTiming (scenario.stepping), which must then be real types.
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,15 +37,16 @@ from pydrake.math import RollPitchYaw
 from pydrake.systems.framework import LeafSystem
 
 
-@dataclass(frozen=True)
+@dataclass
 class Step:
-    """One step: ``foot`` (a contact name) moves by ``displacement`` (dx, dy) in the
-    world frame (m); its orientation is kept."""
-    foot: str
-    displacement: tuple
+    """One step: ``foot`` (a contact name) moves by (dx, dy) in the world frame (m); its
+    orientation is kept (YAML-loadable: ``scenario.stepping.steps``)."""
+    foot: str = "right_foot"
+    dx: float = 0.1
+    dy: float = 0.0
 
 
-@dataclass(frozen=True)
+@dataclass
 class StepTiming:
     """Durations of each step's phases (s), the swing height (m) and where the
     CoM goes in single support: ``com_shift_fraction`` of the way from the middle
@@ -52,7 +54,8 @@ class StepTiming:
     ``touchdown_depth``: the swing ends this far below the foothold (m), so that the
     sole is pressed flat onto the ground when the contact is switched on (a swing
     that ends exactly at the ground touches it with whatever tracking error is left,
-    an edge first, and the unloaded foot then bounces and tilts)."""
+    an edge first, and the unloaded foot then bounces and tilts).
+    YAML-loadable (``scenario.stepping.timing``); a `StepSequencer` keeps its own copy."""
     start_time: float = 0.5
     weight_shift_duration: float = 1.2
     swing_duration: float = 0.8
@@ -140,8 +143,9 @@ class StepSequencer(LeafSystem):
     """
 
     def __init__(self, contact_names, foot_poses: dict, initial_com, robot_weight: float,
-                 steps, timing: StepTiming = StepTiming()):
+                 steps, timing: StepTiming | None = None):
         super().__init__()
+        timing = StepTiming() if timing is None else dataclasses.replace(timing)   # its own copy
         timing.validate()
         self._names = tuple(contact_names)
         if len(self._names) < 2:
@@ -164,10 +168,9 @@ class StepSequencer(LeafSystem):
         for i, step in enumerate(steps):
             if step.foot not in self._names:
                 raise ValueError(f"step {i}: unknown foot {step.foot!r} (contacts: {list(self._names)})")
-            d = np.asarray(step.displacement, float)
-            if d.shape != (2,) or not np.all(np.isfinite(d)):
-                raise ValueError(f"step {i}: displacement must be 2 finite numbers (dx, dy), got "
-                                 f"{step.displacement}")
+            d = np.array([step.dx, step.dy], dtype=float)
+            if not np.all(np.isfinite(d)):
+                raise ValueError(f"step {i}: the displacement (dx, dy) must be finite, got {d}")
             stance_middle = np.mean([positions[n] for n in self._names if n != step.foot], axis=0)
             com_stance = com_xy + timing.com_shift_fraction * (stance_middle[:2] - com_xy)
             start = positions[step.foot].copy()
