@@ -724,6 +724,13 @@ def _step_parser(sub) -> None:
                        formatter_class=_HelpFormatter)
     p.add_argument("--steps", type=_positive_int, default=4, metavar="N",
                    help="steps forward, right foot first (first and last are half steps)")
+    p.add_argument("--robot", default="humanoid25", metavar="NAME|YAML",
+                   help="a shipped robot or your robot's YAML (two feet; the hierarchy is "
+                        "table1_stepping)")
+    p.add_argument("--crouch", type=_nonnegative, default=0.0, metavar="M",
+                   help="start with the CoM this much below the standing pose (a pose with "
+                        "nearly straight knees, as sarcos_lower_body's, needs ~0.03 m: the "
+                        "legs stretch when the feet are apart)")
     p.add_argument("--step-length", type=_finite, default=0.1, metavar="M",
                    help="half-step length in m (the steps between are twice as long); "
                         "in [-0.3, 0.3]")
@@ -750,11 +757,11 @@ def run_step_command(args) -> int:
     run, meshcat = _run_experiment(args, lambda meshcat, progress: run_stepping(
         args.steps, args.step_length, meshcat=meshcat, progress=progress,
         realtime_rate=args.realtime_rate, full_chain=args.full_chain,
-        compare_formulations=not args.no_compare))
+        compare_formulations=not args.no_compare, robot=args.robot, crouch=args.crouch))
     paths = write_stepping_outputs(run, output_dir)
     s = run.summary
     timing = s["timing"]
-    print(f"stepping, humanoid25, Table I: {s['steps_completed']}/{s['steps_planned']} steps, "
+    print(f"stepping, {s['robot']}, Table I: {s['steps_completed']}/{s['steps_planned']} steps, "
           f"survived {s['survived']}")
     print(f"  landing error max {_fmt(s['max_landing_error_m'], 1e3, 2)} mm, swing tracking RMSE max "
           f"{_fmt(s['max_swing_tracking_rmse_m'], 1e3, 2)} mm, stance slip max "

@@ -99,3 +99,13 @@ def test_stepping_plan_loads_from_a_scenario_yaml(tmp_path):
     path.write_text("stepping:\n  timing: {swing_duration: -1.0}\n")
     with pytest.raises(ValueError, match="swing_duration"):
         load_scenario(path)
+
+
+def test_feet_of_another_robot_alternate_right_first():
+    from hid_drake.experiments.stepping import _feet_right_first
+    assert _feet_right_first("mini_biped", {}) == ("right_foot", "left_foot")
+    scenario = stepping_scenario(3, robot="sarcos_lower_body", crouch=0.03)
+    assert [s.foot for s in scenario.stepping.steps] == ["right_foot", "left_foot", "right_foot"]
+    assert [s.dx for s in scenario.stepping.steps] == [0.1, 0.2, 0.1]
+    with pytest.raises(ValueError, match="unknown robot"):
+        stepping_scenario(1, robot="no_such_robot")

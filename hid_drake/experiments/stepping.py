@@ -59,33 +59,32 @@ SWITCH_WINDOW_TICKS = 3
 FINAL_STAND_S = 0.5
 
 
-def default_steps(num_steps: int = 4, step_length: float = 0.1) -> list[Step]:
-    """``num_steps`` steps forward, right foot first: the first and the last step
-    are half steps (``step_length``), those between pass the other foot by one
-    (2 ``step_length``), so the feet end side by side."""
+def default_steps(num_steps: int = 4, step_length: float = 0.1,
+                  feet: tuple = ("right_foot", "left_foot")) -> list[Step]:
+    """``num_steps`` steps forward, alternating ``feet`` (first foot first): the first
+    and the last step are half steps (``step_length``), those between pass the other
+    foot by one (2 ``step_length``), so the feet end side by side."""
     if num_steps < 1:
         raise ValueError(f"num_steps must be >= 1, got {num_steps}")
     if not (np.isfinite(step_length) and abs(step_length) <= 0.3):
         raise ValueError(f"step_length must be a number in [-0.3, 0.3] m, got {step_length}")
-    feet = ("right_foot", "left_foot")
-    steps = []
-    for i in range(num_steps):
-        half = i == 0 or i == num_steps - 1
-        steps.append(Step(feet[i % 2], step_length if half else 2 * step_length, 0.0))
-    if num_steps == 1:
-        steps = [Step("right_foot", step_length, 0.0)]
-    return steps
+    if len(feet) != 2:
+        raise ValueError(f"default_steps alternates two feet, got {feet}")
+    return [Step(feet[i % 2], step_length if i in (0, num_steps - 1) else 2 * step_length, 0.0)
+            for i in range(num_steps)]
 
 
 def stepping_scenario(num_steps: int = 4, step_length: float = 0.1, full_chain: bool = False,
                       stepping: SteppingScenario | None = None, **scenario_fields) -> BalanceScenario:
-    """The `BalanceScenario` of the stepping run: humanoid25, ``table1_stepping``, the
-    plan of `default_steps` (or ``stepping``), no push, logged every control tick (the
-    torque-jump metric needs every command); `IDEAL_LOOP` unless ``full_chain``. Other
-    scenario fields by keyword win."""
-    if stepping is None:
-        stepping = SteppingScenario(steps=default_steps(num_steps, step_length))
+    """The `BalanceScenario` of the stepping run: humanoid25 (or ``robot``: its two
+    contacts alternate, the right one, at the lower y in the standing pose, first),
+    ``table1_stepping``, the plan of `default_steps` (or ``stepping``), no push, logged
+    every control tick (the torque-jump metric needs every command); `IDEAL_LOOP` unless
+    ``full_chain``. Other scenario fields by keyword win."""
     scenario_fields.setdefault("robot", "humanoid25")
+    if stepping is None:
+        feet = _feet_right_first(scenario_fields["robot"], scenario_fields.get("packages", {}))
+        stepping = SteppingScenario(steps=default_steps(num_steps, step_length, feet))
     scenario_fields.setdefault("hierarchy", "table1_stepping")
     scenario_fields.setdefault("duration", stepping.end_time() + FINAL_STAND_S)
     scenario_fields.setdefault("log_period", scenario_fields.get("control_period", 1e-3))
@@ -93,6 +92,23 @@ def stepping_scenario(num_steps: int = 4, step_length: float = 0.1, full_chain: 
         for key, value in IDEAL_LOOP.items():
             scenario_fields.setdefault(key, value)
     return BalanceScenario(pushes=[], stepping=stepping, **scenario_fields)
+
+
+def _feet_right_first(robot: str, packages: dict) -> tuple:
+    """The robot's two contacts, the one at the lower y (the right foot) in its standing
+    pose first; ValueError for a robot without exactly two."""
+    from hid_drake.robots import load_robot_description, make_robot_plant, standing_state
+    description = load_robot_description(robot, packages=packages)
+    if len(description.contacts) != 2:
+        raise ValueError(f"the stepping plan alternates two feet; robot {description.name!r} has "
+                         f"{len(description.contacts)} contacts")
+    plant, instance = make_robot_plant(description)
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, standing_state(plant, description))
+    y = [plant.GetFrameByName(c.frame, instance).CalcPoseInWorld(context).translation()[1]
+         for c in description.contacts]
+    names = [c.name for c in description.contacts]
+    return tuple(names) if y[0] < y[1] else tuple(reversed(names))
 
 
 @dataclass
@@ -336,7 +352,7 @@ def plot_stepping(run: SteppingRun, path, dpi: int = 130) -> Path:
     for ax in axes:
         ax.legend(fontsize=7, loc="upper left", ncol=3)
     s = run.summary
-    fig.suptitle(f"Stepping, humanoid25, Table I: {s['steps_completed']}/{s['steps_planned']} steps, "
+    fig.suptitle(f"Stepping, {s['robot']}, Table I: {s['steps_completed']}/{s['steps_planned']} steps, "
                  f"landing error max {1e3 * s['max_landing_error_m']:.1f} mm, stance slip max "
                  f"{1e3 * s['max_stance_slip_m']:.2f} mm", fontsize=9)
     path = Path(path)
