@@ -288,6 +288,9 @@ def _envelope_parser(sub) -> None:
                    default=[0, 45, 90, 135, 180, 225, 270, 315],
                    help="push directions (0 forward, 90 left)")
     p.add_argument("--controllers", choices=["both", "hid", "baseline"], default="both")
+    p.add_argument("--criterion", choices=["standing", "recovered"], default="standing",
+                   help="standing: the robot did not fall; recovered: also the CoM back within "
+                        "1 cm by the end and no sole slid > 1 cm or tilted > 5 deg")
     p.add_argument("--settle-time", type=_positive, default=1.5, metavar="S",
                    help="simulated time after the push (>= 1.5 s for judged survival)")
     p.add_argument("--output-dir", default="hid_drake_output/envelope", metavar="DIR",
@@ -818,7 +821,7 @@ def run_envelope_command(args) -> int:
         write_envelope_outputs
     output_dir = check_output_dir(args.output_dir)
     settings = EnvelopeSettings(force_max=args.force_max, iterations=args.iterations,
-                                settle_time=args.settle_time)
+                                settle_time=args.settle_time, criterion=args.criterion)
     controllers = ("hid", "baseline") if args.controllers == "both" else (args.controllers,)
     bar = None if args.quiet else _ProgressBar(sys.stderr)
     summary = survival_envelope(controllers, args.directions, settings, workers=args.workers,

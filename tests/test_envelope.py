@@ -56,6 +56,22 @@ def test_bisection_brackets_every_threshold():
     assert summary["hid_minus_baseline_force_n"]["0"] > 0
 
 
+def test_survival_criteria():
+    from hid_drake.experiments.envelope import trial_passed
+    clean = {"survived": True, "recovery_time_s": 0.6, "max_sole_slip_m": 0.002, "max_sole_tilt_deg": 1.0}
+    slid = dict(clean, recovery_time_s=None, max_sole_slip_m=0.072, max_sole_tilt_deg=12.5)
+    fell = dict(clean, survived=False)
+    assert trial_passed(clean) and trial_passed(slid) and not trial_passed(fell)
+    assert trial_passed(clean, "recovered")
+    assert not trial_passed(slid, "recovered") and not trial_passed(fell, "recovered")
+    assert not trial_passed(dict(clean, max_sole_tilt_deg=6.0), "recovered")
+    assert not trial_passed(dict(clean, recovery_time_s=None), "recovered")
+    with pytest.raises(ValueError, match="criterion"):
+        trial_passed(clean, "upright")
+    with pytest.raises(ValueError, match="criterion"):
+        EnvelopeSettings(criterion="upright").validate()
+
+
 def test_trial_is_a_pure_function_of_a_picklable_scenario():
     settings = EnvelopeSettings(push_start=0.2, settle_time=0.2)
     scenario = push_scenario("hid", 45.0, 80.0, settings)

@@ -4,11 +4,20 @@ For each controller (the HID with the Table II hierarchy, and the baseline of
 Righetti & Schaal 2012 [8]) and each of 8 horizontal directions (0 = a force
 forward, +x; 90 = to the left), the largest force of a `EnvelopeSettings.push_duration`
 (0.1 s) push at the pelvis that the robot survives is found by bisection on the
-force; the impulse is force x duration. "Survives" is ``summary["survived"]`` of
-`compute_balance_metrics` (pelvis above 0.7 of its height, no sole tilted past
-30 deg, CoM within 0.25 m horizontally, over a record that goes on
-``settle_time`` after the push; a simulation failure is a fall); falls are cut
-short by `fall_detector`.
+force; the impulse is force x duration. What counts as surviving is
+``EnvelopeSettings.criterion`` (`trial_passed`):
+
+- "standing" (default): ``summary["survived"]`` of `compute_balance_metrics` (pelvis
+  above 0.7 of its height, no sole tilted past 30 deg, CoM within 0.25 m horizontally,
+  over a record that goes on ``settle_time`` after the push; a simulation failure is a
+  fall): the robot did not fall, however it stayed up;
+- "recovered": standing, and the CoM back within the recovery tolerance by the end,
+  no sole slid more than `RECOVERED_MAX_SLIP_M` nor tilted more than
+  `RECOVERED_MAX_TILT_DEG`: the push was absorbed with the feet in place (near the
+  "standing" limit the robot can stay up by sliding a foot several cm or rolling it
+  onto an edge).
+
+Falls are cut short by `fall_detector`.
 
 The loop: the envelope compares two controllers, so every trial runs on
 `IDEAL_LOOP` (ideal torques, the true state, ideal sensors) unless the sweep's
@@ -50,11 +59,16 @@ import numpy as np
 
 from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario
 
-__all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "EnvelopeSettings", "Bracket",
+__all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "CRITERIA", "EnvelopeSettings", "Bracket",
+           "trial_passed",
            "push_scenario", "push_trial", "process_pool_map", "survival_envelope",
            "plot_envelope", "write_envelope_outputs"]
 
 DIRECTIONS_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
+CRITERIA = ("standing", "recovered")
+#: "recovered": the largest sole slip [m] and tilt [deg] of a push absorbed in place.
+RECOVERED_MAX_SLIP_M = 0.01
+RECOVERED_MAX_TILT_DEG = 5.0
 SAGITTAL_DIRECTIONS_DEG = (0.0, 180.0)
 
 
@@ -64,7 +78,8 @@ class EnvelopeSettings:
     ``check_force_max``; a direction that survives it is reported as ">=").
     iterations: bisection steps after that (resolution force_max / 2^iterations).
     push_start, push_duration [s]; settle_time [s]: how long the record goes on
-    after the push (>= 1.5 s for survival to be judged by the balance metrics)."""
+    after the push (>= 1.5 s for survival to be judged by the balance metrics).
+    criterion: "standing" or "recovered" (module docstring, `trial_passed`)."""
     force_max: float = 400.0
     iterations: int = 6
     check_force_max: bool = True
@@ -72,8 +87,11 @@ class EnvelopeSettings:
     push_duration: float = 0.1
     settle_time: float = 1.5
     body: str = "pelvis"
+    criterion: str = "standing"
 
     def validate(self) -> None:
+        if self.criterion not in CRITERIA:
+            raise ValueError(f"criterion must be one of {CRITERIA}, got {self.criterion!r}")
         for name in ("force_max", "push_duration", "settle_time"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
@@ -87,8 +105,9 @@ class EnvelopeSettings:
 @dataclass
 class Bracket:
     """The bisection state of one (controller, direction): ``survived`` [N] is the
-    largest force survived so far, ``fell`` [N] the smallest that made it fall
-    (None if none did: then ``survived`` is a lower bound only)."""
+    largest force survived so far, ``fell`` [N] the smallest that failed the criterion
+    (made it fall, or with "recovered" also: not absorbed in place; None if none did:
+    then ``survived`` is a lower bound only)."""
     controller: str
     direction_deg: float
     survived: float = 0.0
@@ -99,12 +118,25 @@ class Bracket:
         top = settings.force_max if self.fell is None else self.fell
         return 0.5 * (self.survived + top)
 
-    def record(self, force: float, summary: dict) -> None:
+    def record(self, force: float, summary: dict, criterion: str = "standing") -> None:
         self.trials.append({"force_n": force, **summary})
-        if summary["survived"]:
+        if trial_passed(summary, criterion):
             self.survived = max(self.survived, force)
         else:
             self.fell = force if self.fell is None else min(self.fell, force)
+
+
+def trial_passed(summary: dict, criterion: str = "standing") -> bool:
+    """Whether a trial's summary counts as surviving under ``criterion`` (module docstring)."""
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
+    if not summary["survived"]:
+        return False
+    if criterion == "standing":
+        return True
+    return (summary.get("recovery_time_s") is not None
+            and (summary.get("max_sole_slip_m") or 0.0) <= RECOVERED_MAX_SLIP_M
+            and (summary.get("max_sole_tilt_deg") or 0.0) <= RECOVERED_MAX_TILT_DEG)
 
 
 def push_scenario(controller: str, direction_deg: float, force: float,
@@ -183,7 +215,7 @@ def survival_envelope(controllers=("hid", "baseline"), directions_deg=DIRECTIONS
             scenarios = [push_scenario(b.controller, b.direction_deg, f, settings,
                                        **scenario_fields) for b, f in zip(brackets, forces)]
             for bracket, force, summary in zip(brackets, forces, map_fn(trial, scenarios)):
-                bracket.record(force, summary)
+                bracket.record(force, summary, settings.criterion)
                 done += 1
                 if progress is not None:
                     progress(done, total, f"round {r + 1}/{rounds}")
@@ -257,8 +289,10 @@ def plot_envelope(summary: dict, path, dpi: int = 130) -> Path:
     ax.set_xticklabels(["0° forward", "45°", "90° left", "135°", "180° backward", "225°",
                         "270° right", "315°"], fontsize=8)
     ax.set_rlabel_position(112)
-    ax.set_title(f"Largest survivable impulse [N s] of a {duration:g} s push at the "
-                 f"{summary['settings']['body']}\n(direction of the force, seen from above; "
+    criterion = summary["settings"].get("criterion", "standing")
+    ax.set_title(f"Largest impulse [N s] of a {duration:g} s push at the "
+                 f"{summary['settings']['body']} the robot survives ({criterion})\n"
+                 f"(direction of the force, seen from above; "
                  f"band: bisection bracket, resolution {summary['resolution_n'] * duration:.2g}"
                  f" N s)", fontsize=9)
     ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.12), fontsize=8)
