@@ -135,11 +135,11 @@ class StepSequencer(LeafSystem):
             the start (the robot standing).
         initial_com: CoM at the start (3,); its height is held.
         robot_weight: m g (N): the normal force limit ramps between it and 0.
-        steps: sequence of `Step` (a foot that is the only contact cannot step).
-        timing: `StepTiming`.
+        steps: sequence of `Step`; one foot swings at a time, the others stand.
+        timing: `StepTiming` (default: its defaults); the sequencer keeps a copy.
 
-    Raises ValueError for an unknown foot, a plan that would lift the last foot in
-    contact, or a bad timing.
+    Raises ValueError for fewer than two contacts, an unknown foot, a non-finite step
+    or a bad timing.
     """
 
     def __init__(self, contact_names, foot_poses: dict, initial_com, robot_weight: float,
@@ -203,7 +203,8 @@ class StepSequencer(LeafSystem):
 
     @property
     def timing(self) -> StepTiming:
-        return self._timing
+        """A copy of the plan's timing."""
+        return dataclasses.replace(self._timing)
 
     def single_support_intervals(self) -> list[tuple[float, float, str]]:
         """(lift-off, touchdown, swing foot) of every step."""
