@@ -288,6 +288,9 @@ def _envelope_parser(sub) -> None:
                    default=[0, 45, 90, 135, 180, 225, 270, 315],
                    help="push directions (0 forward, 90 left)")
     p.add_argument("--controllers", choices=["both", "hid", "baseline"], default="both")
+    p.add_argument("--full-chain", action="store_true",
+                   help="every trial with the full chain (hydraulics, realistic sensors, the "
+                        "leg-kinematics estimator) instead of the ideal loop")
     p.add_argument("--criterion", choices=["standing", "recovered"], default="standing",
                    help="standing: the robot did not fall; recovered: also the CoM back within "
                         "1 cm by the end and no sole slid > 1 cm or tilted > 5 deg")
@@ -824,8 +827,10 @@ def run_envelope_command(args) -> int:
                                 settle_time=args.settle_time, criterion=args.criterion)
     controllers = ("hid", "baseline") if args.controllers == "both" else (args.controllers,)
     bar = None if args.quiet else _ProgressBar(sys.stderr)
+    chain = {"actuation": "hydraulic", "estimator": "leg_kinematics",
+             "sensors": "realistic"} if args.full_chain else {}
     summary = survival_envelope(controllers, args.directions, settings, workers=args.workers,
-                                progress=bar)
+                                progress=bar, **chain)
     if bar is not None:
         bar.done()
     paths = write_envelope_outputs(summary, output_dir)

@@ -110,3 +110,21 @@ def test_cli_rejects_bad_envelope_options(tmp_path, capsys):
     assert cli_main(["envelope", "--workers", "0", "--output-dir", str(tmp_path)]) == 2
     assert "--workers" in capsys.readouterr().err
     assert cli_main(["envelope", "--directions", "0,north", "--output-dir", str(tmp_path)]) == 2
+
+
+def test_cli_passes_the_loop_and_the_criterion_to_the_sweep(tmp_path, monkeypatch):
+    """--full-chain makes every trial run the full chain, --criterion reaches the
+    settings (the sweep itself replaced by a recorder: the flags, not the physics)."""
+    import hid_drake.experiments.envelope as envelope
+    seen = {}
+
+    def recorder(controllers, directions, settings, workers=None, progress=None, **fields):
+        seen.update(fields, criterion=settings.criterion)
+        return survival_envelope(controllers, directions, settings, map_fn=lambda f, xs: map(f, xs),
+                                 trial=threshold_trial)
+
+    monkeypatch.setattr(envelope, "survival_envelope", recorder)
+    assert cli_main(["envelope", "--full-chain", "--criterion", "recovered", "--directions", "0",
+                     "--iterations", "1", "--quiet", "--output-dir", str(tmp_path)]) == 0
+    assert seen == {"actuation": "hydraulic", "estimator": "leg_kinematics", "sensors": "realistic",
+                    "criterion": "recovered"}
