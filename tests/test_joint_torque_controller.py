@@ -36,22 +36,8 @@ from hid_drake.systems.hydraulic_actuator import (
 from hid_drake.systems.joint_torque_controller import JointTorqueController
 
 
-@pytest.fixture(scope="module")
-def config():
-    return load_hydraulics_config("sarcos_lower_body")
-
-
-@pytest.fixture(scope="module")
-def robot_plant():
-    plant = MultibodyPlant(1e-3)
-    add_robot(plant, load_robot_description("sarcos_lower_body"))
-    plant.Finalize()
-    return plant
-
-
-@pytest.fixture(scope="module")
-def params(config, robot_plant):
-    return joint_parameters(config, *actuated_joints(robot_plant))
+# the Sarcos hydraulics, its plant and its joint parameters: the actuator tests' fixtures
+from test_hydraulic_actuator import config, params, robot_plant  # noqa: E402,F401
 
 
 def effort_limits(plant):
