@@ -26,6 +26,7 @@ Bad input never becomes a torque: see `ControllerStatus`.
 from __future__ import annotations
 
 import enum
+import itertools
 import time
 from dataclasses import dataclass, field
 
@@ -278,7 +279,11 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         self._contact_names = model.contact_names
         self._solver_options = dict(solver_options or {})
         HierarchicalQpSolver(1, **self._solver_options)  # bad options fail here, not in a tick
-        self._layouts: dict = {}  # constant per contact set (built on first use)
+        # the decision layout of every contact set the contact_state input can give
+        # (contact order), built once: nothing on self changes after construction
+        self._layouts = {subset: DecisionLayout(formulation, model.nv, model.num_actuators, subset)
+                         for r in range(len(model.contact_names) + 1)
+                         for subset in itertools.combinations(model.contact_names, r)}
         self.profiler = TickProfiler()
         q_start = model.floating_joint.position_start()
         self._base_quaternion = slice(q_start, q_start + 4)
@@ -406,11 +411,12 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         output.SetFromVector(diag[self.diagnostics_layout["centers_of_pressure"]])
 
     def _layout(self, active_contacts: tuple) -> DecisionLayout:
+        """The prebuilt layout of a contact set; another order (`solve` called directly)
+        gets a fresh one."""
         layout = self._layouts.get(active_contacts)
         if layout is None:
             layout = DecisionLayout(self._formulation, self._model.nv,
                                     self._model.num_actuators, active_contacts)
-            self._layouts[active_contacts] = layout
         return layout
 
     def _base_pose(self, q: np.ndarray):
