@@ -255,7 +255,6 @@ def make_step_sequencer(stepping, plant, plant_context, instance, description) -
         X = plant.GetFrameByName(contact.frame, instance).CalcPoseInWorld(plant_context)
         poses[contact.name] = (X.translation(), X.rotation().matrix())
     com = plant.CalcCenterOfMassPositionInWorld(plant_context, [instance])
-    weight = sum(plant.get_body(b).default_mass() for b in plant.GetBodyIndices(instance)) * \
-        abs(plant.gravity_field().gravity_vector()[2])
+    weight = plant.CalcTotalMass(plant_context, [instance]) * abs(plant.gravity_field().gravity_vector()[2])
     return StepSequencer([c.name for c in description.contacts], poses, com, weight,
                          stepping.steps, stepping.timing)

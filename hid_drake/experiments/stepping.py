@@ -222,20 +222,19 @@ def stepping_metrics(run: BalanceRun) -> dict:
     t_ref, swing_ref = _sample(sim.loggers["swing_foot_reference"], context)
     _, planned = _sample(sim.loggers["planned_contact_state"], context)
     targets = sequencer.planned_steps()
+    ks_ref = np.clip(np.searchsorted(t, t_ref - 1e-9), 0, t.size - 1)   # log sample of each reference
     for p in targets:
         i = names.index(p.foot)
         sole = log.sole_position[p.foot]
         k_end = min(np.searchsorted(t, p.t_end - 1e-9), t.size - 1)
         landing = float(np.linalg.norm(sole[k_end, :2] - p.target[:2]))
         swing = (t_ref >= p.t_lift) & (t_ref < p.t_touch)
-        ks = np.clip(np.searchsorted(t, t_ref[swing] - 1e-9), 0, t.size - 1)
-        err = sole[ks] - swing_ref[swing, 18 * i:18 * i + 3]
+        err = sole[ks_ref[swing]] - swing_ref[swing, 18 * i:18 * i + 3]
         rmse = float(np.sqrt(np.mean(np.sum(err ** 2, axis=1)))) if err.size else float("nan")
         steps.append({"foot": p.foot, "landing_error_m": landing, "swing_tracking_rmse_m": rmse,
                       "reached": bool(t[-1] >= p.t_end)})
     for i, name in enumerate(names):
         in_contact = planned[:, i] > 0.5
-        ks_ref = np.clip(np.searchsorted(t, t_ref - 1e-9), 0, t.size - 1)
         edges = np.flatnonzero(np.diff(np.r_[0, in_contact.astype(int), 0]))
         for start, stop in zip(edges[::2], edges[1::2]):
             sole = log.sole_position[name][ks_ref[start:stop]]
