@@ -34,7 +34,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RollPitchYaw
-from pydrake.systems.framework import LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 
 @dataclass
@@ -187,14 +188,18 @@ class StepSequencer(LeafSystem):
         self._plan = tuple(plan)
         self._end_time = t
         c = len(self._names)
-        self.DeclareVectorOutputPort("com_reference", 9, lambda ctx, out: out.SetFromVector(
-            self.evaluate(ctx.get_time())["com_reference"]))
-        self.DeclareVectorOutputPort("contact_state", c, lambda ctx, out: out.SetFromVector(
-            self.evaluate(ctx.get_time())["contact_state"]))
-        self.DeclareVectorOutputPort("swing_foot_reference", 18 * c, lambda ctx, out: out.SetFromVector(
-            self.evaluate(ctx.get_time())["swing_foot_reference"]))
-        self.DeclareVectorOutputPort("normal_force_limit", c, lambda ctx, out: out.SetFromVector(
-            self.evaluate(ctx.get_time())["normal_force_limit"]))
+        # the references of the context's time, evaluated once for all four outputs
+        self._references = self.DeclareCacheEntry(
+            "references", ValueProducer(
+                allocate=lambda: AbstractValue.Make(dict()),
+                calc=lambda context, value: value.set_value(self.evaluate(context.get_time()))),
+            {self.time_ticket()})
+        for name, size in (("com_reference", 9), ("contact_state", c),
+                           ("swing_foot_reference", 18 * c), ("normal_force_limit", c)):
+            self.DeclareVectorOutputPort(
+                name, size, lambda context, output, name=name: output.SetFromVector(
+                    self._references.Eval(context)[name]),
+                prerequisites_of_calc={self._references.ticket()})
 
     @property
     def end_time(self) -> float:
