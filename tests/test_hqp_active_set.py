@@ -180,7 +180,7 @@ def test_a_vertex_with_a_rounding_error_step_is_optimal_not_a_cycle():
     assert ref.is_success()
     ref_cost = qp.cost(ref.GetSolution(prog.decision_variables()))
     for seed in (None, data["seed"]):
-        x, active, lam, iterations = solver._active_set(qp, seed)   # the level's algorithm
+        x, active, lam, iterations = solver.solve_level_qp(qp, seed)   # the level's algorithm
         assert x is not None and iterations < 20
         assert qp.cost(x) == pytest.approx(ref_cost, rel=1e-9, abs=1e-9)
         assert (qp.A @ x - qp.c).max() <= 1e-8 * (1 + np.abs(qp.c).max())

@@ -116,6 +116,11 @@ class HqpResult:
     warm_start: object = None
     #: per level, the solution x = [p; v] of its QP (``levels[r].qp``), or None
     level_solutions: list = field(default_factory=list)
+    #: per level, always (also without ``levels``): status, ||v*||, ||w*|| at the final y
+    level_names: list = field(default_factory=list)
+    level_status: list = field(default_factory=list)
+    inequality_slack_norms: Optional[np.ndarray] = None
+    equality_residual_norms: Optional[np.ndarray] = None
 
     def stats(self) -> List[dict]:
         """Per-level residual/slack statistics as plain dicts (for logging/diagnostics)."""

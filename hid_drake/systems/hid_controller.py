@@ -354,7 +354,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         return np.clip(-self._damping_gain * v_joint, -model.torque_limit, model.torque_limit)
 
     def solve(self, q, v, references: ControlReferences, active_contacts=None, warm_start=None,
-              scratch=None, prepare: bool = False):
+              scratch=None, prepare: bool = False, details: bool = True):
         """One hierarchical solve at (q, v), outside any diagram (a pure function
         of its arguments; ``warm_start`` is an `HqpWarmStart` or None).
 
@@ -381,7 +381,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             solver.prepare(levels)
         # build_levels writes well-formed levels: the solver only checks them for
         # NaN/inf (which still raises ValueError -> the safe fallback of _update)
-        result = solver.solve(levels, warm_start, validate=False)
+        result = solver.solve(levels, warm_start, validate=False, details=details)
         qdd, wrenches, tau = layout.split(result.y, problem.torque_map)
         return tau, qdd, wrenches, layout, result, quantities
 
@@ -489,7 +489,8 @@ class HierarchicalInverseDynamicsController(LeafSystem):
                 scratch = self.get_cache_entry(self._scratch_entry.cache_index()) \
                     .get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
                 tau, qdd, wrenches, layout, result, quantities = self.solve(
-                    q, v, references, active, warm_start, scratch, prepare=prepare)
+                    q, v, references, active, warm_start, scratch, prepare=prepare,
+                    details=False)
                 state.get_mutable_abstract_state(self._warm_index).set_value(
                     _ControllerWarmStart(active, result.warm_start))
                 self._write_solution_diagnostics(diag, layout, result, qdd, wrenches, quantities)
@@ -519,17 +520,17 @@ class HierarchicalInverseDynamicsController(LeafSystem):
 
     def _write_solution_diagnostics(self, diag, layout, result, qdd, wrenches, quantities):
         layout_d = self.diagnostics_layout
-        diag[layout_d["num_levels_solved"]] = sum(1 for lv in result.levels if lv.success)
+        diag[layout_d["num_levels_solved"]] = sum(
+            1 for status in result.level_status if status not in ("failed", "skipped"))
         ineq = diag[layout_d["inequality_slack_norm"]]
         eq = diag[layout_d["equality_residual_norm"]]
         ineq[:] = np.nan
         eq[:] = np.nan
-        for lv in result.levels:
-            i = self._level_index.get(lv.name)
+        for r, name in enumerate(result.level_names):
+            i = self._level_index.get(name)
             if i is not None:
-                slack = lv.inequality_slack
-                ineq[i] = float(np.sqrt(slack @ slack))
-                eq[i] = lv.equality_residual_norm
+                ineq[i] = result.inequality_slack_norms[r]
+                eq[i] = result.equality_residual_norms[r]
         diag[layout_d["qdd"]] = qdd
         wrench_all = diag[layout_d["contact_wrenches"]]
         wrench_all[:] = 0.0

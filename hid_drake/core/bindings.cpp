@@ -1,0 +1,193 @@
+// Python bindings of the compiled core (nanobind): hid_drake._core.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/eigen/dense.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <cmath>
+#include <sstream>
+
+#include "cascade.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+
+namespace hid_drake {
+namespace {
+
+using Matrix2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
+using Vector1 = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+using Mask1 = nb::ndarray<const bool, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+std::string Where(int r, const std::string& name) {
+  std::ostringstream out;
+  out << "level " << r << " ('" << name << "')";
+  return out.str();
+}
+
+void CheckFinite(const double* data, size_t size, size_t row_length, const std::string& where,
+                 const char* field) {
+  for (size_t i = 0; i < size; ++i) {
+    if (!std::isfinite(data[i])) {
+      std::ostringstream out;
+      out << where << ": " << field << " contains NaN or inf (row "
+          << (row_length ? i / row_length : i) << ")";
+      throw nb::value_error(out.str().c_str());
+    }
+  }
+}
+
+// The solve of one cascade from Python: levels is a list of (name, VA, Va, WB, Wb); seeds a
+// list (per level) of None or a bool array over the inequality rows of levels 0..r;
+// fallback None or a callable (h, b, constant, A, c, num_p, num_v, rank) -> (x, active) or
+// a message string.
+int SolveFromPython(Cascade& cascade, nb::list levels, nb::list seeds, nb::object fallback) {
+  const int n = cascade.num_variables();
+  std::vector<LevelRows> rows;
+  rows.reserve(levels.size());
+  std::vector<VectorXb> seed_sets(levels.size());
+  for (size_t r = 0; r < levels.size(); ++r) {
+    nb::tuple level = nb::cast<nb::tuple>(levels[r]);
+    if (level.size() != 5) throw nb::value_error("each level is (name, VA, Va, WB, Wb)");
+    const std::string name = nb::cast<std::string>(level[0]);
+    const std::string where = Where(static_cast<int>(r), name);
+    Matrix2 VA, WB;
+    Vector1 Va, Wb;
+    if (!nb::try_cast(level[1], VA) || !nb::try_cast(level[3], WB))
+      throw nb::value_error((where + ": VA and WB must be C-contiguous 2-D float64 arrays").c_str());
+    if (!nb::try_cast(level[2], Va) || !nb::try_cast(level[4], Wb))
+      throw nb::value_error((where + ": Va and Wb must be 1-D float64 arrays").c_str());
+    auto check_shape = [&](const Matrix2& M, const Vector1& v, const char* mname, const char* vname) {
+      if (M.shape(1) != static_cast<size_t>(n) && M.shape(0) != 0) {
+        std::ostringstream out;
+        out << where << ": " << mname << " has " << M.shape(1) << " columns, expected num_variables=" << n;
+        throw nb::value_error(out.str().c_str());
+      }
+      if (v.shape(0) != M.shape(0)) {
+        std::ostringstream out;
+        out << where << ": " << vname << " has " << v.shape(0) << " entries, expected " << M.shape(0)
+            << " to match " << mname;
+        throw nb::value_error(out.str().c_str());
+      }
+      CheckFinite(M.data(), M.size(), M.shape(1), where, mname);
+      CheckFinite(v.data(), v.size(), 0, where, vname);
+    };
+    check_shape(VA, Va, "A", "a");
+    check_shape(WB, Wb, "B", "b");
+    const Eigen::Index m = VA.shape(0), k = WB.shape(0);
+    rows.push_back(LevelRows{
+        Eigen::Map<const RowMatrixXd>(m ? VA.data() : nullptr, m, n),
+        Eigen::Map<const VectorXd>(m ? Va.data() : nullptr, m),
+        Eigen::Map<const RowMatrixXd>(k ? WB.data() : nullptr, k, n),
+        Eigen::Map<const VectorXd>(k ? Wb.data() : nullptr, k)});
+    if (r < seeds.size() && !seeds[r].is_none()) {
+      Mask1 mask;
+      if (nb::try_cast(seeds[r], mask)) {
+        seed_sets[r].resize(mask.shape(0));
+        for (size_t i = 0; i < mask.shape(0); ++i) seed_sets[r](i) = mask(i);
+      }
+    }
+  }
+  Fallback callback;
+  if (!fallback.is_none()) {
+    callback = [&fallback](const LevelQp& qp, VectorXd& x, VectorXb& active, std::string& message) {
+      nb::object out = fallback(qp.h, qp.b, qp.constant, qp.A, qp.c, qp.num_p, qp.num_v, qp.rank);
+      if (nb::isinstance<nb::str>(out)) {
+        message = nb::cast<std::string>(out);
+        return false;
+      }
+      nb::tuple pair = nb::cast<nb::tuple>(out);
+      x = nb::cast<VectorXd>(pair[0]);
+      active = nb::cast<VectorXb>(pair[1]);
+      return true;
+    };
+  }
+  return cascade.Solve(rows, seed_sets, callback);
+}
+
+}  // namespace
+}  // namespace hid_drake
+
+NB_MODULE(_core, m) {
+  using namespace hid_drake;
+  m.doc() = "The compiled core of hid_drake: the hierarchical QP cascade (Eqs. 5-11).";
+
+  nb::enum_<LevelStatus>(m, "LevelStatus")
+      .value("solved", LevelStatus::kSolved)
+      .value("solved_fallback", LevelStatus::kSolvedFallback)
+      .value("trivial", LevelStatus::kTrivial)
+      .value("determined", LevelStatus::kDetermined)
+      .value("failed", LevelStatus::kFailed)
+      .value("skipped", LevelStatus::kSkipped);
+
+  nb::class_<LevelReport>(m, "LevelReport")
+      .def_ro("status", &LevelReport::status)
+      .def_ro("rank", &LevelReport::rank)
+      .def_ro("nullspace_dim", &LevelReport::nullspace_dim)
+      .def_ro("iterations", &LevelReport::iterations)
+      .def_ro("cost", &LevelReport::cost)
+      .def_ro("optimal_cost", &LevelReport::optimal_cost)
+      .def_ro("inequality_slack", &LevelReport::inequality_slack)
+      .def_ro("equality_residual", &LevelReport::equality_residual)
+      .def_ro("x", &LevelReport::x)
+      .def_ro("has_working_set", &LevelReport::has_working_set)
+      .def_ro("working_set", &LevelReport::working_set)
+      .def_ro("message", &LevelReport::message);
+
+  nb::class_<Cascade>(m, "Cascade")
+      .def("__init__",
+           [](Cascade* self, int n, double rank_tolerance, double slack_tolerance,
+              double kkt_tolerance, int max_iterations, bool minimum_norm_step) {
+             if (n <= 0) throw nb::value_error("num_variables must be positive");
+             CascadeOptions o;
+             o.rank_tolerance = rank_tolerance;
+             o.slack_tolerance = slack_tolerance;
+             o.kkt_tolerance = kkt_tolerance;
+             o.max_iterations = max_iterations;
+             o.minimum_norm_step = minimum_norm_step;
+             new (self) Cascade(n, o);
+           },
+           "num_variables"_a, "rank_tolerance"_a = 1e-9, "slack_tolerance"_a = 1e-8,
+           "kkt_tolerance"_a = 1e-9, "max_iterations"_a = 100, "minimum_norm_step"_a = true)
+      .def_prop_ro("num_variables", &Cascade::num_variables)
+      .def("solve", &SolveFromPython, "levels"_a, "seeds"_a, "fallback"_a.none(),
+           "Solves the cascade; returns the failed level or -1.")
+      .def("solve_level_qp",
+           [](Cascade& c, const VectorXd& h, const VectorXd& b, double constant,
+              const MatrixXd& A, const VectorXd& cvec, int num_p, int num_v, int rank,
+              nb::object seed) -> nb::object {
+             if (h.size() != b.size() || A.cols() != h.size() || A.rows() != cvec.size() ||
+                 num_p + num_v != h.size() || rank < 0 || rank > num_p)
+               throw nb::value_error("solve_level_qp: inconsistent level QP shapes");
+             LevelQp qp;
+             qp.h = h; qp.b = b; qp.constant = constant; qp.A = A; qp.c = cvec;
+             qp.num_p = num_p; qp.num_v = num_v; qp.rank = rank;
+             qp.row_ids = VectorXi::LinSpaced(A.rows(), 0, static_cast<int>(A.rows()) - 1);
+             VectorXb seed_rows;
+             if (!seed.is_none()) {
+               seed_rows = nb::cast<VectorXb>(seed);
+               if (seed_rows.size() != A.rows())
+                 throw nb::value_error("solve_level_qp: seed has the wrong size");
+             }
+             VectorXd x, lam;
+             VectorXb W;
+             int iterations = 0;
+             const bool ok = c.SolveLevelQp(qp, seed.is_none() ? nullptr : &seed_rows, x, W, lam,
+                                            iterations);
+             if (!ok) return nb::make_tuple(nb::none(), nb::none(), nb::none(), iterations);
+             return nb::make_tuple(x, W, lam, iterations);
+           },
+           "h"_a, "b"_a, "constant"_a, "A"_a, "c"_a, "num_p"_a, "num_v"_a, "rank"_a,
+           "seed"_a.none())
+      .def_prop_ro("y", [](const Cascade& c) { return c.y(); })
+      .def_prop_ro("minimum_norm_iterations", &Cascade::minimum_norm_iterations)
+      .def("report", [](const Cascade& c, int r) { return c.reports().at(r); }, "r"_a)
+      .def("level_qp",
+           [](const Cascade& c, int r) {
+             const LevelQp& qp = c.level_qp(r);
+             return nb::make_tuple(qp.h, qp.b, qp.constant, qp.A, qp.c, qp.num_p, qp.num_v,
+                                   qp.rank, qp.row_ids);
+           },
+           "r"_a);
+}
