@@ -46,6 +46,11 @@ int SolveFromPython(Cascade& cascade, nb::list levels, nb::list seeds, nb::objec
   const int n = cascade.num_variables();
   std::vector<LevelRows> rows;
   rows.reserve(levels.size());
+  // the arrays stay referenced (a converted copy lives as long as its array object)
+  std::vector<Matrix2> matrices;
+  std::vector<Vector1> vectors;
+  matrices.reserve(2 * levels.size());
+  vectors.reserve(2 * levels.size());
   std::vector<VectorXb> seed_sets(levels.size());
   for (size_t r = 0; r < levels.size(); ++r) {
     nb::tuple level = nb::cast<nb::tuple>(levels[r]);
@@ -75,6 +80,10 @@ int SolveFromPython(Cascade& cascade, nb::list levels, nb::list seeds, nb::objec
     };
     check_shape(VA, Va, "A", "a");
     check_shape(WB, Wb, "B", "b");
+    matrices.push_back(VA);
+    matrices.push_back(WB);
+    vectors.push_back(Va);
+    vectors.push_back(Wb);
     const Eigen::Index m = VA.shape(0), k = WB.shape(0);
     rows.push_back(LevelRows{
         Eigen::Map<const RowMatrixXd>(m ? VA.data() : nullptr, m, n),

@@ -26,9 +26,9 @@ def record(hierarchy, duration, force, push_direction=0.0):
     stacks = []
     original = solver_module.HierarchicalQpSolver.solve
 
-    def recording(self, levels, warm_start=None, validate=True):
+    def recording(self, levels, warm_start=None, validate=True, details=True):
         stacks.append([{f: getattr(lv, f) for f in FIELDS} | {"name": lv.name} for lv in levels])
-        return original(self, levels, warm_start, validate)
+        return original(self, levels, warm_start, validate, details)
 
     solver_module.HierarchicalQpSolver.solve = recording
     try:

@@ -1,0 +1,169 @@
+"""The compiled cascade (hid_drake/core, `hid_drake._core.Cascade`) against independent
+computations: every level solved by a Drake solver on its MathematicalProgram (the
+reference backend), the numpy cascade it was ported from (tests/numpy_cascade_oracle.py),
+and itself under every warm start (its last minimum-norm step makes y unique).
+Recorded closed-loop cascades: tests/data/recorded_cascades.npz (Tables II and III, a
+100 N push; tests/benchmarks/record_cascades.py)."""
+
+import numpy as np
+import pytest
+
+from hid_drake import _core
+from hid_drake.hqp import HierarchicalQpSolver, Level
+from numpy_cascade_oracle import HierarchicalQpSolver as NumpyCascade
+from test_hqp import random_hierarchy
+from test_hqp_active_set import HIERARCHIES, load_stacks
+
+
+def _num_variables(levels):
+    for lv in levels:
+        for M in (lv.A, lv.B):
+            if M is not None:
+                return np.shape(M)[1]
+    raise AssertionError("empty stack")
+
+
+def _relative(a, b):
+    return np.abs(a - b).max() / (1.0 + np.abs(b).max())
+
+
+def _all_stacks(hierarchy):
+    return load_stacks(hierarchy, "samples") + load_stacks(hierarchy, "sequence")
+
+
+TIGHT_CLARABEL = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12,
+                  "tol_ktratio": 1e-11, "max_iter": 500}
+
+
+# y agreement: Table III to 1e-7 relative. Table II's task level is ill-conditioned (its
+# singular values span ~1e8 above the rank tolerance): Clarabel, an interior-point method,
+# stops within its tolerances at a point whose cost is 2e-8 (relative) above the native
+# method's exact optimum and whose y is up to 2e-4 away along those flat-ish directions
+# (1e-9 tolerances: cost 5e-5, y 2e-3 away). The costs are what the priorities promise.
+Y_TOLERANCE = {"table2_balance": 5e-4, "table3_tracking": 1e-7}
+# Clarabel's options per hierarchy (with 1e-12 it stops on some Table III ticks with a
+# solver-specific error; its default 1e-9 already meets 1e-7 there)
+REFERENCE_OPTIONS = {"table2_balance": TIGHT_CLARABEL, "table3_tracking": None}
+
+
+@pytest.mark.parametrize("hierarchy", HIERARCHIES)
+def test_reference_backend_matches_native_on_recorded_ticks(hierarchy):
+    """Every level's MathematicalProgram solved by Clarabel (backend="clarabel", tight
+    tolerances): every level's cost equals the native method's to 1e-7 (1 + cost), y as
+    in Y_TOLERANCE, on every recorded tick."""
+    stacks = _all_stacks(hierarchy)
+    n = _num_variables(stacks[0])
+    native = HierarchicalQpSolver(n)
+    reference = HierarchicalQpSolver(n, backend="clarabel",
+                                     fallback_options=REFERENCE_OPTIONS[hierarchy])
+    worst_y = 0.0
+    for levels in stacks:
+        got, ref = native.solve(levels), reference.solve(levels)
+        assert got.success and ref.success, (got.status, ref.status)
+        assert {lv.status for lv in ref.levels} <= {"solved_fallback", "trivial", "determined"}
+        for g, e in zip(got.levels, ref.levels):
+            assert abs(g.cost - e.cost) <= 1e-7 * (1.0 + abs(e.cost)), (g.name, g.cost, e.cost)
+        worst_y = max(worst_y, _relative(got.y, ref.y))
+    assert worst_y <= Y_TOLERANCE[hierarchy], worst_y
+
+
+@pytest.mark.parametrize("hierarchy", HIERARCHIES)
+def test_native_matches_the_numpy_cascade_on_recorded_ticks(hierarchy):
+    stacks = _all_stacks(hierarchy)
+    n = _num_variables(stacks[0])
+    native, oracle = HierarchicalQpSolver(n), NumpyCascade(n)
+    for levels in stacks:
+        got, ref = native.solve(levels), oracle.solve(levels)
+        assert got.success and ref.success
+        assert _relative(got.y, ref.y) <= 1e-7
+        np.testing.assert_allclose([lv.cost for lv in got.levels],
+                                   [lv.cost for lv in ref.levels], rtol=1e-7, atol=1e-9)
+
+
+@pytest.mark.parametrize("hierarchy", HIERARCHIES)
+def test_any_warm_start_gives_the_same_y_on_recorded_ticks(hierarchy):
+    """Cold, warm-started by the previous tick, and warm-started by a tick far away
+    (another push phase): the same y to 1e-9 relative."""
+    samples, sequence = load_stacks(hierarchy, "samples"), load_stacks(hierarchy, "sequence")
+    n = _num_variables(sequence[0])
+    solver = HierarchicalQpSolver(n)
+    far = [solver.solve(levels).warm_start for levels in samples]
+    previous, worst = None, 0.0
+    for i, levels in enumerate(sequence):
+        cold = solver.solve(levels)
+        for warm in (previous, far[i % len(far)], far[-1 - i % len(far)]):
+            worst = max(worst, _relative(solver.solve(levels, warm).y, cold.y))
+        previous = cold.warm_start
+    assert worst <= 1e-9, worst
+
+
+def test_any_warm_start_gives_the_same_y_on_random_hierarchies():
+    """Within the slack tolerance (1e-8): a row that binds with a positive multiplier
+    under one working set and is carried as V(Ay + a) <= v* + tol under another gives
+    the lower levels that much room (measured worst: 1.2e-8 relative; on the recorded
+    controller ticks above: <= 1e-9)."""
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(40):
+        n, levels = random_hierarchy(rng)
+        solver = HierarchicalQpSolver(n)
+        cold = solver.solve(levels)
+        # warm starts of perturbed problems of the same structure
+        for scale in (1e-3, 1e-1, 1.0):
+            other = [Level(A=None if lv.A is None else np.asarray(lv.A) + scale * rng.standard_normal(np.shape(lv.A)),
+                           a=lv.a, B=lv.B, b=None if lv.b is None else np.asarray(lv.b) + scale,
+                           inequality_weights=lv.inequality_weights,
+                           equality_weights=lv.equality_weights, name=lv.name) for lv in levels]
+            warm = solver.solve(other).warm_start
+            worst = max(worst, _relative(solver.solve(levels, warm).y, cold.y))
+    assert worst <= 1e-7, worst
+
+
+def test_minimum_norm_step_picks_the_smallest_y_of_the_optimal_set():
+    """One equality x1 + x2 = 2 and x1 <= 0.5 in a lower level: every (x1, 2 - x1) with
+    x1 <= 0.5 is optimal for the top level... the lower level leaves x on the line with
+    x1 <= 0.5, whose minimum-norm point is (0.5, 1.5); without the step the answer is
+    whatever point the last level's active set ends at."""
+    levels = [Level(B=[[1.0, 1.0, 0.0]], b=[-2.0], name="sum"),
+              Level(A=[[1.0, 0.0, 0.0]], a=[-0.5], name="x1<=0.5")]
+    res = HierarchicalQpSolver(3).solve(levels)
+    np.testing.assert_allclose(res.y, [0.5, 1.5, 0.0], atol=1e-12)
+
+
+def test_core_rejects_bad_input_naming_level_and_field():
+    cascade = _core.Cascade(3)
+    good = ("top", np.eye(3), np.zeros(3), np.zeros((0, 3)), np.zeros(0))
+    bad_nan = ("posture", np.eye(3), np.array([0.0, np.nan, 0.0]), np.zeros((0, 3)), np.zeros(0))
+    with pytest.raises(ValueError, match=r"level 1 \('posture'\): a contains NaN or inf \(row 1\)"):
+        cascade.solve([good, bad_nan], [None, None], None)
+    bad_inf = ("momentum", np.zeros((0, 3)), np.zeros(0), np.array([[0.0, np.inf, 0.0]]), np.zeros(1))
+    with pytest.raises(ValueError, match=r"level 1 \('momentum'\): B contains NaN or inf \(row 0\)"):
+        cascade.solve([good, bad_inf], [None, None], None)
+    wide = ("wide", np.eye(4), np.zeros(4), np.zeros((0, 3)), np.zeros(0))
+    with pytest.raises(ValueError, match=r"level 0 \('wide'\): A has 4 columns, expected num_variables=3"):
+        cascade.solve([wide], [None], None)
+    short = ("short", np.eye(3), np.zeros(2), np.zeros((0, 3)), np.zeros(0))
+    with pytest.raises(ValueError, match=r"level 0 \('short'\): a has 2 entries, expected 3"):
+        cascade.solve([short], [None], None)
+    with pytest.raises(ValueError, match="C-contiguous 2-D float64"):
+        cascade.solve([("flat", np.zeros(9), np.zeros(3), np.zeros((0, 3)), np.zeros(0))],
+                      [None], None)
+    # an integer or Fortran-ordered array is converted (the copy lives through the solve)
+    assert cascade.solve([("int", np.eye(3, dtype=int), np.zeros(3), np.zeros((0, 3)),
+                           np.zeros(0))], [None], None) == -1
+    assert cascade.solve([("fortran", np.asfortranarray(np.eye(3)), -np.ones(3),
+                           np.zeros((0, 3)), np.zeros(0))], [None], None) == -1
+    with pytest.raises(ValueError, match="num_variables must be positive"):
+        _core.Cascade(0)
+    # after all that, the same object still solves
+    assert cascade.solve([good], [None], None) == -1
+    np.testing.assert_allclose(cascade.y, np.zeros(3), atol=0)
+
+
+def test_a_seed_of_the_wrong_size_is_ignored():
+    cascade = _core.Cascade(2)
+    level = ("box", np.eye(2), -np.ones(2), np.eye(2), -2 * np.ones(2))
+    assert cascade.solve([level], [None], None) == -1
+    cold = cascade.y.copy()
+    assert cascade.solve([level], [np.ones(7, dtype=bool)], None) == -1
+    np.testing.assert_array_equal(cascade.y, cold)
