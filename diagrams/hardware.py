@@ -57,6 +57,8 @@ from hid_drake.lcm import (
 from hid_drake.systems.lcm_codec import (
     DEFAULT_QUATERNION_NORM_TOLERANCE,
     IMU_SIZE,
+    StatusLimits,
+    Verdict,
     add_command_sender,
     add_status_receiver,
 )
@@ -190,6 +192,8 @@ class RobotInterface:
     contact_names    the contacts in the robot's contact order (its YAML)
     velocity_limits  [rad/s] the URDF's joint speed limits (min of |lower|, upper)
     rated_currents   [mA] the servo valves' rated currents, None without a hydraulics file
+    position_lower_limits, position_upper_limits  [rad] the URDF's joint position limits
+                     (None: unknown; the status decoder then uses generic bounds)
     """
 
     name: str
@@ -197,6 +201,8 @@ class RobotInterface:
     contact_names: tuple
     velocity_limits: np.ndarray
     rated_currents: Optional[np.ndarray] = None
+    position_lower_limits: Optional[np.ndarray] = None
+    position_upper_limits: Optional[np.ndarray] = None
 
     @property
     def num_joints(self) -> int:
@@ -229,7 +235,9 @@ def robot_interface(description) -> RobotInterface:
             [j.position_upper_limits()[0] for j in joints])
         rated = np.array(parameters.rated_current)
     return RobotInterface(description.name, names, description.contact_names, velocity_limits,
-                          rated)
+                          rated,
+                          np.array([j.position_lower_limits()[0] for j in joints]),
+                          np.array([j.position_upper_limits()[0] for j in joints]))
 
 
 def supervisor_config_for(robot: RobotInterface, config: SafetySupervisorConfig,
@@ -364,7 +372,9 @@ class HardwareStation(Diagram):
             builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
         _, self._decoder = add_status_receiver(
             builder, lcm, robot.joint_names, robot.num_contacts, channel=config.status_channel,
-            quaternion_norm_tolerance=config.quaternion_norm_tolerance)
+            quaternion_norm_tolerance=config.quaternion_norm_tolerance,
+            limits=StatusLimits.for_robot(n, robot.position_lower_limits,
+                                          robot.position_upper_limits, robot.velocity_limits))
         supervisor_config = supervisor_config_for(robot, config.supervisor, control_period)
         self._supervisor = builder.AddNamedSystem("safety_supervisor",
                                                   SafetySupervisor(n, supervisor_config))
@@ -437,11 +447,8 @@ class HardwareStation(Diagram):
         def handler(data: bytes):
             if received:
                 return
-            try:
-                msg = lcmt_hydraulic_robot_status.decode(data)
-            except ValueError:
-                return
-            if self._decoder.well_formed(msg):
+            verdict, msg = self._decoder.judge(data)  # never raises
+            if verdict == Verdict.ACCEPTED:
                 received.append(msg)
 
         # pydrake offers no unsubscribe: the handler stays, and returns at once from now on

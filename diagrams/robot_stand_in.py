@@ -28,7 +28,7 @@ from typing import Optional
 import numpy as np
 from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem
 
 from hid_drake.diagrams.hardware import (
     STATION_SENSOR_OUTPUTS,
@@ -44,13 +44,14 @@ from hid_drake.diagrams.hardware import (
 from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
-    lcmt_hydraulic_robot_command,
     lcmt_hydraulic_robot_status,
 )
 from hid_drake.systems.lcm_codec import (
     DEFAULT_COMMAND_TIMEOUT,
+    DEFAULT_RATED_CURRENT,
     RobotCommandReceiver,
     RobotStatusEncoder,
+    make_raw_subscriber,
 )
 
 __all__ = ["RobotStandInConfig", "RobotStandIn", "make_robot_stand_in", "LcmLoopbackStation",
@@ -125,7 +126,8 @@ class RobotStandIn(Diagram):
         process).
     """
 
-    def __init__(self, station, joint_names, config: RobotStandInConfig, lcm, pump_lcm: bool):
+    def __init__(self, station, joint_names, config: RobotStandInConfig, lcm, pump_lcm: bool,
+                 rated_current=None):
         Diagram.__init__(self)
         n, c = station_interface_sizes(station)
         joint_names = tuple(joint_names)
@@ -145,10 +147,11 @@ class RobotStandIn(Diagram):
             builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
         self._station = builder.AddSystem(station)
         subscriber = builder.AddNamedSystem(
-            "robot_command_subscriber",
-            LcmSubscriberSystem.Make(config.command_channel, lcmt_hydraulic_robot_command, lcm))
+            "robot_command_subscriber", make_raw_subscriber(config.command_channel, lcm))
         self._receiver = builder.AddNamedSystem(
-            "robot_command_receiver", RobotCommandReceiver(n, config.command_timeout))
+            "robot_command_receiver", RobotCommandReceiver(
+                n, config.command_timeout,
+                DEFAULT_RATED_CURRENT if rated_current is None else rated_current))
         offset = config.effective_status_publish_offset
         self._encoder = builder.AddNamedSystem(
             "robot_status_encoder",
@@ -205,19 +208,22 @@ class RobotStandIn(Diagram):
 
 
 def make_robot_stand_in(station, joint_names, config: Optional[RobotStandInConfig] = None, *,
-                        lcm=None, pump_lcm: Optional[bool] = None) -> RobotStandIn:
+                        lcm=None, pump_lcm: Optional[bool] = None,
+                        rated_current=None) -> RobotStandIn:
     """Wraps ``station`` (any Diagram with the station interface) as a robot on LCM.
 
     ``joint_names``: the station's joints in actuator order (what the statuses report; the
     controller's decoder checks them).  ``lcm`` and ``pump_lcm`` as for
     make_hardware_station (None, a URL, a DrakeLcm: pumped here; LcmBuses: not).
+    ``rated_current`` [mA]: the robot-side clamp of every applied current (None:
+    DEFAULT_RATED_CURRENT).
     Raises ValueError when the station lacks the interface or the names do not fit.
     """
     config = RobotStandInConfig() if config is None else config
     config.validate()
     bus, pumped = _resolve_lcm(lcm, config.lcm_buses, config.lcm_bus, "robot stand-in")
     return RobotStandIn(station, joint_names, config, bus,
-                        pumped if pump_lcm is None else bool(pump_lcm))
+                        pumped if pump_lcm is None else bool(pump_lcm), rated_current)
 
 
 class LcmLoopbackStation(Diagram):
@@ -248,7 +254,7 @@ class LcmLoopbackStation(Diagram):
         builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
         self._stand_in = builder.AddSystem(
             make_robot_stand_in(simulated_station, robot.joint_names, stand_in_config, lcm=lcm,
-                                pump_lcm=False))
+                                pump_lcm=False, rated_current=robot.rated_currents))
         self._hardware = builder.AddSystem(
             make_hardware_station(robot, hardware_config, lcm=lcm, control_period=control_period,
                                   pump_lcm=False))
@@ -351,7 +357,8 @@ def make_simulated_robot_stand_in(scenario, *, lcm=None,
                                          packages=getattr(scenario, "packages", None))
     robot = robot_interface(description)
     station = make_simulated_station(scenario, description)
-    stand_in = make_robot_stand_in(station.diagram, robot.joint_names, config, lcm=lcm)
+    stand_in = make_robot_stand_in(station.diagram, robot.joint_names, config, lcm=lcm,
+                                   rated_current=robot.rated_currents)
     initial_state = standing_state(station.plant, description)
     standing_torque = None
     if station.actuator is not None and scenario.actuator_config.start_with_standing_torques:

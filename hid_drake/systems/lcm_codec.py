@@ -5,7 +5,7 @@ servo-valve currents over the network (Herzog et al., ICRA 2014, Sect. III-A); t
 reports its joint encoders, load cells, pelvis IMU and foot F/T sensors.  Here that link is
 LCM (:mod:`hid_drake.lcm`):
 
-    LcmSubscriberSystem(lcmt_hydraulic_robot_status) -> RobotStatusDecoder -> station outputs
+    LcmSubscriberSystem(RawLcmSerializer) -> RobotStatusDecoder -> station outputs
     valve_command, mode -> RobotCommandEncoder -> LcmPublisherSystem(lcmt_hydraulic_robot_command)
 
 The decoder's outputs carry exactly the simulated station's port names, so the controller
@@ -16,19 +16,30 @@ The robot's side of the same link (used by the robot stand-in, diagrams/robot_st
 and a template for the robot's own software):
 
     station outputs, command_sequence -> RobotStatusEncoder -> LcmPublisherSystem (1 kHz)
-    LcmSubscriberSystem(command) -> RobotCommandReceiver -> valve_command (robot watchdog)
+    LcmSubscriberSystem(RawLcmSerializer) -> RobotCommandReceiver -> valve_command (watchdog)
+
+Decoding never raises into the loop.  Drake's ``LcmSubscriberSystem.Make(channel, lcm_type,
+lcm)`` decodes inside the subscriber's update (``PySerializer.Deserialize``): one message
+that does not decode raises out of ``Simulator.AdvanceTo``.  The subscribers here use
+:class:`RawLcmSerializer` instead, whose ``Deserialize`` only keeps the bytes (and counts the
+deliveries, in the subscriber's own Context state); the decoder systems decode with
+:func:`decode_lcm_message`, which never raises, and classify every delivered message with a
+:class:`Verdict`: accepted, or rejected and counted by kind.
 """
 
 from __future__ import annotations
 
+import io
 import itertools
+import math
+import struct
 from enum import IntEnum
 from typing import Sequence
 
 import numpy as np
-from pydrake.common.value import Value
+from pydrake.common.value import AbstractValue, Value
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
-from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem
+from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem, SerializerInterface
 
 from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
@@ -42,76 +53,321 @@ __all__ = ["StatusInfo", "STATUS_INFO_SIZE", "RobotStatusDecoder", "RobotCommand
            "make_status_message", "add_status_receiver", "add_command_sender",
            "DEFAULT_QUATERNION_NORM_TOLERANCE", "IMU_SIZE",
            "CommandInfo", "COMMAND_INFO_SIZE", "DEFAULT_COMMAND_TIMEOUT",
-           "RobotStatusEncoder", "RobotCommandReceiver"]
+           "RobotStatusEncoder", "RobotCommandReceiver",
+           "LcmRawMessage", "RawLcmSerializer", "make_raw_subscriber", "Verdict",
+           "decode_lcm_message", "StatusLimits", "DEFAULT_RATED_CURRENT"]
 
 IMU_SIZE = 10  # [quaternion w, x, y, z (4); angular velocity (3); specific force (3)]
 DEFAULT_QUATERNION_NORM_TOLERANCE = 1e-3
 
 
-class StatusInfo(IntEnum):
-    """Indices of the decoder's ``status_info`` output vector.
+# ------------------------------------------------------- raw messages and verdicts
 
-    VALID             1 once a status has been accepted (the held values are real data), else 0
-    AGE               [s] context time minus the receipt time of the latest accepted status
-                      (+inf before the first)
-    UTIME             [us] robot clock of the latest accepted status (0 before the first)
-    SEQUENCE          sequence number of the latest accepted status (0 before the first)
-    COMMAND_SEQUENCE  the latest accepted status's ``command_sequence`` (the last command the
-                      robot applied; 0 = none)
-    ACCEPTED          number of statuses accepted
-    REJECTED          number of statuses rejected (MALFORMED + OUT_OF_ORDER)
-    MALFORMED         rejected for wrong sizes, wrong joint names, non-finite values, a
-                      quaternion off unit norm or a sequence number < 1
-    OUT_OF_ORDER      rejected for a sequence number not above the latest accepted one
-    SEQUENCE_GAPS     sequence numbers skipped between consecutive accepted statuses
-                      (dropped, malformed or late messages)
-    RECEIPT_TIME      [s] context time at which the latest accepted status was examined (NaN
-                      before the first)
+
+class LcmRawMessage:
+    """One LCM message as delivered: its bytes and the delivery count (1, 2, ...).
+
+    Immutable (copies are the object itself).  ``count`` 0 with empty ``data`` is the
+    subscriber's "nothing delivered yet" default.  The count tells a decoder that a new
+    message arrived even when its bytes equal the previous one's.
     """
 
-    VALID = 0
-    AGE = 1
-    UTIME = 2
-    SEQUENCE = 3
-    COMMAND_SEQUENCE = 4
-    ACCEPTED = 5
-    REJECTED = 6
-    MALFORMED = 7
+    __slots__ = ("_data", "_count")
+
+    def __init__(self, data: bytes = b"", count: int = 0):
+        self._data = bytes(data)
+        self._count = int(count)
+
+    @property
+    def data(self) -> bytes:
+        return self._data
+
+    @property
+    def count(self) -> int:
+        return self._count
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self
+
+    def __eq__(self, other):
+        return (isinstance(other, LcmRawMessage) and other._count == self._count
+                and other._data == self._data)
+
+    def __hash__(self):
+        return hash((self._data, self._count))
+
+    def __repr__(self):
+        return f"LcmRawMessage({len(self._data)} bytes, count={self._count})"
+
+
+class RawLcmSerializer(SerializerInterface):
+    """A Drake LCM serializer that never raises: ``Deserialize`` keeps the raw bytes.
+
+    For ``LcmSubscriberSystem(channel, RawLcmSerializer(), lcm)``: the subscriber's output
+    is an :class:`LcmRawMessage` whose ``count`` is the previous one's + 1 (Drake
+    deserializes into a copy of the subscriber's state, so the count lives in the Context
+    and nothing on this object changes).  Messages that arrive between two updates of the
+    subscriber are not all delivered: Drake keeps only the latest (the decoders see a
+    sequence gap).  ``Serialize`` (for a publisher) accepts an LcmRawMessage, bytes or an
+    lcm-gen message.
+    """
+
+    def __init__(self):
+        SerializerInterface.__init__(self)
+
+    def __repr__(self):
+        return "RawLcmSerializer()"
+
+    def CreateDefaultValue(self):
+        return AbstractValue.Make(LcmRawMessage())
+
+    def Deserialize(self, buffer, abstract_value):
+        previous = abstract_value.get_value()
+        count = previous.count + 1 if isinstance(previous, LcmRawMessage) else 1
+        abstract_value.set_value(LcmRawMessage(bytes(buffer), count))
+
+    def Serialize(self, abstract_value):
+        value = abstract_value.get_value()
+        if isinstance(value, LcmRawMessage):
+            return value.data
+        if isinstance(value, (bytes, bytearray)):
+            return bytes(value)
+        return value.encode()
+
+
+def make_raw_subscriber(channel: str, lcm, wait_for_message_on_initialization_timeout=0.0):
+    """``LcmSubscriberSystem`` on ``channel`` with a :class:`RawLcmSerializer`."""
+    return LcmSubscriberSystem(channel, RawLcmSerializer(), lcm,
+                               wait_for_message_on_initialization_timeout)
+
+
+class Verdict(IntEnum):
+    """What a decoder made of one delivered message (the per-kind counters).
+
+    ACCEPTED           passed on to the outputs
+    TRUNCATED          shorter than the 8-byte fingerprint (empty included), or the message
+                       ended before its declared fields did
+    WRONG_FINGERPRINT  the first 8 bytes are not this message type's fingerprint (another
+                       type, another version of the .lcm definition, garbage)
+    UNDECODABLE        right fingerprint, but the fields do not decode (negative array
+                       size, ...) or bytes are left over after the last field (extended)
+    INVALID            decoded, but not this robot's layout: array sizes, joint names or
+                       their order, foot count, unknown command mode, sequence < 1
+    NON_FINITE         a NaN or infinite number
+    OUT_OF_RANGE       a number outside the limits of its signal (StatusLimits; an IMU
+                       quaternion off unit norm); commands are clamped instead
+    FOREIGN            another sender than the one locked onto (instance ids)
+    OUT_OF_ORDER       sequence number not above the latest accepted one
+    """
+
+    ACCEPTED = 0
+    TRUNCATED = 1
+    WRONG_FINGERPRINT = 2
+    UNDECODABLE = 3
+    INVALID = 4
+    NON_FINITE = 5
+    OUT_OF_RANGE = 6
+    FOREIGN = 7
     OUT_OF_ORDER = 8
-    SEQUENCE_GAPS = 9
-    RECEIPT_TIME = 10
 
 
-STATUS_INFO_SIZE = len(StatusInfo)
+NUM_VERDICTS = len(Verdict)
+#: The verdicts counted as "malformed" (the content is bad, whoever sent it).
+MALFORMED_VERDICTS = (Verdict.TRUNCATED, Verdict.WRONG_FINGERPRINT, Verdict.UNDECODABLE,
+                      Verdict.INVALID, Verdict.NON_FINITE, Verdict.OUT_OF_RANGE)
+_MALFORMED = np.array([int(v) for v in MALFORMED_VERDICTS])
+_ACCEPTED, _TRUNCATED, _WRONG_FINGERPRINT, _UNDECODABLE, _INVALID, _NON_FINITE, \
+    _OUT_OF_RANGE, _FOREIGN, _OUT_OF_ORDER = range(NUM_VERDICTS)
 
 
-class _Stream(IntEnum):
-    """Indices of the decoder's discrete state group 1 (message-stream bookkeeping)."""
+class _CountingReader(io.BytesIO):
+    """A BytesIO that notes a short or negative read (how lcm-gen code runs out of data)."""
 
-    LAST_SEEN_SEQUENCE = 0  # key (sequence, utime) of the last message examined
-    LAST_SEEN_UTIME = 1
-    VALID = 2
-    SEQUENCE = 3
-    UTIME = 4
-    COMMAND_SEQUENCE = 5
-    RECEIPT_TIME = 6
-    ACCEPTED = 7
-    MALFORMED = 8
-    OUT_OF_ORDER = 9
-    SEQUENCE_GAPS = 10
+    def __init__(self, data: bytes):
+        super().__init__(data)
+        self.short = False
+
+    def read(self, size=-1):
+        if size is None or size < 0:  # a negative array size in the data
+            self.short = True
+            return b""
+        data = super().read(size)
+        if len(data) < size:
+            self.short = True
+        return data
 
 
-_STREAM_SIZE = len(_Stream)
-_COPIED_FIELDS = ("VALID", "UTIME", "SEQUENCE", "COMMAND_SEQUENCE", "ACCEPTED", "MALFORMED",
-                  "OUT_OF_ORDER", "SEQUENCE_GAPS")
-_INFO_COPIED = np.array([StatusInfo[name] for name in _COPIED_FIELDS])
-_STREAM_COPIED = np.array([_Stream[name] for name in _COPIED_FIELDS])
-# plain ints for the per-step code (enum attribute access costs ~75 ns each)
-_INFO_REJECTED, _INFO_RECEIPT_TIME, _INFO_AGE = (int(StatusInfo.REJECTED),
-                                                 int(StatusInfo.RECEIPT_TIME),
-                                                 int(StatusInfo.AGE))
-_STREAM_MALFORMED, _STREAM_OUT_OF_ORDER = int(_Stream.MALFORMED), int(_Stream.OUT_OF_ORDER)
-_STREAM_VALID, _STREAM_RECEIPT_TIME = int(_Stream.VALID), int(_Stream.RECEIPT_TIME)
+def decode_lcm_message(lcm_type, data) -> tuple:
+    """(message or None, :class:`Verdict`) for the bytes ``data`` of an ``lcm_type``
+    (an lcm-gen Python class).  Never raises; the verdict is ACCEPTED (the message decoded
+    and used every byte), TRUNCATED, WRONG_FINGERPRINT or UNDECODABLE."""
+    try:
+        data = bytes(data)
+    except Exception:  # noqa: BLE001 - not bytes at all
+        return None, Verdict.UNDECODABLE
+    if len(data) < 8:
+        return None, Verdict.TRUNCATED
+    if data[:8] != lcm_type._get_packed_fingerprint():
+        return None, Verdict.WRONG_FINGERPRINT
+    reader = _CountingReader(data)
+    reader.seek(8)
+    try:
+        msg = lcm_type._decode_one(reader)
+    except Exception:  # noqa: BLE001 - struct.error, MemoryError, OverflowError, ...
+        return None, Verdict.TRUNCATED if reader.short else Verdict.UNDECODABLE
+    if reader.short:
+        return None, Verdict.TRUNCATED
+    if reader.tell() != len(data):
+        return None, Verdict.UNDECODABLE
+    return msg, Verdict.ACCEPTED
+
+
+def _message_key(msg):
+    """(sequence, utime) as floats, or None when they are not numbers."""
+    try:
+        key = (float(msg.sequence), float(msg.utime))
+    except (TypeError, ValueError, OverflowError, AttributeError):
+        return None
+    return key if math.isfinite(key[0]) and math.isfinite(key[1]) else None
+
+
+# ------------------------------------------------------------------ signal limits
+
+#: Full scales of the sensor model (hid_drake.systems.sensors, module docstring): a MEMS
+#: AHRS of the Microstrain 3DM-GX3-25 class (gyro 16 bit over +-300 deg/s, accelerometer
+#: over +-5 g) and ~+-10 kN piston load cells.  The sensor model names no F/T full scale;
+#: the defaults are those of a 6-axis sensor sized for a biped's foot (ATI Omega160
+#: SI-2500-400: Fx, Fy +-2500 N, Fz +-6250 N, Tx, Ty, Tz +-400 N m).
+IMU_ANGULAR_VELOCITY_FULL_SCALE = math.radians(300.0)     # [rad/s]
+IMU_LINEAR_ACCELERATION_FULL_SCALE = 5.0 * 9.80665        # [m/s^2]
+LOAD_CELL_FULL_SCALE = 10e3                               # [N]
+FOOT_FORCE_FULL_SCALE = (2500.0, 2500.0, 6250.0)          # [N]
+FOOT_TORQUE_FULL_SCALE = (400.0, 400.0, 400.0)            # [N m]
+#: A sensor at its full scale reads the full scale; more than this fraction beyond it
+#: cannot be a reading.
+SENSOR_RANGE_MARGIN = 0.05
+#: [rad] beyond the URDF joint position limits (joint-limit compliance, encoder offset).
+DEFAULT_POSITION_MARGIN = 0.1
+#: |v| may reach this factor times the URDF velocity limit (the SafetySupervisor damps at
+#: 1x; beyond this factor a reading is not believed at all).
+DEFAULT_VELOCITY_FACTOR = 2.0
+#: Without URDF limits: joint positions within +-2 pi, speeds within 50 rad/s.
+GENERIC_POSITION_LIMIT = 2.0 * math.pi
+GENERIC_VELOCITY_LIMIT = 50.0
+
+
+def _per_joint(value, n: int, what: str) -> np.ndarray:
+    array = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy() \
+        if np.size(value) in (1, n) else None
+    if array is None:
+        raise ValueError(f"StatusLimits: {what} needs 1 or {n} values, got {np.size(value)}")
+    return array
+
+
+class StatusLimits:
+    """The range of every signal of a status; a status with a value outside is rejected
+    (Verdict.OUT_OF_RANGE).  All bounds inclusive; arrays in actuator / foot-axis order.
+
+    joint_position_lower, joint_position_upper (n) [rad]: the URDF limits -+ a margin
+    joint_velocity (n) [rad/s]: |v| bound (a factor times the URDF velocity limit)
+    load_cell_force (n) [N]: |f| bound (load-cell full scale + margin)
+    imu_angular_velocity [rad/s], imu_linear_acceleration [m/s^2]: per-axis |.| bounds
+        (gyro and accelerometer full scale + margin)
+    foot_force (3) [N], foot_torque (3) [N m]: per-axis |.| bounds of each foot's F/T sensor
+
+    ``StatusLimits(n)`` gives the sensor model's full scales (+ SENSOR_RANGE_MARGIN) and
+    generic joint bounds; :meth:`for_robot` the robot's URDF joint limits with margins.
+    Raises ValueError for a wrong size, a NaN, a negative bound or lower > upper.
+    """
+
+    def __init__(self, num_joints: int, *, joint_position_lower=-GENERIC_POSITION_LIMIT,
+                 joint_position_upper=GENERIC_POSITION_LIMIT,
+                 joint_velocity=GENERIC_VELOCITY_LIMIT,
+                 load_cell_force=LOAD_CELL_FULL_SCALE * (1 + SENSOR_RANGE_MARGIN),
+                 imu_angular_velocity=IMU_ANGULAR_VELOCITY_FULL_SCALE * (1 + SENSOR_RANGE_MARGIN),
+                 imu_linear_acceleration=IMU_LINEAR_ACCELERATION_FULL_SCALE
+                 * (1 + SENSOR_RANGE_MARGIN),
+                 foot_force=tuple(f * (1 + SENSOR_RANGE_MARGIN) for f in FOOT_FORCE_FULL_SCALE),
+                 foot_torque=tuple(t * (1 + SENSOR_RANGE_MARGIN) for t in FOOT_TORQUE_FULL_SCALE)):
+        n = int(num_joints)
+        self.num_joints = n
+        self.joint_position_lower = _per_joint(joint_position_lower, n, "joint_position_lower")
+        self.joint_position_upper = _per_joint(joint_position_upper, n, "joint_position_upper")
+        self.joint_velocity = _per_joint(joint_velocity, n, "joint_velocity")
+        self.load_cell_force = _per_joint(load_cell_force, n, "load_cell_force")
+        self.imu_angular_velocity = float(imu_angular_velocity)
+        self.imu_linear_acceleration = float(imu_linear_acceleration)
+        self.foot_force = _per_joint(foot_force, 3, "foot_force")
+        self.foot_torque = _per_joint(foot_torque, 3, "foot_torque")
+        bounds = np.concatenate([self.joint_velocity, self.load_cell_force, self.foot_force,
+                                 self.foot_torque, [self.imu_angular_velocity,
+                                                    self.imu_linear_acceleration]])
+        if np.isnan(bounds).any() or (bounds < 0).any():
+            raise ValueError("StatusLimits: bounds must be >= 0 (inf = unbounded)")
+        if np.isnan(self.joint_position_lower).any() or np.isnan(self.joint_position_upper).any() \
+                or (self.joint_position_lower > self.joint_position_upper).any():
+            raise ValueError("StatusLimits: joint_position_lower must be <= joint_position_upper")
+        for array in (self.joint_position_lower, self.joint_position_upper, self.joint_velocity,
+                      self.load_cell_force, self.foot_force, self.foot_torque):
+            array.flags.writeable = False
+
+    @classmethod
+    def for_robot(cls, num_joints: int, position_lower=None, position_upper=None,
+                  velocity_limit=None, *, position_margin: float = DEFAULT_POSITION_MARGIN,
+                  velocity_factor: float = DEFAULT_VELOCITY_FACTOR, **sensor_ranges):
+        """Limits from the robot's model: URDF position limits widened by
+        ``position_margin`` [rad], |v| <= ``velocity_factor`` x the URDF velocity limit.
+        None or infinite URDF limits fall back to the generic bounds (+-2 pi, 50 rad/s);
+        ``sensor_ranges`` override the sensor full scales (keywords of the constructor)."""
+        n = int(num_joints)
+        if not (math.isfinite(position_margin) and position_margin >= 0):
+            raise ValueError("StatusLimits: position_margin must be >= 0")
+        if not (math.isfinite(velocity_factor) and velocity_factor >= 1):
+            raise ValueError("StatusLimits: velocity_factor must be >= 1")
+
+        def widened(limits, sign, generic):
+            if limits is None:
+                return np.full(n, sign * generic)
+            limits = _per_joint(limits, n, "URDF limits") + sign * position_margin
+            return np.where(np.isfinite(limits), limits, sign * generic)
+
+        lower = widened(position_lower, -1.0, GENERIC_POSITION_LIMIT)
+        upper = widened(position_upper, +1.0, GENERIC_POSITION_LIMIT)
+        if velocity_limit is None:
+            velocity = np.full(n, GENERIC_VELOCITY_LIMIT)
+        else:
+            velocity = velocity_factor * np.abs(_per_joint(velocity_limit, n, "velocity limits"))
+            velocity = np.where(np.isfinite(velocity), velocity, GENERIC_VELOCITY_LIMIT)
+        return cls(n, joint_position_lower=lower, joint_position_upper=upper,
+                   joint_velocity=velocity, **sensor_ranges)
+
+    def bounds(self, num_contacts: int, quaternion_norm_tolerance: float):
+        """(lower, upper) in the decoder's layout [q; v; f; quaternion; w; a; wrenches]."""
+        quaternion = np.full(4, 1.0 + quaternion_norm_tolerance)
+        wrench = np.concatenate([self.foot_force, self.foot_torque])
+        upper = np.concatenate([
+            self.joint_position_upper, self.joint_velocity, self.load_cell_force, quaternion,
+            np.full(3, self.imu_angular_velocity), np.full(3, self.imu_linear_acceleration),
+            np.tile(wrench, int(num_contacts))])
+        lower = -upper
+        lower[:self.num_joints] = self.joint_position_lower
+        return lower, upper
+
+    def table(self) -> list[tuple[str, str]]:
+        """(signal, range) rows, for documentation and reports."""
+        def span(a):
+            return f"[{np.min(a):.4g}, {np.max(a):.4g}]"
+        return [("joint_position [rad]", f"lower {span(self.joint_position_lower)}, "
+                                          f"upper {span(self.joint_position_upper)}"),
+                ("|joint_velocity| [rad/s]", f"<= {span(self.joint_velocity)}"),
+                ("|load_cell_force| [N]", f"<= {span(self.load_cell_force)}"),
+                ("|imu angular velocity| [rad/s]", f"<= {self.imu_angular_velocity:.4g}"),
+                ("|imu specific force| [m/s^2]", f"<= {self.imu_linear_acceleration:.4g}"),
+                ("|foot force| [N]", f"<= {self.foot_force.tolist()}"),
+                ("|foot torque| [N m]", f"<= {self.foot_torque.tolist()}")]
 
 
 def make_status_message(joint_names: Sequence[str], joint_position, joint_velocity,
@@ -142,6 +398,91 @@ def make_status_message(joint_names: Sequence[str], joint_position, joint_veloci
     return msg
 
 
+DEFAULT_MAX_SEQUENCE_JUMP = 10_000
+
+
+class StatusInfo(IntEnum):
+    """Indices of the decoder's ``status_info`` output vector.
+
+    VALID             1 once a status has been accepted (the held values are real data), else 0
+    AGE               [s] context time minus the receipt time of the latest accepted status
+                      (+inf before the first)
+    UTIME             [us] robot clock of the latest accepted status (0 before the first)
+    SEQUENCE          sequence number of the latest accepted status (0 before the first)
+    COMMAND_SEQUENCE  the latest accepted status's ``command_sequence`` (the last command the
+                      robot applied; 0 = none)
+    ACCEPTED          number of statuses accepted
+    REJECTED          number of statuses rejected (MALFORMED + OUT_OF_ORDER + FOREIGN)
+    MALFORMED         rejected for their content, whoever sent them: the sum of TRUNCATED,
+                      WRONG_FINGERPRINT, UNDECODABLE, INVALID, NON_FINITE, OUT_OF_RANGE
+    OUT_OF_ORDER      rejected for a sequence number not above the latest accepted one
+    SEQUENCE_GAPS     sequence numbers skipped between consecutive accepted statuses
+                      (dropped, malformed or late messages)
+    RECEIPT_TIME      [s] context time at which the latest accepted status was examined (NaN
+                      before the first)
+    TRUNCATED .. FOREIGN  rejected statuses by :class:`Verdict` (see there)
+    """
+
+    VALID = 0
+    AGE = 1
+    UTIME = 2
+    SEQUENCE = 3
+    COMMAND_SEQUENCE = 4
+    ACCEPTED = 5
+    REJECTED = 6
+    MALFORMED = 7
+    OUT_OF_ORDER = 8
+    SEQUENCE_GAPS = 9
+    RECEIPT_TIME = 10
+    TRUNCATED = 11
+    WRONG_FINGERPRINT = 12
+    UNDECODABLE = 13
+    INVALID = 14
+    NON_FINITE = 15
+    OUT_OF_RANGE = 16
+    FOREIGN = 17
+
+
+STATUS_INFO_SIZE = len(StatusInfo)
+
+
+class _Stream(IntEnum):
+    """Indices of the decoder's discrete state group 1 (message-stream bookkeeping)."""
+
+    LAST_DELIVERY = 0        # LcmRawMessage.count of the last delivery examined
+    LAST_SEEN_SEQUENCE = 1   # key (sequence, utime) of the last decoded message examined
+    LAST_SEEN_UTIME = 2
+    VALID = 3
+    SEQUENCE = 4
+    UTIME = 5
+    COMMAND_SEQUENCE = 6
+    RECEIPT_TIME = 7
+    SEQUENCE_GAPS = 8
+
+
+_STREAM_SIZE = len(_Stream)
+_S_DELIVERY, _S_SEEN_SEQ, _S_SEEN_UTIME, _S_VALID, _S_SEQ, _S_UTIME, _S_CMD_SEQ, \
+    _S_RECEIPT, _S_GAPS = range(_STREAM_SIZE)
+_INFO_FROM_STREAM = (  # (status_info index, stream index)
+    (int(StatusInfo.VALID), _S_VALID), (int(StatusInfo.UTIME), _S_UTIME),
+    (int(StatusInfo.SEQUENCE), _S_SEQ), (int(StatusInfo.COMMAND_SEQUENCE), _S_CMD_SEQ),
+    (int(StatusInfo.SEQUENCE_GAPS), _S_GAPS))
+_INFO_FROM_COUNTS = tuple((int(StatusInfo[v.name]), int(v)) for v in Verdict)
+_INFO_STREAM_IDX = np.array([i for i, _ in _INFO_FROM_STREAM])
+_STREAM_INFO_IDX = np.array([s for _, s in _INFO_FROM_STREAM])
+_INFO_COUNT_IDX = np.array([i for i, _ in _INFO_FROM_COUNTS])
+_COUNT_INFO_IDX = np.array([c for _, c in _INFO_FROM_COUNTS])
+_INFO_REJECTED, _INFO_MALFORMED, _INFO_RECEIPT_TIME, _INFO_AGE = (
+    int(StatusInfo.REJECTED), int(StatusInfo.MALFORMED), int(StatusInfo.RECEIPT_TIME),
+    int(StatusInfo.AGE))
+
+
+def _counts_summary(counts: np.ndarray) -> tuple[float, float]:
+    """(malformed, rejected) from the per-verdict counts."""
+    malformed = float(counts[_MALFORMED].sum())
+    return malformed, malformed + counts[_OUT_OF_ORDER] + counts[_FOREIGN]
+
+
 class RobotStatusDecoder(LeafSystem):
     """Decodes and checks robot status messages; exposes the station's sensor output ports.
 
@@ -149,40 +490,48 @@ class RobotStatusDecoder(LeafSystem):
     each piston, a pelvis IMU (orientation, angular velocity, linear acceleration) and a
     6-axis force sensor in each foot, sampled and sent at 1 kHz.
 
-    Every message on the input is examined once (a message is identified by its
-    (sequence, utime) pair; the subscriber's default "no message yet", all zeros, is never
-    examined).  It is **accepted** when it is well formed -- ``num_joints`` = n with the
-    expected joint names in actuator order, ``num_feet`` = c, every array of the declared
-    size, every number finite, the quaternion within ``quaternion_norm_tolerance`` of unit
-    norm, sequence >= 1 -- and its sequence number is above the latest accepted one.
-    Otherwise it is **rejected** and counted (malformed / out of order) and never passed on:
-    the outputs keep the last accepted values.  An accepted quaternion is normalised.
+    What is examined.  The ``lcm_status`` input holds an :class:`LcmRawMessage` (from
+    :func:`make_raw_subscriber`; each delivery, identified by its count, is examined once)
+    or, in process, an ``lcmt_hydraulic_robot_status`` object (identified by its
+    (sequence, utime) pair; the subscriber's all-zero default is never examined).  A
+    decoded message with the (sequence, utime) of the message examined just before is the
+    same message again (e.g. the start-up status, also delivered over LCM) and is skipped.
 
-    A per-step discrete update examines the input at every simulator step (a message already
-    examined is skipped: no state write) and the outputs read the state (sample and hold).
-    The LcmSubscriberSystem delivers a message by an unrestricted update at the time t it is
-    handled, which Drake runs before the discrete updates of the same step, so the message
-    is examined and on the outputs from t on: no sample delay is added (a consumer updating
-    periodically at the control rate reads it at its next update, as it would read a
-    simulated station's output).  The receipt time (for the message age) is that t.
-    Before the first accepted status the sensor outputs hold placeholders (zeros, identity
-    quaternion) and ``status_info[VALID]`` is 0: a consumer must check it (the
-    SafetySupervisor sends only "off" until then).
+    The verdict (:class:`Verdict`, checked in this order; the first failure counts):
+    the bytes decode (TRUNCATED, WRONG_FINGERPRINT, UNDECODABLE: :func:`decode_lcm_message`);
+    the layout is this robot's (INVALID: ``num_joints`` = n with the expected joint names in
+    actuator order, ``num_feet`` = c, every array of the declared size, numbers, sequence
+    >= 1); every number is finite (NON_FINITE); every value is within ``limits``
+    (:class:`StatusLimits`) and the quaternion within ``quaternion_norm_tolerance`` of unit
+    norm (OUT_OF_RANGE); the sequence number is above the latest accepted one
+    (OUT_OF_ORDER) by at most ``max_sequence_jump`` (default 10,000: 10 s of 1 kHz
+    statuses; a bigger jump is a corrupted or foreign sequence that would otherwise lock the
+    real robot out, counted OUT_OF_ORDER too).  Only an ACCEPTED status reaches the outputs (its quaternion
+    normalised); any other is counted by kind and the outputs keep the last accepted
+    values.  Nothing raises: a message can only be counted.
+
+    Timing.  A per-step discrete update examines the input at every simulator step (a
+    message already examined is skipped: no state write) and the outputs read the state
+    (sample and hold).  The LcmSubscriberSystem delivers a message by an unrestricted
+    update at the time t it is handled, which Drake runs before the discrete updates of the
+    same step, so the message is examined and on the outputs from t on: no sample delay is
+    added.  The receipt time (for the message age) is that t.  Before the first accepted
+    status the sensor outputs hold placeholders (zeros, identity quaternion) and
+    ``status_info[VALID]`` is 0: a consumer must check it (the SafetySupervisor sends only
+    "off" until then).
 
     The first status.  Consumers that initialise from their inputs (the StateEstimator, the
     torque loop) would start from those placeholders, since an LcmSubscriberSystem delivers
-    nothing before the simulator's first step.  So the optional ``initial_status`` input is
-    examined (checked and counted exactly like a received one) by an *unrestricted*
-    initialization event, which Drake runs before every discrete initialization event: the
-    robot's status waited for before the start is on the outputs from t0 (receipt time t0).
-    Leave it unconnected to start from the placeholders.  The same status arriving again over
-    LCM (same sequence and utime) is not examined twice.
+    nothing before the simulator's first step.  So the optional ``initial_status`` input
+    (an lcmt_hydraulic_robot_status, an LcmRawMessage or bytes) is examined, judged and
+    counted exactly like a received one, by an *unrestricted* initialization event, which
+    Drake runs before every discrete initialization event: the robot's status waited for
+    before the start is on the outputs from t0 (receipt time t0).
 
     Input ports:
-      - ``lcm_status`` (abstract, ``lcmt_hydraulic_robot_status``): from
-        ``LcmSubscriberSystem.Make(channel, lcmt_hydraulic_robot_status, lcm)``.
-      - ``initial_status`` (abstract, ``lcmt_hydraulic_robot_status``): optional; read only
-        at initialization (see above).
+      - ``lcm_status`` (abstract): LcmRawMessage from ``make_raw_subscriber(channel, lcm)``
+        (or an lcmt_hydraulic_robot_status).  Anything else is a wiring error (ValueError).
+      - ``initial_status`` (abstract): optional; read only at initialization (see above).
 
     Output ports (the station interface; actuator order, contact order):
       - ``joint_position`` (n) [rad]
@@ -193,16 +542,21 @@ class RobotStatusDecoder(LeafSystem):
       - ``foot_wrenches`` (6 c): per foot [f (3) N; m (3) N m] in the sole frame about the
         sole origin
       - ``status_info`` (``STATUS_INFO_SIZE``): see :class:`StatusInfo` (validity, message
-        age [s], robot utime [us], sequence numbers, accepted / rejected / malformed /
-        out-of-order / sequence-gap counts, receipt time [s]).
+        age [s], robot utime [us], sequence numbers, counts by verdict, receipt time [s]).
 
-    Raises ValueError at construction for no or duplicate joint names, a negative contact
-    count or a non-positive quaternion tolerance.  A robot that restarts its sequence numbers
-    is rejected as out of order until the controller is restarted (fail safe).
+    Constructor: ``joint_names`` (actuator order), ``num_contacts`` c,
+    ``quaternion_norm_tolerance``, ``max_sequence_jump``, ``limits`` (a :class:`StatusLimits` for n joints;
+    default ``StatusLimits(n)``: the sensor model's full scales, generic joint bounds).
+    Raises ValueError for no or duplicate joint names, a negative contact count, a
+    non-positive quaternion tolerance or limits for another joint count.  A robot that
+    restarts its sequence numbers is rejected as out of order until the controller is
+    restarted (fail safe).
     """
 
     def __init__(self, joint_names: Sequence[str], num_contacts: int,
-                 quaternion_norm_tolerance: float = DEFAULT_QUATERNION_NORM_TOLERANCE):
+                 quaternion_norm_tolerance: float = DEFAULT_QUATERNION_NORM_TOLERANCE,
+                 limits: StatusLimits | None = None,
+                 max_sequence_jump: int = DEFAULT_MAX_SEQUENCE_JUMP):
         super().__init__()
         joint_names = tuple(joint_names)
         if not joint_names:
@@ -221,6 +575,16 @@ class RobotStatusDecoder(LeafSystem):
         n = self._n = len(joint_names)
         c = self._c = int(num_contacts)
         self._quaternion_tolerance = float(quaternion_norm_tolerance)
+        limits = StatusLimits(n) if limits is None else limits
+        if not isinstance(limits, StatusLimits) or limits.num_joints != n:
+            raise ValueError(f"RobotStatusDecoder: limits must be StatusLimits for {n} joints")
+        self._limits = limits
+        if int(max_sequence_jump) != max_sequence_jump or max_sequence_jump < 1:
+            raise ValueError("RobotStatusDecoder: max_sequence_jump must be an integer >= 1")
+        self._max_jump = int(max_sequence_jump)
+        self._lower, self._upper = limits.bounds(c, self._quaternion_tolerance)
+        self._lower.flags.writeable = False
+        self._upper.flags.writeable = False
 
         # held measurements = [q (n); v (n); load-cell force (n); imu (10); wrenches (6c)]
         self._slices = {}
@@ -234,12 +598,15 @@ class RobotStatusDecoder(LeafSystem):
         held0 = np.zeros(start)
         held0[imu_start] = 1.0  # identity quaternion placeholder
         self._held_index = self.DeclareDiscreteState(held0)
-        self._stream_index = self.DeclareDiscreteState(np.zeros(_STREAM_SIZE))
+        stream0 = np.zeros(_STREAM_SIZE)
+        stream0[_S_RECEIPT] = np.nan
+        self._stream_index = self.DeclareDiscreteState(stream0)
+        self._counts_index = self.DeclareDiscreteState(np.zeros(NUM_VERDICTS))
 
         self._message_port = self.DeclareAbstractInputPort(
-            "lcm_status", Value[object](lcmt_hydraulic_robot_status()))
+            "lcm_status", Value[object](LcmRawMessage()))
         self._initial_port = self.DeclareAbstractInputPort(
-            "initial_status", Value[object](lcmt_hydraulic_robot_status()))
+            "initial_status", Value[object](LcmRawMessage()))
         held = {self.discrete_state_ticket(self._held_index)}
         for name, sl in self._slices.items():
             self.DeclareVectorOutputPort(name, sl.stop - sl.start, self._make_held_output(sl),
@@ -247,6 +614,7 @@ class RobotStatusDecoder(LeafSystem):
         self.DeclareVectorOutputPort(
             "status_info", STATUS_INFO_SIZE, self._calc_status_info,
             prerequisites_of_calc={self.discrete_state_ticket(self._stream_index),
+                                   self.discrete_state_ticket(self._counts_index),
                                    self.time_ticket()})
         self.DeclarePerStepDiscreteUpdateEvent(self._examine)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._examine_initial_status)
@@ -259,26 +627,49 @@ class RobotStatusDecoder(LeafSystem):
     def num_contacts(self) -> int:
         return self._c
 
+    @property
+    def limits(self) -> StatusLimits:
+        return self._limits
+
+    def judge(self, message) -> tuple:
+        """(Verdict, decoded message or None) of one status alone (bytes, an LcmRawMessage
+        or an lcmt_hydraulic_robot_status): every check but the order.  Never raises."""
+        msg, verdict = self._decoded(message)
+        if msg is None:
+            return verdict, None
+        verdict, _ = self._judged_values(msg)
+        return verdict, msg
+
     def well_formed(self, msg) -> bool:
-        """Whether ``msg`` passes the checks of a status (sizes, names, finite values,
-        quaternion norm, sequence >= 1); the order is not judged."""
-        return isinstance(msg, lcmt_hydraulic_robot_status) \
-            and self._well_formed_values(msg) is not None
+        """Whether ``msg`` (a status, bytes or an LcmRawMessage) passes every check of a
+        status but the order."""
+        return self.judge(msg)[0] == Verdict.ACCEPTED
 
     # -- examination of one message ----------------------------------------------------
 
-    def _well_formed_values(self, msg) -> np.ndarray | None:
-        """The held-measurement vector of ``msg``, or None when it is malformed."""
+    @staticmethod
+    def _decoded(message):
+        """(message or None, verdict) of whatever is on an input."""
+        if isinstance(message, lcmt_hydraulic_robot_status):
+            return message, Verdict.ACCEPTED
+        if isinstance(message, LcmRawMessage):
+            message = message.data
+        if isinstance(message, (bytes, bytearray, memoryview)):
+            return decode_lcm_message(lcmt_hydraulic_robot_status, message)
+        return None, Verdict.UNDECODABLE
+
+    def _judged_values(self, msg) -> tuple:
+        """(verdict, held-measurement vector or None) of a decoded ``msg``; order not judged."""
         n, c = self._n, self._c
         try:
-            if (msg.num_joints != n or msg.num_feet != c or msg.sequence < 1
+            if (msg.num_joints != n or msg.num_feet != c or not msg.sequence >= 1
                     or len(msg.joint_position) != n or len(msg.joint_velocity) != n
                     or len(msg.load_cell_force) != n or len(msg.imu_orientation) != 4
                     or len(msg.imu_angular_velocity) != 3
                     or len(msg.imu_linear_acceleration) != 3 or len(msg.foot_wrench) != c
                     or not all(len(wrench) == 6 for wrench in msg.foot_wrench)
                     or list(msg.joint_name) != self._joint_name_list):
-                return None
+                return Verdict.INVALID, None
             # one conversion of the concatenated fields (cheaper than one array per field)
             values = np.array(tuple(msg.joint_position) + tuple(msg.joint_velocity)
                               + tuple(msg.load_cell_force) + tuple(msg.imu_orientation)
@@ -286,78 +677,94 @@ class RobotStatusDecoder(LeafSystem):
                               + tuple(msg.imu_linear_acceleration)
                               + tuple(itertools.chain.from_iterable(msg.foot_wrench)),
                               dtype=float)
-        except (TypeError, ValueError):
-            return None
+        except (TypeError, ValueError, OverflowError, AttributeError):
+            return Verdict.INVALID, None
+        if values.shape != self._lower.shape:
+            return Verdict.INVALID, None
         if not np.isfinite(values).all():
-            return None
+            return Verdict.NON_FINITE, None
+        if (values < self._lower).any() or (values > self._upper).any():
+            return Verdict.OUT_OF_RANGE, None
         q = self._quaternion_slice
-        norm = np.sqrt(values[q] @ values[q])
+        norm = math.sqrt(values[q] @ values[q])
         if abs(norm - 1.0) > self._quaternion_tolerance:
-            return None
+            return Verdict.OUT_OF_RANGE, None
         values[q] /= norm
-        return values
+        return Verdict.ACCEPTED, values
 
-    @staticmethod
-    def _checked_message(msg, port_name: str):
-        if not isinstance(msg, lcmt_hydraulic_robot_status):
-            raise ValueError(f"RobotStatusDecoder: input '{port_name}' must hold an "
-                             f"lcmt_hydraulic_robot_status, got {type(msg).__name__}")
-        return msg
-
-    def _examined(self, msg, stream: np.ndarray, now: float):
-        """(stream, held values or None) after examining ``msg``; None for no change.
-
-        ``stream`` is the current bookkeeping (not modified)."""
-        S = _Stream
-        if msg.sequence == 0 and msg.utime == 0:
-            return None  # the subscriber's "no message yet" default
-        if msg.sequence == stream[S.LAST_SEEN_SEQUENCE] and msg.utime == stream[S.LAST_SEEN_UTIME]:
-            return None  # examined before
-        stream = stream.copy()
-        stream[S.LAST_SEEN_SEQUENCE] = msg.sequence
-        stream[S.LAST_SEEN_UTIME] = msg.utime
-        values = self._well_formed_values(msg)
-        if values is None:
-            stream[S.MALFORMED] += 1
-        elif stream[S.VALID] and msg.sequence <= stream[S.SEQUENCE]:
-            stream[S.OUT_OF_ORDER] += 1
-            values = None
+    def _examined(self, message, stream: np.ndarray, counts: np.ndarray, now: float,
+                  port_name: str):
+        """(stream, counts, held values or None) after examining ``message``; None for no
+        change.  ``stream`` and ``counts`` are the current bookkeeping (not modified)."""
+        if isinstance(message, LcmRawMessage):
+            if message.count == 0 or message.count == stream[_S_DELIVERY]:
+                return None  # nothing delivered yet, or this delivery examined before
+            stream = stream.copy()
+            stream[_S_DELIVERY] = message.count
+        elif isinstance(message, lcmt_hydraulic_robot_status):
+            key = _message_key(message)
+            if key == (0.0, 0.0) or key == (stream[_S_SEEN_SEQ], stream[_S_SEEN_UTIME]):
+                return None  # the subscriber's "no message yet" default, or examined before
+            stream = stream.copy()
+        elif isinstance(message, (bytes, bytearray)) and port_name == "initial_status":
+            stream = stream.copy()
         else:
-            if stream[S.VALID]:
-                stream[S.SEQUENCE_GAPS] += msg.sequence - stream[S.SEQUENCE] - 1
-            stream[S.VALID] = 1.0
-            stream[S.SEQUENCE] = msg.sequence
-            stream[S.UTIME] = msg.utime
-            stream[S.COMMAND_SEQUENCE] = msg.command_sequence
-            stream[S.RECEIPT_TIME] = now
-            stream[S.ACCEPTED] += 1
-        return stream, values
+            raise ValueError(f"RobotStatusDecoder: input '{port_name}' must hold an "
+                             f"LcmRawMessage or an lcmt_hydraulic_robot_status, got "
+                             f"{type(message).__name__}")
+        msg, verdict = self._decoded(message)
+        values = None
+        if msg is not None:
+            key = _message_key(msg)
+            if key is not None:
+                if key == (stream[_S_SEEN_SEQ], stream[_S_SEEN_UTIME]):
+                    return stream, counts, None  # the same message again
+                stream[_S_SEEN_SEQ], stream[_S_SEEN_UTIME] = key
+            verdict, values = self._judged_values(msg)
+            if verdict == Verdict.ACCEPTED and stream[_S_VALID] and not (
+                    stream[_S_SEQ] < msg.sequence <= stream[_S_SEQ] + self._max_jump):
+                verdict, values = Verdict.OUT_OF_ORDER, None
+        counts = counts.copy()
+        counts[int(verdict)] += 1
+        if values is not None:
+            if stream[_S_VALID]:
+                stream[_S_GAPS] += msg.sequence - stream[_S_SEQ] - 1
+            stream[_S_VALID] = 1.0
+            stream[_S_SEQ] = msg.sequence
+            stream[_S_UTIME] = msg.utime
+            stream[_S_CMD_SEQ] = msg.command_sequence
+            stream[_S_RECEIPT] = now
+        return stream, counts, values
 
     def _examine(self, context, discrete_state):
-        msg = self._checked_message(self._message_port.Eval(context), "lcm_status")
-        result = self._examined(msg, context.get_discrete_state(self._stream_index).value(),
-                                context.get_time())
+        result = self._examined(self._message_port.Eval(context),
+                                context.get_discrete_state(self._stream_index).value(),
+                                context.get_discrete_state(self._counts_index).value(),
+                                context.get_time(), "lcm_status")
         if result is None:
             return EventStatus.DidNothing()
-        stream, values = result
+        stream, counts, values = result
         if values is not None:
             discrete_state.set_value(self._held_index, values)
         discrete_state.set_value(self._stream_index, stream)
+        discrete_state.set_value(self._counts_index, counts)
         return EventStatus.Succeeded()
 
     def _examine_initial_status(self, context, state):
         if not self._initial_port.HasValue(context):
             return EventStatus.DidNothing()
-        msg = self._checked_message(self._initial_port.Eval(context), "initial_status")
-        result = self._examined(msg, context.get_discrete_state(self._stream_index).value(),
-                                context.get_time())
+        result = self._examined(self._initial_port.Eval(context),
+                                context.get_discrete_state(self._stream_index).value(),
+                                context.get_discrete_state(self._counts_index).value(),
+                                context.get_time(), "initial_status")
         if result is None:
             return EventStatus.DidNothing()
-        stream, values = result
+        stream, counts, values = result
         discrete_state = state.get_mutable_discrete_state()
         if values is not None:
             discrete_state.get_mutable_vector(self._held_index).SetFromVector(values)
         discrete_state.get_mutable_vector(self._stream_index).SetFromVector(stream)
+        discrete_state.get_mutable_vector(self._counts_index).SetFromVector(counts)
         return EventStatus.Succeeded()
 
     # -- outputs -------------------------------------------------------------------------
@@ -369,11 +776,13 @@ class RobotStatusDecoder(LeafSystem):
 
     def _calc_status_info(self, context, output: BasicVector):
         stream = context.get_discrete_state(self._stream_index).value()
+        counts = context.get_discrete_state(self._counts_index).value()
         info = np.empty(STATUS_INFO_SIZE)
-        info[_INFO_COPIED] = stream[_STREAM_COPIED]
-        info[_INFO_REJECTED] = stream[_STREAM_MALFORMED] + stream[_STREAM_OUT_OF_ORDER]
-        if stream[_STREAM_VALID] > 0:
-            receipt = stream[_STREAM_RECEIPT_TIME]
+        info[_INFO_STREAM_IDX] = stream[_STREAM_INFO_IDX]
+        info[_INFO_COUNT_IDX] = counts[_COUNT_INFO_IDX]
+        info[_INFO_MALFORMED], info[_INFO_REJECTED] = _counts_summary(counts)
+        if stream[_S_VALID] > 0:
+            receipt = stream[_S_RECEIPT]
             info[_INFO_RECEIPT_TIME] = receipt
             info[_INFO_AGE] = context.get_time() - receipt
         else:
@@ -468,14 +877,15 @@ class RobotCommandEncoder(LeafSystem):
 
 def add_status_receiver(builder, lcm, joint_names: Sequence[str], num_contacts: int,
                         channel: str = DEFAULT_STATUS_CHANNEL, **decoder_options):
-    """Adds ``LcmSubscriberSystem`` -> :class:`RobotStatusDecoder`; returns (subscriber, decoder).
+    """Adds ``LcmSubscriberSystem`` (with a :class:`RawLcmSerializer`: it never raises) ->
+    :class:`RobotStatusDecoder`; returns (subscriber, decoder).  ``decoder_options`` go to
+    the decoder (``quaternion_norm_tolerance``, ``limits``, ``max_sequence_jump``).
 
     The diagram must also hold a ``LcmInterfaceSystem(lcm)`` (or the caller must call
     ``lcm.HandleSubscriptions``) for messages to arrive.
     """
-    subscriber = builder.AddNamedSystem(
-        "robot_status_subscriber",
-        LcmSubscriberSystem.Make(channel, lcmt_hydraulic_robot_status, lcm))
+    subscriber = builder.AddNamedSystem("robot_status_subscriber",
+                                        make_raw_subscriber(channel, lcm))
     decoder = builder.AddNamedSystem(
         "robot_status_decoder", RobotStatusDecoder(joint_names, num_contacts, **decoder_options))
     builder.Connect(subscriber.get_output_port(), decoder.GetInputPort("lcm_status"))
@@ -597,6 +1007,9 @@ class RobotStatusEncoder(LeafSystem):
 
 
 DEFAULT_COMMAND_TIMEOUT = 0.020  # [s] the robot's command watchdog
+#: [mA] the robot-side clamp when none is given: the Moog Series 30 rated current of the
+#: project's robots (models/*_hydraulics.yaml, rated_current_ma).
+DEFAULT_RATED_CURRENT = 10.0
 
 
 class CommandInfo(IntEnum):
@@ -609,9 +1022,10 @@ class CommandInfo(IntEnum):
                     (+inf before the first)
     SEQUENCE        sequence number of the latest accepted command (0 before the first)
     ACCEPTED        number of commands accepted
-    REJECTED        number rejected (MALFORMED + OUT_OF_ORDER)
-    MALFORMED       rejected for a wrong size, a non-finite current, an unknown mode or a
-                    sequence number < 1
+    REJECTED        number rejected (MALFORMED + OUT_OF_ORDER + FOREIGN)
+    MALFORMED       rejected for their content: the sum of TRUNCATED, WRONG_FINGERPRINT,
+                    UNDECODABLE, INVALID (wrong size, unknown mode, sequence < 1) and
+                    NON_FINITE
     OUT_OF_ORDER    rejected for a sequence number not above the latest accepted one
     SEQUENCE_GAPS   sequence numbers skipped between consecutive accepted commands
     WATCHDOG_TRIPS  times the latest accepted command became older than the timeout
@@ -619,6 +1033,9 @@ class CommandInfo(IntEnum):
     RECEIPT_TIME    [s] context time of the latest accepted command (NaN before the first)
     RESTARTS        commands accepted with a sequence not above the latest one because the
                     watchdog had tripped (a restarted controller numbering from 1 again)
+    CLAMPED         accepted commands with at least one current beyond the rated current
+                    (applied clamped to +-rated_current)
+    TRUNCATED .. FOREIGN  rejected commands by :class:`Verdict`
     """
 
     VALID = 0
@@ -634,6 +1051,13 @@ class CommandInfo(IntEnum):
     TIMED_OUT = 10
     RECEIPT_TIME = 11
     RESTARTS = 12
+    CLAMPED = 13
+    TRUNCATED = 14
+    WRONG_FINGERPRINT = 15
+    UNDECODABLE = 16
+    INVALID = 17
+    NON_FINITE = 18
+    FOREIGN = 19
 
 
 COMMAND_INFO_SIZE = len(CommandInfo)
@@ -642,43 +1066,54 @@ COMMAND_INFO_SIZE = len(CommandInfo)
 class _Commands(IntEnum):
     """Indices of the receiver's discrete state group 1 (command-stream bookkeeping)."""
 
-    LAST_SEEN_SEQUENCE = 0
-    LAST_SEEN_UTIME = 1
-    VALID = 2
-    SEQUENCE = 3
-    MODE = 4
-    RECEIPT_TIME = 5
-    ACCEPTED = 6
-    MALFORMED = 7
-    OUT_OF_ORDER = 8
-    SEQUENCE_GAPS = 9
-    WATCHDOG_TRIPS = 10
-    TIMED_OUT = 11
-    RESTARTS = 12
+    LAST_DELIVERY = 0
+    LAST_SEEN_SEQUENCE = 1
+    LAST_SEEN_UTIME = 2
+    VALID = 3
+    SEQUENCE = 4
+    MODE = 5
+    RECEIPT_TIME = 6
+    SEQUENCE_GAPS = 7
+    WATCHDOG_TRIPS = 8
+    TIMED_OUT = 9
+    RESTARTS = 10
+    CLAMPED = 11
 
 
 _APPLIED_MODES = (float(CommandMode.DAMP), float(CommandMode.RUN))
+_KNOWN_MODES = (int(CommandMode.OFF), int(CommandMode.DAMP), int(CommandMode.RUN))
+_COMMAND_INFO_FROM_STREAM = tuple((int(CommandInfo[name]), int(_Commands[name])) for name in (
+    "VALID", "SEQUENCE", "SEQUENCE_GAPS", "WATCHDOG_TRIPS", "RECEIPT_TIME", "RESTARTS",
+    "CLAMPED"))
+_COMMAND_INFO_FROM_COUNTS = tuple((int(CommandInfo[v.name]), int(v)) for v in Verdict
+                                  if v.name in CommandInfo.__members__)
 
 
 class RobotCommandReceiver(LeafSystem):
     """Checks the controller's commands and drives the valves: the robot's side of the link.
 
     On the paper's robot the off-board controller sends "the desired current applied to each
-    valve" at 1 kHz (Sect. III-A); the robot applies them.  Every command on the input is
-    examined once (identified by (sequence, utime); the subscriber's all-zero default is never
-    examined), as the RobotStatusDecoder does with statuses: it is **accepted** when
-    ``num_joints`` = n with n currents, all finite, the mode is OFF, DAMP or RUN and
-    sequence >= 1, and its sequence is above the latest accepted one -- or the watchdog
-    has tripped (below): then a well-formed command starts a new session whatever its
-    sequence, so that a restarted controller, numbering from 1 again, is obeyed once it has
-    been silent for the timeout; otherwise it is rejected, counted and never applied.
+    valve" at 1 kHz (Sect. III-A); the robot applies them.  The ``lcm_command`` input holds
+    an :class:`LcmRawMessage` (from :func:`make_raw_subscriber`; each delivery examined
+    once) or an ``lcmt_hydraulic_robot_command`` object (identified by (sequence, utime);
+    the all-zero default is never examined); a decoded command with the (sequence, utime) of
+    the one examined just before is skipped.  Verdicts as RobotStatusDecoder's (first
+    failure counts): the bytes decode (TRUNCATED, WRONG_FINGERPRINT, UNDECODABLE); the
+    layout (INVALID: ``num_joints`` = n with n currents, mode OFF, DAMP or RUN, sequence
+    >= 1); every current finite (NON_FINITE); the sequence above the latest accepted one
+    (OUT_OF_ORDER) -- or the watchdog has tripped (below): then a good command starts a new
+    session whatever its sequence (RESTARTS), so that a restarted controller, numbering from
+    1 again, is obeyed once it has been silent for the timeout.  A rejected command is
+    counted and never applied.  An accepted command's currents beyond ``rated_current`` are
+    **clamped** to +-rated_current and the command counted CLAMPED: the valves never get
+    more than their rated current, whatever arrives.
 
-    The valves get the latest accepted command's currents when its mode is RUN or DAMP, and
-    zero current (spool at null, the servo valve's fail-safe: the joint is hydraulically
-    locked) when its mode is OFF, before the first command, and while the command is older
-    than ``command_timeout`` (the robot's own watchdog: a silent or dead controller).  The
-    watchdog is not latched: a fresh RUN command drives the valves again (latching is the
-    controller's SafetySupervisor's job; it also counts its DAMP entries).
+    The valves get the latest accepted command's (clamped) currents when its mode is RUN or
+    DAMP, and zero current (spool at null, the servo valve's fail-safe: the joint is
+    hydraulically locked) when its mode is OFF, before the first command, and while the
+    command is older than ``command_timeout`` (the robot's own watchdog: a silent or dead
+    controller).  The watchdog is not latched: a fresh RUN command drives the valves again
+    (latching is the controller's SafetySupervisor's job).
 
     Timing as in RobotStatusDecoder: a per-step discrete update examines the input (a command
     handled at t is on the outputs from t on; the robot's actuators read it at their next
@@ -686,19 +1121,24 @@ class RobotCommandReceiver(LeafSystem):
     the receipt time.
 
     Input ports:
-      - ``lcm_command`` (abstract, ``lcmt_hydraulic_robot_command``): from
-        ``LcmSubscriberSystem.Make(channel, lcmt_hydraulic_robot_command, lcm)``.
+      - ``lcm_command`` (abstract): LcmRawMessage from ``make_raw_subscriber(channel, lcm)``
+        (or an lcmt_hydraulic_robot_command).  Anything else is a wiring error (ValueError).
 
     Output ports:
-      - ``valve_command`` (n) [mA]: the currents applied to the valves (actuator order).
+      - ``valve_command`` (n) [mA]: the currents applied to the valves (actuator order),
+        within +-rated_current.
       - ``command_sequence`` (1): sequence of the latest accepted command (0: none), for the
         status message.
       - ``command_info`` (``COMMAND_INFO_SIZE``): see :class:`CommandInfo`.
 
-    Raises ValueError at construction for n < 1 or a non-positive timeout.
+    Constructor: ``num_joints`` n, ``command_timeout`` [s], ``rated_current`` [mA] (one for
+    all or one per joint, > 0; default DEFAULT_RATED_CURRENT, 10 mA: give the robot's own,
+    models/<robot>_hydraulics.yaml).  Raises ValueError for n < 1, a non-positive timeout
+    or rated current.
     """
 
-    def __init__(self, num_joints: int, command_timeout: float = DEFAULT_COMMAND_TIMEOUT):
+    def __init__(self, num_joints: int, command_timeout: float = DEFAULT_COMMAND_TIMEOUT,
+                 rated_current=DEFAULT_RATED_CURRENT):
         super().__init__()
         if int(num_joints) != num_joints or num_joints < 1:
             raise ValueError(f"RobotCommandReceiver: num_joints must be an integer >= 1, "
@@ -707,13 +1147,20 @@ class RobotCommandReceiver(LeafSystem):
             raise ValueError(f"RobotCommandReceiver: command_timeout must be > 0, "
                              f"got {command_timeout}")
         self._n = int(num_joints)
+        rated = np.asarray(rated_current, dtype=float)
+        if rated.size not in (1, self._n) or not (np.isfinite(rated).all() and (rated > 0).all()):
+            raise ValueError(f"RobotCommandReceiver: rated_current must be 1 or {self._n} "
+                             f"finite values > 0, got {rated_current}")
+        self._rated = np.broadcast_to(rated.ravel(), (self._n,)).copy()
+        self._rated.flags.writeable = False
         self._timeout = float(command_timeout)
         self._message_port = self.DeclareAbstractInputPort(
-            "lcm_command", Value[object](lcmt_hydraulic_robot_command()))
+            "lcm_command", Value[object](LcmRawMessage()))
         self._currents_index = self.DeclareDiscreteState(np.zeros(self._n))
         stream0 = np.zeros(len(_Commands))
         stream0[_Commands.RECEIPT_TIME] = np.nan
         self._stream_index = self.DeclareDiscreteState(stream0)
+        self._counts_index = self.DeclareDiscreteState(np.zeros(NUM_VERDICTS))
         state_and_time = {self.xd_ticket(), self.time_ticket()}
         self.DeclareVectorOutputPort("valve_command", self._n, self._calc_valve_command,
                                      prerequisites_of_calc=state_and_time)
@@ -729,6 +1176,10 @@ class RobotCommandReceiver(LeafSystem):
     def command_timeout(self) -> float:
         return self._timeout
 
+    @property
+    def rated_current(self) -> np.ndarray:
+        return self._rated.copy()
+
     def _stream(self, context) -> np.ndarray:
         return context.get_discrete_state(self._stream_index).value()
 
@@ -739,28 +1190,36 @@ class RobotCommandReceiver(LeafSystem):
     def _applying(self, stream: np.ndarray, now: float) -> bool:
         return stream[_Commands.MODE] in _APPLIED_MODES and not self._timed_out(stream, now)
 
-    def _well_formed_currents(self, msg) -> np.ndarray | None:
+    def _judged_currents(self, msg) -> tuple:
+        """(verdict, currents or None) of a decoded command; order not judged."""
         try:
             if (msg.num_joints != self._n or len(msg.valve_current) != self._n
-                    or msg.sequence < 1 or msg.mode not in (CommandMode.OFF, CommandMode.DAMP,
-                                                            CommandMode.RUN)):
-                return None
+                    or not msg.sequence >= 1 or msg.mode not in _KNOWN_MODES):
+                return Verdict.INVALID, None
             currents = np.array(msg.valve_current, dtype=float)
-        except (TypeError, ValueError):
-            return None
-        return currents if np.isfinite(currents).all() else None
+        except (TypeError, ValueError, OverflowError, AttributeError):
+            return Verdict.INVALID, None
+        if currents.shape != (self._n,):
+            return Verdict.INVALID, None
+        if not np.isfinite(currents).all():
+            return Verdict.NON_FINITE, None
+        return Verdict.ACCEPTED, currents
 
     def _examine(self, context, discrete_state):
-        msg = self._message_port.Eval(context)
-        if not isinstance(msg, lcmt_hydraulic_robot_command):
-            raise ValueError(f"RobotCommandReceiver: input 'lcm_command' must hold an "
-                             f"lcmt_hydraulic_robot_command, got {type(msg).__name__}")
+        message = self._message_port.Eval(context)
         K = _Commands
         stream = self._stream(context)
         now = context.get_time()
-        new_message = not ((msg.sequence == 0 and msg.utime == 0)  # the "no message" default
-                           or (msg.sequence == stream[K.LAST_SEEN_SEQUENCE]
-                               and msg.utime == stream[K.LAST_SEEN_UTIME]))
+        if isinstance(message, LcmRawMessage):
+            new_message = message.count != 0 and message.count != stream[K.LAST_DELIVERY]
+        elif isinstance(message, lcmt_hydraulic_robot_command):
+            key = _message_key(message)
+            new_message = not (key == (0.0, 0.0)  # the "no message" default
+                               or key == (stream[K.LAST_SEEN_SEQUENCE], stream[K.LAST_SEEN_UTIME]))
+        else:
+            raise ValueError(f"RobotCommandReceiver: input 'lcm_command' must hold an "
+                             f"LcmRawMessage or an lcmt_hydraulic_robot_command, got "
+                             f"{type(message).__name__}")
         timed_out = self._timed_out(stream, now)
         trips = timed_out and not stream[K.TIMED_OUT]
         if not (new_message or trips):
@@ -770,28 +1229,50 @@ class RobotCommandReceiver(LeafSystem):
             stream[K.TIMED_OUT] = 1.0
             stream[K.WATCHDOG_TRIPS] += 1
         if new_message:
-            stream[K.LAST_SEEN_SEQUENCE] = msg.sequence
-            stream[K.LAST_SEEN_UTIME] = msg.utime
-            currents = self._well_formed_currents(msg)
-            restart = bool(stream[K.VALID]) and msg.sequence <= stream[K.SEQUENCE]
-            if currents is None:
-                stream[K.MALFORMED] += 1
-            elif restart and not timed_out:
-                stream[K.OUT_OF_ORDER] += 1
-            else:
-                if restart:
-                    stream[K.RESTARTS] += 1
-                elif stream[K.VALID]:
-                    stream[K.SEQUENCE_GAPS] += msg.sequence - stream[K.SEQUENCE] - 1
-                stream[K.VALID] = 1.0
-                stream[K.SEQUENCE] = msg.sequence
-                stream[K.MODE] = msg.mode
-                stream[K.RECEIPT_TIME] = now
-                stream[K.ACCEPTED] += 1
-                stream[K.TIMED_OUT] = 0.0
-                discrete_state.set_value(self._currents_index, currents)
+            verdict = self._examined(message, stream, timed_out, now, discrete_state)
+            if verdict is not None:
+                counts = context.get_discrete_state(self._counts_index).value().copy()
+                counts[int(verdict)] += 1
+                discrete_state.set_value(self._counts_index, counts)
         discrete_state.set_value(self._stream_index, stream)
         return EventStatus.Succeeded()
+
+    def _examined(self, message, stream, timed_out: bool, now: float, discrete_state):
+        """Examines a new ``message``, updating ``stream`` in place (and the currents);
+        returns its verdict, or None for the same message as the one examined before."""
+        K = _Commands
+        if isinstance(message, LcmRawMessage):
+            stream[K.LAST_DELIVERY] = message.count
+            msg, verdict = decode_lcm_message(lcmt_hydraulic_robot_command, message.data)
+        else:
+            msg, verdict = message, Verdict.ACCEPTED
+        if msg is None:
+            return verdict
+        key = _message_key(msg)
+        if key is not None:
+            if key == (stream[K.LAST_SEEN_SEQUENCE], stream[K.LAST_SEEN_UTIME]):
+                return None
+            stream[K.LAST_SEEN_SEQUENCE], stream[K.LAST_SEEN_UTIME] = key
+        verdict, currents = self._judged_currents(msg)
+        if currents is None:
+            return verdict
+        restart = bool(stream[K.VALID]) and msg.sequence <= stream[K.SEQUENCE]
+        if restart and not timed_out:
+            return Verdict.OUT_OF_ORDER
+        if restart:
+            stream[K.RESTARTS] += 1
+        elif stream[K.VALID]:
+            stream[K.SEQUENCE_GAPS] += msg.sequence - stream[K.SEQUENCE] - 1
+        clamped = np.clip(currents, -self._rated, self._rated)
+        if (clamped != currents).any():
+            stream[K.CLAMPED] += 1
+        stream[K.VALID] = 1.0
+        stream[K.SEQUENCE] = msg.sequence
+        stream[K.MODE] = msg.mode
+        stream[K.RECEIPT_TIME] = now
+        stream[K.TIMED_OUT] = 0.0
+        discrete_state.set_value(self._currents_index, clamped)
+        return Verdict.ACCEPTED
 
     def _calc_valve_command(self, context, output: BasicVector):
         if self._applying(self._stream(context), context.get_time()):
@@ -800,16 +1281,21 @@ class RobotCommandReceiver(LeafSystem):
             output.SetFromVector(np.zeros(self._n))
 
     def _calc_info(self, context, output: BasicVector):
-        K, I = _Commands, CommandInfo
         stream = self._stream(context)
+        counts = context.get_discrete_state(self._counts_index).value()
         now = context.get_time()
         info = np.empty(COMMAND_INFO_SIZE)
-        for name in ("VALID", "SEQUENCE", "ACCEPTED", "MALFORMED", "OUT_OF_ORDER",
-                     "SEQUENCE_GAPS", "WATCHDOG_TRIPS", "RECEIPT_TIME", "RESTARTS"):
-            info[I[name]] = stream[K[name]]
-        info[I.REJECTED] = stream[K.MALFORMED] + stream[K.OUT_OF_ORDER]
+        for i, k in _COMMAND_INFO_FROM_STREAM:
+            info[i] = stream[k]
+        for i, k in _COMMAND_INFO_FROM_COUNTS:
+            info[i] = counts[k]
+        malformed = float(counts[_MALFORMED].sum())
+        info[CommandInfo.MALFORMED] = malformed
+        info[CommandInfo.REJECTED] = malformed + counts[_OUT_OF_ORDER] + counts[_FOREIGN]
         timed_out = self._timed_out(stream, now)
-        info[I.TIMED_OUT] = float(timed_out)
-        info[I.APPLIED_MODE] = stream[K.MODE] if self._applying(stream, now) else CommandMode.OFF
-        info[I.AGE] = now - stream[K.RECEIPT_TIME] if stream[K.VALID] else np.inf
+        info[CommandInfo.TIMED_OUT] = float(timed_out)
+        info[CommandInfo.APPLIED_MODE] = (stream[_Commands.MODE] if self._applying(stream, now)
+                                          else CommandMode.OFF)
+        info[CommandInfo.AGE] = now - stream[_Commands.RECEIPT_TIME] if stream[_Commands.VALID] \
+            else np.inf
         output.SetFromVector(info)
