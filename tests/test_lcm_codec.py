@@ -448,3 +448,167 @@ def test_commands_over_memq_at_the_control_rate_with_consecutive_sequences():
     assert [m.utime for m in received] == [1000 * k for k in range(51)]
     assert all(m.mode == CommandMode.RUN and list(m.valve_current) == [0.5, -0.5, 1.0, -1.0]
                for m in received)
+
+
+# ------------------------------------------------- raw bytes, verdicts, signal limits
+
+from hid_drake.systems.lcm_codec import (  # noqa: E402
+    IMU_ANGULAR_VELOCITY_FULL_SCALE,
+    IMU_LINEAR_ACCELERATION_FULL_SCALE,
+    LOAD_CELL_FULL_SCALE,
+    SENSOR_RANGE_MARGIN,
+    LcmRawMessage,
+    RawLcmSerializer,
+    RobotCommandReceiver,
+    StatusLimits,
+    Verdict,
+    decode_lcm_message,
+)
+
+
+def _raw(msg_or_bytes, count):
+    data = msg_or_bytes if isinstance(msg_or_bytes, bytes) else msg_or_bytes.encode()
+    return LcmRawMessage(data, count)
+
+
+@pytest.mark.parametrize("label,data,verdict", [
+    ("empty", b"", Verdict.TRUNCATED),
+    ("shorter than the fingerprint", b"\x01" * 7, Verdict.TRUNCATED),
+    ("other type", lcmt_hydraulic_robot_command().encode(), Verdict.WRONG_FINGERPRINT),
+    ("cut in the names", _status(1).encode()[:50], Verdict.TRUNCATED),
+    ("cut in the last wrench", _status(1).encode()[:-1], Verdict.TRUNCATED),
+    ("two bytes too many", _status(1).encode() + b"\x00\x00", Verdict.UNDECODABLE),
+    ("negative joint count",
+     _status(1).encode()[:8 + 24] + (-3).to_bytes(4, "big", signed=True)
+     + _status(1).encode()[8 + 28:], Verdict.UNDECODABLE),
+    ("intact", _status(1).encode(), Verdict.ACCEPTED),
+])
+def test_decode_lcm_message_classifies_and_never_raises(label, data, verdict):
+    msg, got = decode_lcm_message(lcmt_hydraulic_robot_status, data)
+    assert got == verdict
+    assert (msg is None) == (verdict != Verdict.ACCEPTED)
+
+
+def test_raw_serializer_counts_deliveries_in_the_value_it_is_given():
+    serializer = RawLcmSerializer()
+    value = serializer.CreateDefaultValue()
+    assert value.get_value() == LcmRawMessage(b"", 0)
+    serializer.Deserialize(b"abc", value)
+    serializer.Deserialize(b"abc", value)  # the same bytes again: a new delivery
+    assert value.get_value() == LcmRawMessage(b"abc", 2)
+    assert serializer.Serialize(value) == b"abc"
+
+
+def test_a_raw_delivery_is_examined_once_and_the_same_message_again_is_skipped():
+    d = _Decoder()
+    d.give(_raw(_status(1), 1))
+    d.step()
+    d.step()
+    d.give(_raw(_status(1), 2))  # the same status delivered again (e.g. the start-up one)
+    d.step()
+    d.give(_raw(b"", 3))         # an empty message: a delivery, counted
+    d.step()
+    info = d.info()
+    assert info[StatusInfo.ACCEPTED] == 1 and info[StatusInfo.OUT_OF_ORDER] == 0
+    assert info[StatusInfo.TRUNCATED] == 1 and info[StatusInfo.REJECTED] == 1
+    _assert_sensor_values(d.outputs(), 1)
+
+
+LIMITS = StatusLimits.for_robot(N, position_lower=[-1.0, -2.0, -1.0, -2.0],
+                                position_upper=[1.0, 0.5, 1.0, 0.5], velocity_limit=[3.0] * N)
+
+
+def _bounds_cases():
+    """(label, field, index, the bound) for every signal; the bound itself is accepted."""
+    yield "position below", "joint_position", 1, -2.0 - 0.1
+    yield "position above", "joint_position", 3, 0.5 + 0.1
+    yield "velocity", "joint_velocity", 0, 2 * 3.0
+    yield "load cell", "load_cell_force", 2, LOAD_CELL_FULL_SCALE * (1 + SENSOR_RANGE_MARGIN)
+    yield "gyro", "imu_angular_velocity", 1, IMU_ANGULAR_VELOCITY_FULL_SCALE * (1 + SENSOR_RANGE_MARGIN)
+    yield "accelerometer", "imu_linear_acceleration", 2, \
+        IMU_LINEAR_ACCELERATION_FULL_SCALE * (1 + SENSOR_RANGE_MARGIN)
+    yield "foot force z", "foot_wrench", (1, 2), 6250.0 * (1 + SENSOR_RANGE_MARGIN)
+    yield "foot torque x", "foot_wrench", (0, 3), 400.0 * (1 + SENSOR_RANGE_MARGIN)
+
+
+@pytest.mark.parametrize("label,field,index,bound", list(_bounds_cases()),
+                         ids=[c[0] for c in _bounds_cases()])
+def test_each_signal_is_range_checked_at_its_bound(label, field, index, bound):
+    decoder = RobotStatusDecoder(NAMES, C, limits=LIMITS)
+    k = 3
+
+    def with_value(value):
+        msg = _status(k)
+        if field == "foot_wrench":
+            rows = [list(row) for row in msg.foot_wrench]
+            rows[index[0]][index[1]] = value
+            msg.foot_wrench = rows
+        else:
+            values = list(getattr(msg, field))
+            values[index] = value
+            setattr(msg, field, values)
+        return msg
+
+    assert decoder.judge(with_value(bound).encode())[0] == Verdict.ACCEPTED
+    beyond = bound * (1 + 1e-9) if bound > 0 else bound * (1 + 1e-9)
+    assert decoder.judge(with_value(beyond).encode())[0] == Verdict.OUT_OF_RANGE
+    assert decoder.judge(with_value(1e30 if bound > 0 else -1e30))[0] == Verdict.OUT_OF_RANGE
+    assert decoder.judge(with_value(np.nan))[0] == Verdict.NON_FINITE
+
+
+def test_an_out_of_range_status_is_rejected_counted_and_never_passed_on():
+    d = _Decoder(limits=LIMITS)
+    d.give(_raw(_status(4), 1))
+    d.step()
+    d.give(_raw(_status(5, joint_velocity=[1e30] * N), 2))
+    d.step()
+    info = d.info()
+    assert info[StatusInfo.OUT_OF_RANGE] == 1 and info[StatusInfo.MALFORMED] == 1
+    _assert_sensor_values(d.outputs(), 4)
+
+
+def test_a_huge_sequence_jump_is_out_of_order_and_does_not_lock_out_the_robot():
+    d = _Decoder(max_sequence_jump=100)
+    for k, seq in ((1, 1), (2, 2), (3, 2 + 101), (4, 4)):
+        d.give(_status(k, sequence=seq))
+        d.step()
+    info = d.info()
+    assert info[StatusInfo.OUT_OF_ORDER] == 1 and info[StatusInfo.SEQUENCE] == 4
+
+
+def test_status_limits_errors_and_generic_fallbacks():
+    with pytest.raises(ValueError):
+        StatusLimits(2, joint_position_lower=[1.0, 0.0], joint_position_upper=[0.0, 1.0])
+    with pytest.raises(ValueError):
+        StatusLimits(2, joint_velocity=[-1.0, 1.0])
+    with pytest.raises(ValueError):
+        StatusLimits(2, joint_velocity=[1.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match="limits must be StatusLimits for 4 joints"):
+        RobotStatusDecoder(NAMES, C, limits=StatusLimits(3))
+    limits = StatusLimits.for_robot(2, [-np.inf, -1.0], [np.inf, 1.0], [np.inf, 2.0])
+    np.testing.assert_array_equal(limits.joint_position_lower, [-2 * np.pi, -1.1])
+    np.testing.assert_array_equal(limits.joint_velocity, [50.0, 4.0])
+
+
+def test_receiver_clamps_to_the_rated_current_and_counts_it():
+    rated = np.array([10.0, 5.0, 8.0, 1.0])
+    rx = RobotCommandReceiver(N, rated_current=rated)
+    context = rx.CreateDefaultContext()
+    port = rx.GetInputPort("lcm_command")
+    simulator = Simulator(rx, context)
+    currents = [[1e30, -1e30, 3.0, 0.5], [9.0, 4.0, -8.0, 1.0]]
+    applied = []
+    for k, values in enumerate(currents, start=1):
+        msg = lcmt_hydraulic_robot_command()
+        msg.utime, msg.sequence, msg.num_joints, msg.mode = 1000 * k, k, N, int(CommandMode.RUN)
+        msg.valve_current = values
+        port.FixValue(context, _raw(msg, k))
+        simulator.AdvanceTo(k * DT)
+        applied.append(rx.GetOutputPort("valve_command").Eval(context).copy())
+    np.testing.assert_array_equal(applied[0], [10.0, -5.0, 3.0, 0.5])
+    np.testing.assert_array_equal(applied[1], [9.0, 4.0, -8.0, 1.0])  # at the bound: not clamped
+    from hid_drake.systems.lcm_codec import CommandInfo
+    info = rx.GetOutputPort("command_info").Eval(context)
+    assert info[CommandInfo.CLAMPED] == 1 and info[CommandInfo.ACCEPTED] == 2
+    with pytest.raises(ValueError, match="rated_current"):
+        RobotCommandReceiver(N, rated_current=[1.0, 0.0, 1.0, 1.0])

@@ -184,15 +184,17 @@ _ACCEPTED, _TRUNCATED, _WRONG_FINGERPRINT, _UNDECODABLE, _INVALID, _NON_FINITE, 
 
 
 class _CountingReader(io.BytesIO):
-    """A BytesIO that notes a short or negative read (how lcm-gen code runs out of data)."""
+    """A BytesIO that notes a short read (lcm-gen code running out of data) and a negative
+    one (a negative array size in the data; BytesIO would return everything)."""
 
     def __init__(self, data: bytes):
         super().__init__(data)
         self.short = False
+        self.negative = False
 
     def read(self, size=-1):
         if size is None or size < 0:  # a negative array size in the data
-            self.short = True
+            self.negative = True
             return b""
         data = super().read(size)
         if len(data) < size:
@@ -217,7 +219,10 @@ def decode_lcm_message(lcm_type, data) -> tuple:
     try:
         msg = lcm_type._decode_one(reader)
     except Exception:  # noqa: BLE001 - struct.error, MemoryError, OverflowError, ...
-        return None, Verdict.TRUNCATED if reader.short else Verdict.UNDECODABLE
+        return None, (Verdict.TRUNCATED if reader.short and not reader.negative
+                      else Verdict.UNDECODABLE)
+    if reader.negative:
+        return None, Verdict.UNDECODABLE
     if reader.short:
         return None, Verdict.TRUNCATED
     if reader.tell() != len(data):
@@ -398,7 +403,7 @@ def make_status_message(joint_names: Sequence[str], joint_position, joint_veloci
     return msg
 
 
-DEFAULT_MAX_SEQUENCE_JUMP = 10_000
+DEFAULT_MAX_SEQUENCE_JUMP = 1_000
 
 
 class StatusInfo(IntEnum):
@@ -504,7 +509,7 @@ class RobotStatusDecoder(LeafSystem):
     >= 1); every number is finite (NON_FINITE); every value is within ``limits``
     (:class:`StatusLimits`) and the quaternion within ``quaternion_norm_tolerance`` of unit
     norm (OUT_OF_RANGE); the sequence number is above the latest accepted one
-    (OUT_OF_ORDER) by at most ``max_sequence_jump`` (default 10,000: 10 s of 1 kHz
+    (OUT_OF_ORDER) by at most ``max_sequence_jump`` (default 1,000: 1 s of 1 kHz
     statuses; a bigger jump is a corrupted or foreign sequence that would otherwise lock the
     real robot out, counted OUT_OF_ORDER too).  Only an ACCEPTED status reaches the outputs (its quaternion
     normalised); any other is counted by kind and the outputs keep the last accepted
