@@ -11,7 +11,6 @@ status and command channels of a running HardwareStation / robot stand-in.
 import time
 
 import numpy as np
-import pytest
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder

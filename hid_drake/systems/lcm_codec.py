@@ -32,7 +32,6 @@ from __future__ import annotations
 import io
 import itertools
 import math
-import struct
 from enum import IntEnum
 from typing import Sequence
 
