@@ -167,3 +167,40 @@ def test_a_seed_of_the_wrong_size_is_ignored():
     cold = cascade.y.copy()
     assert cascade.solve([level], [np.ones(7, dtype=bool)], None) == -1
     np.testing.assert_array_equal(cascade.y, cold)
+
+
+@pytest.mark.slow
+def test_core_under_sanitizers(tmp_path):
+    """The core built with AddressSanitizer and UBSan (CMake option HID_DRAKE_SANITIZE,
+    from the repository's sources, about a minute) runs recorded and random cascades,
+    warm starts of wrong sizes and bad input without a report; any report fails the run."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[1]
+    source = repo / "hid_drake" / "core"
+    cmake = shutil.which("cmake")
+    if cmake is None or shutil.which("g++") is None:
+        pytest.skip("the sanitizer build needs cmake and g++ on PATH")
+    build = tmp_path / "build"
+    subprocess.run([cmake, "-S", str(source), "-B", str(build), "-DHID_DRAKE_SANITIZE=ON",
+                    "-DCMAKE_BUILD_TYPE=RelWithDebInfo", f"-DPython_EXECUTABLE={sys.executable}"],
+                   check=True, capture_output=True)
+    subprocess.run([cmake, "--build", str(build), "-j2"], check=True, capture_output=True)
+    def runtime(name):
+        return subprocess.run(["g++", f"-print-file-name={name}"], check=True,
+                              capture_output=True, text=True).stdout.strip()
+    # CPython is not built with ASan: its runtime goes first, and libstdc++ with it (or
+    # ASan cannot intercept C++ throws: the ValueErrors of bad input)
+    env = dict(os.environ, LD_PRELOAD=f"{runtime('libasan.so')} {runtime('libstdc++.so')}",
+               ASAN_OPTIONS="detect_leaks=0:abort_on_error=1",  # CPython's own pools leak by design
+               UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1")
+    run = subprocess.run([sys.executable, str(repo / "tests" / "native" / "sanitized_cascade_run.py"),
+                          str(build), str(repo / "tests" / "data" / "recorded_cascades.npz")],
+                         env=env, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert "runtime error" not in run.stderr and "AddressSanitizer" not in run.stderr, run.stderr[-3000:]
+    assert "cascades solved" in run.stdout

@@ -31,7 +31,10 @@ nanobind_add_module(_core NB_STATIC cascade.cpp bindings.cpp)
 target_link_libraries(_core PRIVATE Eigen3::Eigen)
 target_compile_options(_core PRIVATE -Wall -Wextra)
 if(HID_DRAKE_SANITIZE)
-  target_compile_options(_core PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  # nonnull-attribute off: nanobind's Eigen caster memcpy's an empty vector from its null
+  # data pointer (size 0, harmless); every other UBSan check stays on
+  target_compile_options(_core PRIVATE -fsanitize=address,undefined -fno-sanitize=nonnull-attribute
+                         -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
   target_link_options(_core PRIVATE -fsanitize=address,undefined)
 endif()
 install(TARGETS _core LIBRARY DESTINATION hid_drake)
