@@ -14,7 +14,7 @@ simulated robot and against the real one: only the station is swapped, as with
                    initial_status --------+                  foot_wrenches, status_info
 
 `make_hardware_station` builds that Diagram (a :class:`HardwareStation`, named "station");
-`make_station` builds either station from a scenario (``hardware: true`` selects this one).
+``hid_drake.diagrams.station.make_station(scenario, hardware=True)`` builds it from a scenario.
 
 LCM buses.  The bus configuration is Drake's schema (``lcm_buses: {name: DrakeLcmParams}``,
 as in manipulation's scenarios; ``memq://null`` = no LCM), but the DrakeLcm objects are made
@@ -39,7 +39,6 @@ Station ports (the station interface of the project; actuator order, contact ord
 """
 
 # no `from __future__ import annotations`: yaml_load_typed needs real type annotations
-import importlib
 import time
 from dataclasses import dataclass, field
 from typing import Optional
@@ -49,6 +48,7 @@ from pydrake.lcm import DrakeLcm, DrakeLcmInterface, DrakeLcmParams
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmBuses, LcmInterfaceSystem
 
+from hid_drake.diagrams.interface import STATION_SENSOR_OUTPUTS, StationPorts
 from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
@@ -56,62 +56,19 @@ from hid_drake.lcm import (
 )
 from hid_drake.systems.lcm_codec import (
     DEFAULT_QUATERNION_NORM_TOLERANCE,
-    IMU_SIZE,
     add_command_sender,
     add_status_receiver,
+)
+from hid_drake.robots import make_robot_plant
+from hid_drake.systems.hydraulic_actuator import (
+    hydraulics_file,
+    joint_parameters,
+    load_hydraulics_config,
 )
 from hid_drake.systems.safety_supervisor import SafetySupervisor, SafetySupervisorConfig
 
 __all__ = ["HardwareStationConfig", "RobotInterface", "robot_interface", "HardwareStation",
-           "make_hardware_station", "make_station", "make_lcm", "station_interface_sizes",
-           "SimulationNotAvailable", "simulated_station_factory", "controller_diagram_factory",
-           "STATION_SENSOR_OUTPUTS", "SIMULATED_STATION_FACTORY", "CONTROLLER_DIAGRAM_FACTORY",
-           "connect_controller", "standing_com_reference", "build_hardware_diagram"]
-
-#: The station's sensor outputs, in the order of the status message.
-STATION_SENSOR_OUTPUTS = ("joint_position", "joint_velocity", "load_cell_force", "imu",
-                          "foot_wrenches")
-
-#: Where the simulated station and the controller diagram come from (module, function),
-#: imported lazily: ``make_station(scenario, description, meshcat=None)`` -> Station and
-#: ``make_controller_stack(scenario, description)`` -> ControllerStack, each with the
-#: Diagram in ``.diagram``.
-SIMULATED_STATION_FACTORY = ("hid_drake.diagrams.station", "make_station")
-CONTROLLER_DIAGRAM_FACTORY = ("hid_drake.diagrams.station", "make_controller_stack")
-
-
-class SimulationNotAvailable(ImportError):
-    """The simulated station or the controller diagram factory is not installed."""
-
-
-def _factory(spec: tuple[str, str], what: str):
-    module_name, function_name = spec
-    try:
-        module = importlib.import_module(module_name)
-    except ModuleNotFoundError as e:
-        if e.name is not None and module_name.startswith(e.name):
-            raise SimulationNotAvailable(
-                f"{what} is not available: no module {module_name} (expected "
-                f"{module_name}.{function_name})") from None
-        raise
-    function = getattr(module, function_name, None)
-    if function is None:
-        raise SimulationNotAvailable(f"{what} is not available: {module_name} has no "
-                                     f"{function_name}")
-    return function
-
-
-def simulated_station_factory():
-    """The simulated station's factory, SIMULATED_STATION_FACTORY (raises
-    SimulationNotAvailable with a one-line reason)."""
-    return _factory(SIMULATED_STATION_FACTORY, "the simulated station")
-
-
-def controller_diagram_factory():
-    """The controller diagram's factory, CONTROLLER_DIAGRAM_FACTORY (raises
-    SimulationNotAvailable with a one-line reason)."""
-    return _factory(CONTROLLER_DIAGRAM_FACTORY, "the controller diagram")
-
+           "make_hardware_station", "make_lcm"]
 
 # ------------------------------------------------------------------ configuration
 
@@ -209,13 +166,6 @@ class RobotInterface:
 
 def robot_interface(description) -> RobotInterface:
     """The :class:`RobotInterface` of a ``RobotDescription`` (hid_drake.robots)."""
-    from hid_drake.robots import make_robot_plant
-    from hid_drake.systems.hydraulic_actuator import (
-        hydraulics_file,
-        joint_parameters,
-        load_hydraulics_config,
-    )
-
     plant, _ = make_robot_plant(description)
     joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
     names = tuple(j.name() for j in joints)
@@ -294,41 +244,10 @@ def _resolve_lcm(lcm, lcm_buses: dict, bus: str, owner: str):
                      f"got {type(lcm).__name__}")
 
 
-def station_interface_sizes(station) -> tuple[int, int]:
-    """(n, c) of a station Diagram: input valve_command (n), outputs joint_position,
-    joint_velocity, load_cell_force (n), imu (10), foot_wrenches (6 c).  ValueError naming
-    every missing or mis-sized port."""
-    problems = []
-    if not station.HasInputPort("valve_command"):
-        problems.append("no input 'valve_command'")
-        n = None
-    else:
-        n = station.GetInputPort("valve_command").size()
-    expected = {"joint_position": n, "joint_velocity": n, "load_cell_force": n, "imu": IMU_SIZE}
-    for name, size in expected.items():
-        if not station.HasOutputPort(name):
-            problems.append(f"no output '{name}'")
-        elif size is not None and station.GetOutputPort(name).size() != size:
-            problems.append(f"output '{name}' has size {station.GetOutputPort(name).size()}, "
-                            f"expected {size}")
-    c = None
-    if not station.HasOutputPort("foot_wrenches"):
-        problems.append("no output 'foot_wrenches'")
-    else:
-        size = station.GetOutputPort("foot_wrenches").size()
-        if size % 6:
-            problems.append(f"output 'foot_wrenches' has size {size}, not a multiple of 6")
-        c = size // 6
-    if problems:
-        raise ValueError(f"'{station.get_name()}' does not have the station interface: "
-                         + "; ".join(problems))
-    return n, c
-
-
 # ----------------------------------------------------------------- the station
 
 
-class HardwareStation(Diagram):
+class HardwareStation(Diagram, StationPorts):
     """The robot over LCM: a Diagram with the station's ports (see the module docstring).
 
     Subsystems: ``LcmInterfaceSystem`` (when the station pumps its bus),
@@ -485,96 +404,3 @@ def make_hardware_station(robot, config: Optional[HardwareStationConfig] = None,
     bus, pumped = _resolve_lcm(lcm, config.lcm_buses, config.lcm_bus, "hardware station")
     return HardwareStation(robot, config, bus, pumped if pump_lcm is None else bool(pump_lcm),
                            control_period)
-
-
-def make_station(scenario, *, lcm=None, meshcat=None):
-    """The station Diagram of ``scenario``: the hardware one when ``scenario.hardware``.
-
-    As ``MakeHardwareStation(scenario, hardware=...)`` in the manipulation course: both have
-    the same ports, so the controller diagram connects to either by port name.  The scenario
-    needs ``robot``, ``packages`` and ``control_period``; the hardware settings are
-    ``scenario.hardware_station`` (HardwareStationConfig), ``lcm`` as for
-    make_hardware_station.  Otherwise the simulated station's Diagram
-    (``hid_drake.diagrams.station.make_station(scenario, description, meshcat).diagram``;
-    that function also returns the handles into it: plant, actuator).
-    """
-    from hid_drake.robots import load_robot_description
-    description = load_robot_description(scenario.robot,
-                                         packages=getattr(scenario, "packages", None))
-    if getattr(scenario, "hardware", False):
-        config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
-        return make_hardware_station(description, config, lcm=lcm,
-                                     control_period=scenario.control_period)
-    return simulated_station_factory()(scenario, description, meshcat=meshcat).diagram
-
-
-# ------------------------------------------------------------ the top-level diagram
-
-
-def connect_controller(builder, station, controller) -> list[str]:
-    """Connects every input of ``controller`` named like a ``station`` output to it, and the
-    controller's ``valve_command`` to the station's (by port name, never index).
-
-    Returns the controller inputs left unconnected (e.g. ``com_reference``)."""
-    unconnected = []
-    for i in range(controller.num_input_ports()):
-        port = controller.get_input_port(i)
-        if station.HasOutputPort(port.get_name()):
-            builder.Connect(station.GetOutputPort(port.get_name()), port)
-        else:
-            unconnected.append(port.get_name())
-    builder.Connect(controller.GetOutputPort("valve_command"),
-                    station.GetInputPort("valve_command"))
-    return unconnected
-
-
-def standing_com_reference(description, com_offset=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """[CoM position (3) m; velocity (3); acceleration (3)] of the robot's standing pose
-    (plus ``com_offset``), as the balance experiment's reference."""
-    from hid_drake.robots import make_robot_plant, standing_state
-    plant, instance = make_robot_plant(description)
-    context = plant.CreateDefaultContext()
-    plant.SetPositionsAndVelocities(context, standing_state(plant, description))
-    com = plant.CalcCenterOfMassPositionInWorld(context, [instance])
-    return np.concatenate([com + np.asarray(com_offset, dtype=float), np.zeros(6)])
-
-
-def build_hardware_diagram(scenario, *, lcm=None, config: Optional[HardwareStationConfig] = None):
-    """(diagram, station, controller): the controller Diagram of ``scenario``
-    (``make_controller_stack(scenario, description).diagram``, imported lazily) against a
-    HardwareStation, with a constant ``com_reference`` at the standing CoM
-    (+ ``scenario.com_offset``).
-
-    ``config``: default ``scenario.hardware_station`` or HardwareStationConfig(); ``lcm`` as
-    for make_hardware_station.  Raises SimulationNotAvailable without the controller
-    diagram, ValueError when its inputs do not fit the station.
-    """
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    from hid_drake.robots import load_robot_description
-    make_controller_stack = controller_diagram_factory()
-    description = load_robot_description(scenario.robot,
-                                         packages=getattr(scenario, "packages", None))
-    if config is None:
-        config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
-    controller = make_controller_stack(scenario, description).diagram
-    if not controller.HasOutputPort("valve_command"):
-        raise ValueError("the controller diagram has no valve_command output: the robot "
-                         "takes valve currents (actuation 'hydraulic')")
-    station = make_hardware_station(description, config, lcm=lcm,
-                                    control_period=scenario.control_period)
-    builder = DiagramBuilder()
-    builder.AddSystem(station)
-    builder.AddSystem(controller)
-    unconnected = connect_controller(builder, station, controller)
-    if "com_reference" in unconnected:
-        source = builder.AddNamedSystem("com_reference", ConstantVectorSource(
-            standing_com_reference(description, getattr(scenario, "com_offset", (0, 0, 0)))))
-        builder.Connect(source.get_output_port(), controller.GetInputPort("com_reference"))
-        unconnected.remove("com_reference")
-    if unconnected:
-        raise ValueError(f"the controller diagram has inputs the hardware station does not "
-                         f"provide: {unconnected}")
-    diagram = builder.Build()
-    diagram.set_name("hardware")
-    return diagram, station, controller

@@ -30,8 +30,8 @@ from pydrake.lcm import DrakeLcmParams
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 
+from hid_drake.diagrams.controller import make_hid_controller, standing_com_reference, standing_torque
 from hid_drake.diagrams.hardware import (
-    STATION_SENSOR_OUTPUTS,
     HardwareStation,
     HardwareStationConfig,
     RobotInterface,
@@ -39,8 +39,10 @@ from hid_drake.diagrams.hardware import (
     make_hardware_station,
     make_lcm,
     robot_interface,
-    station_interface_sizes,
 )
+from hid_drake.diagrams.interface import STATION_SENSOR_OUTPUTS, station_interface_sizes
+from hid_drake.diagrams.station import make_station
+from hid_drake.robots import load_robot_description, standing_state
 from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
@@ -314,8 +316,8 @@ def make_lcm_loopback_station(simulated_station, robot,
 class SimulatedRobotStandIn:
     """The simulated robot of a scenario behind LCM, and how it starts.
 
-    ``stand_in`` the RobotStandIn Diagram; ``station`` the simulated station's handles
-    (``hid_drake.diagrams.station.Station``: plant, actuator); ``initial_state`` the
+    ``stand_in`` the RobotStandIn Diagram; ``station`` the `SimulatedStation` (its
+    handles: plant, actuator); ``initial_state`` the
     standing [q; v]; ``standing_torque`` [N m] (actuator order) what the chambers hold at
     t = 0 (None: ideal actuation, or not asked by the scenario).
     """
@@ -339,28 +341,17 @@ class SimulatedRobotStandIn:
 def make_simulated_robot_stand_in(scenario, *, lcm=None,
                                   config: Optional[RobotStandInConfig] = None
                                   ) -> SimulatedRobotStandIn:
-    """The simulated station of ``scenario`` (hid_drake.diagrams.station, imported lazily;
-    SimulationNotAvailable without it) as a robot on LCM (``lcm`` as for
+    """The simulated station of ``scenario`` (`make_station`) as a robot on LCM (``lcm`` as for
     make_robot_stand_in), starting as the balance experiment does: standing, with the
     hydraulic chambers holding the torques the controller's first tick asks for.
     """
-    from hid_drake.diagrams.hardware import simulated_station_factory, standing_com_reference
-    from hid_drake.robots import load_robot_description, standing_state
-    make_simulated_station = simulated_station_factory()
-    description = load_robot_description(scenario.robot,
-                                         packages=getattr(scenario, "packages", None))
+    description = load_robot_description(scenario.robot, packages=scenario.packages)
     robot = robot_interface(description)
-    station = make_simulated_station(scenario, description)
-    stand_in = make_robot_stand_in(station.diagram, robot.joint_names, config, lcm=lcm)
+    station = make_station(scenario, hardware=False, description=description)
+    stand_in = make_robot_stand_in(station, robot.joint_names, config, lcm=lcm)
     initial_state = standing_state(station.plant, description)
-    standing_torque = None
+    torque = None
     if station.actuator is not None and scenario.actuator_config.start_with_standing_torques:
-        from hid_drake.diagrams.station import make_hid_controller
-        controller = make_hid_controller(scenario, description)
-        model = controller.whole_body_model.plant
-        x0 = standing_state(model, description)
-        q0, v0 = x0[:model.num_positions()], x0[model.num_positions():]
-        references = controller.default_references(
-            standing_com_reference(description, scenario.com_offset), q0)
-        standing_torque = controller.solve(q0, v0, references)[0]
-    return SimulatedRobotStandIn(stand_in, station, initial_state, standing_torque)
+        torque = standing_torque(make_hid_controller(scenario, description), description,
+                                 standing_com_reference(description, scenario.com_offset))
+    return SimulatedRobotStandIn(stand_in, station, initial_state, torque)

@@ -1,7 +1,7 @@
 """The simulated balance experiment: the station (simulated robot) and the
 controller diagram, wired from a scenario description.
 
-Structure (see DESIGN.md and `hid_drake.diagrams.station`):
+Structure (`hid_drake.diagrams.station`, `hid_drake.diagrams.controller`):
 
     top level "balance_<controller>"
       station (Diagram)  --joint_position, joint_velocity, load_cell_force,-->  controller (Diagram)
@@ -12,8 +12,8 @@ Structure (see DESIGN.md and `hid_drake.diagrams.station`):
       loggers on the station's true_* outputs, the controller's monitoring outputs and
       the com_reference (+ with a Meshcat: the CoM/CoP markers of `BalanceVisualizer`)
 
-The scenario (`BalanceScenario`, `load_scenario`: ``hid_drake.diagrams.scenario``,
-re-exported here) chooses ``actuation`` (hydraulic | ideal), ``estimator``
+The scenario (`BalanceScenario`, `load_scenario`: ``hid_drake.diagrams.scenario``)
+chooses ``actuation`` (hydraulic | ideal), ``estimator``
 (leg_kinematics | paper | ground_truth) and ``sensors`` (realistic | ideal).
 `IDEAL_LOOP` (ideal, ground_truth, ideal) is the loop of the controller alone:
 its torques straight into the plant, the true state as its feedback.
@@ -32,43 +32,23 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from hid_drake.diagrams.scenario import (  # noqa: F401  (re-exported: the scenario's home before the station)
-    ACTUATIONS,
-    CONTROLLER_HIERARCHIES,
-    ESTIMATORS,
-    IDEAL_LOOP,
-    SENSOR_KINDS,
-    BalanceScenario,
-    ComTrajectoryScenario,
-    Step,
-    SteppingScenario,
-    StepTiming,
-    HydraulicActuationConfig,
-    PushScenario,
-    load_scenario,
-    scenario_file,
-)
-from hid_drake.diagrams.scenes import scene_robot_description
-from hid_drake.diagrams.station import (
-    ControllerStack,
-    Station,
-    add_simulated_robot,
+from hid_drake.diagrams.controller import (
     STEP_PLAN_INPUTS,
-    connect_station_and_controller,
+    ControllerStack,
     make_controller_stack,
     make_hid_controller,
-    make_station,
+    standing_torque,
 )
-from hid_drake.robots import load_robot_description, make_robot_plant, standing_state
+from hid_drake.diagrams.interface import connect_station_and_controller
+from hid_drake.diagrams.scenario import BalanceScenario
+from hid_drake.diagrams.station import SimulatedStation, make_station, scenario_robot_description
+from hid_drake.robots import make_robot_plant, standing_state
+from hid_drake.systems.balance_visualizer import BalanceVisualizer
 from hid_drake.systems.com_trajectory import SinusoidalComTrajectory
 from hid_drake.systems.hid_controller import HierarchicalInverseDynamicsController
 from hid_drake.systems.step_sequencer import StepSequencer
 
-#: The physics of the station added to a builder (plant, push, true foot wrenches):
-#: (plant, scene_graph, instance, ports); see `add_simulated_robot`.
-build_station = add_simulated_robot
-#: The HID controller on its own model of the robot; see `make_hid_controller`.
-make_controller = make_hid_controller
+__all__ = ["Simulation", "build_simulation", "make_step_sequencer"]
 
 
 @dataclass
@@ -94,7 +74,7 @@ class Simulation:
     loggers: dict              # name -> VectorLogSink
     visualizer: object = None  # BalanceVisualizer or None
     meshcat: object = None
-    station: Station | None = None
+    station: SimulatedStation | None = None
     controller_stack: ControllerStack | None = None
     standing_torque: np.ndarray | None = None   # the controller's first τ (actuator order)
     step_sequencer: StepSequencer | None = None  # with scenario.stepping
@@ -136,12 +116,10 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     its place, with the same ports (``hid-drake lcm-loopback``: the station behind LCM,
     `hid_drake.experiments.lcm_loopback`)."""
     scenario.validate()
-    description = load_robot_description(scenario.robot, packages=scenario.packages)
-    # the standing pose on the scene (e.g. one foot raised onto the block), crouched if asked
-    description = scene_robot_description(description, scenario.scene, scenario.crouch)
+    description = scenario_robot_description(scenario)
     builder = DiagramBuilder()
-    station = make_station(scenario, description, meshcat=meshcat)
-    station_diagram = station.diagram if wrap_station is None else wrap_station(station.diagram)
+    station = make_station(scenario, meshcat, hardware=False, description=description)
+    station_diagram = station if wrap_station is None else wrap_station(station)
     builder.AddSystem(station_diagram)
     stack = make_controller_stack(scenario, description, solver_options)
     builder.AddSystem(stack.diagram)
@@ -171,16 +149,13 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     references = {"com_reference": com_port}
     if step_sequencer is not None:
         references.update({name: step_sequencer.GetOutputPort(name) for name in STEP_PLAN_INPUTS})
-    connect_station_and_controller(builder, station_diagram, stack.diagram, references)
+    unconnected = connect_station_and_controller(builder, station_diagram, stack.diagram, references)
+    if unconnected:
+        raise ValueError(f"the controller reads inputs the station does not export: {unconnected}")
 
-    standing_torque = None
+    standing = None
     if station.actuator is not None and scenario.actuator_config.start_with_standing_torques:
-        # What the controller commands at t = 0 (its initialization event solves the same
-        # problem: the estimator's first output is the model's standing state).
-        model = stack.plant
-        x0 = standing_state(model, description)
-        q0, v0 = x0[:model.num_positions()], x0[model.num_positions():]
-        standing_torque = controller.solve(q0, v0, controller.default_references(first_com_reference, q0))[0]
+        standing = standing_torque(controller, description, first_com_reference)
 
     loggers = {}
 
@@ -227,7 +202,6 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
 
     visualizer = None
     if meshcat is not None:
-        from hid_drake.systems.balance_visualizer import BalanceVisualizer
         # its plant holds the robot alone: true_state is the robot's model instance
         # (a moving scene adds states to the simulated plant) and its CoM the robot's
         visualizer = builder.AddSystem(BalanceVisualizer(
@@ -243,7 +217,7 @@ def build_simulation(scenario: BalanceScenario, meshcat=None,
     diagram = builder.Build()
     diagram.set_name(f"balance_{scenario.controller}")
     return Simulation(diagram, scenario, description, plant, controller, initial_state,
-                      com_reference, loggers, visualizer, meshcat, station, stack, standing_torque,
+                      com_reference, loggers, visualizer, meshcat, station, stack, standing,
                       step_sequencer, shadow)
 
 

@@ -6,3 +6,16 @@ ICRA 2014.
 """
 
 __version__ = "0.1.0"
+
+# The installed distribution holds three folders of this repository: hid_drake/, and
+# diagrams/ and models/ as the subpackages hid_drake.diagrams and hid_drake.models
+# (pyproject.toml, [tool.setuptools.package-dir]).  When this package is imported from a
+# source checkout instead (``python -m pytest`` in the checkout's root puts the checkout
+# first on sys.path, ahead of the installed copy), its subpackages are searched in the
+# checkout's root too, so that hid_drake.diagrams and hid_drake.models are the checkout's.
+from pathlib import Path as _Path
+
+_checkout = _Path(__file__).resolve().parent.parent
+if (_checkout / "pyproject.toml").is_file() and (_checkout / "diagrams" / "__init__.py").is_file():
+    __path__.append(str(_checkout))
+del _Path, _checkout

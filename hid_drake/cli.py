@@ -372,7 +372,7 @@ def _shipped_scenarios() -> list[str]:
 
 
 def _scenario_path(value: str) -> Path:
-    from hid_drake.diagrams.simulation import scenario_file
+    from hid_drake.diagrams.scenario import scenario_file
     from hid_drake.yaml_config import closest
     shipped = _shipped_scenarios()
     if value in shipped:
@@ -409,7 +409,7 @@ def _check_hierarchy(value: str, flag: str) -> None:
 
 def scenario_from_args(args):
     """The BalanceScenario that the flags describe (checked: raises UserError)."""
-    from hid_drake.diagrams.simulation import BalanceScenario, PushScenario, load_scenario
+    from hid_drake.diagrams.scenario import BalanceScenario, PushScenario, load_scenario
 
     if args.scenario:
         path = _scenario_path(args.scenario)
@@ -455,7 +455,7 @@ def scenario_from_args(args):
         if not args.scenario and scenario.scene and args.command == "balance":
             # the scene experiment studies the controller: IDEAL_LOOP unless asked otherwise
             # (not lcm-loopback: the LCM link carries valve commands, the full chain)
-            from hid_drake.diagrams.simulation import IDEAL_LOOP
+            from hid_drake.diagrams.scenario import IDEAL_LOOP
             for attr, value in IDEAL_LOOP.items():
                 if getattr(args, attr) is None:
                     setattr(scenario, attr, value)
@@ -535,8 +535,6 @@ def run_balance_command(args, through_lcm: bool = False) -> int:
         flag = "--robot" if args.robot else "scenario robot"
         raise UserError(f"{flag} {scenario.robot}: {e}") from None
     output_dir = check_output_dir(args.output_dir)
-    if through_lcm:
-        _check_loopback_available()
 
     drake_logger = logging.getLogger("drake")
     quiet_drake = _DropDrakeInfo()
@@ -1023,32 +1021,9 @@ def _scenario_for_lcm_command(args):
     return scenario
 
 
-def _simulation_missing(command: str, error) -> UserError:
-    return UserError(f"{command}: {error} (README: 'Deployment')")
-
-
-def _check_loopback_available() -> None:
-    """Before Meshcat starts or anything is built."""
-    import inspect
-
-    from hid_drake.diagrams import simulation
-    from hid_drake.diagrams.hardware import SimulationNotAvailable, simulated_station_factory
-    try:
-        simulated_station_factory()
-        if "wrap_station" not in inspect.signature(simulation.build_simulation).parameters:
-            raise SimulationNotAvailable("build_simulation takes no wrap_station (the station "
-                                         "it puts between the robot and the controller)")
-    except SimulationNotAvailable as e:
-        raise _simulation_missing("lcm-loopback", e) from None
-
-
 def _build_loopback(scenario, meshcat, lcm_url):
-    from hid_drake.diagrams.hardware import SimulationNotAvailable
     from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation
-    try:
-        return build_lcm_loopback_simulation(scenario, meshcat=meshcat, lcm_url=lcm_url)
-    except SimulationNotAvailable as e:
-        raise _simulation_missing("lcm-loopback", e) from None
+    return build_lcm_loopback_simulation(scenario, meshcat=meshcat, lcm_url=lcm_url)
 
 
 def _print_lcm_line(stats) -> None:
@@ -1102,21 +1077,15 @@ def _check_robot(scenario, args):
 def run_hardware_command(args) -> int:
     from pydrake.systems.analysis import Simulator
 
-    from hid_drake.diagrams.hardware import (
-        HardwareStationConfig,
-        SimulationNotAvailable,
-        build_hardware_diagram,
-    )
+    from hid_drake.diagrams.controller import build_hardware_diagram
     from hid_drake.experiments.lcm_loopback import LcmTrafficMonitor, lcm_statistics
 
     scenario = _scenario_for_lcm_command(args)
     _check_robot(scenario, args)
-    config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
+    config = scenario.hardware_station
     config.first_status_timeout = args.first_status_timeout
     try:
-        diagram, station, _ = build_hardware_diagram(scenario, lcm=args.lcm_url, config=config)
-    except SimulationNotAvailable as e:
-        raise _simulation_missing("hardware", e) from None
+        diagram, station, _ = build_hardware_diagram(scenario, lcm=args.lcm_url)
     except ValueError as e:
         raise UserError(f"hardware: {e}") from None
     monitor = LcmTrafficMonitor(station.lcm, config.status_channel, config.command_channel)
@@ -1141,7 +1110,6 @@ def run_robot_sim_command(args) -> int:
     from pydrake.lcm import DrakeLcmParams
     from pydrake.systems.analysis import Simulator
 
-    from hid_drake.diagrams.hardware import SimulationNotAvailable
     from hid_drake.diagrams.robot_stand_in import RobotStandInConfig, make_simulated_robot_stand_in
     from hid_drake.systems.lcm_codec import CommandInfo
 
@@ -1150,8 +1118,6 @@ def run_robot_sim_command(args) -> int:
     config = RobotStandInConfig(lcm_buses={"default": DrakeLcmParams(lcm_url=args.lcm_url)})
     try:
         robot = make_simulated_robot_stand_in(scenario, config=config)
-    except SimulationNotAvailable as e:
-        raise _simulation_missing("robot-sim", e) from None
     except ValueError as e:  # e.g. actuation ideal: no valves to command
         raise UserError(f"robot-sim: {e}") from None
     stand_in = robot.stand_in

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from hid_drake.cli import main as cli_main
-from hid_drake.diagrams.simulation import (IDEAL_LOOP, BalanceScenario, PushScenario, load_scenario,
-                                           scenario_file)
+from hid_drake.diagrams.scenario import (IDEAL_LOOP, BalanceScenario, PushScenario, load_scenario,
+                                         scenario_file)
 from hid_drake.experiments.balance import run_balance
 
 

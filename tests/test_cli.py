@@ -14,7 +14,7 @@ import pytest
 
 from hid_drake import cli
 from hid_drake.cli import main
-from hid_drake.diagrams.simulation import load_scenario, scenario_file
+from hid_drake.diagrams.scenario import load_scenario, scenario_file
 from hid_drake.experiments import balance
 from hid_drake.resources import models_dir
 

@@ -9,7 +9,8 @@ import pytest
 import yaml
 
 from hid_drake.cli import main as cli_main
-from hid_drake.diagrams.simulation import BalanceScenario, make_controller
+from hid_drake.diagrams.controller import make_hid_controller
+from hid_drake.diagrams.scenario import BalanceScenario
 from hid_drake.experiments.compare import (
     compare_formulations,
     save_hierarchy,
@@ -55,7 +56,7 @@ def test_newton_euler_violation_against_drake():
     M qdd + C v - tau_g - sum J_i^T lambda_i computed with Drake's own functions."""
     scenario = BalanceScenario(hierarchy="table3_tracking", meshcat=False)
     description = load_robot_description(scenario.robot)
-    controller = make_controller(scenario, description)
+    controller = make_hid_controller(scenario, description)
     plant, _ = make_robot_plant(description)
     context = plant.CreateDefaultContext()
     rng = np.random.default_rng(3)

@@ -36,15 +36,13 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from hid_drake.diagrams.hardware import (
     HardwareStation,
-    connect_controller,
     HardwareStationConfig,
     RobotInterface,
-    SimulationNotAvailable,
     make_hardware_station,
-    make_station,
     robot_interface,
-    station_interface_sizes,
 )
+from hid_drake.diagrams.interface import connect_station_and_controller, station_interface_sizes
+from hid_drake.diagrams.station import make_station
 from hid_drake.diagrams.robot_stand_in import (
     RobotStandInConfig,
     make_lcm_loopback_station,
@@ -188,20 +186,12 @@ def test_make_station_builds_the_hardware_station_for_hardware_true():
     assert station.lcm.get_lcm_url() == "memq://scenario"
 
 
-def test_make_station_builds_the_simulated_station_otherwise(monkeypatch):
+def test_make_station_builds_the_simulated_station_otherwise():
     from hid_drake.diagrams.scenario import BalanceScenario
     station = make_station(BalanceScenario(meshcat=False))
     assert not isinstance(station, HardwareStation) and station.get_name() == "station"
     assert station_interface_sizes(station) == (14, 2)
     assert station.HasOutputPort("true_state")
-    monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
-                        ("hid_drake.diagrams.no_such_station", "make_station"))
-    with pytest.raises(SimulationNotAvailable, match="simulated station is not available"):
-        make_station(BalanceScenario(meshcat=False))
-    monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
-                        ("hid_drake.diagrams.station", "missing_name"))
-    with pytest.raises(SimulationNotAvailable, match="has no missing_name"):
-        make_station(BalanceScenario(meshcat=False))
 
 
 def test_the_scenario_selects_the_hardware_station_from_yaml(tmp_path):
@@ -284,7 +274,7 @@ def test_initial_status_is_what_the_controller_initialises_from():
     torque loop's) sees the initial status, and the supervisor runs from t0."""
     lcm, builder, station = _hardware_alone("memq://initial")
     controller = builder.AddSystem(PdValveController(Q_TARGET, kp=KP))
-    connect_controller(builder, station, controller)
+    connect_station_and_controller(builder, station, controller)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
@@ -349,7 +339,7 @@ class _Loop:
             stand_in_config, lcm_url=url))
         self.network = _Network(self.station.lcm, status_policy, command_policy)
         self.controller = builder.AddSystem(controller or PdValveController(Q_TARGET, kp=KP))
-        connect_controller(builder, self.station, self.controller)
+        connect_station_and_controller(builder, self.station, self.controller)
         self.loggers = {name: LogVectorOutput(self.station.GetOutputPort(name), builder,
                                               publish_period=DT)
                         for name in ("joint_position", "joint_velocity", "status_info",
@@ -409,7 +399,7 @@ def _direct_loop_states(duration):
     builder = DiagramBuilder()
     station = builder.AddSystem(make_fake_station(speed_per_ma=SPEED_PER_MA))
     controller = builder.AddSystem(PdValveController(Q_TARGET, kp=KP))
-    connect_controller(builder, station, controller)
+    connect_station_and_controller(builder, station, controller)
     log = LogVectorOutput(station.GetOutputPort("true_state"), builder, publish_period=DT)
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(duration)
@@ -669,7 +659,7 @@ def test_both_sides_on_a_bus_made_by_apply_lcm_bus_config():
     builder.Connect(stand_in.GetOutputPort("status_message"),
                     station.GetInputPort("initial_status"))
     controller = builder.AddSystem(PdValveController(Q_TARGET, kp=KP))
-    connect_controller(builder, station, controller)
+    connect_station_and_controller(builder, station, controller)
     diagram = builder.Build()
     simulator = Simulator(diagram)
     simulator.AdvanceTo(0.010)
@@ -748,20 +738,6 @@ def _one_error_line(capsys, argv, *expected):
         assert text in err[0], (text, err[0])
 
 
-def test_cli_lcm_commands_without_the_simulated_station_are_one_line_errors(
-        capsys, tmp_path, monkeypatch):
-    monkeypatch.setattr("hid_drake.diagrams.hardware.SIMULATED_STATION_FACTORY",
-                        ("hid_drake.diagrams.no_such_station", "make_station"))
-    monkeypatch.setattr("hid_drake.diagrams.hardware.CONTROLLER_DIAGRAM_FACTORY",
-                        ("hid_drake.diagrams.no_such_station", "make_controller_stack"))
-    _one_error_line(capsys, ["lcm-loopback", "--no-meshcat", "--output-dir", str(tmp_path)],
-                    "lcm-loopback:", "simulated station is not available")
-    _one_error_line(capsys, ["hardware", "--lcm-url", "memq://cli"],
-                    "hardware:", "controller diagram is not available")
-    _one_error_line(capsys, ["robot-sim", "--lcm-url", "memq://cli"],
-                    "robot-sim:", "simulated station is not available")
-
-
 @pytest.mark.parametrize("argv,expected", [
     (["lcm-loopback", "--lcm-url", "udpm://239.255.76.67:7667"], "needs a memq:// URL"),
     (["hardware", "--lcm-url", "robot.local"], "expected an LCM URL"),
@@ -776,7 +752,6 @@ def test_cli_lcm_usage_errors(capsys, argv, expected):
 def _fake_controller_module(monkeypatch):
     """A controller_stack stand-in for sarcos_lower_body (14 joints, 2 feet): PD valves."""
     from pydrake.systems.primitives import PassThrough
-    module = types.ModuleType("fake_controller_for_cli")
 
     def make_controller_stack(scenario, description):
         builder = DiagramBuilder()
@@ -789,10 +764,8 @@ def _fake_controller_module(monkeypatch):
         builder.ExportOutput(controller.get_output_port(), "valve_command")
         return types.SimpleNamespace(diagram=builder.Build())
 
-    module.make_controller_stack = make_controller_stack
-    monkeypatch.setitem(__import__("sys").modules, "fake_controller_for_cli", module)
-    monkeypatch.setattr("hid_drake.diagrams.hardware.CONTROLLER_DIAGRAM_FACTORY",
-                        ("fake_controller_for_cli", "make_controller_stack"))
+    monkeypatch.setattr("hid_drake.diagrams.controller.make_controller_stack",
+                        make_controller_stack)
 
 
 def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes_silent(
@@ -881,17 +854,18 @@ def test_loopback_simulation_wraps_the_simulated_station_of_build_simulation(mon
     simulated station behind LCM (here a 14-joint fake for sarcos_lower_body)."""
     from hid_drake.diagrams import simulation
     from hid_drake.diagrams.robot_stand_in import LcmLoopbackStation
+    from hid_drake.diagrams.scenario import BalanceScenario
     from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation, lcm_statistics
 
     def build_simulation(scenario, meshcat=None, wrap_station=None):
         builder = DiagramBuilder()
         station = builder.AddSystem(wrap_station(make_fake_station(n=14, c=2)))
         controller = builder.AddSystem(PdValveController(np.full(14, 0.1), kp=1.0, c=2))
-        connect_controller(builder, station, controller)
+        connect_station_and_controller(builder, station, controller)
         return types.SimpleNamespace(diagram=builder.Build())
 
     monkeypatch.setattr(simulation, "build_simulation", build_simulation)
-    scenario = simulation.BalanceScenario()
+    scenario = BalanceScenario()
     sim, loopback, monitor = build_lcm_loopback_simulation(scenario, lcm_url="memq://wrapped")
     assert isinstance(loopback, LcmLoopbackStation)
     assert loopback.hardware.robot.joint_names == robot_interface(
@@ -902,14 +876,6 @@ def test_loopback_simulation_wraps_the_simulated_station_of_build_simulation(mon
     # the initial status and 0.5 .. 19.5 ms
     assert stats["statuses"]["accepted"] == 21 and stats["commands"]["accepted"] == 20
     assert stats["end_to_end_latency_ms"]["median"] == pytest.approx(2.0)
-
-
-def test_loopback_simulation_needs_a_wrap_station_hook(monkeypatch):
-    from hid_drake.diagrams import simulation
-    from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation
-    monkeypatch.setattr(simulation, "build_simulation", lambda scenario, meshcat=None: None)
-    with pytest.raises(SimulationNotAvailable, match="wrap_station"):
-        build_lcm_loopback_simulation(simulation.BalanceScenario())
 
 
 # ------------------------------------------------- the full chain through LCM (slow)

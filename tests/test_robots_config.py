@@ -18,7 +18,7 @@ from pydrake.geometry import Sphere
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
 from hid_drake.experiments.balance import run_balance
 from hid_drake.resources import models_dir
 from hid_drake.robots import (

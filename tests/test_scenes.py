@@ -29,8 +29,9 @@ from hid_drake.diagrams.scenes import (
     solve_standing_pose,
     support_poses,
 )
-from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario
-from hid_drake.diagrams.station import ROBOT_OUTPUTS, make_station
+from hid_drake.diagrams.interface import STATION_SENSOR_OUTPUTS
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario
+from hid_drake.diagrams.station import make_station
 from hid_drake.experiments.scene_balance import run_scene, scene_scenario
 from hid_drake.robots import load_robot_description, make_robot_plant, standing_positions
 
@@ -173,9 +174,9 @@ def test_the_station_exports_a_moving_scenes_state_on_true_scene_state():
     interface is the same on every scene."""
     for name, size in (("", None), ("block", None), ("rolling_platform", 6),
                        ("balance_board_sagittal", 2)):
-        station = make_station(BalanceScenario(**IDEAL_LOOP, scene=name), ROBOT)
-        diagram = station.diagram
-        for port in ROBOT_OUTPUTS[:2] + ("imu", "foot_wrenches", "true_state"):
+        station = make_station(BalanceScenario(**IDEAL_LOOP, scene=name), description=ROBOT)
+        diagram = station
+        for port in STATION_SENSOR_OUTPUTS[:2] + ("imu", "foot_wrenches", "true_state"):
             assert diagram.HasOutputPort(port)
         assert diagram.HasInputPort("joint_torque_command")
         if size is None:

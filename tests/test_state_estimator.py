@@ -5,8 +5,8 @@ check the estimate through Drake's kinematics again (poses and velocities of eve
 sole velocities), or against closed-form sums of the update equations.
 
 The closed-loop tests run the existing balance loop (station + HID controller with
-ground-truth feedback, built with hid_drake.diagrams.simulation's build_station and
-make_controller, simulated by hid_drake.experiments.balance.simulate) with ideal and noisy
+ground-truth feedback, built with hid_drake.diagrams.station's add_simulated_robot and
+hid_drake.diagrams.controller's make_hid_controller, simulated by hid_drake.experiments.balance.simulate) with ideal and noisy
 sensors (add_robot_sensors on the simulated plant) and both estimators beside it, and
 compare each estimate with the simulated truth.  Documented bounds (100 N, 0.1 s push):
 
@@ -36,13 +36,10 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, VectorLogSink
 from pydrake.trajectories import PiecewisePolynomial
 
-from hid_drake.diagrams.simulation import (
-    BalanceScenario,
-    PushScenario,
-    Simulation,
-    build_station,
-    make_controller,
-)
+from hid_drake.diagrams.controller import make_hid_controller
+from hid_drake.diagrams.scenario import BalanceScenario, PushScenario
+from hid_drake.diagrams.simulation import Simulation
+from hid_drake.diagrams.station import add_simulated_robot
 from hid_drake.experiments.balance import simulate
 from hid_drake.robots import add_ground, add_robot, load_robot_description, make_robot_plant, standing_state
 from hid_drake.systems.sensors import RobotSensorsConfig, add_robot_sensors
@@ -66,7 +63,7 @@ def description():
 
 @pytest.fixture(scope="module")
 def plant(description):
-    """The controller's model: the robot alone, continuous, as make_controller builds it."""
+    """The controller's model: the robot alone, continuous, as make_hid_controller builds it."""
     return make_robot_plant(description)[0]
 
 
@@ -467,8 +464,8 @@ def balance_run(description):
     scenario = BalanceScenario(duration=2.0, meshcat=False,
                                pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=0.0)])
     builder = DiagramBuilder()
-    sim_plant, _, instance, station = build_station(builder, scenario, description)
-    controller = builder.AddSystem(make_controller(scenario, description))
+    sim_plant, _, instance, station = add_simulated_robot(builder, scenario, description)
+    controller = builder.AddSystem(make_hid_controller(scenario, description))
     builder.Connect(station["robot_state"], controller.GetInputPort("estimated_state"))
     builder.Connect(controller.GetOutputPort("joint_torque_command"), station["joint_torque_command"])
     x0 = standing_state(sim_plant, description)

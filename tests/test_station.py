@@ -1,5 +1,5 @@
 """The station (the simulated robot behind the robot's ports), the controller Diagram and
-the full chain (hid_drake.diagrams.station / simulation).
+the full chain (hid_drake.diagrams.station / controller / simulation).
 
 Checked against independent references: port names and sizes against the plant and the
 robot description; the station's readings against the plant's own kinematics; the
@@ -22,14 +22,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from hid_drake.diagrams.scenario import BalanceScenario, PushScenario, load_scenario
-from hid_drake.diagrams.simulation import IDEAL_LOOP, build_simulation
-from hid_drake.diagrams.station import (
-    ROBOT_OUTPUTS,
-    STATION_INPUTS,
-    make_controller_stack,
-    make_hid_controller,
-    make_station,
-)
+from hid_drake.diagrams.controller import make_controller_stack, make_hid_controller
+from hid_drake.diagrams.interface import STATION_INPUTS, STATION_SENSOR_OUTPUTS
+from hid_drake.diagrams.scenario import IDEAL_LOOP
+from hid_drake.diagrams.simulation import build_simulation
+from hid_drake.diagrams.station import make_station
 from hid_drake.experiments.balance import make_simulator, run_balance, simulate, write_outputs
 from hid_drake.experiments.log import BalanceLog
 from hid_drake.robots import add_ground, add_robot, load_robot_description, standing_state
@@ -57,20 +54,20 @@ def input_sizes(system) -> dict:
 @pytest.mark.parametrize("actuation", ["hydraulic", "ideal"])
 def test_station_exports_exactly_the_robot_interface_and_true_ports(description, actuation):
     scenario = BalanceScenario(actuation=actuation, meshcat=False)
-    station = make_station(scenario, description)
+    station = make_station(scenario, description=description)
     plant = station.plant
     n = plant.num_actuators()
     c = len(description.contacts)
-    assert station.diagram.get_name() == "station"
+    assert station.get_name() == "station"
     assert n == 14 and c == 2
-    assert input_sizes(station.diagram) == {STATION_INPUTS[actuation]: n}
-    outputs = output_sizes(station.diagram)
+    assert input_sizes(station) == {STATION_INPUTS[actuation]: n}
+    outputs = output_sizes(station)
     robot = {name: size for name, size in outputs.items() if not name.startswith("true_")}
     expected = {"joint_position": n, "joint_velocity": n, "imu": 10, "foot_wrenches": 6 * c}
     if actuation == "hydraulic":
         expected["load_cell_force"] = n
     assert robot == expected
-    assert set(robot) <= set(ROBOT_OUTPUTS)
+    assert set(robot) <= set(STATION_SENSOR_OUTPUTS)
     nx = plant.num_positions() + plant.num_velocities()
     for name, size in {"true_state": nx, "true_foot_wrenches": 6 * c, "true_centers_of_pressure": 2 * c,
                        "true_joint_torque": n, "true_push_force": 3}.items():
@@ -82,16 +79,16 @@ def test_station_exports_exactly_the_robot_interface_and_true_ports(description,
     ["hydraulic", "ideal"], ["leg_kinematics", "paper", "ground_truth"], ["realistic", "ideal"])))
 def test_controller_inputs_are_station_outputs_of_the_same_name(description, actuation, estimator, sensors):
     scenario = BalanceScenario(actuation=actuation, estimator=estimator, sensors=sensors, meshcat=False)
-    station = make_station(scenario, description)
+    station = make_station(scenario, description=description)
     stack = make_controller_stack(scenario, description)
     assert stack.diagram.get_name() == "controller"
-    station_out = output_sizes(station.diagram)
+    station_out = output_sizes(station)
     controller_in = input_sizes(stack.diagram)
     controller_out = output_sizes(stack.diagram)
     assert controller_in.pop("com_reference") == 9
     for name, size in controller_in.items():
         assert station_out.get(name) == size, name
-    for name, size in input_sizes(station.diagram).items():
+    for name, size in input_sizes(station).items():
         assert controller_out.get(name) == size, name
     # ground truth reaches the controller only with the ground-truth estimator
     truth = {name for name in controller_in if name.startswith("true_")}
@@ -108,8 +105,8 @@ def test_station_readings_are_the_plants(description):
     IMU orientation and specific force, load cells and the actuator's torque read what the
     plant's own kinematics and the set torques say."""
     scenario = BalanceScenario(sensors="ideal", meshcat=False)
-    station = make_station(scenario, description)
-    plant, diagram = station.plant, station.diagram
+    station = make_station(scenario, description=description)
+    plant, diagram = station.plant, station
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     x = standing_state(plant, description)
@@ -192,10 +189,10 @@ def test_meshcat_visualization_is_applied_inside_the_station(description):
     meshcat = Meshcat(params)
     scenario = BalanceScenario(**IDEAL_LOOP, duration=0.01)
     sim = build_simulation(scenario, meshcat=meshcat)
-    inside = [s for s in sim.station.diagram.GetSystems() if isinstance(s, MeshcatVisualizer)]
+    inside = [s for s in sim.station.GetSystems() if isinstance(s, MeshcatVisualizer)]
     assert inside, "ApplyVisualizationConfig added no MeshcatVisualizer"
     headless = build_simulation(scenario)
-    assert not [s for s in headless.station.diagram.GetSystems() if isinstance(s, MeshcatVisualizer)]
+    assert not [s for s in headless.station.GetSystems() if isinstance(s, MeshcatVisualizer)]
     simulate(sim)
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hid_drake.cli import main
-from hid_drake.diagrams.simulation import SteppingScenario, StepTiming
+from hid_drake.diagrams.scenario import SteppingScenario, StepTiming
 from hid_drake.experiments.stepping import default_steps, stepping_scenario
 
 

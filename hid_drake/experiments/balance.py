@@ -20,7 +20,8 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import EventStatus
 
-from hid_drake.diagrams.simulation import BalanceScenario, Simulation, build_simulation
+from hid_drake.diagrams.scenario import BalanceScenario
+from hid_drake.diagrams.simulation import Simulation, build_simulation
 from hid_drake.experiments.log import BalanceLog
 from hid_drake.experiments.metrics import compute_balance_metrics
 from hid_drake.model import WholeBodyModel

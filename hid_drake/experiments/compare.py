@@ -164,7 +164,7 @@ COMPARISON_PUSH_N = 60.0
 
 
 def _cases(short: bool, hierarchy: str):
-    from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario
+    from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
     from hid_drake.experiments.tracking import tracking_scenario
     # (tracking_scenario is on IDEAL_LOOP by default)
     push = BalanceScenario(**IDEAL_LOOP, hierarchy=hierarchy, meshcat=False,

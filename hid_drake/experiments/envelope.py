@@ -57,7 +57,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
 
 __all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "CRITERIA", "EnvelopeSettings", "Bracket",
            "trial_passed",

@@ -15,14 +15,17 @@ in wall-clock time between the monitor's receipt of the two messages.
 
 from __future__ import annotations
 
-import inspect
 import struct
 import time
 from array import array
 
 import numpy as np
 
+from hid_drake.diagrams import simulation
+from hid_drake.diagrams.hardware import HardwareStationConfig, robot_interface
+from hid_drake.diagrams.robot_stand_in import DEFAULT_LOOPBACK_URL, make_lcm_loopback_station
 from hid_drake.lcm import CommandMode
+from hid_drake.robots import load_robot_description
 from hid_drake.systems.lcm_codec import CommandInfo, StatusInfo
 from hid_drake.systems.safety_supervisor import SupervisorStatus
 
@@ -150,23 +153,8 @@ def build_lcm_loopback_simulation(scenario, meshcat=None, lcm_url: str | None = 
 
     ``build_simulation(scenario, meshcat, wrap_station=...)`` builds the experiment with the
     simulated station Diagram replaced by the loopback station around it (same ports; no
-    ``reset`` input: DAMP stays latched for the run).  Raises SimulationNotAvailable with a
-    one-line reason without the simulated station.
+    ``reset`` input: DAMP stays latched for the run).
     """
-    from hid_drake.diagrams import simulation
-    from hid_drake.diagrams.hardware import (
-        HardwareStationConfig,
-        SimulationNotAvailable,
-        robot_interface,
-        simulated_station_factory,
-    )
-    from hid_drake.diagrams.robot_stand_in import DEFAULT_LOOPBACK_URL, make_lcm_loopback_station
-    from hid_drake.robots import load_robot_description
-
-    simulated_station_factory()  # a clear error first when the station is missing
-    if "wrap_station" not in inspect.signature(simulation.build_simulation).parameters:
-        raise SimulationNotAvailable("the simulated balance experiment cannot run through LCM: "
-                                     "build_simulation takes no wrap_station")
     description = load_robot_description(scenario.robot, packages=scenario.packages)
     robot = robot_interface(description)
     config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
@@ -182,6 +170,4 @@ def build_lcm_loopback_simulation(scenario, meshcat=None, lcm_url: str | None = 
         return loopback
 
     sim = simulation.build_simulation(scenario, meshcat=meshcat, wrap_station=wrap_station)
-    if "station" not in made:
-        raise SimulationNotAvailable("build_simulation did not call wrap_station")
     return sim, made["station"], made["monitor"]

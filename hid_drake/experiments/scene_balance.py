@@ -35,7 +35,7 @@ import numpy as np
 
 from hid_drake.diagrams.scenes import moving_intervals, scene_motion, \
     support_poses
-from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario
 from hid_drake.experiments.balance import BalanceRun, run_balance
 
 __all__ = ["SCENE_NAMES", "default_scene_duration", "scene_scenario", "run_scene",

@@ -37,13 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.simulation import (
-    IDEAL_LOOP,
-    BalanceScenario,
-    Step,
-    SteppingScenario,
-    build_simulation,
-)
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, Step, SteppingScenario
+from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.experiments.tracking import tick_statistics
 

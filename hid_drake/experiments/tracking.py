@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, ComTrajectoryScenario
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, ComTrajectoryScenario
 from hid_drake.experiments.balance import BalanceRun, run_balance
 
 __all__ = ["TrackingMotion", "TRACKING_MOTIONS", "PAPER_TICK_MS", "TrackingRun",
