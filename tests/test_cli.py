@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from hid_drake import cli
+from hid_drake.cli.common import Progress
+from hid_drake.cli.scenario_options import scenario_from_args
 from hid_drake.cli import main
 from hid_drake.diagrams.scenario import load_scenario, scenario_file
 from hid_drake.experiments import balance
@@ -192,7 +194,7 @@ def test_package_flag_maps_the_package(tmp_path, capsys, monkeypatch):
 def test_shipped_scenario_by_name():
     args = cli.build_parser().parse_args(["balance", "--scenario", "balance_constant_push",
                                           "--no-meshcat"])
-    scenario = cli.scenario_from_args(args)
+    scenario = scenario_from_args(args)
     shipped = load_scenario(scenario_file("balance_constant_push"))
     shipped.meshcat = False
     assert scenario == shipped
@@ -256,7 +258,7 @@ def test_ctrl_c_stops_and_writes_what_was_logged(tmp_path, capsys, monkeypatch):
         if t >= 0.3:
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli._Progress, "__call__", interrupt_after_a_while)
+    monkeypatch.setattr(Progress, "__call__", interrupt_after_a_while)
     code = main(balance_args(tmp_path, "--duration", "3.0"))
     captured = capsys.readouterr()
     assert code == 130, captured.err

@@ -346,9 +346,10 @@ def test_estimator_errors_match_drakes_kinematics(forward_push, description):
 
 def test_cli_runs_the_full_chain_by_default_and_flags_choose_the_loop():
     from hid_drake import cli
+    from hid_drake.cli.scenario_options import scenario_from_args
     parser = cli.build_parser()
-    default = cli.scenario_from_args(parser.parse_args(["balance", "--no-meshcat"]))
+    default = scenario_from_args(parser.parse_args(["balance", "--no-meshcat"]))
     assert (default.actuation, default.estimator, default.sensors) == ("hydraulic", "leg_kinematics", "realistic")
-    chosen = cli.scenario_from_args(parser.parse_args(
+    chosen = scenario_from_args(parser.parse_args(
         ["balance", "--no-meshcat", "--actuation", "ideal", "--estimator", "ground_truth", "--sensors", "ideal"]))
     assert {k: getattr(chosen, k) for k in IDEAL_LOOP} == IDEAL_LOOP

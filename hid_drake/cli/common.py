@@ -1,0 +1,219 @@
+"""What every ``hid-drake`` command shares: exit codes, the one-line user error, the
+argument types, the checks of files and folders before a run, Meshcat, and the one
+progress helper (`Progress`)."""
+
+import argparse
+import logging
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+EXIT_SURVIVED, EXIT_FELL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+EXIT_CODES = """\
+exit codes:
+  0    the robot stood (summary.json "survived": true)
+  1    the robot fell, or the simulation failed (e.g. a push so large that
+       the state overflows; summary.json "stopped" says when and why)
+  2    a user error: bad option, missing or invalid file (nothing simulated)
+  130  interrupted by Ctrl-C (what was logged is written)
+
+environment:
+  HID_DRAKE_PACKAGE_PATH  NAME=DIR[:NAME=DIR...] folders of URDF packages
+                          (package://NAME/...), like --package
+"""
+
+
+class UserError(Exception):
+    """A mistake of the user's: printed as one line, exit code 2."""
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line (no usage block) and do not exit."""
+
+    def error(self, message):
+        raise UserError(f"{message} (see '{self.prog} --help')")
+
+
+class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    pass
+
+
+def _number(text: str, flag_check, what: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value) or not flag_check(value):
+        raise argparse.ArgumentTypeError(f"must be {what}, got {text}")
+    return value
+
+
+def positive(text):
+    return _number(text, lambda v: v > 0, "a positive number")
+
+
+def nonnegative(text):
+    return _number(text, lambda v: v >= 0, "a number >= 0")
+
+
+def finite(text):
+    return _number(text, lambda v: True, "a finite number")
+
+
+def package_option(text):
+    name, sep, folder = text.partition("=")
+    if not sep or not name or not folder:
+        raise argparse.ArgumentTypeError(f"expected NAME=DIR, got {text!r}")
+    return name, folder
+
+
+def integer_at_least(minimum: int):
+    """An argparse type: an integer >= ``minimum``."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be >= {minimum}, got {value}")
+        return value
+    return parse
+
+
+positive_int = integer_at_least(1)
+nonnegative_int = integer_at_least(0)
+
+
+def check_hierarchy(value: str, flag: str) -> None:
+    """A preset name, or a hierarchy YAML file that exists and parses."""
+    from hid_drake.hierarchy import PRESETS, load_hierarchy
+    from hid_drake.yaml_config import ConfigError, closest, read_yaml_file
+    if value in PRESETS:
+        return
+    path = Path(value).expanduser()
+    if not path.exists():
+        if path.suffix in (".yaml", ".yml") or path.parent != Path("."):
+            raise UserError(f"{flag} {value}: file not found")
+        raise UserError(f"{flag} {value}: unknown hierarchy preset{closest(value, PRESETS)} "
+                        f"(or give a hierarchy YAML file)")
+    try:
+        read_yaml_file(path, "hierarchy")
+        if path.suffix not in (".yaml", ".yml"):
+            raise ConfigError("a hierarchy file must end in .yaml or .yml", path)
+        load_hierarchy(str(path))
+    except ValueError as e:
+        raise UserError(f"{flag}: {e}") from None
+
+
+def check_output_dir(value: str) -> Path:
+    """Create ``value`` if needed and prove it writable (before any run)."""
+    path = Path(value).expanduser()
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--output-dir {value}: is a file, not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as e:
+        raise UserError(f"--output-dir {value}: not writable ({e.strerror or e})") from None
+    return path
+
+
+def check_robot(scenario, args):
+    from hid_drake.robots import load_robot_description
+    try:
+        return load_robot_description(scenario.robot, packages=scenario.packages)
+    except ValueError as e:
+        flag = "--robot" if args.robot else "scenario robot"
+        raise UserError(f"{flag} {scenario.robot}: {e}") from None
+
+
+class DropDrakeInfo(logging.Filter):
+    """Drops Drake's INFO records (e.g. "Meshcat listening ...", solver notes)."""
+
+    def filter(self, record) -> bool:
+        return record.levelno > logging.INFO
+
+
+class Progress:
+    """Progress on a stream (stderr): one line per update, rewritten in place on a terminal.
+
+    Called as ``progress(simulated_time, duration, wall_time)`` by a simulation (the
+    experiments' ``progress`` of `hid_drake.experiments.balance.simulate`); its
+    `trials` as ``progress.trials(done, total, text)`` by a sweep of runs (envelope,
+    compare) as a bar ``[#####.....] 5/16 text  12 s``.
+    """
+
+    def __init__(self, stream, width: int = 30):
+        self.stream, self.width, self.start = stream, width, time.perf_counter()
+        self.tty = stream.isatty() if hasattr(stream, "isatty") else False
+        self.printed = False
+
+    def __call__(self, t, duration, wall):
+        factor = t / wall if wall > 0 else float("nan")
+        self._write(f"simulated {t:6.2f} / {duration:.2f} s   real-time factor {factor:4.2f}x")
+
+    def trials(self, done: int, total: int, text: str = ""):
+        filled = int(round(self.width * done / total)) if total else self.width
+        self._write(f"[{'#' * filled}{'.' * (self.width - filled)}] {done}/{total} {text}  "
+                    f"{time.perf_counter() - self.start:.0f} s")
+
+    def _write(self, line: str):
+        self.stream.write(("\r" + line) if self.tty else (line + "\n"))
+        self.stream.flush()
+        self.printed = True
+
+    def done(self):
+        if self.tty and self.printed:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def open_meshcat(enabled: bool):
+    if not enabled:
+        return None
+    from pydrake.geometry import Meshcat, MeshcatParams
+    params = MeshcatParams()
+    params.host = "localhost"
+    meshcat = Meshcat(params)
+    print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
+    return meshcat
+
+
+def wait_for_meshcat(meshcat) -> None:
+    if meshcat is None:
+        return
+    if sys.stdin is not None and sys.stdin.isatty():
+        input("Replay the recording in Meshcat; press Enter to quit. ")
+    else:
+        print(f"note: stdin is not a terminal, so the command does not wait: the Meshcat "
+              f"recording at {meshcat.web_url()} ends with the process", file=sys.stderr)
+
+
+def fmt(value, scale: float = 1.0, digits: int = 4) -> str:
+    return "n/a" if value is None else f"{value * scale:.{digits}f}"
+
+
+def run_experiment(args, run):
+    """``run(meshcat, progress)`` with Drake's INFO lines dropped, a Meshcat unless
+    --no-meshcat and progress on stderr unless --quiet; a ValueError it raises is the
+    user's (exit 2). Returns (its result, the Meshcat or None)."""
+    drake_logger = logging.getLogger("drake")
+    quiet_drake = DropDrakeInfo()
+    drake_logger.addFilter(quiet_drake)
+    try:
+        meshcat = open_meshcat(not args.no_meshcat)
+        progress = None if args.quiet else Progress(sys.stderr)
+        try:
+            result = run(meshcat, progress)
+        except ValueError as e:
+            raise UserError(str(e)) from None
+        if progress is not None:
+            progress.done()
+    finally:
+        drake_logger.removeFilter(quiet_drake)
+    return result, meshcat

@@ -1,0 +1,97 @@
+"""``hid-drake envelope``: the push-survival envelope, HID vs baseline."""
+
+import argparse
+import math
+import sys
+
+from hid_drake.cli.common import (
+    HelpFormatter,
+    Progress,
+    check_output_dir,
+    nonnegative_int,
+    positive,
+    positive_int,
+)
+
+
+ENVELOPE_DESCRIPTION = """\
+The push-survival envelope: for the HID (Table II) and the baseline of
+Righetti & Schaal 2012 [8], the largest impulse (a 0.1 s push at the pelvis)
+survived in each of 8 directions, found by bisection on the force in
+[0, --force-max] N (--force-max itself tried first). The trials of a round run
+in parallel (--workers processes); the unit of work is the pure function
+hid_drake.experiments.envelope.push_trial (scenario -> summary), so the same
+sweep runs on Dask or Ray by passing their map (see that module). Writes
+envelope.png (polar plot) and summary.json into --output-dir.
+"""
+
+
+def direction_list(text):
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated degrees, got {text!r}") \
+            from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected comma-separated degrees, got {text!r}")
+    return values
+
+
+def register(sub) -> None:
+    import os
+    p = sub.add_parser("envelope", help="push-survival envelope, HID vs baseline (8 directions)",
+                       description=ENVELOPE_DESCRIPTION, formatter_class=HelpFormatter)
+    p.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="N",
+                   help="parallel simulation processes (1: in this process)")
+    p.add_argument("--force-max", type=positive, default=400.0, metavar="N",
+                   help="top of the bisection bracket (N)")
+    p.add_argument("--iterations", type=nonnegative_int, default=6, metavar="K",
+                   help="bisection steps (resolution force-max / 2^K)")
+    p.add_argument("--directions", type=direction_list, metavar="DEG,DEG,...",
+                   default=[0, 45, 90, 135, 180, 225, 270, 315],
+                   help="push directions (0 forward, 90 left)")
+    p.add_argument("--controllers", choices=["both", "hid", "baseline"], default="both")
+    p.add_argument("--full-chain", action="store_true",
+                   help="every trial with the full chain (hydraulics, realistic sensors, the "
+                        "leg-kinematics estimator) instead of the ideal loop")
+    p.add_argument("--criterion", choices=["standing", "recovered"], default="standing",
+                   help="standing: the robot did not fall; recovered: also the CoM back within "
+                        "1 cm by the end and no sole slid > 1 cm or tilted > 5 deg")
+    p.add_argument("--settle-time", type=positive, default=1.5, metavar="S",
+                   help="simulated time after the push (>= 1.5 s for judged survival)")
+    p.add_argument("--output-dir", default="hid_drake_output/envelope", metavar="DIR",
+                   help="where envelope.png and summary.json go")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from hid_drake.experiments.envelope import EnvelopeSettings, survival_envelope, \
+        write_envelope_outputs
+    output_dir = check_output_dir(args.output_dir)
+    settings = EnvelopeSettings(force_max=args.force_max, iterations=args.iterations,
+                                settle_time=args.settle_time, criterion=args.criterion)
+    controllers = ("hid", "baseline") if args.controllers == "both" else (args.controllers,)
+    bar = None if args.quiet else Progress(sys.stderr)
+    chain = {"actuation": "hydraulic", "estimator": "leg_kinematics",
+             "sensors": "realistic"} if args.full_chain else {}
+    summary = survival_envelope(controllers, args.directions, settings, workers=args.workers,
+                                progress=None if bar is None else bar.trials, **chain)
+    if bar is not None:
+        bar.done()
+    paths = write_envelope_outputs(summary, output_dir)
+    duration = settings.push_duration
+    print(f"largest survived {duration:g} s push [N] (impulse [N s]); resolution "
+          f"{summary['resolution_n']:.1f} N; {summary['num_trials']} trials in "
+          f"{summary['wall_time_s']:.0f} s with {args.workers} worker(s)")
+    print(f"{'direction':>10s}" + "".join(f"{c:>20s}" for c in controllers))
+    for d in args.directions:
+        key = f"{float(d):g}"
+        cells = []
+        for c in controllers:
+            e = summary["results"][c][key]
+            mark = ">=" if e["lower_bound_only"] else ""
+            cells.append(f"{mark}{e['max_survived_force_n']:.0f} ({e['max_survived_impulse_ns']:.1f})")
+        print(f"{key + ' deg':>10s}" + "".join(f"{cell:>20s}" for cell in cells))
+    print("wrote: " + ", ".join(str(p) for p in paths))
+    return 0

@@ -1,0 +1,51 @@
+"""``hid-drake model-error``: the push with a wrong controller model (Sect. III-C)."""
+
+from pathlib import Path
+
+from hid_drake.cli.common import (
+    EXIT_CODES,
+    EXIT_FELL,
+    EXIT_SURVIVED,
+    HelpFormatter,
+    UserError,
+    finite,
+    nonnegative,
+)
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "model-error", help="the push with a wrong controller model (issue 10, item 2)",
+        description="A 100 N push from behind at the pelvis, controller alone (ideal torques, "
+                    "true state), once with a perfect model and once with the documented model "
+                    "error (hid_drake.model_error.ModelErrorConfig.documented: controller model "
+                    "masses +10 %, inertias +15 %, pelvis/torso CoM 1 cm forward; simulated "
+                    "joints with 2 N m s/rad + 1 N m unmodelled friction). Reports the predicted "
+                    "vs measured CoP where a foot carries > 20 %% of the weight (the paper: about "
+                    "2 cm) and whether the balance holds. Writes summary.json and "
+                    "model_error_cop.png.",
+        epilog=EXIT_CODES, formatter_class=HelpFormatter)
+    p.add_argument("--output-dir", default="hid_drake_output/model_error", metavar="DIR")
+    p.add_argument("--short", action="store_true", help="1.5 s runs, push at 0.5 s (the tests)")
+    p.add_argument("--push-force", type=nonnegative, default=100.0, metavar="N")
+    p.add_argument("--push-direction", type=finite, default=0.0, metavar="DEG")
+    p.add_argument("--controller", choices=["hid", "baseline"], default="hid")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from hid_drake.experiments.model_error import default_push, run_model_error, write_outputs
+    output_dir = Path(args.output_dir)
+    if output_dir.exists() and not output_dir.is_dir():
+        raise UserError(f"--output-dir {output_dir} exists and is not a folder")
+    push = default_push(args.short)
+    push.force, push.direction_deg = args.push_force, args.push_direction
+    result = run_model_error(pushes=[push], short=args.short, controller=args.controller)
+    write_outputs(result, output_dir)
+    print(f"{'model':<14}{'survived':>9}{'max CoM dev [mm]':>18}{'loaded CoP err mean/p95/max [mm]':>34}")
+    for label, entry in result.summary["runs"].items():
+        e = entry["loaded_cop_prediction_error"]
+        errors = "/".join("-" if e[k] is None else f"{1e3 * e[k]:.1f}" for k in ("mean_m", "p95_m", "max_m"))
+        print(f"{label:<14}{str(entry['survived']):>9}{1e3 * entry['max_com_deviation_m']:>18.1f}{errors:>34}")
+    print(f"paper: predicted vs measured CoP about 20 mm; outputs in {output_dir}")
+    return EXIT_SURVIVED if result.summary["balance_holds_with_model_error"] else EXIT_FELL

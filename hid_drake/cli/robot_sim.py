@@ -1,0 +1,56 @@
+"""``hid-drake robot-sim``: the simulated robot of a scenario as a robot on LCM."""
+
+import json
+import sys
+
+from hid_drake.cli.common import HelpFormatter, UserError, check_robot
+from hid_drake.cli.lcm_options import add_robot_options, lcm_url, run_realtime, scenario_for_lcm_command
+
+
+ROBOT_SIM_DESCRIPTION = """\
+The simulated robot of the scenario as a robot on LCM (the stand-in for the
+real one): publishes its sensors on HID_ROBOT_STATUS at 1 kHz and applies the
+valve currents of HID_ROBOT_COMMAND in run or damp mode (zero current when
+off, or when no command came for 20 ms: the robot's own watchdog). Runs for
+--duration or until Ctrl-C at --realtime-rate, then prints what it received.
+"""
+
+
+
+def register(sub) -> None:
+    p = sub.add_parser("robot-sim", help="the simulated robot as a robot on LCM",
+                       description=ROBOT_SIM_DESCRIPTION, formatter_class=HelpFormatter)
+    p.add_argument("--lcm-url", type=lcm_url, required=True, metavar="URL",
+                   help="the bus the controller listens on")
+    add_robot_options(p, pushes=True)
+    p.add_argument("--sensors", choices=["realistic", "ideal"],
+                   help="the simulated sensors (default: the scenario's)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from pydrake.lcm import DrakeLcmParams
+    from pydrake.systems.analysis import Simulator
+
+    from hid_drake.diagrams.robot_stand_in import RobotStandInConfig, make_simulated_robot_stand_in
+    from hid_drake.systems.lcm_codec import CommandInfo
+
+    scenario = scenario_for_lcm_command(args)
+    check_robot(scenario, args)
+    config = RobotStandInConfig(lcm_buses={"default": DrakeLcmParams(lcm_url=args.lcm_url)})
+    try:
+        robot = make_simulated_robot_stand_in(scenario, config=config)
+    except ValueError as e:  # e.g. actuation ideal: no valves to command
+        raise UserError(f"robot-sim: {e}") from None
+    stand_in = robot.stand_in
+    simulator = Simulator(stand_in)
+    context = simulator.get_mutable_context()
+    robot.set_initial_conditions(context)
+    if not args.quiet:
+        print(f"publishing {config.status_channel}, listening to {config.command_channel} at "
+              f"{args.lcm_url}", file=sys.stderr, flush=True)
+    run_realtime(simulator, args.duration, args.realtime_rate, args.quiet, context.get_time)
+    info = stand_in.GetOutputPort("command_info").Eval(context)
+    print(json.dumps({name.lower(): float(info[index]) for name, index in
+                      CommandInfo.__members__.items()}, indent=2))
+    return 0
