@@ -91,6 +91,19 @@ class ModelErrorConfig:
                 raise ValueError(f"model_error.{name} must be >= 0, got {value}")
 
 
+def scale_urdf_inertial(inertial, mass_scale: float, inertia_scale: float = 1.0) -> None:
+    """Scale one URDF ``<inertial>`` element in place: its mass by ``mass_scale``, its
+    inertia (about the link CoM) by ``mass_scale * inertia_scale``."""
+    mass = inertial.find("mass")
+    if mass is not None:
+        mass.set("value", repr(float(mass.get("value")) * mass_scale))
+    inertia = inertial.find("inertia")
+    if inertia is not None:
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+            if inertia.get(key) is not None:
+                inertia.set(key, repr(float(inertia.get(key)) * mass_scale * inertia_scale))
+
+
 def model_error_urdf(urdf_text: str, error: ModelErrorConfig) -> str:
     """The URDF text with the inertial errors of ``error`` applied (module docstring).
 
@@ -110,15 +123,8 @@ def model_error_urdf(urdf_text: str, error: ModelErrorConfig) -> str:
     for name, inertial in inertials.items():
         if inertial is None:
             continue
-        s = error.mass_scale * error.link_mass_scales.get(name, 1.0)
-        mass = inertial.find("mass")
-        if mass is not None:
-            mass.set("value", repr(float(mass.get("value")) * s))
-        inertia = inertial.find("inertia")
-        if inertia is not None:
-            for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-                if inertia.get(key) is not None:
-                    inertia.set(key, repr(float(inertia.get(key)) * s * error.inertia_scale))
+        scale_urdf_inertial(inertial, error.mass_scale * error.link_mass_scales.get(name, 1.0),
+                            error.inertia_scale)
         if name in error.com_offsets:
             origin = inertial.find("origin")
             if origin is None:

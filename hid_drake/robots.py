@@ -108,6 +108,7 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import FixedOffsetFrame, JointActuatorIndex, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
+from hid_drake.model_error import model_error_urdf, scale_urdf_inertial
 from hid_drake.resources import MODELS_PACKAGE_NAME, models_dir
 from hid_drake.yaml_config import ConfigError, closest, load_yaml_config
 
@@ -726,14 +727,7 @@ def _urdf_text(urdf: Path, mass_scale: float, strip_collision: bool) -> str:
     root = tree.getroot()
     if mass_scale != 1.0:
         for inertial in root.iter("inertial"):
-            mass = inertial.find("mass")
-            if mass is not None:
-                mass.set("value", repr(float(mass.get("value")) * mass_scale))
-            inertia = inertial.find("inertia")
-            if inertia is not None:
-                for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-                    if inertia.get(key) is not None:
-                        inertia.set(key, repr(float(inertia.get(key)) * mass_scale))
+            scale_urdf_inertial(inertial, mass_scale)
     if strip_collision:
         for link in root.iter("link"):
             for collision in link.findall("collision"):
@@ -765,7 +759,6 @@ def _parse(plant: MultibodyPlant, description: RobotDescription, mass_scale: flo
     else:
         text = _urdf_text(Path(description.urdf), mass_scale, strip)
         if inertial_error:
-            from hid_drake.model_error import model_error_urdf
             text = model_error_urdf(text, model_error)
         instances = parser.AddModelsFromString(text, "urdf")
     if len(instances) != 1:

@@ -87,6 +87,7 @@ def test_newton_euler_violation_against_drake():
     assert expected > 1.0  # the perturbation really violates it
 
 
+@pytest.mark.slow  # four closed-loop runs and their replays: ~100 s
 def test_short_comparison_cascade_is_strict_weighted_is_soft():
     summary = compare_formulations(short=True, replay_stride=25)
     for case in ("push", "tracking"):

@@ -88,6 +88,7 @@ def test_trial_is_a_pure_function_of_a_picklable_scenario():
     assert json.dumps(first)  # JSON-able
 
 
+@pytest.mark.slow  # four closed-loop runs in two processes: ~160 s on 2 cores
 def test_hid_ranks_above_the_baseline_in_the_sagittal_directions(tmp_path):
     """The coarsest bisection (one step in [0, 420] N: a 210 N push) in two processes:
     forward and backward, the HID survives a larger push than the baseline (the

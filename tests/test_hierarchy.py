@@ -9,7 +9,7 @@ from hid_drake.hierarchy import PRESETS, Hierarchy, build_levels, load_hierarchy
 from hid_drake.robots import load_robot_description, make_robot_plant, standing_state
 from hid_drake.systems import HierarchicalInverseDynamicsController
 from hid_drake.tasks import Momentum
-from test_tasks import make_problem  # tests/ is on sys.path (rootdir-less test modules)
+from task_problems import make_problem  # tests/ is on sys.path (rootdir-less test modules)
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ import pytest
 from pydrake.solvers import ClarabelSolver, SolverOptions
 
 from hid_drake.hqp import HierarchicalQpSolver, HqpWarmStart, Level
-from test_hqp import _costs, random_hierarchy, reference_costs
+from hqp_reference import _costs, random_hierarchy, reference_costs
 
 DATA = Path(__file__).parent / "data" / "recorded_cascades.npz"
 FIELDS = ("A", "a", "B", "b", "inequality_weights", "equality_weights")

@@ -36,24 +36,6 @@ from hid_drake.systems.hydraulic_actuator import (
 LPM = 1e-3 / 60.0
 
 
-@pytest.fixture(scope="module")
-def config():
-    return load_hydraulics_config("sarcos_lower_body")
-
-
-@pytest.fixture(scope="module")
-def robot_plant():
-    plant = MultibodyPlant(1e-3)
-    add_robot(plant, load_robot_description("sarcos_lower_body"))
-    plant.Finalize()
-    return plant
-
-
-@pytest.fixture(scope="module")
-def params(config, robot_plant):
-    return joint_parameters(config, *actuated_joints(robot_plant))
-
-
 class Reference:
     """The model written out from the config's own numbers for a list of joints."""
 

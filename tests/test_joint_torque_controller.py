@@ -35,9 +35,7 @@ from hid_drake.systems.hydraulic_actuator import (
 )
 from hid_drake.systems.joint_torque_controller import JointTorqueController
 
-
-# the Sarcos hydraulics, its plant and its joint parameters: the actuator tests' fixtures
-from test_hydraulic_actuator import config, params, robot_plant  # noqa: E402,F401
+# config, params, robot_plant: the Sarcos hydraulics fixtures of tests/conftest.py
 
 
 def effort_limits(plant):

@@ -49,7 +49,6 @@ from hid_drake.systems.state_estimator import (
     StateEstimatorConfig,
     load_estimator_config,
     quaternion_product,
-    rotation_matrix_from_quaternion,
 )
 
 T = 1e-3
@@ -405,8 +404,7 @@ def test_quaternion_helpers_match_drake():
     for _ in range(5):
         a, b = (q / np.linalg.norm(q) for q in rng.normal(size=(2, 4)))
         Ra, Rb = RotationMatrix(Quaternion(a)), RotationMatrix(Quaternion(b))
-        np.testing.assert_allclose(rotation_matrix_from_quaternion(a), Ra.matrix(), atol=1e-15)
-        np.testing.assert_allclose(rotation_matrix_from_quaternion(quaternion_product(a, b)),
+        np.testing.assert_allclose(RotationMatrix(Quaternion(quaternion_product(a, b))).matrix(),
                                    Ra.multiply(Rb).matrix(), atol=1e-15)
 
 

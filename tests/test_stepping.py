@@ -20,6 +20,7 @@ def one_step(tmp_path_factory):
     return code, out, json.loads((out / "summary.json").read_text())
 
 
+@pytest.mark.slow  # the one_step run (a 25-DoF humanoid step, two controllers): ~130 s
 def test_one_step_is_taken_and_lands_where_planned(one_step):
     code, out, s = one_step
     assert code == 0
@@ -31,6 +32,7 @@ def test_one_step_is_taken_and_lands_where_planned(one_step):
     assert s["max_com_tracking_error_m"] < 5e-3
 
 
+@pytest.mark.slow  # the one_step run (a 25-DoF humanoid step, two controllers): ~130 s
 def test_contact_switches_do_not_make_the_torques_jump(one_step):
     """The load ramps: at lift-off and touchdown the commanded torques change per tick no
     more than they do elsewhere in the run."""
@@ -38,6 +40,7 @@ def test_contact_switches_do_not_make_the_torques_jump(one_step):
     assert s["max_torque_step_at_switch_nm"] <= max(5.0, s["max_torque_step_elsewhere_nm"])
 
 
+@pytest.mark.slow  # the one_step run (a 25-DoF humanoid step, two controllers): ~130 s
 def test_full_and_decomposed_formulations_agree_and_decomposed_is_not_slower(one_step):
     """Both controllers solve the same cascade on the same inputs each tick: the same
     torques; the decomposed one (25 variables fewer) is faster on most ticks of the same

@@ -19,7 +19,6 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.tree import MultibodyForces
 
-from hid_drake.formulation import DecisionLayout
 from hid_drake.model import WholeBodyModel
 from hid_drake.robots import load_robot_description, make_robot_plant, standing_positions
 from hid_drake.tasks import (
@@ -28,19 +27,17 @@ from hid_drake.tasks import (
     CenterOfPressure,
     ContactConstraint,
     ContactWrenchRegularizer,
-    ControlReferences,
     FrictionCone,
     JointAccelerationLimits,
     Momentum,
     NewtonEuler,
     NormalForceLimit,
     Posture,
-    TaskProblem,
     TorqueLimits,
     rotation_error,
 )
 
-CONTACT_NAMES = ("left_foot", "right_foot")
+from task_problems import CONTACT_NAMES, make_problem  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -65,21 +62,6 @@ def random_state(plant, description, rng, scale=0.2):
     q[finite] = np.clip(q[finite] + rng.uniform(-scale, scale, finite.sum()), lower[finite], upper[finite])
     v = rng.uniform(-1.0, 1.0, plant.num_velocities())
     return q, v
-
-
-def make_problem(model, q, v, formulation="decomposed", contacts=CONTACT_NAMES, references=None):
-    qty = model.compute(q, v)
-    layout = DecisionLayout(formulation, model.nv, model.num_actuators, tuple(contacts))
-    if references is None:
-        references = ControlReferences(
-            com_position=qty.com + [0.01, -0.02, 0.005], com_velocity=np.zeros(3),
-            com_acceleration=np.zeros(3), joint_positions=np.zeros(model.num_actuators),
-            base_rotation=np.eye(3), base_position=np.zeros(3))
-    s = model.floating_joint.position_start()
-    quat = q[s:s + 4] / np.linalg.norm(q[s:s + 4])
-    from pydrake.common.eigen_geometry import Quaternion
-    R = RotationMatrix(Quaternion(quat)).matrix()
-    return TaskProblem(qty, model, layout, references, q[s + 4:s + 7].copy(), R)
 
 
 def inverse_dynamics_with_wrenches(plant, model, q, v, qdd, wrenches):

@@ -11,7 +11,6 @@ and estimator error plots, ``summary.json`` and the raw ``log.npz``.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +25,7 @@ from hid_drake.experiments.log import BalanceLog
 from hid_drake.experiments.metrics import compute_balance_metrics
 from hid_drake.model import WholeBodyModel
 from hid_drake.systems.push_disturbance import push_from_direction
+from hid_drake.experiments.outputs import output_folder, write_summary
 
 
 @dataclass
@@ -333,20 +333,9 @@ def estimator_velocity_rmse(log: BalanceLog) -> float | None:
 def write_outputs(run: BalanceRun, output_dir) -> list[Path]:
     """Fig. 4-style plots, summary.json and log.npz into ``output_dir``."""
     from hid_drake.experiments.plots import plot_balance, plot_station
-    output_dir = Path(output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
+    output_dir = output_folder(output_dir)
     paths = list(plot_balance(run.log, output_dir))
     paths.extend(plot_station(run.log, output_dir, torque_tracking=run.scenario.actuation == "hydraulic"))
-    summary_path = output_dir / "summary.json"
-    summary_path.write_text(json.dumps(run.summary, indent=2, default=_json_default) + "\n")
-    paths.append(summary_path)
+    paths.append(write_summary(run.summary, output_dir))
     paths.append(run.log.save_npz(output_dir / "log.npz"))
     return paths
-
-
-def _json_default(value):
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    raise TypeError(f"not JSON serializable: {type(value)}")

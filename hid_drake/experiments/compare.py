@@ -33,7 +33,6 @@ the states each controller saw.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -51,6 +50,7 @@ from hid_drake.tasks import (
     NewtonEuler,
     TorqueLimits,
 )
+from hid_drake.experiments.outputs import output_folder, save_figure, write_summary
 
 __all__ = ["CONSTRAINT_TYPES", "weighted_hierarchy", "task_problem", "task_violations", "replay_violations", "save_hierarchy",
            "compare_formulations", "plot_comparison", "write_comparison_outputs"]
@@ -326,20 +326,11 @@ def plot_comparison(summary: dict, path, dpi: int = 130) -> Path:
                  f"{summary['priority_ratio']:g} per priority, "
                  f"{'hard' if summary['hard_constraints'] else 'soft'} physical constraints)",
                  fontsize=10)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi)
 
 
 def write_comparison_outputs(summary: dict, output_dir) -> list[Path]:
     """compare.png and summary.json (without the time series) into ``output_dir``."""
-    out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [plot_comparison(summary, out / "compare.png")]
-    path = out / "summary.json"
-    path.write_text(json.dumps({k: v for k, v in summary.items() if k != "series"}, indent=2)
-                    + "\n")
-    paths.append(path)
-    return paths
+    out = output_folder(output_dir)
+    return [plot_comparison(summary, out / "compare.png"),
+            write_summary({k: v for k, v in summary.items() if k != "series"}, out)]

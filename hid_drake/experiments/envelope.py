@@ -49,8 +49,6 @@ is written here.
 
 from __future__ import annotations
 
-import json
-import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -58,6 +56,7 @@ from pathlib import Path
 import numpy as np
 
 from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
+from hid_drake.experiments.outputs import output_folder, save_figure, write_summary
 
 __all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "CRITERIA", "EnvelopeSettings", "Bracket",
            "trial_passed",
@@ -296,29 +295,10 @@ def plot_envelope(summary: dict, path, dpi: int = 130) -> Path:
                  f"band: bisection bracket, resolution {summary['resolution_n'] * duration:.2g}"
                  f" N s)", fontsize=9)
     ax.legend(loc="lower left", bbox_to_anchor=(-0.1, -0.12), fontsize=8)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi)
 
 
 def write_envelope_outputs(summary: dict, output_dir) -> list[Path]:
     """envelope.png and summary.json into ``output_dir``."""
-    out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [plot_envelope(summary, out / "envelope.png")]
-    path = out / "summary.json"
-    path.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
-    paths.append(path)
-    return paths
-
-
-def _json_default(value):
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, float) and math.isnan(value):
-        return None
-    raise TypeError(f"not JSON serializable: {type(value)}")
+    out = output_folder(output_dir)
+    return [plot_envelope(summary, out / "envelope.png"), write_summary(summary, out)]

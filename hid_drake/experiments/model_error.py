@@ -18,15 +18,15 @@ and ``model_error_cop.png`` (CoP predicted vs measured per foot and axis, error 
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
-from hid_drake.experiments.balance import BalanceRun, _json_default, run_balance
+from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.model_error import ModelErrorConfig
+from hid_drake.experiments.outputs import output_folder, write_summary
 
 __all__ = ["PAPER_COP_PREDICTION_ERROR_M", "DEFAULT_LOAD_FRACTION", "LoadedCopErrors",
            "ModelErrorResult", "loaded_cop_errors", "run_model_error", "write_outputs"]
@@ -193,9 +193,6 @@ def plot_cop_comparison(result: ModelErrorResult, path) -> Path:
 
 
 def write_outputs(result: ModelErrorResult, output_dir) -> list[Path]:
-    output_dir = Path(output_dir)
-    output_dir.mkdir(parents=True, exist_ok=True)
-    figure = plot_cop_comparison(result, output_dir / "model_error_cop.png")
-    summary_path = output_dir / "summary.json"
-    summary_path.write_text(json.dumps(result.summary, indent=2, default=_json_default) + "\n")
-    return [figure, summary_path]
+    output_dir = output_folder(output_dir)
+    return [plot_cop_comparison(result, output_dir / "model_error_cop.png"),
+            write_summary(result.summary, output_dir)]

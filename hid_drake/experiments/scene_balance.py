@@ -28,7 +28,6 @@ feet on a support that moves).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -37,6 +36,7 @@ from hid_drake.diagrams.scenes import moving_intervals, scene_motion, \
     support_poses
 from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario
 from hid_drake.experiments.balance import BalanceRun, run_balance
+from hid_drake.experiments.outputs import save_figure
 
 __all__ = ["SCENE_NAMES", "default_scene_duration", "scene_scenario", "run_scene",
            "scene_metrics", "plot_scene", "write_scene_outputs", "FEET_STATIONARY_M"]
@@ -204,11 +204,7 @@ def plot_scene(run: BalanceRun, path, dpi: int = 130) -> Path:
                  f"the support {s.get('max_sole_slip_on_support_m', float('nan')) * 1e3:.2f} mm"
                  f"\nDrake world axes: x forward, y left, z up (paper Fig. 5: X right, "
                  f"Y forward)", fontsize=9)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi)
 
 
 def write_scene_outputs(run: BalanceRun, output_dir) -> list[Path]:

@@ -31,7 +31,6 @@ robot's hydraulics, sensors and estimator.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +40,7 @@ from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, Step, Stepp
 from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.experiments.tracking import tick_statistics
+from hid_drake.experiments.outputs import output_folder, save_figure, write_summary
 
 __all__ = ["PAPER_WORST_CASE_REDUCTION", "default_steps", "stepping_scenario", "SteppingRun",
            "run_stepping", "stepping_metrics", "timing_summary", "plot_fig3", "plot_stepping",
@@ -305,11 +305,7 @@ def plot_fig3(run: SteppingRun, path, dpi: int = 130) -> Path:
     ax.set_ylim(0, 1.25 * top)
     ax.legend(fontsize=7, loc="upper right", ncol=3)
     ax.grid(True, lw=0.4, alpha=0.6)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi)
 
 
 def plot_stepping(run: SteppingRun, path, dpi: int = 130) -> Path:
@@ -349,24 +345,15 @@ def plot_stepping(run: SteppingRun, path, dpi: int = 130) -> Path:
     fig.suptitle(f"Stepping, {s['robot']}, Table I: {s['steps_completed']}/{s['steps_planned']} steps, "
                  f"landing error max {1e3 * s['max_landing_error_m']:.1f} mm, stance slip max "
                  f"{1e3 * s['max_stance_slip_m']:.2f} mm", fontsize=9)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi)
 
 
 def write_stepping_outputs(run: SteppingRun, output_dir) -> list[Path]:
     """fig3.png, stepping.png, summary.json, log.npz (the balance log) and timing.npz
     (per-tick times of both formulations) into ``output_dir``."""
-    from hid_drake.experiments.balance import _json_default
-    out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [plot_fig3(run, out / "fig3.png"), plot_stepping(run, out / "stepping.png")]
-    summary_path = out / "summary.json"
-    summary_path.write_text(json.dumps(run.summary, indent=2, default=_json_default) + "\n")
-    paths.append(summary_path)
-    paths.append(run.balance.log.save_npz(out / "log.npz"))
+    out = output_folder(output_dir)
+    paths = [plot_fig3(run, out / "fig3.png"), plot_stepping(run, out / "stepping.png"),
+             write_summary(run.summary, out), run.balance.log.save_npz(out / "log.npz")]
     timing_path = out / "timing.npz"
     np.savez_compressed(timing_path, tick_time=run.tick_time, contacts=run.contacts_in_tick,
                         **{f"cpu_ms_{k}": v for k, v in run.cpu_ms.items()},

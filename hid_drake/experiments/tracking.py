@@ -30,7 +30,6 @@ given one by one.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -38,6 +37,7 @@ import numpy as np
 
 from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, ComTrajectoryScenario
 from hid_drake.experiments.balance import BalanceRun, run_balance
+from hid_drake.experiments.outputs import output_folder, save_figure, write_summary
 
 __all__ = ["TrackingMotion", "TRACKING_MOTIONS", "PAPER_TICK_MS", "TrackingRun",
            "tracking_scenario", "run_tracking", "tracking_metrics", "tick_statistics",
@@ -256,21 +256,11 @@ def plot_tracking(run: TrackingRun, path, dpi: int = 130) -> Path:
     fig.suptitle(f"CoM tracking (cf. {m.paper_figure}): {m.frequency_hz} Hz sine, amplitude "
                  f"{m.amplitude} m (x, y, z); paper RMSE {m.paper_rmse_m} m, ours "
                  f"{run.summary['com_vertical_rmse_m']:.4f} m (vertical)", fontsize=9)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi)
 
 
 def write_tracking_outputs(run: TrackingRun, output_dir) -> list[Path]:
     """fig6.png, summary.json and log.npz (the balance log) into ``output_dir``."""
-    from hid_drake.experiments.balance import _json_default
-    out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = [plot_tracking(run, out / "fig6.png")]
-    summary_path = out / "summary.json"
-    summary_path.write_text(json.dumps(run.summary, indent=2, default=_json_default) + "\n")
-    paths.append(summary_path)
-    paths.append(run.balance.log.save_npz(out / "log.npz"))
-    return paths
+    out = output_folder(output_dir)
+    return [plot_tracking(run, out / "fig6.png"), write_summary(run.summary, out),
+            run.balance.log.save_npz(out / "log.npz")]

@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from hid_drake.checks import scalar_or_n
+
 __all__ = ["SinusoidalComTrajectory", "smootherstep"]
 
 
@@ -30,21 +32,6 @@ def smootherstep(s):
     de = 30.0 * s**2 * (1.0 - s) ** 2
     dde = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s)
     return e, de, dde
-
-
-def _vector3(value, what: str, positive: bool = False, nonnegative: bool = False) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 0:
-        a = np.full(3, float(a))
-    if a.shape != (3,):
-        raise ValueError(f"{what} must be a scalar or 3 values, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{what} must be finite, got {a}")
-    if positive and np.any(a <= 0):
-        raise ValueError(f"{what} must be > 0, got {a}")
-    if nonnegative and np.any(a < 0):
-        raise ValueError(f"{what} must be >= 0, got {a}")
-    return a
 
 
 class SinusoidalComTrajectory(LeafSystem):
@@ -70,9 +57,9 @@ class SinusoidalComTrajectory(LeafSystem):
     def __init__(self, center, amplitude, frequency, start_time: float = 0.0,
                  ramp_duration: float = 0.0):
         super().__init__()
-        self._center = _vector3(center, "center")
-        self._amplitude = _vector3(amplitude, "amplitude", nonnegative=True)
-        self._frequency = _vector3(frequency, "frequency", positive=True)
+        self._center = scalar_or_n(center, 3, "center")
+        self._amplitude = scalar_or_n(amplitude, 3, "amplitude", nonnegative=True)
+        self._frequency = scalar_or_n(frequency, 3, "frequency", positive=True)
         if not (np.isfinite(start_time) and start_time >= 0):
             raise ValueError(f"start_time must be a number >= 0, got {start_time}")
         if not (np.isfinite(ramp_duration) and ramp_duration >= 0):

@@ -80,6 +80,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import BasicVector, Diagram, EventStatus, LeafSystem, ValueProducer
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
+from hid_drake.checks import scalar_or_n
 from hid_drake.systems.foot_wrench_sensor import FootWrenchSensor
 
 __all__ = [
@@ -277,18 +278,6 @@ def _check_vector(value, n: int, what: str) -> np.ndarray:
     return arr
 
 
-def _per_channel(value, n: int, what: str) -> np.ndarray:
-    """A scalar or length-1 list broadcast to n channels, or exactly n finite values."""
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.size == 1:
-        arr = np.full(n, arr[0])
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{what} must be one value or {n} values, all finite, got {value!r}")
-    if what.endswith(("std", "resolution")) and np.any(arr < 0):
-        raise ValueError(f"{what} must be >= 0, got {value!r}")
-    return arr
-
-
 def _check_seed(seed) -> int:
     if isinstance(seed, float) and seed.is_integer():
         seed = int(seed)
@@ -446,9 +435,9 @@ class NoisyVectorSensor(_SampledNoiseSystem):
         if int(size) < 1:
             raise ValueError(f"NoisyVectorSensor: size must be >= 1, got {size}")
         size = int(size)
-        self._std = _per_channel(noise_std, size, f"{output_name} noise_std")
-        self._bias = _per_channel(bias, size, f"{output_name} bias")
-        self._quantize = _Quantizer(_per_channel(resolution, size, f"{output_name} resolution"))
+        self._std = scalar_or_n(noise_std, size, f"{output_name} noise_std", nonnegative=True)
+        self._bias = scalar_or_n(bias, size, f"{output_name} bias")
+        self._quantize = _Quantizer(scalar_or_n(resolution, size, f"{output_name} resolution", nonnegative=True))
         self._noisy = bool(np.any(self._std > 0))
         self._input = self.DeclareVectorInputPort(input_name, size)
         self.DeclareVectorOutputPort(output_name, size, self._calc_reading,
@@ -516,11 +505,11 @@ class JointEncoders(_SampledNoiseSystem):
         self._velocity_rows = nq + np.array([j.velocity_start() for j in joints], dtype=int)
         self._n = n
         self._config = config
-        self._q_std = _per_channel(config.position_noise_std, n, "position_noise_std")
-        self._q_bias = _per_channel(config.position_bias, n, "joint_encoders.position_bias")
-        self._quantize_position = _Quantizer(_per_channel(config.position_resolution, n, "position_resolution"))
-        self._v_std = _per_channel(config.velocity_noise_std, n, "velocity_noise_std")
-        self._v_bias = _per_channel(config.velocity_bias, n, "joint_encoders.velocity_bias")
+        self._q_std = scalar_or_n(config.position_noise_std, n, "position_noise_std", nonnegative=True)
+        self._q_bias = scalar_or_n(config.position_bias, n, "joint_encoders.position_bias")
+        self._quantize_position = _Quantizer(scalar_or_n(config.position_resolution, n, "position_resolution", nonnegative=True))
+        self._v_std = scalar_or_n(config.velocity_noise_std, n, "velocity_noise_std", nonnegative=True)
+        self._v_bias = scalar_or_n(config.velocity_bias, n, "joint_encoders.velocity_bias")
         self._differentiate = config.velocity_source == "filtered_differentiation"
         tau = config.velocity_filter_time_constant
         self._alpha = math.exp(-self._sample_period / tau) if tau > 0 else 0.0
@@ -756,7 +745,7 @@ def add_robot_sensors(builder, plant, description, config: RobotSensorsConfig | 
             raise ValueError(f"add_robot_sensors: piston_force has size {piston_force.size()}, expected {n}")
         lc = config.load_cells
         load_cells = add(NoisyVectorSensor(n, "piston_force", "load_cell_force", lc.noise_std,
-                                           _per_channel(lc.bias, n, "load_cells.bias"), lc.resolution,
+                                           scalar_or_n(lc.bias, n, "load_cells.bias"), lc.resolution,
                                            period, seed, NOISE_STREAMS["load_cells"], update_kind), "load_cells")
         builder.Connect(piston_force, load_cells.GetInputPort("piston_force"))
         ports["load_cell_force"] = load_cells.GetOutputPort("load_cell_force")

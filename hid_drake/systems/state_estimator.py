@@ -86,7 +86,7 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.common.yaml import yaml_load_typed
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
@@ -97,7 +97,6 @@ __all__ = [
     "StateEstimatorConfig",
     "load_estimator_config",
     "StateEstimator",
-    "rotation_matrix_from_quaternion",
     "quaternion_product",
 ]
 
@@ -456,12 +455,12 @@ class StateEstimator(LeafSystem):
             value.set_value(_Readings(False))
             return
         q_WS = quaternion / norm
-        R_WS = rotation_matrix_from_quaternion(q_WS)
+        R_WS = RotationMatrix(Quaternion(q_WS)).matrix()
         q_WB = q_WS if self._q_SB is None else quaternion_product(q_WS, self._q_SB)
         omega_W = R_WS @ imu[4:7]
         acceleration_W = R_WS @ imu[7:10] + self._gravity
         if self._imu_offset:  # a_WBo = a_WS − ω × (ω × p_BoS)  (α × p_BoS neglected)
-            p_BoS_W = rotation_matrix_from_quaternion(q_WB) @ self._p_BS
+            p_BoS_W = RotationMatrix(Quaternion(q_WB)).matrix() @ self._p_BS
             acceleration_W = acceleration_W - _cross(omega_W, _cross(omega_W, p_BoS_W))
         value.set_value(_Readings(True, qj.copy(), vj.copy(), q_WB, omega_W, acceleration_W,
                                   wrenches[2::6].copy()))
@@ -599,15 +598,6 @@ class StateEstimator(LeafSystem):
         discrete_state.get_mutable_value(self._contact_index)[:] = contact
         discrete_state.get_mutable_value(self._status_index)[0] = float(status)
         return EventStatus.Succeeded()
-
-
-def rotation_matrix_from_quaternion(wxyz: np.ndarray) -> np.ndarray:
-    """R (3, 3) of a unit quaternion [w, x, y, z] (the same as Drake's RotationMatrix(Quaternion))."""
-    w, x, y, z = wxyz.tolist()
-    return np.array([
-        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)]])
 
 
 def quaternion_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
