@@ -226,7 +226,7 @@ class BalanceScenario:
         much (m) below the standing pose's, soles in place (solved by inverse
         kinematics; the tracking experiment needs the room to rise).
     hardware: the robot over LCM instead of the simulated one
-        (``hid_drake.diagrams.hardware.make_station``; ``hid-drake hardware``).
+        (``make_station`` of ``hid_drake.diagrams.station``; ``hid-drake hardware``).
     hardware_station: `HardwareStationConfig` of the LCM link (buses, channels,
         safety supervisor); also used by ``hid-drake lcm-loopback``.
     model_error: `ModelErrorConfig` (default: none): wrong masses, inertias and CoMs in

@@ -35,6 +35,7 @@ import yaml
 from hid_drake.hqp import Level
 from hid_drake.tasks import EQUALITY, TASK_TYPES, ActuatedDynamics, Task, TaskProblem
 from hid_drake.tasks.base import has_unit_row_weights
+from hid_drake.yaml_config import read_yaml_file
 
 PRESETS = ("table1_stepping", "table2_balance", "table3_tracking", "baseline_righetti2012")
 
@@ -108,12 +109,11 @@ class Hierarchy:
 
     @staticmethod
     def from_yaml(path) -> "Hierarchy":
-        path = Path(path)
-        try:
-            data = yaml.safe_load(path.read_text())
-        except OSError as e:
-            raise ValueError(f"cannot read hierarchy file {path}: {e}") from e
-        return Hierarchy.from_dict(data, source=str(path))
+        """A hierarchy from a YAML file, read as every configuration file is
+        (`hid_drake.yaml_config.read_yaml_file`: a missing or unreadable file and YAML
+        syntax errors are ValueErrors naming the file and line)."""
+        text, _ = read_yaml_file(path, "hierarchy")
+        return Hierarchy.from_dict(yaml.safe_load(text), source=str(path))
 
     def to_dict(self) -> dict:
         levels = []
