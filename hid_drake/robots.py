@@ -766,15 +766,21 @@ def _parse(plant: MultibodyPlant, description: RobotDescription, mass_scale: flo
     return instances[0]
 
 
-def _sole_point_properties() -> ProximityProperties:
+def _contact_properties(static_friction: float, dynamic_friction: float) -> ProximityProperties:
+    """Proximity properties of ``GROUND_CONTACT_PARAMETERS`` with this friction (the
+    ground and the sole points)."""
     p = GROUND_CONTACT_PARAMETERS
     props = ProximityProperties()
     AddContactMaterial(dissipation=p["hunt_crossley_dissipation"],
                        point_stiffness=p["point_contact_stiffness"],
-                       friction=CoulombFriction(SOLE_POINT_FRICTION, SOLE_POINT_FRICTION),
+                       friction=CoulombFriction(static_friction, dynamic_friction),
                        properties=props)
     props.AddProperty("material", "relaxation_time", p["relaxation_time"])
     return props
+
+
+def _sole_point_properties() -> ProximityProperties:
+    return _contact_properties(SOLE_POINT_FRICTION, SOLE_POINT_FRICTION)
 
 
 def add_robot(plant: MultibodyPlant, description: RobotDescription,
@@ -856,13 +862,7 @@ def add_ground(plant: MultibodyPlant, static_friction: float = 1.0,
     if not (0 <= dynamic_friction <= static_friction):
         raise ValueError(f"add_ground: need 0 <= dynamic_friction ({dynamic_friction}) "
                          f"<= static_friction ({static_friction})")
-    p = GROUND_CONTACT_PARAMETERS
-    props = ProximityProperties()
-    AddContactMaterial(dissipation=p["hunt_crossley_dissipation"],
-                       point_stiffness=p["point_contact_stiffness"],
-                       friction=CoulombFriction(static_friction, dynamic_friction),
-                       properties=props)
-    props.AddProperty("material", "relaxation_time", p["relaxation_time"])
+    props = _contact_properties(static_friction, dynamic_friction)
     X_WG = HalfSpace.MakePose(np.array([0.0, 0.0, 1.0]), np.zeros(3))
     _drop_half_space_warning()
     plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(),
