@@ -108,6 +108,7 @@ from pydrake.multibody.plant import (
 from pydrake.multibody.tree import FixedOffsetFrame, JointActuatorIndex, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
+from hid_drake.model_error import model_error_urdf, scale_urdf_inertial
 from hid_drake.resources import MODELS_PACKAGE_NAME, models_dir
 from hid_drake.yaml_config import ConfigError, closest, load_yaml_config
 
@@ -726,14 +727,7 @@ def _urdf_text(urdf: Path, mass_scale: float, strip_collision: bool) -> str:
     root = tree.getroot()
     if mass_scale != 1.0:
         for inertial in root.iter("inertial"):
-            mass = inertial.find("mass")
-            if mass is not None:
-                mass.set("value", repr(float(mass.get("value")) * mass_scale))
-            inertia = inertial.find("inertia")
-            if inertia is not None:
-                for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
-                    if inertia.get(key) is not None:
-                        inertia.set(key, repr(float(inertia.get(key)) * mass_scale))
+            scale_urdf_inertial(inertial, mass_scale)
     if strip_collision:
         for link in root.iter("link"):
             for collision in link.findall("collision"):
@@ -765,7 +759,6 @@ def _parse(plant: MultibodyPlant, description: RobotDescription, mass_scale: flo
     else:
         text = _urdf_text(Path(description.urdf), mass_scale, strip)
         if inertial_error:
-            from hid_drake.model_error import model_error_urdf
             text = model_error_urdf(text, model_error)
         instances = parser.AddModelsFromString(text, "urdf")
     if len(instances) != 1:
@@ -773,15 +766,21 @@ def _parse(plant: MultibodyPlant, description: RobotDescription, mass_scale: flo
     return instances[0]
 
 
-def _sole_point_properties() -> ProximityProperties:
+def _contact_properties(static_friction: float, dynamic_friction: float) -> ProximityProperties:
+    """Proximity properties of ``GROUND_CONTACT_PARAMETERS`` with this friction (the
+    ground and the sole points)."""
     p = GROUND_CONTACT_PARAMETERS
     props = ProximityProperties()
     AddContactMaterial(dissipation=p["hunt_crossley_dissipation"],
                        point_stiffness=p["point_contact_stiffness"],
-                       friction=CoulombFriction(SOLE_POINT_FRICTION, SOLE_POINT_FRICTION),
+                       friction=CoulombFriction(static_friction, dynamic_friction),
                        properties=props)
     props.AddProperty("material", "relaxation_time", p["relaxation_time"])
     return props
+
+
+def _sole_point_properties() -> ProximityProperties:
+    return _contact_properties(SOLE_POINT_FRICTION, SOLE_POINT_FRICTION)
 
 
 def add_robot(plant: MultibodyPlant, description: RobotDescription,
@@ -863,13 +862,7 @@ def add_ground(plant: MultibodyPlant, static_friction: float = 1.0,
     if not (0 <= dynamic_friction <= static_friction):
         raise ValueError(f"add_ground: need 0 <= dynamic_friction ({dynamic_friction}) "
                          f"<= static_friction ({static_friction})")
-    p = GROUND_CONTACT_PARAMETERS
-    props = ProximityProperties()
-    AddContactMaterial(dissipation=p["hunt_crossley_dissipation"],
-                       point_stiffness=p["point_contact_stiffness"],
-                       friction=CoulombFriction(static_friction, dynamic_friction),
-                       properties=props)
-    props.AddProperty("material", "relaxation_time", p["relaxation_time"])
+    props = _contact_properties(static_friction, dynamic_friction)
     X_WG = HalfSpace.MakePose(np.array([0.0, 0.0, 1.0]), np.zeros(3))
     _drop_half_space_warning()
     plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(),

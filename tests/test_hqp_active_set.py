@@ -12,25 +12,7 @@ import pytest
 from pydrake.solvers import ClarabelSolver, SolverOptions
 
 from hid_drake.hqp import HierarchicalQpSolver, HqpWarmStart, Level
-from test_hqp import _costs, random_hierarchy, reference_costs
-
-DATA = Path(__file__).parent / "data" / "recorded_cascades.npz"
-FIELDS = ("A", "a", "B", "b", "inequality_weights", "equality_weights")
-HIERARCHIES = ("table2_balance", "table3_tracking")
-
-
-def load_stacks(hierarchy, part):
-    z = np.load(DATA)
-    stacks = []
-    for k in range(int(z[f"{hierarchy}/{part}/count"])):
-        levels = []
-        for j in range(int(z[f"{hierarchy}/{part}/{k}/levels"])):
-            key = f"{hierarchy}/{part}/{k}/{j}"
-            levels.append(Level(**{f: (z[f"{key}/{f}"] if f"{key}/{f}" in z else None)
-                                   for f in FIELDS}, name=str(z[f"{key}/name"])))
-        stacks.append(levels)
-    return stacks
-
+from hqp_reference import HIERARCHIES, _costs, load_stacks, random_hierarchy, reference_costs
 
 def tight_clarabel():
     solver, options = ClarabelSolver(), SolverOptions()

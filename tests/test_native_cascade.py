@@ -11,8 +11,7 @@ import pytest
 from hid_drake import _core
 from hid_drake.hqp import HierarchicalQpSolver, Level
 from numpy_cascade_oracle import HierarchicalQpSolver as NumpyCascade
-from test_hqp import random_hierarchy
-from test_hqp_active_set import HIERARCHIES, load_stacks
+from hqp_reference import HIERARCHIES, load_stacks, random_hierarchy
 
 
 def _num_variables(levels):

@@ -20,7 +20,8 @@ import time
 
 import numpy as np
 
-from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario, build_simulation
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
+from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import simulate
 from hid_drake.hierarchy import build_levels
 from hid_drake.tasks import TaskProblem

@@ -38,10 +38,10 @@ from lcm_fakes import IMU_AT_REST, NAMES, N, PdValveController, make_fake_statio
 
 from hid_drake.diagrams.hardware import (  # noqa: E402
     RobotInterface,
-    connect_controller,
     make_hardware_station,
     robot_interface,
 )
+from hid_drake.diagrams.interface import connect_station_and_controller  # noqa: E402
 from hid_drake.diagrams.robot_stand_in import make_lcm_loopback_station  # noqa: E402
 from hid_drake.experiments.lcm_loopback import LcmTrafficMonitor, lcm_statistics  # noqa: E402
 from hid_drake.lcm import DEFAULT_COMMAND_CHANNEL, DEFAULT_STATUS_CHANNEL  # noqa: E402
@@ -111,7 +111,7 @@ def bench_loop_latency(seconds: float, realtime_rate: float):
     station = builder.AddSystem(make_lcm_loopback_station(
         make_fake_station(), robot, lcm_url=f"memq://bench_loop_{realtime_rate}"))
     controller = builder.AddSystem(PdValveController(np.full(N, 0.3), kp=5.0))
-    connect_controller(builder, station, controller)
+    connect_station_and_controller(builder, station, controller)
     monitor = LcmTrafficMonitor(station.lcm, DEFAULT_STATUS_CHANNEL, DEFAULT_COMMAND_CHANNEL)
     simulator = Simulator(builder.Build())
     simulator.set_target_realtime_rate(realtime_rate)

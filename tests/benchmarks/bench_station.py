@@ -34,7 +34,8 @@ import functools
 import time
 from collections import defaultdict
 
-from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario, build_simulation
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
+from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import make_simulator
 from hid_drake.systems import sensors as sensors_module
 from hid_drake.systems.foot_wrench_sensor import FootWrenchSensor

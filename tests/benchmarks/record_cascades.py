@@ -15,7 +15,7 @@ import argparse
 
 import numpy as np
 
-from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
 from hid_drake.experiments.balance import run_balance
 from hid_drake.hqp import solver as solver_module
 

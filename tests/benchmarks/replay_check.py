@@ -20,7 +20,8 @@ import sys
 
 import numpy as np
 
-from hid_drake.diagrams.simulation import IDEAL_LOOP, BalanceScenario, PushScenario, build_simulation
+from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
+from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import simulate
 
 FORMULATIONS = ("full", "decomposed")
