@@ -3,7 +3,6 @@
 import copy
 import filecmp
 import struct
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -181,10 +180,12 @@ def test_lcm_gen_comes_from_the_pip_package():
 
 
 def test_definitions_ship_with_the_distribution():
-    """pyproject lists the subpackages and the .lcm files as package data."""
-    root = Path(__file__).resolve().parents[1]
-    config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
-    assert {"hid_drake.lcm", "hid_drake.lcm.hid_drake_lcmt"} <= set(config["packages"])
-    assert "*.lcm" in config["package-data"]["hid_drake.lcm"]
+    """The installed package holds the .lcm files and their generated code (the wheel
+    takes whole package folders: pyproject.toml, [tool.scikit-build] wheel.packages)."""
+    import importlib.resources
+    import hid_drake.lcm.hid_drake_lcmt as generated
+    shipped = {p.name for p in importlib.resources.files("hid_drake.lcm").iterdir()}
+    assert {"lcmt_hydraulic_robot_status.lcm", "lcmt_hydraulic_robot_command.lcm"} <= shipped
+    assert hasattr(generated, "lcmt_hydraulic_robot_status")
     names = {p.name for p in regenerate.lcm_definition_files()}
     assert names == {"lcmt_hydraulic_robot_status.lcm", "lcmt_hydraulic_robot_command.lcm"}

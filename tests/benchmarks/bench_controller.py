@@ -18,12 +18,18 @@ from __future__ import annotations
 import argparse
 import time
 
+import sys
+from pathlib import Path
+
 import numpy as np
 
 from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
 from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import simulate
 from hid_drake.hierarchy import build_levels
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from numpy_cascade_oracle import HierarchicalQpSolver as NumpyCascade  # noqa: E402
 from hid_drake.tasks import TaskProblem
 
 
@@ -49,6 +55,7 @@ def replay(sims, samples):
     """Interleaved replay of each simulation's logged states through its controller."""
     out = {}
     handles = {}
+    oracles = {}
     for name, (sim, context) in sims.items():
         controller = sim.controller
         log = sim.loggers["robot_state"].FindLog(context)
@@ -58,7 +65,7 @@ def replay(sims, samples):
         controller.GetInputPort("estimated_state").FixValue(ctx, X[0])
         controller.ExecuteInitializationEvents(ctx)
         handles[name] = (controller, ctx, X)
-        out[name] = {k: [] for k in ("wall", "cpu", "model", "rows", "hqp")}
+        out[name] = {k: [] for k in ("wall", "cpu", "model", "rows", "hqp", "hqp_numpy")}
     count = min(len(h[2]) for h in handles.values())
     for i in range(count):
         for name, (controller, ctx, X) in handles.items():
@@ -84,11 +91,18 @@ def replay(sims, samples):
             levels = build_levels(controller.hierarchy, TaskProblem(qty, model, layout, refs, p, R))
             c2 = time.thread_time()
             solver = scratch_solver(controller, ctx, layout)
-            solver.solve(levels, None if warm is None else warm.warm_start, validate=False)
+            seed = None if warm is None else warm.warm_start
+            solver.solve(levels, seed, validate=False, details=False)
             c3 = time.thread_time()
+            # the numpy cascade the core was ported from, on the same levels (cold: its
+            # working sets are its own)
+            oracle = oracles.setdefault((name, layout.size), NumpyCascade(layout.size))
+            oracle.solve(levels, validate=False)
+            c4 = time.thread_time()
             out[name]["model"].append(c1 - c0)
             out[name]["rows"].append(c2 - c1)
             out[name]["hqp"].append(c3 - c2)
+            out[name]["hqp_numpy"].append(c4 - c3)
             ctx.SetTimeStateAndParametersFrom(updated)
     return out
 
@@ -123,7 +137,9 @@ def main():
         print(f"  {name:10s} tick wall {stats_ms(t['wall'])}")
         print(f"  {'':10s} tick cpu  {stats_ms(t['cpu'])}")
         print(f"  {'':10s} stages (median ms): model {np.median(t['model']) * 1e3:.3f}  "
-              f"rows {np.median(t['rows']) * 1e3:.3f}  hqp {np.median(t['hqp']) * 1e3:.3f}")
+              f"rows {np.median(t['rows']) * 1e3:.3f}  hqp {np.median(t['hqp']) * 1e3:.3f} "
+              f"(numpy cascade on the same levels {np.median(t['hqp_numpy']) * 1e3:.3f}, "
+              f"native/numpy {np.median(t['hqp']) / np.median(t['hqp_numpy']):.2f})")
     full, dec = np.asarray(rep["full"]["cpu"]), np.asarray(rep["decomposed"]["cpu"])
     print(f"\ndecomposed / full (cpu): median {np.median(dec) / np.median(full):.2f}, "
           f"p99 {np.percentile(dec, 99) / np.percentile(full, 99):.2f} "
