@@ -20,11 +20,13 @@ from pathlib import Path as _Path
 _checkout = _Path(__file__).resolve().parent.parent
 if (_checkout / "pyproject.toml").is_file() and (_checkout / "diagrams" / "__init__.py").is_file():
     __path__.append(str(_checkout))
-    try:
-        import importlib.metadata as _metadata
-        _installed = _Path(str(_metadata.distribution("hid-drake").locate_file("hid_drake")))
-        if _installed.is_dir() and _installed.resolve() != _Path(__file__).resolve().parent:
+    import sys as _sys
+    _here = _Path(__file__).resolve().parent
+    for _entry in _sys.path:  # the first installed copy with a built core
+        _installed = _Path(_entry or ".") / "hid_drake"
+        if _installed.resolve() != _here and any(_installed.glob("_core*")):
             __path__.append(str(_installed))
-    except Exception:  # not installed: `import hid_drake._core` says so
-        pass
+            break
+    # (none: not installed, and `import hid_drake._core` says so)
+    del _sys, _here, _entry, _installed
 del _Path, _checkout
