@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/: the data loader
-from test_hqp_active_set import HIERARCHIES, load_stacks  # noqa: E402
+from hqp_reference import HIERARCHIES, load_stacks  # noqa: E402
 
 from hid_drake.hqp import HierarchicalQpSolver  # noqa: E402
 
