@@ -1,4 +1,6 @@
-"""The hierarchical QP cascade of Herzog et al. 2014, Sect. II-B (Eqs. 5-11).
+"""The numpy cascade the compiled core (hid_drake/core/cascade.cpp) was ported from:
+a test and benchmark oracle only, not part of the library. Herzog et al. 2014,
+Sect. II-B (Eqs. 5-11).
 
 One algorithm per level, one acceptance test, one fallback; see the package
 docstring (``hid_drake/hqp/__init__.py``) for the math and the tolerances.
@@ -8,79 +10,20 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
-from types import MappingProxyType
-from typing import Dict, Mapping, Optional, Sequence
+from typing import Dict, Optional, Sequence
 
 import numpy as np
-from pydrake.solvers import MathematicalProgram, MathematicalProgramResult
+from pydrake.solvers import MathematicalProgram
 
 from hid_drake.hqp.backends import Backend
 from hid_drake.hqp.level import Level, ValidatedLevel, trusted_level, validate_level
 from hid_drake.hqp.result import HqpResult, LevelQp, LevelResult
+# the warm start and the level programs are the library's own (only the algorithm is old)
+from hid_drake.hqp.solver import HqpWarmStart, _LevelProgram
 
-__all__ = ["HierarchicalQpSolver", "HqpWarmStart"]
+__all__ = ["HierarchicalQpSolver"]
 
 _perf = time.perf_counter
-
-
-@dataclass(frozen=True)
-class HqpWarmStart:
-    """The working sets a cascade ended with (``HqpResult.warm_start``).
-
-    ``working_sets[r]`` marks, over the inequality rows of levels 0..r (level
-    order, own rows of each level in order), the rows held active at level r's
-    optimum. It only seeds the active-set iterations of the next call with the
-    same ``structure`` (number of variables and level sizes): the answer is the
-    KKT point they reach, whatever they start from. It is immutable (a read-only
-    mapping of read-only arrays), so a deep copy is the object itself: a Drake
-    Context copies its abstract state on every update, and copying the working sets
-    element by element cost ~0.1 ms a tick.
-    """
-
-    structure: tuple
-    working_sets: Mapping[int, np.ndarray]
-
-    def __post_init__(self):
-        frozen = {}
-        for r, working in self.working_sets.items():
-            working = np.array(working, dtype=bool)
-            working.flags.writeable = False
-            frozen[int(r)] = working
-        object.__setattr__(self, "working_sets", MappingProxyType(frozen))
-
-    def __deepcopy__(self, memo):
-        return self
-
-    def __reduce__(self):
-        return HqpWarmStart, (self.structure, dict(self.working_sets))
-
-
-class _LevelProgram:
-    """The level's QP (Eqs. 10, 11) as a MathematicalProgram over x = [p (z); v (m)]:
-
-        min  0.5 x' diag(h) x + b' x      s.t.   A x <= c
-
-    built once per (z, m, rows) and updated in place with UpdateCoefficients.
-    """
-
-    def __init__(self, num_x: int, num_rows: int):
-        prog = MathematicalProgram()
-        self.x = prog.NewContinuousVariables(num_x, "x")
-        self.cost = prog.AddQuadraticCost(np.eye(num_x), np.zeros(num_x), 0.0, self.x,
-                                          is_convex=True)
-        self.lower = np.full(num_rows, -np.inf)
-        self.constraint = (prog.AddLinearConstraint(np.zeros((num_rows, num_x)), self.lower,
-                                                    np.zeros(num_rows), self.x)
-                           if num_rows else None)
-        self.prog = prog
-        self.result = MathematicalProgramResult()
-
-    def update(self, qp: LevelQp) -> None:
-        self.cost.evaluator().UpdateCoefficients(np.diag(qp.hessian_diagonal), qp.linear,
-                                                 qp.constant, True)
-        if self.constraint is not None:
-            self.constraint.evaluator().UpdateCoefficients(qp.A, self.lower, qp.c)
 
 
 class HierarchicalQpSolver:
@@ -140,7 +83,7 @@ class HierarchicalQpSolver:
         if program is None:
             program = self._programs[key] = _LevelProgram(*key)
             self.num_program_builds += 1
-        program.update(qp)
+        program.update(qp.hessian_diagonal, qp.linear, qp.constant, qp.A, qp.c)
         return program
 
     def prepare(self, levels: Sequence[Level]) -> None:
