@@ -88,18 +88,39 @@ positive_int = integer_at_least(1)
 nonnegative_int = integer_at_least(0)
 
 
-def check_hierarchy(value: str, flag: str) -> None:
-    """A preset name, or a hierarchy YAML file that exists and parses."""
-    from hid_drake.hierarchy import PRESETS, load_hierarchy
-    from hid_drake.yaml_config import ConfigError, closest, read_yaml_file
-    if value in PRESETS:
-        return
+def add_run_options(p, output_dir: str, writes: str, realtime_help: str = "0 = as fast as possible",
+                    realtime_default=0.0) -> None:
+    """The options every simulating command ends with: --realtime-rate, --output-dir
+    (``writes``: what goes there), --no-meshcat, --quiet."""
+    p.add_argument("--realtime-rate", type=nonnegative, default=realtime_default, metavar="RATE",
+                   help=f"target real-time rate; {realtime_help}")
+    p.add_argument("--output-dir", default=output_dir, metavar="DIR", help=f"where {writes} go")
+    p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
+    p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
+
+
+def name_or_file(value: str, flag: str, names, what: str, kind: str) -> Path | None:
+    """None for one of ``names``, else the existing file ``value`` names; a missing file
+    is one UserError (with the closest of ``names`` when ``value`` looks like a name)."""
+    from hid_drake.yaml_config import closest
+    if value in names:
+        return None
     path = Path(value).expanduser()
     if not path.exists():
         if path.suffix in (".yaml", ".yml") or path.parent != Path("."):
             raise UserError(f"{flag} {value}: file not found")
-        raise UserError(f"{flag} {value}: unknown hierarchy preset{closest(value, PRESETS)} "
-                        f"(or give a hierarchy YAML file)")
+        raise UserError(f"{flag} {value}: unknown {what}{closest(value, names)} "
+                        f"(or give a {kind} YAML file)")
+    return path
+
+
+def check_hierarchy(value: str, flag: str) -> None:
+    """A preset name, or a hierarchy YAML file that exists and parses."""
+    from hid_drake.hierarchy import PRESETS, load_hierarchy
+    from hid_drake.yaml_config import ConfigError, read_yaml_file
+    path = name_or_file(value, flag, PRESETS, "hierarchy preset", "hierarchy")
+    if path is None:
+        return
     try:
         read_yaml_file(path, "hierarchy")
         if path.suffix not in (".yaml", ".yml"):

@@ -7,7 +7,9 @@ from hid_drake.cli.common import (
     EXIT_CODES,
     HelpFormatter,
     UserError,
+    add_run_options,
     check_hierarchy,
+    name_or_file,
     finite,
     nonnegative,
     package_option,
@@ -92,14 +94,11 @@ def add_balance_parser(sub, name="balance", help="simulated balance experiment u
     p.add_argument("--sensors", choices=["realistic", "ideal"],
                    help="realistic: noise, bias and quantisation of the scenario's sensor_config; "
                         "ideal: exact readings (default: the scenario's, realistic)")
-    p.add_argument("--realtime-rate", type=nonnegative, metavar="RATE",
-                   help="target real-time rate; 0 = as fast as possible (default: the scenario's "
-                        "simulator_config.target_realtime_rate, 0)")
-    p.add_argument("--output-dir", default="hid_drake_output", metavar="DIR",
-                   help="where plots, summary.json and log.npz go (created; checked before "
-                        "the run)")
-    p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
-    p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
+    add_run_options(p, "hid_drake_output",
+                    "plots, summary.json and log.npz (created; checked before the run)",
+                    realtime_help="0 = as fast as possible (default: the scenario's "
+                                  "simulator_config.target_realtime_rate, 0)",
+                    realtime_default=None)
     return p
 
 
@@ -110,17 +109,8 @@ def shipped_scenarios() -> list[str]:
 
 def scenario_path(value: str) -> Path:
     from hid_drake.diagrams.scenario import scenario_file
-    from hid_drake.yaml_config import closest
-    shipped = shipped_scenarios()
-    if value in shipped:
-        return scenario_file(value)
-    path = Path(value).expanduser()
-    if not path.exists():
-        if path.suffix in (".yaml", ".yml") or path.parent != Path("."):
-            raise UserError(f"--scenario {value}: file not found")
-        raise UserError(f"--scenario {value}: no such file or shipped scenario"
-                        f"{closest(value, shipped)}")
-    return path
+    path = name_or_file(value, "--scenario", shipped_scenarios(), "shipped scenario", "scenario")
+    return scenario_file(value) if path is None else path
 
 
 def scenario_from_args(args):

@@ -7,6 +7,7 @@ from hid_drake.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_SURVIVED,
     HelpFormatter,
+    add_run_options,
     check_output_dir,
     finite,
     fmt,
@@ -55,12 +56,7 @@ def register(sub) -> None:
                         "ideal loop")
     p.add_argument("--no-compare", action="store_true",
                    help="run the decomposed controller alone (no full-formulation twin)")
-    p.add_argument("--realtime-rate", type=nonnegative, default=0.0, metavar="RATE",
-                   help="target real-time rate; 0 = as fast as possible")
-    p.add_argument("--output-dir", default="hid_drake_output/step", metavar="DIR",
-                   help="where the figures, summary.json, log.npz and timing.npz go")
-    p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
-    p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
+    add_run_options(p, "hid_drake_output/step", "the figures, summary.json, log.npz and timing.npz")
     p.set_defaults(run=run)
 
 

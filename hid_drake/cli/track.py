@@ -7,6 +7,7 @@ from hid_drake.cli.common import (
     EXIT_INTERRUPTED,
     EXIT_SURVIVED,
     HelpFormatter,
+    add_run_options,
     check_hierarchy,
     check_output_dir,
     fmt,
@@ -57,12 +58,7 @@ def register(sub) -> None:
     p.add_argument("--full-chain", action="store_true",
                    help="run the full chain of the paper's robot (hydraulics, realistic "
                         "sensors, state estimator) instead of the ideal loop")
-    p.add_argument("--realtime-rate", type=nonnegative, default=0.0, metavar="RATE",
-                   help="target real-time rate; 0 = as fast as possible")
-    p.add_argument("--output-dir", default="hid_drake_output/track", metavar="DIR",
-                   help="where fig6.png, summary.json and log.npz go")
-    p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
-    p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
+    add_run_options(p, "hid_drake_output/track", "fig6.png, summary.json and log.npz")
     p.set_defaults(run=run)
 
 
