@@ -83,7 +83,7 @@ class HierarchicalQpSolver:
         if program is None:
             program = self._programs[key] = _LevelProgram(*key)
             self.num_program_builds += 1
-        program.update(qp.hessian_diagonal, qp.linear, qp.constant, qp.A, qp.c)
+        program.update(np.diag(qp.hessian_diagonal), qp.linear, qp.constant, qp.A, qp.c)
         return program
 
     def prepare(self, levels: Sequence[Level]) -> None:

@@ -41,7 +41,7 @@ def check_levels_against_clarabel(solver, result, rel=2e-7):
         prog = solver.level_program(qp)
         ref = clarabel.Solve(prog, None, options)
         assert ref.is_success(), ref.get_solution_result()
-        x_ref = ref.GetSolution(prog.decision_variables())
+        x_ref = qp.from_program(ref.GetSolution(prog.decision_variables()))
         ref_cost = qp.cost(x_ref)
         # the active set's x on the same program
         p = x_of(result, lv)
@@ -160,7 +160,7 @@ def test_a_vertex_with_a_rounding_error_step_is_optimal_not_a_cycle():
     prog = solver.level_program(qp)
     ref = clarabel.Solve(prog, None, options)
     assert ref.is_success()
-    ref_cost = qp.cost(ref.GetSolution(prog.decision_variables()))
+    ref_cost = qp.cost(qp.from_program(ref.GetSolution(prog.decision_variables())))
     for seed in (None, data["seed"]):
         x, active, lam, iterations = solver.solve_level_qp(qp, seed)   # the level's algorithm
         assert x is not None and iterations < 20

@@ -40,8 +40,8 @@ void CheckFinite(const double* data, size_t size, size_t row_length, const std::
 
 // The solve of one cascade from Python: levels is a list of (name, VA, Va, WB, Wb); seeds a
 // list (per level) of None or a bool array over the inequality rows of levels 0..r;
-// fallback None or a callable (h, b, constant, A, c, num_p, num_v, rank) -> (x, active) or
-// a message string.
+// fallback None or a callable (h, b, constant, A, c, num_p, num_v, rank, T) -> (x, active)
+// or a message string.
 int SolveFromPython(Cascade& cascade, nb::list levels, nb::list seeds, nb::object fallback) {
   const int n = cascade.num_variables();
   std::vector<LevelRows> rows;
@@ -101,7 +101,7 @@ int SolveFromPython(Cascade& cascade, nb::list levels, nb::list seeds, nb::objec
   Fallback callback;
   if (!fallback.is_none()) {
     callback = [&fallback](const LevelQp& qp, VectorXd& x, VectorXb& active, std::string& message) {
-      nb::object out = fallback(qp.h, qp.b, qp.constant, qp.A, qp.c, qp.num_p, qp.num_v, qp.rank);
+      nb::object out = fallback(qp.h, qp.b, qp.constant, qp.A, qp.c, qp.num_p, qp.num_v, qp.rank, qp.T);
       if (nb::isinstance<nb::str>(out)) {
         message = nb::cast<std::string>(out);
         return false;
@@ -196,7 +196,7 @@ NB_MODULE(_core, m) {
            [](const Cascade& c, int r) {
              const LevelQp& qp = c.level_qp(r);
              return nb::make_tuple(qp.h, qp.b, qp.constant, qp.A, qp.c, qp.num_p, qp.num_v,
-                                   qp.rank, qp.row_ids);
+                                   qp.rank, qp.row_ids, qp.T);
            },
            "r"_a);
 }

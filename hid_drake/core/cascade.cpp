@@ -1,7 +1,7 @@
 // See cascade.hpp. The numbered comments follow hid_drake/hqp/__init__.py.
 #include "cascade.hpp"
 
-#include <Eigen/SVD>
+#include <Eigen/QR>
 
 #include <algorithm>
 #include <cmath>
@@ -10,11 +10,15 @@
 namespace hid_drake {
 namespace {
 
-int CountRank(const VectorXd& s, double tolerance) {
-  const double smax = s.size() ? s(0) : 0.0;
-  const double threshold = tolerance * std::max(smax, 1.0);
+// The numerical rank of a column-pivoted Householder QR, with the cascade's rule for every
+// factorization: |R_ii| > tolerance * max(|R_00|, 1) (pivoting makes |R_ii| non-increasing).
+int QrRank(const Eigen::ColPivHouseholderQR<MatrixXd>& qr, double tolerance) {
+  const MatrixXd& R = qr.matrixQR();
+  const int d = static_cast<int>(std::min(R.rows(), R.cols()));
+  if (d == 0) return 0;
+  const double threshold = tolerance * std::max(std::abs(R(0, 0)), 1.0);
   int rank = 0;
-  for (int i = 0; i < s.size(); ++i) rank += s(i) > threshold;
+  while (rank < d && std::abs(R(rank, rank)) > threshold) ++rank;
   return rank;
 }
 
@@ -31,8 +35,13 @@ void SelectRows(const In& M, const VectorXb& mask, MatrixXd& out) {
 Cascade::Cascade(int num_variables, const CascadeOptions& options)
     : n_(num_variables), options_(options) {}
 
-// The level's QP in the rotated nullspace basis (Eqs. 8, 10, 11). With the SVD
-// W B Z = U S V', Zr = Z V makes the equality cost diagonal: sum_i (s_i p_i + (U' w0)_i)^2.
+// The level's QP in the rotated nullspace basis (Eqs. 8, 10, 11), from two QRs instead of
+// an SVD: the column-pivoted QR (W B Z)' P = Q R gives the rank r and W B Z Q = P [R1' 0]
+// (R1: the first r rows of R); the QR R1' = Q2 T (T: r x r, upper triangular) then gives
+// ||W B Z Q p + w0||^2 = ||u + g||^2 + ||w0||^2 - ||g||^2 with u = T p_1, g = Q2' P' w0.
+// The level's coordinates are x = [u (r); p_2 (flat); v (slacks)] with the basis
+// Zr = [Z Q_1 T^-1, Z Q_2]: the Hessian is 2 on u and on v, 0 on the flat coordinates
+// (whose columns Z Q_2 stay orthonormal, the nullspace that Eq. 9 shrinks).
 // Rows [V A Zr, -I] x <= -(V A y + V a) (own) and [C Zr, 0] x <= max(bound - C y, 0)
 // (carried, never tighter than at x = 0, so x = (0, max(own, 0)) is always feasible).
 // Carried rows with no component left in the nullspace always hold and are dropped.
@@ -45,16 +54,25 @@ void Cascade::BuildLevelQp(const LevelRows& L, int own_offset, bool top, LevelQp
   qp.h.tail(m).setConstant(2.0);
   qp.constant = 0.0;
   qp.rank = 0;
+  qp.T.resize(0, 0);
   if (k) {
     const VectorXd w0 = L.WB * y_ + L.Wb;
-    MatrixXd WBZ = top ? MatrixXd(L.WB) : MatrixXd(L.WB * Z_);
-    Eigen::JacobiSVD<MatrixXd, Eigen::ColPivHouseholderQRPreconditioner> svd(WBZ, Eigen::ComputeThinU | Eigen::ComputeFullV);
-    const VectorXd& s = svd.singularValues();
-    const int rank = CountRank(s, options_.rank_tolerance);
-    if (top) Zr_ = svd.matrixV(); else Zr_.noalias() = Z_ * svd.matrixV();
-    const VectorXd g = svd.matrixU().leftCols(rank).transpose() * w0;
-    qp.h.head(rank) = 2.0 * s.head(rank).array().square();
-    qp.b.head(rank) = 2.0 * s.head(rank).cwiseProduct(g);
+    const MatrixXd WBZt = top ? MatrixXd(L.WB.transpose()) : MatrixXd((L.WB * Z_).transpose());
+    const Eigen::ColPivHouseholderQR<MatrixXd> qr(WBZt);
+    const int rank = QrRank(qr, options_.rank_tolerance);
+    if (top) Zr_ = qr.householderQ(); else Zr_.noalias() = Z_ * qr.householderQ();
+    if (rank) {
+      const MatrixXd R1t = qr.matrixQR().topRows(rank).triangularView<Eigen::Upper>().transpose();
+      const Eigen::HouseholderQR<MatrixXd> qr2(R1t);  // k x rank, k >= rank
+      const VectorXd w0p = qr.colsPermutation().transpose() * w0;
+      const VectorXd g = (qr2.householderQ().transpose() * w0p).head(rank);
+      const auto T = qr2.matrixQR().topLeftCorner(rank, rank).triangularView<Eigen::Upper>();
+      auto ranked = Zr_.leftCols(rank);
+      T.solveInPlace<Eigen::OnTheRight>(ranked);
+      qp.T = T;
+      qp.h.head(rank).setConstant(2.0);
+      qp.b.head(rank) = 2.0 * g;
+    }
     qp.constant = w0.squaredNorm();
     qp.rank = rank;
   } else {
@@ -94,10 +112,11 @@ void Cascade::BuildLevelQp(const LevelRows& L, int own_offset, bool top, LevelQp
 
 // The level QP with the rows W held as equalities, solved exactly. The flat coordinates
 // (h = 0) take the value nearest to `reference` (nullptr: zero, the minimum-norm point) that
-// satisfies the rows: with A_W = [A_r, A_f] and the SVD A_f = U1 S1 V1', the ranked part
-// solves the QP under U2' A_r x_r = U2' c_W (Schur complement, diagonal Hessian), and
-// x_f = f0 + V1 S1^-1 U1' (c_W - A_r x_r - A_f f0); lam = U2 mu. Returns false when the
-// rows are dependent or inconsistent.
+// satisfies the rows: with A_W = [A_r, A_f] and the column-pivoted QR A_f P = U R (U = [U1 U2],
+// U1 spanning the flat columns' range), the ranked part solves the QP under
+// U2' A_r x_r = U2' c_W (Schur complement, diagonal Hessian), and x_f = f0 + the
+// minimum-norm d with U1' A_f d = U1' (c_W - A_r x_r - A_f f0) (a second QR of R1');
+// lam = U2 mu. Returns false when the rows are dependent or inconsistent.
 bool Cascade::Eqp(const LevelQp& qp, const VectorXb& W, const VectorXd* reference,
                   VectorXd& x, VectorXd& lam) {
   const int nx = static_cast<int>(qp.h.size());
@@ -129,19 +148,15 @@ bool Cascade::Eqp(const LevelQp& qp, const VectorXb& W, const VectorXd* referenc
   Ar.leftCols(rank) = A.leftCols(rank);
   Ar.rightCols(nr - rank) = A.rightCols(nr - rank);
   MatrixXd U;
-  VectorXd s;
-  MatrixXd V1;
+  Eigen::ColPivHouseholderQR<MatrixXd> qr_f;
   int rank_f = 0;
   if (nf) {
-    Eigen::JacobiSVD<MatrixXd, Eigen::ColPivHouseholderQRPreconditioner> svd(A.middleCols(rank, nf), Eigen::ComputeFullU | Eigen::ComputeThinV);
-    s = svd.singularValues();
+    qr_f.compute(A.middleCols(rank, nf));
     // a working-row combination whose flat component is this small is left to the ranked
-    // coordinates: meeting it with the flat ones takes 1/s times its residual (with 1e-8
-    // the Table III preset fell under a 100 N push)
-    const double smax = s.size() ? s(0) : 0.0;
-    for (int i = 0; i < s.size(); ++i) rank_f += s(i) > 1e-7 * std::max(smax, 1.0);
-    U = svd.matrixU();
-    V1 = svd.matrixV().leftCols(rank_f);
+    // coordinates: meeting it with the flat ones takes 1/|R_ii| times its residual (with
+    // 1e-8 the Table III preset fell under a 100 N push)
+    rank_f = QrRank(qr_f, 1e-7);
+    U = qr_f.householderQ();
   } else {
     U.setIdentity(k, k);
   }
@@ -164,8 +179,15 @@ bool Cascade::Eqp(const LevelQp& qp, const VectorXb& W, const VectorXd* referenc
   if (rank_f) {
     VectorXd rhs = c - Ar * xr;
     if (reference) rhs -= A.middleCols(rank, nf) * x.segment(rank, nf);
-    const VectorXd coef = (U.leftCols(rank_f).transpose() * rhs).cwiseQuotient(s.head(rank_f));
-    x.segment(rank, nf) += V1 * coef;
+    // R1 P' d = U1' rhs with R1 = T3' Q3' (QR of R1'): d = P Q3 T3'^-1 U1' rhs
+    const MatrixXd R1t = qr_f.matrixQR().topRows(rank_f).triangularView<Eigen::Upper>().transpose();
+    const Eigen::HouseholderQR<MatrixXd> qr3(R1t);  // nf x rank_f
+    VectorXd permuted = VectorXd::Zero(nf);
+    permuted.head(rank_f) = qr3.matrixQR().topLeftCorner(rank_f, rank_f)
+        .triangularView<Eigen::Upper>().transpose().solve(U.leftCols(rank_f).transpose() * rhs);
+    permuted.applyOnTheLeft(qr3.householderQ());
+    const VectorXd d = qr_f.colsPermutation() * permuted;
+    x.segment(rank, nf) += d;
   }
   if (!x.allFinite() || !lam.allFinite()) return false;
   // dependent or inconsistent working rows leave the point off its working set
@@ -287,10 +309,12 @@ void Cascade::Carry(const LevelRows& L, const LevelQp& qp, const VectorXd& multi
   if (binding.any() && Z.cols()) {
     MatrixXd R;
     SelectRows(rows_y_, binding, R);
-    const MatrixXd RZ = R * Z;
-    Eigen::JacobiSVD<MatrixXd, Eigen::ColPivHouseholderQRPreconditioner> svd(RZ, Eigen::ComputeFullV);
-    const int rank = CountRank(svd.singularValues(), options_.rank_tolerance);
-    Z = (Z * svd.matrixV().rightCols(Z.cols() - rank)).eval();
+    // the nullspace of R Z: with the column-pivoted QR (R Z)' P = Q R', Q's last
+    // columns past the rank
+    const Eigen::ColPivHouseholderQR<MatrixXd> qr((R * Z).transpose());
+    const int rank = QrRank(qr, options_.rank_tolerance);
+    const MatrixXd ZQ = Z * qr.householderQ();
+    Z = ZQ.rightCols(Z.cols() - rank);
   }
   Z_ = std::move(Z);
   // carried rows that stay carried, then the own rows that did not bind
@@ -359,6 +383,7 @@ int Cascade::MinimumNormStep(const Fallback& fallback) {
   qp.num_p = z;
   qp.num_v = 0;
   qp.rank = z;
+  qp.T.resize(0, 0);  // Z is orthonormal: u = p
   VectorXd x, lam;
   VectorXb W;
   int iterations = 0;

@@ -8,8 +8,9 @@
 // y in what is left (the remaining nullspace under the carried rows), so y is unique: no
 // warm start can change it.
 //
-// One algorithm per level: the SVD of W B Z makes the level's Hessian diagonal (2 s_i^2 on
-// the rank directions, 0 on the flat ones, 2 on the slacks); a primal active-set method with
+// One algorithm per level: two QR factorizations of W B Z make the level's Hessian diagonal
+// (2 on the rank directions scaled by the equalities, 0 on the flat ones, 2 on the slacks:
+// see BuildLevelQp); a primal active-set method with
 // exact equality-constrained steps solves it; the working sets of the previous call seed it.
 // A level the method cannot solve is handed to a fallback (the level's MathematicalProgram,
 // solved by a Drake solver in Python) through a callback.
@@ -46,7 +47,10 @@ struct CascadeOptions {
 };
 
 // One level's QP as solved (Eqs. 10, 11 in the rotated nullspace basis), over
-// x = [p (num_p); v (num_v)]: min 0.5 x' diag(h) x + b' x + constant  s.t.  A x <= c.
+// x = [u (rank); p_flat (num_p - rank); v (num_v)]:
+//   min 0.5 x' diag(h) x + b' x + constant  s.t.  A x <= c.
+// u = T p_ranked are the ranked coordinates scaled by the level's equalities (T upper
+// triangular, rank x rank; empty means the identity), so the Hessian is diagonal.
 struct LevelQp {
   VectorXd h, b;
   double constant = 0.0;
@@ -54,6 +58,7 @@ struct LevelQp {
   VectorXd c;
   int num_p = 0, num_v = 0, rank = 0;
   VectorXi row_ids;  // global inequality-row index of each row of A
+  MatrixXd T;        // u = T p_ranked (see above)
 };
 
 enum class LevelStatus { kSolved, kSolvedFallback, kTrivial, kDetermined, kFailed, kSkipped };

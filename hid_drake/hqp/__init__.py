@@ -17,12 +17,15 @@ can worsen a higher level's cost (beyond ``slack_tolerance``).
 
 One algorithm per level (`HierarchicalQpSolver`)
 ------------------------------------------------
-* Nullspace (Eq. 8): with the SVD W_r B_r Z = U S V^T the level is written in the
-  rotated basis Zr = Z V, where its equality cost is diagonal,
-  sum_i (s_i p_i + (U^T w0)_i)^2. Directions with s_i <= rank_tolerance max(s_max, 1)
-  are "flat": the level's cost does not depend on them.
-* The level QP over x = [p; v] then has a DIAGONAL Hessian: 2 s_i^2 on the rank
-  directions, 2 on the slacks v, and exactly 0 on the flat directions. It is solved
+* Nullspace (Eq. 8): the column-pivoted QR (W_r B_r Z)^T P = Q R gives the rank r
+  (|R_ii| > rank_tolerance max(|R_00|, 1)) and the rotated basis Zr = Z Q, in which
+  W_r B_r Zr = P [R_1^T 0]; the QR R_1^T = Q_2 T then gives the level's equality cost
+  ||u + g||^2 + const in the scaled coordinates u = T p_ranked (g = Q_2^T P^T w0).
+  The other directions are "flat": the level's cost does not depend on them. (QR,
+  not an SVD: the same subspaces and costs for less work, see the README's
+  performance section; the rank rule compares |R_ii| instead of singular values.)
+* The level QP over x = [u; p_flat; v] then has a DIAGONAL Hessian: 2 on the ranked
+  coordinates u and on the slacks v, exactly 0 on the flat directions. It is solved
   by a primal active-set method whose equality-constrained steps are exact: the flat
   coordinates take the minimum-norm value the working rows need (the limit of a
   vanishing Tikhonov term; a finite one biases the level's optimum, because flat
@@ -35,8 +38,10 @@ One algorithm per level (`HierarchicalQpSolver`)
 * One acceptance test: every row feasible within kkt_tolerance (1 + |c|), every
   multiplier >= -kkt_tolerance (1 + max|lam|) (default 1e-9). When the method does not
   reach it (iteration cap, singular working set), the level's MathematicalProgram
-  (built once per shape, updated with UpdateCoefficients, see
-  `HierarchicalQpSolver.level_program`) is solved by Clarabel: the one fallback.
+  (built once per shape, updated with UpdateCoefficients, over the orthonormal
+  coordinates [p_ranked; p_flat; v], which interior-point solvers handle better than
+  the scaled u; see `HierarchicalQpSolver.level_program`) is solved by Clarabel: the
+  one fallback.
 * Carried rows (Eq. 9): after level r, a row held active with a positive multiplier is
   active in every optimum of the level (a convex QP's multipliers serve every optimal
   point), so the lower levels move in its nullspace; this includes every violated own

@@ -15,12 +15,19 @@ __all__ = ["LevelQp", "LevelResult", "HqpResult"]
 class LevelQp:
     """One level's QP as solved (Eqs. 10, 11, in the rotated nullspace basis).
 
-    Over x = [p (num_p); v (num_v)]: minimise 0.5 x' diag(hessian_diagonal) x +
-    linear' x + constant subject to A x <= c. p are the coordinates of the free
-    directions (the first ``rank`` are fixed by the level's equalities, the rest
-    are flat: zero curvature), v the slacks of the level's own inequalities.
-    ``row_ids``: the global index (over all levels' inequality rows) of each row
-    of A. `HierarchicalQpSolver.level_program` makes it a MathematicalProgram.
+    Over x = [u (rank); p_flat (num_p - rank); v (num_v)]: minimise
+    0.5 x' diag(hessian_diagonal) x + linear' x + constant subject to A x <= c.
+    The free directions of the higher levels are split by the level's equalities
+    into ``rank`` ranked ones and flat ones (zero curvature); u = T p_ranked are the
+    ranked coordinates scaled by the equalities (T = ``ranked_factor``, upper
+    triangular; None: the identity), which makes the Hessian diagonal; v are the
+    slacks of the level's own inequalities. ``row_ids``: the global index (over all
+    levels' inequality rows) of each row of A.
+
+    `HierarchicalQpSolver.level_program` makes it a MathematicalProgram over the
+    orthonormal coordinates x_p = [p_ranked; p_flat; v] (`program_data`; Hessian
+    T' diag(h) T on p_ranked), which every solver handles well; `from_program` maps
+    that program's solution back to x.
     """
     hessian_diagonal: np.ndarray
     linear: np.ndarray
@@ -31,10 +38,34 @@ class LevelQp:
     num_v: int
     rank: int
     row_ids: np.ndarray
+    ranked_factor: Optional[np.ndarray] = None
 
     def cost(self, x: np.ndarray) -> float:
         """The level's cost ||v||^2 + ||w||^2 at x (the QP objective)."""
         return float(0.5 * x @ (self.hessian_diagonal * x) + self.linear @ x + self.constant)
+
+    def program_data(self):
+        """(Q, b, A_p): the QP over x_p, min 0.5 x_p' Q x_p + b' x_p + constant
+        s.t. A_p x_p <= c, the same QP as over x = `from_program` (x_p)."""
+        h, b, A = self.hessian_diagonal, self.linear, self.A
+        Q = np.diag(h)
+        T, r = self.ranked_factor, self.rank
+        if T is None or T.size == 0 or r == 0:
+            return Q, b, A
+        Q[:r, :r] = T.T @ (h[:r, None] * T)
+        b = b.copy()
+        b[:r] = T.T @ b[:r]
+        A = A.copy()
+        A[:, :r] = self.A[:, :r] @ T
+        return Q, b, A
+
+    def from_program(self, x_program: np.ndarray) -> np.ndarray:
+        """x (the level coordinates) of a point x_p of the program of `program_data`."""
+        x = np.array(x_program, dtype=float)
+        T, r = self.ranked_factor, self.rank
+        if T is not None and T.size and r:
+            x[:r] = T @ x[:r]
+        return x
 
 
 @dataclass

@@ -77,9 +77,9 @@ class HqpWarmStart:
 
 
 class _LevelProgram:
-    """The level's QP (Eqs. 10, 11) as a MathematicalProgram over x = [p (z); v (m)]:
+    """A level's QP as a MathematicalProgram over x_p (`LevelQp.program_data`):
 
-        min  0.5 x' diag(h) x + b' x + constant      s.t.   A x <= c
+        min  0.5 x_p' Q x_p + b' x_p + constant      s.t.   A_p x_p <= c
 
     built once per (number of variables, number of rows) and updated in place with
     UpdateCoefficients.
@@ -97,8 +97,8 @@ class _LevelProgram:
         self.prog = prog
         self.result = MathematicalProgramResult()
 
-    def update(self, h, b, constant, A, c) -> None:
-        self.cost.evaluator().UpdateCoefficients(np.diag(h), b, constant, True)
+    def update(self, Q, b, constant, A, c) -> None:
+        self.cost.evaluator().UpdateCoefficients(Q, b, constant, True)
         if self.constraint is not None:
             self.constraint.evaluator().UpdateCoefficients(A, self.lower, c)
 
@@ -166,17 +166,20 @@ class HierarchicalQpSolver:
 
     # ------------------------------------------------------------------ programs
     def level_program(self, qp: LevelQp) -> MathematicalProgram:
-        """The MathematicalProgram of a level (``result.levels[r].qp``), with the
-        level's coefficients: to inspect it or solve it with any Drake solver."""
-        return self._program(qp.hessian_diagonal, qp.linear, qp.constant, qp.A, qp.c).prog
+        """The MathematicalProgram of a level (``result.levels[r].qp``) over the
+        orthonormal coordinates x_p (`LevelQp.program_data`), with the level's
+        coefficients: to inspect it or solve it with any Drake solver
+        (``qp.from_program`` maps its solution to the level coordinates)."""
+        return self._program(qp).prog
 
-    def _program(self, h, b, constant, A, c) -> _LevelProgram:
-        key = (h.size, A.shape[0])
+    def _program(self, qp: LevelQp) -> _LevelProgram:
+        key = (qp.hessian_diagonal.size, qp.A.shape[0])
         program = self._programs.get(key)
         if program is None:
             program = self._programs[key] = _LevelProgram(*key)
             self.num_program_builds += 1
-        program.update(h, b, constant, A, c)
+        Q, b, A = qp.program_data()
+        program.update(Q, b, qp.constant, A, qp.c)
         return program
 
     def prepare(self, levels: Sequence[Level]) -> None:
@@ -185,15 +188,15 @@ class HierarchicalQpSolver:
         result = self.solve(levels)
         for lv in result.levels:
             if lv.qp is not None:
-                qp = lv.qp
-                program = self._program(qp.hessian_diagonal, qp.linear, qp.constant, qp.A, qp.c)
+                program = self._program(lv.qp)
                 self.fallback.solver.Solve(program.prog, None, self.fallback.options,
                                            program.result)
 
-    def _solve_program(self, h, b, constant, A, c, num_p, num_v, rank):
+    def _solve_program(self, h, b, constant, A, c, num_p, num_v, rank, T):
         """The fallback callback of the core: the level's MathematicalProgram solved by
-        the Drake backend; (x, active rows) or a message."""
-        program = self._program(h, b, constant, A, c)
+        the Drake backend; (x, active rows) in the level coordinates, or a message."""
+        qp = LevelQp(h, b, constant, A, c, num_p, num_v, rank, None, T)
+        program = self._program(qp)
         backend = self.fallback
         try:
             backend.solver.Solve(program.prog, None, backend.options, program.result)
@@ -201,7 +204,7 @@ class HierarchicalQpSolver:
             return str(exc)
         if not program.result.is_success():
             return str(program.result.get_solution_result())
-        x = program.result.GetSolution(program.x)
+        x = qp.from_program(program.result.GetSolution(program.x))
         if not np.isfinite(x).all():
             return "non-finite solution"
         active = A @ x >= c - 1e-7 * (1.0 + np.abs(c))
@@ -272,8 +275,7 @@ class HierarchicalQpSolver:
                 st = statuses[r]
                 qp = None
                 if st in ("solved", "solved_fallback", "trivial", "failed"):
-                    h, b, constant, A, c, num_p, num_v, rank, row_ids = cascade.level_qp(r)
-                    qp = LevelQp(h, b, constant, A, c, num_p, num_v, rank, row_ids)
+                    qp = LevelQp(*cascade.level_qp(r))
                 solved = st in ("solved", "solved_fallback", "trivial")
                 result.levels.append(LevelResult(
                     index=r, name=L.name, status=st, inequality_slack=rep.inequality_slack,
