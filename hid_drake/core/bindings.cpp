@@ -192,6 +192,25 @@ NB_MODULE(_core, m) {
       .def_prop_ro("y", [](const Cascade& c) { return c.y(); })
       .def_prop_ro("minimum_norm_iterations", &Cascade::minimum_norm_iterations)
       .def("report", [](const Cascade& c, int r) { return c.reports().at(r); }, "r"_a)
+      .def("summary",
+           [](const Cascade& c) {
+             // what the control loop reads of every level, in one call: statuses, the
+             // norms of the inequality slacks and equality residuals, the working sets
+             const auto& reports = c.reports();
+             nb::list statuses, working_sets;
+             VectorXd slack_norms(reports.size()), residual_norms(reports.size());
+             for (size_t r = 0; r < reports.size(); ++r) {
+               const LevelReport& report = reports[r];
+               statuses.append(report.status);
+               slack_norms(r) = report.inequality_slack.norm();
+               residual_norms(r) = report.equality_residual.norm();
+               working_sets.append(report.has_working_set ? nb::cast(report.working_set)
+                                                          : nb::none());
+             }
+             return nb::make_tuple(statuses, slack_norms, residual_norms, working_sets);
+           },
+           "(statuses, inequality slack norms, equality residual norms, working sets or None)"
+           " of the last solve, per level")
       .def("level_qp",
            [](const Cascade& c, int r) {
              const LevelQp& qp = c.level_qp(r);

@@ -249,28 +249,25 @@ class HierarchicalQpSolver:
             [(L.name, _c_array(L.VA), _c_array(L.Va), _c_array(L.WB), _c_array(L.Wb))
              for L in vls],
             [seeds.get(r) for r in range(len(vls))], self._solve_program)
-        reports = [cascade.report(r) for r in range(len(vls))]
-        working_sets = {r: rep.working_set for r, rep in enumerate(reports)
-                        if rep.has_working_set}
-        statuses = [_STATUS[rep.status] for rep in reports]
+        codes, slack_norms, residual_norms, working = cascade.summary()
+        statuses = [_STATUS[code] for code in codes]
         y = cascade.y
         failed_level = None if failed < 0 else failed
         status = "success"
         if failed_level is not None:
             status = (f"level {failed} ({vls[failed].name!r}) failed: {self.fallback.name}: "
-                      f"{reports[failed].message}")
+                      f"{cascade.report(failed).message}")
         result = HqpResult(
             y=y, levels=[], success=failed_level is None, status=status,
             solve_time=_perf() - t_start, failed_level=failed_level,
             backend="active_set" if self.backend == NATIVE else self.backend,
             program_builds=self.num_program_builds,
-            warm_start=HqpWarmStart(structure, working_sets), level_solutions=[],
-            level_names=[L.name for L in vls], level_status=statuses,
-            inequality_slack_norms=np.array([math.sqrt(rep.inequality_slack @ rep.inequality_slack)
-                                             for rep in reports]),
-            equality_residual_norms=np.array([math.sqrt(rep.equality_residual @ rep.equality_residual)
-                                              for rep in reports]))
+            warm_start=HqpWarmStart(structure, {r: w for r, w in enumerate(working)
+                                                if w is not None}),
+            level_solutions=[], level_names=[L.name for L in vls], level_status=statuses,
+            inequality_slack_norms=slack_norms, equality_residual_norms=residual_norms)
         if details:
+            reports = [cascade.report(r) for r in range(len(vls))]
             for r, (L, rep) in enumerate(zip(vls, reports)):
                 st = statuses[r]
                 qp = None
