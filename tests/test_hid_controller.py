@@ -330,20 +330,40 @@ def test_missing_effort_limit_is_a_configuration_error(setup):
                                               nominal_joint_positions=nominal)
 
 
-def test_yaw_moment_bounds_need_rectangular_soles(setup):
-    """Table II's friction cones carry the yaw rows of a rectangular sole's contact
-    wrench cone: a sole of another shape is a configuration-time error naming the
-    contact, not a failure at the first tick."""
+def test_yaw_moment_bounds_on_a_sole_that_is_not_a_rectangle(setup):
+    """Table II's friction cones carry the yaw rows of each sole's contact wrench
+    cone for any convex sole: with a diamond-shaped left sole the controller builds,
+    solves a standing tick, and its predicted left wrench lies in the diamond's cone
+    (its vertices' pyramid forces can sum to it: a linear program)."""
     import dataclasses
+    from scipy.optimize import linprog
     description, plant, nominal = setup
-    diamond = [[0.125, 0.0], [0.0, 0.045], [-0.125, 0.0], [0.0, -0.045]]
-    contacts = [dataclasses.replace(description.contacts[0], support_polygon=np.array(diamond)),
+    diamond = np.array([[0.125, 0.0], [0.0, 0.045], [-0.125, 0.0], [0.0, -0.045]])
+    contacts = [dataclasses.replace(description.contacts[0], support_polygon=diamond),
                 *description.contacts[1:]]
-    with pytest.raises(ValueError, match="left_foot.*rectangular"):
-        HierarchicalInverseDynamicsController(plant, contacts, "table2_balance",
-                                              nominal_joint_positions=nominal)
-    HierarchicalInverseDynamicsController(plant, contacts, "table3_tracking",
-                                          nominal_joint_positions=nominal)
+    controller = HierarchicalInverseDynamicsController(plant, contacts, "table2_balance",
+                                                       nominal_joint_positions=nominal)
+    context = controller.CreateDefaultContext()
+    x0 = standing_state(plant, description)
+    controller.GetInputPort("estimated_state").FixValue(context, x0)
+    nq = plant.num_positions()
+    com = controller.whole_body_model.compute(x0[:nq], x0[nq:]).com
+    controller.GetInputPort("com_reference").FixValue(context, np.concatenate([com, np.zeros(6)]))
+    controller.ExecuteInitializationEvents(context)
+    diag = context.get_discrete_state(1).get_value()
+    layout = controller.diagnostics_layout
+    assert diag[layout["status"]][0] == 0.0   # OK
+    w = diag[layout["contact_wrenches"]][0:6]   # the diamond foot, in its sole frame
+    mu = 0.5
+    rays = [np.concatenate([f, np.cross([x, y, 0.0], f)]) for x, y in diamond
+            for f in ([mu, mu, 1], [mu, -mu, 1], [-mu, mu, 1], [-mu, -mu, 1])]
+    G = np.array(rays).T
+    # inside the cone up to the CoP margin's and the solver's tolerances: scaled by 1.001
+    w_inside = w.copy()
+    w_inside[2] *= 1.001
+    assert w[2] > 50.0
+    assert linprog(np.zeros(G.shape[1]), A_eq=G, b_eq=w_inside, bounds=(0, None),
+                   method="highs").status == 0
 
 
 def test_base_position_gain_needs_and_uses_a_reference(setup):

@@ -201,15 +201,25 @@ def test_torsional_friction_rows_against_direct_computation(robot):
         FrictionCone(torsional_coefficient=-0.1)
 
 
+def _vertex_generators(polygon, mu):
+    """(6, 4k): the sole-frame wrenches [f; p x f] of the friction pyramid's edges at
+    every vertex p of ``polygon``."""
+    rays = [np.concatenate([f, np.cross([x, y, 0.0], f)])
+            for x, y in polygon for f in ([mu, mu, 1], [mu, -mu, 1], [-mu, mu, 1], [-mu, -mu, 1])]
+    return np.array(rays, dtype=float).T
+
+
+def _realisable(G, w):
+    """Is w a non-negative combination of the columns of G (a linear program)?"""
+    from scipy.optimize import linprog
+    return linprog(np.zeros(G.shape[1]), A_eq=G, b_eq=w, bounds=(0, None),
+                   method="highs").status == 0
+
+
 def test_yaw_moment_rows_are_the_wrenches_of_four_corner_forces(robot):
     """FrictionCone.yaw_moment_bounds with the pyramid and CoP rows (no margin) admit
     exactly the sole wrenches that four corner forces, each in the pyramid of mu, sum
-    to (checked by a linear program over the corner forces), on a tilted sole and on
-    an off-centre rectangle; a polygon other than an axis-aligned rectangle is refused."""
-    from scipy.optimize import linprog
-
-    from hid_drake.tasks.physics import rectangle_yaw_moment_rows
-
+    to (checked by a linear program over the corner forces), on a tilted sole."""
     description, plant, model = robot
     rng = np.random.default_rng(21)
     q, v = random_state(plant, description, rng)   # tilted soles: the frame change matters
@@ -219,17 +229,7 @@ def test_yaw_moment_rows_are_the_wrenches_of_four_corner_forces(robot):
     A_cop, a_cop = CenterOfPressure(margin=0.0).rows(problem)
     assert A.shape[0] == 2 * (4 + 8)
     polygon = np.asarray(description.contact("left_foot").support_polygon)
-
-    def corner_generators(corners):
-        rays = [np.concatenate([f, np.cross([x, y, 0.0], f)])
-                for x, y in corners for f in ([mu, mu, 1], [mu, -mu, 1], [-mu, mu, 1], [-mu, -mu, 1])]
-        return np.array(rays, dtype=float).T           # (6, 16)
-
-    def realisable(G, w):
-        return linprog(np.zeros(G.shape[1]), A_eq=G, b_eq=w, bounds=(0, None),
-                       method="highs").status == 0
-
-    G = corner_generators(polygon)
+    G = _vertex_generators(polygon, mu)
     counts = {True: 0, False: 0}
     for _ in range(300):
         # sole-frame wrenches near the cone's boundary: f_z = 100 N, CoP inside the sole
@@ -241,19 +241,77 @@ def test_yaw_moment_rows_are_the_wrenches_of_four_corner_forces(robot):
             wrench[6 * i:6 * i + 3], wrench[6 * i + 3:6 * i + 6] = R_WS @ w_S[:3], R_WS @ w_S[3:]
         y = np.concatenate([np.zeros(model.nv), wrench])
         rows_ok = bool(np.all(A @ y + a <= 1e-9) and np.all(A_cop @ y + a_cop <= 1e-9))
-        expected = realisable(G, w_S)
+        expected = _realisable(G, w_S)
         assert rows_ok == expected, w_S
         counts[expected] += 1
     assert min(counts.values()) > 50, counts
-    # an off-centre rectangle: the rows shift the moments to its centre
-    offset = np.array([[0.2, 0.1], [-0.05, 0.1], [-0.05, -0.02], [0.2, -0.02]])
-    R, G = rectangle_yaw_moment_rows(offset, mu), corner_generators(offset)
-    for _ in range(200):
-        w = np.array([*rng.uniform(-0.5, 0.5, 2), 1.0, rng.uniform(-0.02, 0.1),
-                      -rng.uniform(-0.05, 0.2), rng.normal(scale=0.05)])
-        assert bool(np.all(R @ w <= 1e-12) and np.all(np.abs(w[:2]) <= mu)) == realisable(G, w)
-    with pytest.raises(ValueError, match="rectangular"):
-        rectangle_yaw_moment_rows([[0.1, 0.0], [0.0, 0.1], [-0.1, 0.0], [0.0, -0.1]], mu)
+
+
+def _caron_rectangle_rows(lo, hi, mu):
+    """The 8 yaw rows of Caron, Pham and Nakamura (ICRA 2015) for an axis-aligned
+    rectangle [lo, hi], written from the paper's closed form about its centre."""
+    (X, Y), (cx, cy) = (hi - lo) / 2.0, (hi + lo) / 2.0
+    e = np.eye(6)
+    fx, fy, fz = e[0], e[1], e[2]
+    mx, my, mz = e[3] - cy * fz, e[4] + cx * fz, e[5] - cx * fy + cy * fx
+    rows = []
+    for s1 in (1.0, -1.0):
+        for s2 in (1.0, -1.0):
+            rows.append(mz - mu * (X + Y) * fz + s1 * (Y * fx + mu * mx) + s2 * (X * fy + mu * my))
+            rows.append(-mz - mu * (X + Y) * fz + s1 * (Y * fx - mu * mx) + s2 * (X * fy - mu * my))
+    return np.array(rows)
+
+
+def _same_halfspaces(R1, R2):
+    unit = lambda R: R / np.linalg.norm(R, axis=1, keepdims=True)
+    U1, U2 = unit(R1), unit(R2)
+    return (len(U1) == len(U2)
+            and all(np.abs(U2 - r).max(axis=1).min() < 1e-9 for r in U1)
+            and all(np.abs(U1 - r).max(axis=1).min() < 1e-9 for r in U2))
+
+
+def test_yaw_moment_rows_of_a_rectangle_are_carons_closed_form():
+    from hid_drake.tasks.physics import yaw_moment_rows
+    mu = 0.5
+    for lo, hi in (((-0.125, -0.045), (0.125, 0.045)), ((-0.05, -0.02), (0.2, 0.1))):
+        lo, hi = np.array(lo), np.array(hi)
+        polygon = [[hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]], [lo[0], lo[1]]]
+        rows = yaw_moment_rows(polygon, mu)
+        assert _same_halfspaces(rows, _caron_rectangle_rows(lo, hi, mu))
+        assert np.allclose(np.abs(rows[:, 5]), 1.0)   # scaled like Caron's: unit m_z
+
+
+@pytest.mark.parametrize("polygon", [
+    [[0.125, 0.0], [0.0, 0.045], [-0.125, 0.0], [0.0, -0.045]],                  # diamond
+    [[0.12, 0.0], [0.06, 0.05], [-0.08, 0.05], [-0.12, 0.0], [-0.08, -0.04], [0.06, -0.05]],
+    [[0.1, -0.02], [0.14, 0.06], [-0.06, 0.1], [-0.1, 0.02]],                     # rotated
+    [[0.15, 0.02], [0.02, 0.07], [0.0, -0.03]],                                  # off-centre
+], ids=["diamond", "hexagon", "rotated_rectangle", "triangle"])
+def test_contact_wrench_cone_rows_of_any_convex_polygon(polygon):
+    """Pyramid + CoP (no margin) + yaw rows of any convex sole admit exactly the
+    wrenches that its vertices' pyramid forces can sum to (a linear program)."""
+    from hid_drake.tasks.physics import polygon_halfspaces, yaw_moment_rows
+    mu = 0.5
+    P = np.asarray(polygon, dtype=float)
+    yaw = yaw_moment_rows(P, mu)
+    normals, offsets = polygon_halfspaces(P)
+    cop = np.zeros((len(offsets), 6))
+    cop[:, 2], cop[:, 3], cop[:, 4] = -offsets, normals[:, 1], -normals[:, 0]
+    pyramid = np.array([[1, 0, -mu, 0, 0, 0], [-1, 0, -mu, 0, 0, 0],
+                        [0, 1, -mu, 0, 0, 0], [0, -1, -mu, 0, 0, 0]], dtype=float)
+    R = np.vstack([pyramid, cop, yaw])
+    G = _vertex_generators(P, mu)
+    rng = np.random.default_rng(5)
+    counts = {True: 0, False: 0}
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    for _ in range(300):
+        cop_point = rng.uniform(lo, hi)
+        f = np.array([*rng.uniform(-0.5, 0.5, 2), 1.0])
+        m = np.cross([*cop_point, 0.0], f) + [0.0, 0.0, rng.normal(scale=0.03)]
+        w = np.concatenate([f, m])
+        assert bool(np.all(R @ w <= 1e-12)) == _realisable(G, w), w
+        counts[_realisable(G, w)] += 1
+    assert min(counts.values()) > 30, counts
 
 
 def test_momentum_and_com_forms_agree_when_newton_euler_holds(robot):

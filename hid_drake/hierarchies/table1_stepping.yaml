@@ -29,7 +29,7 @@ levels:
       - {type: center_of_pressure, margin: 0.005}
   - name: contact_forces_and_joint_limits
     tasks:
-      # yaw rows of the rectangular sole's contact wrench cone (as in table2_balance):
+      # yaw rows of the sole's contact wrench cone (as in table2_balance):
       # without them the unloading foot turns about its loaded corner
       - {type: friction_cone, friction_coefficient: 0.5, yaw_moment_bounds: true}
       - {type: normal_force_limit}

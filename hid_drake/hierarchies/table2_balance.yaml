@@ -18,7 +18,7 @@ levels:
       # lateral capacity: with 10 mm or more the 150 N lateral push falls. The slip
       # itself is cured by the yaw rows below, not by the margin.
       - {type: center_of_pressure, margin: 0.005}
-      # yaw_moment_bounds (not in the paper's Table II: 8 rows per foot): under a
+      # yaw_moment_bounds (not in the paper's Table II: 8 rows per rectangular foot): under a
       # diagonal push the unloaded foot's CoP goes to a corner of its sole, so that
       # corner alone carries its load, and the regularizer shares the tangential force
       # evenly between the feet: at 135 deg, 100 N, the right foot was asked for
@@ -26,9 +26,9 @@ levels:
       # 2.4 N m about the vertical; nothing in the pyramid, the CoP rows or a torsional
       # limit about the sole origin (torsional_coefficient: 0.01 changed nothing) sees
       # it, and the foot pivoted 3.2 deg about the corner (7.5 mm at the sole origin).
-      # The yaw rows of the rectangular sole's contact wrench cone (Caron et al. 2015,
-      # each corner in the pyramid of mu) admit only the wrenches four corners can
-      # transmit. Max sole slip, 100 N x 0.1 s at t = 1 s, 0..315 deg by 45 (mm):
+      # The yaw rows of the sole's contact wrench cone (Caron et al. 2015, each
+      # vertex in the pyramid of mu) admit only the wrenches the corners can
+      # transmit (any convex sole; 8 rows for a rectangle). Max sole slip, 100 N x 0.1 s at t = 1 s, 0..315 deg by 45 (mm):
       #   ideal loop   without  0.00 3.05 0.07 7.46 0.01 7.46 0.07 3.05
       #                with     0.00 0.09 0.07 0.06 0.01 0.06 0.07 0.09
       #   full chain   without  0.00 1.11 0.07 0.24 0.00 0.21 0.03 1.16

@@ -48,7 +48,7 @@ from hid_drake.tasks import (
     TaskProblem,
     TorqueLimits,
 )
-from hid_drake.tasks.physics import rectangle_yaw_moment_rows
+from hid_drake.tasks.physics import yaw_moment_rows
 
 
 class ControllerStatus(enum.IntEnum):
@@ -102,11 +102,10 @@ def _check_hierarchy_against_model(hierarchy, model, nominal_base_position) -> N
         if entry.task.yaw_moment_bounds:
             for name, polygon in model.support_polygons.items():
                 try:
-                    rectangle_yaw_moment_rows(polygon, entry.task.friction_coefficient)
+                    yaw_moment_rows(polygon, entry.task.friction_coefficient)
                 except ValueError as e:
                     raise ValueError(f"hierarchy {hierarchy.name!r}, task {entry.name!r}, contact "
-                                     f"{name!r}: {e} (set yaw_moment_bounds: false in a copy of "
-                                     f"the preset)") from None
+                                     f"{name!r}: {e}") from None
     for entry in hierarchy.find(Posture):
         if np.any(np.asarray(entry.task.kp_base_position, dtype=float) != 0) and nominal_base_position is None:
             raise ValueError(f"task {entry.name!r} has a base position gain but the controller got no "

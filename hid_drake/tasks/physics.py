@@ -222,27 +222,27 @@ class FrictionCone(Task):
     The torsional limit bounds m_z about the sole origin, not about the CoP: a
     foot whose CoP sits in a corner carries its load on that corner alone, and a
     tangential force there has a moment about the vertical (p × f)_z that no
-    torsional coefficient accounts for. ``yaw_moment_bounds`` adds (8 rows per
-    foot) the yaw rows of the contact wrench cone of a rectangular sole whose
-    four corners each bear a force in the pyramid of μ (Caron, Pham and
-    Nakamura, "Stability of surface contacts for humanoid robots", ICRA 2015).
-    About the rectangle's centre, with half-lengths X, Y:
+    torsional coefficient accounts for. ``yaw_moment_bounds`` adds the remaining
+    facets of the contact wrench cone of the support polygon whose vertices each
+    bear a force in the pyramid of μ (Caron, Pham and Nakamura, "Stability of
+    surface contacts for humanoid robots", ICRA 2015): with the pyramid rows and
+    the CoP inside the polygon (`CenterOfPressure`) they are exactly the wrenches
+    the vertices can transmit without sliding or pivoting (`yaw_moment_rows`). For
+    a rectangle these are Caron's 8 rows; about its centre, with half-lengths X, Y:
 
         τ_min ≤ m_z ≤ τ_max,
         τ_max = μ (X + Y) f_z − |Y f_x + μ m_x| − |X f_y + μ m_y|,
-        τ_min = −μ (X + Y) f_z + |Y f_x − μ m_x| + |X f_y − μ m_y|;
+        τ_min = −μ (X + Y) f_z + |Y f_x − μ m_x| + |X f_y − μ m_y|.
 
-    with the pyramid rows and the CoP inside the rectangle (`CenterOfPressure`)
-    they are exactly the wrenches the four corners can transmit without
-    sliding or pivoting. The support polygon must be a rectangle with edges
-    along the sole axes (ValueError otherwise).
+    Any convex polygon works; the number of rows grows with its vertices (a
+    hexagon: 70 per foot).
 
     Args:
         friction_coefficient: μ of the pyramid.
         min_normal_force: lower bound on each f_z (N).
         torsional_coefficient: k (m) of |m_z| ≤ k f_z; 0 leaves m_z free.
-        yaw_moment_bounds: the 8 yaw rows of the rectangular sole's contact
-            wrench cone (above).
+        yaw_moment_bounds: the yaw rows of the sole's contact wrench cone
+            (above; 8 per foot for a rectangle).
     """
     kind = INEQUALITY
     friction_coefficient: float = 0.7
@@ -279,66 +279,97 @@ class FrictionCone(Task):
         return pyramid, offsets
 
     def _yaw_rows(self, polygon: np.ndarray) -> np.ndarray:
-        """The 8 yaw rows (over the sole-frame wrench [f; m] about the sole origin,
-        each ≤ 0) of the contact wrench cone of a rectangular ``polygon``."""
+        """The yaw rows (over the sole-frame wrench [f; m] about the sole origin, each
+        ≤ 0) of the contact wrench cone of ``polygon`` (`yaw_moment_rows`)."""
         return cached(self, ("yaw", polygon.tobytes()),
-                      lambda: rectangle_yaw_moment_rows(polygon, self.friction_coefficient))
+                      lambda: yaw_moment_rows(polygon, self.friction_coefficient))
 
-    def rows_per_contact(self) -> int:
-        return (4 + (self.min_normal_force > 0) + 2 * (self.torsional_coefficient > 0)
-                + 8 * bool(self.yaw_moment_bounds))
+    def rows_per_contact(self, polygon: np.ndarray) -> int:
+        """The number of rows of a contact with this support polygon."""
+        yaw = self._yaw_rows(polygon).shape[0] if self.yaw_moment_bounds else 0
+        return 4 + (self.min_normal_force > 0) + 2 * (self.torsional_coefficient > 0) + yaw
 
     def num_rows(self, problem: TaskProblem) -> int:
-        return self.rows_per_contact() * problem.layout.num_contacts
+        contacts = problem.quantities.contacts
+        return sum(self.rows_per_contact(contacts[name].support_polygon_local)
+                   for name in problem.layout.active_contacts)
 
     def write_rows(self, problem: TaskProblem, A: np.ndarray, a: np.ndarray) -> None:
         pyramid, offsets = cached(self, "pyramid", self._pyramid)
         p = pyramid.shape[0]
-        k = self.rows_per_contact()
         contacts, layout = problem.quantities.contacts, problem.layout
-        for i, name in enumerate(layout.active_contacts):
+        r0 = 0
+        for name in layout.active_contacts:
             c0 = layout.contact_slice(name).start
             RT = contacts[name].rotation.T
-            r0 = k * i
             # rows over the sole-frame wrench [f; m]: times blockdiag(R_WC', R_WC')
             np.matmul(pyramid[:, 0:3], RT, out=A[r0:r0 + p, c0:c0 + 3])
             if self.torsional_coefficient > 0:
                 np.matmul(pyramid[:, 3:6], RT, out=A[r0:r0 + p, c0 + 3:c0 + 6])
             a[r0:r0 + p] = offsets
+            r0 += p
             if self.yaw_moment_bounds:
                 yaw = self._yaw_rows(contacts[name].support_polygon_local)
-                np.matmul(yaw[:, 0:3], RT, out=A[r0 + p:r0 + k, c0:c0 + 3])
-                np.matmul(yaw[:, 3:6], RT, out=A[r0 + p:r0 + k, c0 + 3:c0 + 6])
-                a[r0 + p:r0 + k] = 0.0
+                k = yaw.shape[0]
+                np.matmul(yaw[:, 0:3], RT, out=A[r0:r0 + k, c0:c0 + 3])
+                np.matmul(yaw[:, 3:6], RT, out=A[r0:r0 + k, c0 + 3:c0 + 6])
+                a[r0:r0 + k] = 0.0
+                r0 += k
 
 
-def rectangle_yaw_moment_rows(polygon, friction_coefficient: float) -> np.ndarray:
-    """(8, 6) rows R with R @ [f; m] ≤ 0 ⇔ τ_min ≤ m_z ≤ τ_max (`FrictionCone`,
-    Caron et al. 2015) for the sole-frame wrench [f; m] about the sole origin, on a
-    rectangle ``polygon`` (4 vertices, edges along the sole's x and y axes, anywhere
-    in the sole plane) with a friction pyramid of half-width ``friction_coefficient``
-    at each corner."""
+def contact_wrench_cone_rows(polygon, friction_coefficient: float) -> np.ndarray:
+    """(k, 6) rows R, R @ [f; m] ≤ 0 ⇔ the sole-frame wrench [f; m] (about the sole
+    origin) is a sum of forces at the vertices of the convex ``polygon``, each in the
+    friction pyramid of half-width ``friction_coefficient`` (the contact wrench cone
+    of Caron et al. 2015): the facets through the apex of the convex hull of the
+    cone's normalised generators (Qhull, via scipy). Each row has unit norm; the
+    order is deterministic (sorted). ValueError when Qhull finds no cone."""
+    from scipy.spatial import ConvexHull, QhullError
+
     P = np.asarray(polygon, dtype=float)
-    lo, hi = P.min(axis=0), P.max(axis=0)
-    on_corners = np.all(np.isclose(P[:, :, None], np.stack([lo, hi], axis=1)[None], atol=1e-9).any(axis=2))
-    if P.shape != (4, 2) or not on_corners or len({tuple(np.round(v, 9)) for v in P}) != 4 \
-            or np.any(hi - lo <= 0):
-        raise ValueError("FrictionCone.yaw_moment_bounds needs a rectangular support polygon "
-                         f"with edges along the sole axes, got {P.tolist()}")
     mu = float(friction_coefficient)
-    (X, Y), (cx, cy) = (hi - lo) / 2.0, (hi + lo) / 2.0
-    # The wrench about the centre c = (cx, cy, 0): f, m − c × f, as rows over [f; m].
-    fx, fy, fz = np.eye(6)[0], np.eye(6)[1], np.eye(6)[2]
-    mx = np.eye(6)[3] - cy * fz
-    my = np.eye(6)[4] + cx * fz
-    mz = np.eye(6)[5] - cx * fy + cy * fx
-    rows = []
-    for s1 in (1.0, -1.0):
-        for s2 in (1.0, -1.0):
-            # m_z − τ_max ≤ 0 and τ_min − m_z ≤ 0, each absolute value split by sign
-            rows.append(mz - mu * (X + Y) * fz + s1 * (Y * fx + mu * mx) + s2 * (X * fy + mu * my))
-            rows.append(-mz - mu * (X + Y) * fz + s1 * (Y * fx - mu * mx) + s2 * (X * fy - mu * my))
-    return np.array(rows)
+    generators = np.array([np.concatenate([f, np.cross((x, y, 0.0), f)])
+                           for x, y in P
+                           for f in ((mu, mu, 1.0), (mu, -mu, 1.0), (-mu, mu, 1.0), (-mu, -mu, 1.0))])
+    generators /= np.linalg.norm(generators, axis=1, keepdims=True)
+    try:
+        hull = ConvexHull(np.vstack([np.zeros(6), generators]))
+    except QhullError as e:
+        raise ValueError(f"no contact wrench cone for the support polygon {P.tolist()} "
+                         f"(mu {mu}): {str(e).strip().splitlines()[0]}") from None
+    facets = []
+    for equation in hull.equations:          # n·x + d ≤ 0 inside; apex facets have d = 0
+        if abs(equation[6]) > 1e-9:
+            continue
+        normal = equation[:6] / np.linalg.norm(equation[:6])
+        if not any(np.abs(normal - other).max() < 1e-7 for other in facets):
+            facets.append(normal)
+    rows = np.array(sorted(facets, key=lambda r: tuple(np.round(r, 9))))
+    if rows.shape[0] == 0 or (rows @ generators.T).max() > 1e-9:
+        raise ValueError(f"no contact wrench cone for the support polygon {P.tolist()} "
+                         f"(mu {mu}): its facets do not bound the generators")
+    return rows
+
+
+def yaw_moment_rows(polygon, friction_coefficient: float) -> np.ndarray:
+    """The facets of the contact wrench cone (`contact_wrench_cone_rows`) that are
+    neither friction pyramid rows nor CoP edge rows: with those two (`FrictionCone`,
+    `CenterOfPressure` without margin) they give the whole cone. Each row is scaled
+    to a unit m_z coefficient where it has one (for a rectangle: the 8 rows of Caron et al. 2015,
+    τ_min ≤ m_z ≤ τ_max)."""
+    mu = float(friction_coefficient)
+    P = np.asarray(polygon, dtype=float)
+    pyramid = np.array([[1, 0, -mu, 0, 0, 0], [-1, 0, -mu, 0, 0, 0],
+                        [0, 1, -mu, 0, 0, 0], [0, -1, -mu, 0, 0, 0]], dtype=float)
+    normals, offsets = polygon_halfspaces(P)
+    cop = np.zeros((len(offsets), 6))
+    cop[:, 2], cop[:, 3], cop[:, 4] = -offsets, normals[:, 1], -normals[:, 0]
+    known = np.vstack([pyramid, cop])
+    known /= np.linalg.norm(known, axis=1, keepdims=True)
+    rows = [r for r in contact_wrench_cone_rows(P, mu)
+            if not np.any(np.abs(known - r).max(axis=1) < 1e-7)]
+    # (a facet with almost no m_z component keeps its unit norm)
+    return np.array([r / abs(r[5]) if abs(r[5]) >= 0.1 else r for r in rows]).reshape(-1, 6)
 
 
 @dataclass(frozen=True)
