@@ -144,7 +144,8 @@ def standing_torque(controller: HierarchicalInverseDynamicsController, descripti
     model = controller.whole_body_model.plant
     x0 = standing_state(model, description)
     q0, v0 = x0[:model.num_positions()], x0[model.num_positions():]
-    return controller.solve(q0, v0, controller.default_references(com_reference, q0))[0]
+    return controller.inverse_dynamics().solve(
+        q0, v0, controller.default_references(com_reference, q0)).tau
 
 
 def build_hardware_diagram(scenario: BalanceScenario, *, lcm=None):

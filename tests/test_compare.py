@@ -66,7 +66,8 @@ def test_newton_euler_violation_against_drake():
     plant.SetVelocities(context, v)
     com = np.concatenate([plant.CalcCenterOfMassPositionInWorld(context), np.zeros(6)])
     references = controller.default_references(com, q)
-    *_, layout, result, quantities = controller.solve(q, v, references)
+    solution = controller.inverse_dynamics().solve(q, v, references)
+    layout, result, quantities = solution.layout, solution.hqp, solution.quantities
     y = result.y + 0.5 * rng.standard_normal(result.y.size)
     problem = task_problem(controller, quantities, layout, references)
     violation = task_violations(controller.hierarchy, problem, y)["newton_euler"]

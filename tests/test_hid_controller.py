@@ -416,10 +416,10 @@ def test_initialization_event_computes_a_balancing_first_torque(setup):
     assert context.get_time() == 0.0
     assert np.abs(tau).max() > 10.0  # knees and hips carry the weight
     # the same torque as an explicit solve at that state
-    expected = controller.solve(x[:plant.num_positions()], x[plant.num_positions():],
-                                controller.default_references(
-                                    np.concatenate([com_of(plant, x), np.zeros(6)]),
-                                    x[:plant.num_positions()]))[0]
+    expected = controller.inverse_dynamics().solve(
+        x[:plant.num_positions()], x[plant.num_positions():],
+        controller.default_references(np.concatenate([com_of(plant, x), np.zeros(6)]),
+                                      x[:plant.num_positions()])).tau
     np.testing.assert_allclose(tau, expected, rtol=1e-9, atol=1e-9)
     layout = controller.diagnostics_layout
     diag = controller.GetOutputPort("diagnostics").Eval(context)
@@ -503,7 +503,7 @@ def test_timings_are_not_state(setup):
 def test_base_rotation_matches_drake():
     from pydrake.common.eigen_geometry import Quaternion
     from pydrake.math import RotationMatrix
-    from hid_drake.systems.hid_controller import quaternion_to_rotation
+    from hid_drake.inverse_dynamics import quaternion_to_rotation
     rng = np.random.default_rng(0)
     for _ in range(20):
         q = rng.standard_normal(4) * rng.uniform(0.5, 2.0)  # not unit: normalised inside

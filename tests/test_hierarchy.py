@@ -138,9 +138,9 @@ def test_full_and_decomposed_give_the_same_solution(robot, hierarchy):
         out = {}
         for f, controller in controllers.items():
             refs = controller.default_references(com_ref)
-            tau, qdd, wrenches, layout, result, _ = controller.solve(x[:nq], x[nq:], refs)
-            assert result.success, result.status
-            out[f] = (tau, qdd, wrenches)
+            solution = controller.inverse_dynamics().solve(x[:nq], x[nq:], refs)
+            assert solution.hqp.success, solution.hqp.status
+            out[f] = (solution.tau, solution.qdd, solution.contact_wrenches)
         # Tolerances are the QP backend's accuracy on the weakly penalized
         # internal force between the feet (~1e-4 of the robot's weight).
         for a, b, what, tol in zip(out["full"], out["decomposed"], ("tau", "qdd", "wrench"),

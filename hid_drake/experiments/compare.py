@@ -128,23 +128,21 @@ def replay_violations(hierarchy, controllers: dict, states: np.ndarray,
     plant, same contacts) solves once, warm-started from its previous replay solve
     (as in the loop), and every task of ``hierarchy`` is evaluated at its solution.
     Returns name -> {task name -> (K,) violations, "solve_ms": (K,) wall times}."""
-    from hid_drake.systems.hid_controller import _Scratch  # its QP programs, built once
     hierarchy = load_hierarchy(hierarchy)
     results = {}
     for name, controller in controllers.items():
         nq = controller.whole_body_model.nq
-        scratch = _Scratch(controller.whole_body_model)
+        inverse_dynamics = controller.inverse_dynamics()  # its QP programs, built once
         per_task, solve_ms, warm = {}, [], None
         for x, com in zip(states, com_references):
             q, v = x[:nq], x[nq:]
             references = controller.default_references(com, q)
             start = time.perf_counter()
-            tau, qdd, wrenches, layout, result, quantities = controller.solve(
-                q, v, references, warm_start=warm, scratch=scratch)
+            solution = inverse_dynamics.solve(q, v, references, warm_start=warm)
             solve_ms.append((time.perf_counter() - start) * 1e3)
-            warm = result.warm_start
-            problem = task_problem(controller, quantities, layout, references)
-            for task, value in task_violations(hierarchy, problem, result.y).items():
+            warm = solution.warm_start
+            problem = task_problem(controller, solution.quantities, solution.layout, references)
+            for task, value in task_violations(hierarchy, problem, solution.hqp.y).items():
                 per_task.setdefault(task, []).append(value)
         results[name] = {t: np.asarray(v) for t, v in per_task.items()}
         results[name]["solve_ms"] = np.asarray(solve_ms)

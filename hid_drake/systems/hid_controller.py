@@ -1,22 +1,18 @@
 """The hierarchical inverse dynamics controller as a Drake LeafSystem.
 
-Each control tick (a periodic discrete update, 1 kHz by default) it
-
-1. reads the estimated state (q, v) of the controller's own plant model,
-2. computes the whole-body quantities (`hid_drake.model.WholeBodyModel`),
-3. lets every task of the hierarchy write its rows (`hid_drake.tasks`) in
-   the chosen decision layout (`hid_drake.formulation`: full y = [q̈, λ, τ]
-   or decomposed y = [q̈, λ], Sect. II-C),
-4. solves the priorities as a cascade of QPs (`hid_drake.hqp`, Eqs. 5-11),
-5. recovers τ (Eq. 14 in the decomposed layout) and stores it in discrete
-   state; the output ports read that state (sample and hold, as on the
-   robot).
+Each control tick (a periodic discrete update, 1 kHz by default) it reads the
+estimated state (q, v) of the controller's own plant model and the references,
+runs one `hid_drake.inverse_dynamics.HierarchicalInverseDynamics` solve (the
+whole-body quantities, every task's rows in the chosen decision layout, the
+cascade of QPs of Eqs. 5-11, τ from Eq. 14 in the decomposed layout), and stores
+τ in discrete state; the output ports read that state (sample and hold, as on
+the robot).
 
 Everything that changes from tick to tick is in the Context: τ, the
 diagnostics and the time of the last valid solution (discrete state), the
 cascade's active-set warm start (abstract state, written by the same update
-as τ), and the scratch plant context and QP programs (a per-context cache
-entry). Same context and inputs give bit-identical outputs; a cloned context
+as τ), and the solve object with its scratch plant context and QP programs (a
+per-context cache entry). Same context and inputs give bit-identical outputs; a cloned context
 can be stepped beside the original. Timings are not state: they go to
 `TickProfiler` (``controller.profiler``).
 
@@ -26,7 +22,6 @@ Bad input never becomes a torque: see `ControllerStatus`.
 from __future__ import annotations
 
 import enum
-import itertools
 import time
 from dataclasses import dataclass, field
 
@@ -35,20 +30,11 @@ from pydrake.math import RollPitchYaw
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
-from hid_drake.formulation import DECOMPOSED, DecisionLayout
-from hid_drake.hierarchy import Hierarchy, build_levels, load_hierarchy
-from hid_drake.hqp import HierarchicalQpSolver
+from hid_drake.formulation import DECOMPOSED
+from hid_drake.hierarchy import Hierarchy
+from hid_drake.inverse_dynamics import HierarchicalInverseDynamics, check_hierarchy_against_model
 from hid_drake.model import WholeBodyModel
-from hid_drake.tasks import (
-    ControlReferences,
-    FrictionCone,
-    JointAccelerationLimits,
-    Posture,
-    SwingFootReference,
-    TaskProblem,
-    TorqueLimits,
-)
-from hid_drake.tasks.physics import yaw_moment_rows
+from hid_drake.tasks import ControlReferences, SwingFootReference
 
 
 class ControllerStatus(enum.IntEnum):
@@ -84,44 +70,6 @@ class DiagnosticsLayout:
         return np.asarray(vector)[..., self.slices[name]]
 
 
-def _check_hierarchy_against_model(hierarchy, model, nominal_base_position) -> None:
-    """Configuration-time errors for tasks whose data the model lacks."""
-    actuated = [model.plant.get_joint_actuator(i).joint().name()
-                for i in model.plant.GetJointActuatorIndices()]
-    if hierarchy.find(TorqueLimits) and not np.all(np.isfinite(model.torque_limit)):
-        bad = [j for j, lim in zip(actuated, model.torque_limit) if not np.isfinite(lim)]
-        raise ValueError(f"hierarchy {hierarchy.name!r} has torque limits but the model has no finite "
-                         f"effort limit for {bad}")
-    if hierarchy.find(JointAccelerationLimits):
-        finite = np.isfinite(model.joint_position_lower) & np.isfinite(model.joint_position_upper)
-        if not np.all(finite):
-            bad = [j for j, ok in zip(actuated, finite) if not ok]
-            raise ValueError(f"hierarchy {hierarchy.name!r} has joint acceleration limits but the model "
-                             f"has no finite position limits for {bad}")
-    for entry in hierarchy.find(FrictionCone):
-        if entry.task.yaw_moment_bounds:
-            for name, polygon in model.support_polygons.items():
-                try:
-                    yaw_moment_rows(polygon, entry.task.friction_coefficient)
-                except ValueError as e:
-                    raise ValueError(f"hierarchy {hierarchy.name!r}, task {entry.name!r}, contact "
-                                     f"{name!r}: {e}") from None
-    for entry in hierarchy.find(Posture):
-        if np.any(np.asarray(entry.task.kp_base_position, dtype=float) != 0) and nominal_base_position is None:
-            raise ValueError(f"task {entry.name!r} has a base position gain but the controller got no "
-                             f"nominal_base_position")
-
-
-def quaternion_to_rotation(wxyz) -> np.ndarray:
-    """The rotation matrix of a quaternion [w, x, y, z] (normalised first)."""
-    w, x, y, z = (float(c) for c in wxyz)
-    s = 2.0 / (w * w + x * x + y * y + z * z)
-    return np.array([
-        [1.0 - s * (y * y + z * z), s * (x * y - w * z), s * (x * z + w * y)],
-        [s * (x * y + w * z), 1.0 - s * (x * x + z * z), s * (y * z - w * x)],
-        [s * (x * z - w * y), s * (y * z + w * x), 1.0 - s * (x * x + y * y)]])
-
-
 @dataclass
 class TickProfiler:
     """Wall-clock and thread CPU time of every controller update (s).
@@ -148,20 +96,6 @@ class TickProfiler:
 
     def cpu_times(self) -> np.ndarray:
         return np.asarray(self.cpu)
-
-
-class _Scratch:
-    """Per-context scratch of the controller: a plant context for the model and
-    one cascade solver (its QP programs) per contact situation. Every value is
-    overwritten before it is used; a cloned context gets fresh scratch."""
-
-    def __init__(self, model):
-        self.model = model
-        self.plant_context = model.create_scratch_context()
-        self.solvers = {}
-
-    def __deepcopy__(self, memo):
-        return _Scratch(self.model)
 
 
 @dataclass(frozen=True)
@@ -254,9 +188,11 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             raise ValueError(f"required_levels must be >= 1, got {required_levels}")
         self._required_levels = int(required_levels)
         self._model = WholeBodyModel(plant, contacts)
-        self._hierarchy: Hierarchy = load_hierarchy(hierarchy)
+        # bad formulation, hierarchy or solver options fail here, not in a tick
+        self._inverse_dynamics = HierarchicalInverseDynamics(
+            self._model, hierarchy, formulation, solver_options)
+        self._hierarchy: Hierarchy = self._inverse_dynamics.hierarchy
         self._formulation = formulation
-        DecisionLayout(formulation, 1, 0, ())  # validates the name early
         self._control_period = float(control_period)
         self._hold_time = float(hold_time)
         self._damping_gain = float(damping_gain)
@@ -274,18 +210,10 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             self._nominal_base_position = np.asarray(nominal_base_position, dtype=float)
             if self._nominal_base_position.shape != (3,) or not np.all(np.isfinite(self._nominal_base_position)):
                 raise ValueError("nominal_base_position must be 3 finite values")
-        _check_hierarchy_against_model(self._hierarchy, model, self._nominal_base_position)
+        check_hierarchy_against_model(self._hierarchy, model, self._nominal_base_position)
         self._contact_names = model.contact_names
-        self._solver_options = dict(solver_options or {})
-        HierarchicalQpSolver(1, **self._solver_options)  # bad options fail here, not in a tick
-        # the decision layout of every contact set the contact_state input can give
-        # (contact order), built once: nothing on self changes after construction
-        self._layouts = {subset: DecisionLayout(formulation, model.nv, model.num_actuators, subset)
-                         for r in range(len(model.contact_names) + 1)
-                         for subset in itertools.combinations(model.contact_names, r)}
         self.profiler = TickProfiler()
         q_start = model.floating_joint.position_start()
-        self._base_quaternion = slice(q_start, q_start + 4)
         self._base_translation = slice(q_start + 4, q_start + 7)
         level_names = [level.name for level in self._hierarchy.levels]
         self._level_names = level_names
@@ -309,9 +237,11 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         # _ControllerWarmStart (active contacts, HqpWarmStart) of the last solve, or None: the only history
         # of the cascade, written by the same update as τ.
         self._warm_index = self.DeclareAbstractState(AbstractValue.Make(None))
-        self._scratch_entry = self.DeclareCacheEntry(
-            "scratch", ValueProducer(allocate=lambda: AbstractValue.Make(_Scratch(self._model)),
-                                     calc=lambda context, value: None),
+        # HierarchicalInverseDynamics: the solve and its scratch (plant context, QP programs)
+        self._solve_entry = self.DeclareCacheEntry(
+            "inverse_dynamics", ValueProducer(
+                allocate=lambda: AbstractValue.Make(self._inverse_dynamics.fresh()),
+                calc=lambda context, value: None),
             {self.nothing_ticket()})
         self.DeclarePeriodicUnrestrictedUpdateEvent(self._control_period, 0.0, self._update)
         # The first command is computed before the first step (and every program the
@@ -352,37 +282,11 @@ class HierarchicalInverseDynamicsController(LeafSystem):
         v_joint = np.nan_to_num(np.asarray(v)[model.actuated_rows], nan=0.0, posinf=0.0, neginf=0.0)
         return np.clip(-self._damping_gain * v_joint, -model.torque_limit, model.torque_limit)
 
-    def solve(self, q, v, references: ControlReferences, active_contacts=None, warm_start=None,
-              scratch=None, prepare: bool = False, details: bool = True):
-        """One hierarchical solve at (q, v), outside any diagram (a pure function
-        of its arguments; ``warm_start`` is an `HqpWarmStart` or None).
-
-        Returns (tau, qdd, wrenches (6c active, world frame), layout, hqp_result,
-        quantities); ``hqp_result.warm_start`` seeds the next call. Used by the
-        LeafSystem update and by tests and benchmarks. ``prepare`` first builds
-        every QP program of this contact situation (`HierarchicalQpSolver.prepare`).
-        """
-        if active_contacts is None:
-            active_contacts = self._contact_names
-        active_contacts = tuple(active_contacts)
-        if scratch is None:
-            scratch = _Scratch(self._model)
-        quantities = self._model.compute(q, v, scratch.plant_context)
-        layout = self._layout(active_contacts)
-        base_rotation, base_position = self._base_pose(quantities.q)
-        problem = TaskProblem(quantities, self._model, layout, references, base_position, base_rotation)
-        levels = build_levels(self._hierarchy, problem)
-        solver = scratch.solvers.get(active_contacts)
-        if solver is None:
-            solver = scratch.solvers[active_contacts] = HierarchicalQpSolver(
-                num_variables=layout.size, **self._solver_options)
-        if prepare:
-            solver.prepare(levels)
-        # build_levels writes well-formed levels: the solver only checks them for
-        # NaN/inf (which still raises ValueError -> the safe fallback of _update)
-        result = solver.solve(levels, warm_start, validate=False, details=details)
-        qdd, wrenches, tau = layout.split(result.y, problem.torque_map)
-        return tau, qdd, wrenches, layout, result, quantities
+    def inverse_dynamics(self) -> HierarchicalInverseDynamics:
+        """A new `HierarchicalInverseDynamics` with this controller's model, hierarchy,
+        formulation and solver options (its own scratch): the solve of one tick, at any
+        state, outside the diagram."""
+        return self._inverse_dynamics.fresh()
 
     def default_references(self, com_reference=None, q=None) -> ControlReferences:
         """References with the nominal posture; CoM from ``com_reference`` (9,).
@@ -408,19 +312,6 @@ class HierarchicalInverseDynamicsController(LeafSystem):
     def _calc_predicted_cops(self, context, output):
         diag = context.get_discrete_state(self._diag_index).get_value()
         output.SetFromVector(diag[self.diagnostics_layout["centers_of_pressure"]])
-
-    def _layout(self, active_contacts: tuple) -> DecisionLayout:
-        """The prebuilt layout of a contact set; another order (`solve` called directly)
-        gets a fresh one."""
-        layout = self._layouts.get(active_contacts)
-        if layout is None:
-            layout = DecisionLayout(self._formulation, self._model.nv,
-                                    self._model.num_actuators, active_contacts)
-        return layout
-
-    def _base_pose(self, q: np.ndarray):
-        """(R_WB, p_WB) of the floating base at q (the model's q has a unit quaternion)."""
-        return quaternion_to_rotation(q[self._base_quaternion]), q[self._base_translation].copy()
 
     def _active_contacts(self, context):
         """The contacts in contact, or None when the contact_state input is not finite."""
@@ -485,14 +376,14 @@ class HierarchicalInverseDynamicsController(LeafSystem):
                 references.normal_force_limits = force_limits
                 warm = context.get_abstract_state(self._warm_index).get_value()
                 warm_start = warm.warm_start if warm is not None and warm.active_contacts == active else None
-                scratch = self.get_cache_entry(self._scratch_entry.cache_index()) \
-                    .get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
-                tau, qdd, wrenches, layout, result, quantities = self.solve(
-                    q, v, references, active, warm_start, scratch, prepare=prepare,
-                    details=False)
+                inverse_dynamics = self._solve_entry.get_mutable_cache_entry_value(context) \
+                    .GetMutableValueOrThrow()
+                solution = inverse_dynamics.solve(q, v, references, active, warm_start,
+                                                  prepare=prepare)
+                tau, result = solution.tau, solution.hqp
                 state.get_mutable_abstract_state(self._warm_index).set_value(
                     _ControllerWarmStart(active, result.warm_start))
-                self._write_solution_diagnostics(diag, layout, result, qdd, wrenches, quantities)
+                self._write_solution_diagnostics(diag, solution)
                 failed = result.failed_level
                 if (failed is not None and failed < self._required_levels) or not np.all(np.isfinite(tau)):
                     tau = None
@@ -517,8 +408,9 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             self.profiler.record(now, time.perf_counter() - wall_start, time.thread_time() - cpu_start)
         return EventStatus.Succeeded()
 
-    def _write_solution_diagnostics(self, diag, layout, result, qdd, wrenches, quantities):
+    def _write_solution_diagnostics(self, diag, solution):
         layout_d = self.diagnostics_layout
+        layout, result, wrenches = solution.layout, solution.hqp, solution.contact_wrenches
         diag[layout_d["num_levels_solved"]] = sum(
             1 for status in result.level_status if status not in ("failed", "skipped"))
         ineq = diag[layout_d["inequality_slack_norm"]]
@@ -530,7 +422,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             if i is not None:
                 ineq[i] = result.inequality_slack_norms[r]
                 eq[i] = result.equality_residual_norms[r]
-        diag[layout_d["qdd"]] = qdd
+        diag[layout_d["qdd"]] = solution.qdd
         wrench_all = diag[layout_d["contact_wrenches"]]
         wrench_all[:] = 0.0
         cop_all = diag[layout_d["centers_of_pressure"]]
@@ -540,7 +432,7 @@ class HierarchicalInverseDynamicsController(LeafSystem):
             i = self._contact_index[name]
             start = layout.contact_slice(name).start - w0
             # [f; m] of the sole frame: R_WCᵀ applied to both halves
-            ws = wrenches[start:start + 6].reshape(2, 3) @ quantities.contacts[name].rotation
+            ws = wrenches[start:start + 6].reshape(2, 3) @ solution.quantities.contacts[name].rotation
             wrench_all[6 * i:6 * i + 6] = ws.ravel()
             fz = ws[0, 2]
             if fz > 1.0:

@@ -56,6 +56,7 @@ def replay(sims, samples):
     out = {}
     handles = {}
     oracles = {}
+    stages = {}
     for name, (sim, context) in sims.items():
         controller = sim.controller
         log = sim.loggers["robot_state"].FindLog(context)
@@ -77,20 +78,22 @@ def replay(sims, samples):
             controller.CalcForcedUnrestrictedUpdate(ctx, updated.get_mutable_state())
             out[name]["wall"].append(time.perf_counter() - w0)
             out[name]["cpu"].append(time.thread_time() - c0)
-            # the stages of the same tick, alone (same warm start as the tick had)
+            # the stages of the same tick, alone (same warm start as the tick had), by a
+            # solve object of the same configuration
             warm = ctx.get_abstract_state(0).get_value()
+            inverse_dynamics = stages.setdefault(name, controller.inverse_dynamics())
             model = controller.whole_body_model
             nq = model.nq
             q, v = x[:nq], x[nq:]
             c0 = time.thread_time()
             qty = model.compute(q, v)
             c1 = time.thread_time()
-            layout = controller._layout(controller.contact_names)
-            R, p = controller._base_pose(qty.q)
+            layout = inverse_dynamics.layout(controller.contact_names)
+            R, p = inverse_dynamics.base_pose(qty.q)
             refs = controller.default_references(sim_com(controller, ctx), q)
             levels = build_levels(controller.hierarchy, TaskProblem(qty, model, layout, refs, p, R))
             c2 = time.thread_time()
-            solver = scratch_solver(controller, ctx, layout)
+            solver = inverse_dynamics.qp_solver(layout.active_contacts)
             seed = None if warm is None else warm.warm_start
             solver.solve(levels, seed, validate=False, details=False)
             c3 = time.thread_time()
@@ -109,12 +112,6 @@ def replay(sims, samples):
 
 def sim_com(controller, ctx):
     return controller.GetInputPort("com_reference").Eval(ctx)
-
-
-def scratch_solver(controller, ctx, layout):
-    scratch = controller.get_cache_entry(controller._scratch_entry.cache_index()) \
-        .get_mutable_cache_entry_value(ctx).GetMutableValueOrThrow()
-    return scratch.solvers[layout.active_contacts]
 
 
 def main():

@@ -38,13 +38,15 @@ def replay(formulation, states, hierarchy):
     sim = build_simulation(_scenario(formulation, 1.0, hierarchy))
     controller = sim.controller
     nq = controller.whole_body_model.nq
+    inverse_dynamics = controller.inverse_dynamics()
     ys, taus, costs, opts = [], [], [], []
     for x in states:
         refs = controller.default_references(sim.com_reference)
         refs.base_position = x[:nq][controller._base_translation].copy()
-        tau, _, _, _, result, _ = controller.solve(x[:nq], x[nq:], refs)
+        solution = inverse_dynamics.solve(x[:nq], x[nq:], refs, details=True)
+        result = solution.hqp
         ys.append(result.y)
-        taus.append(tau)
+        taus.append(solution.tau)
         costs.append([lv.cost for lv in result.levels])
         opts.append([lv.optimal_cost for lv in result.levels])
     return dict(y=np.array(ys), tau=np.array(taus), cost=np.array(costs),
