@@ -115,3 +115,55 @@ def test_bad_input_is_a_value_error(robot):
         HierarchicalInverseDynamics(model, "no_such_preset")
     with pytest.raises(ValueError, match="rank_tolerance"):
         HierarchicalInverseDynamics(model, "table2_balance", solver_options={"rank_tolerance": -1.0})
+
+
+def test_a_task_written_in_python_takes_its_place_in_the_hierarchy(robot):
+    """A user's task (a Python Task subclass with num_rows/write_rows, no registry entry)
+    as a priority between Table II's momentum and posture tasks: its row holds exactly
+    (the levels above leave the base yaw free), and the higher levels' optima do not
+    move (strict priorities): their costs with and without the new level agree."""
+    from dataclasses import dataclass
+
+    from hid_drake.hierarchy import Hierarchy, LevelSpec, TaskEntry, load_hierarchy
+    from hid_drake.tasks import EQUALITY, Momentum, Posture, Task
+
+    @dataclass(frozen=True)
+    class PelvisYawAcceleration(Task):
+        """ω̇_z of the floating base = a given value (1 equality row)."""
+        kind = EQUALITY
+        value: float = 0.3
+
+        def num_rows(self, problem):
+            return 1
+
+        def write_rows(self, problem, B, b):
+            column = problem.model.floating_base_rows[2]   # Drake's base order: [w; v]
+            B[0, problem.layout.qdd.start + column] = 1.0
+            b[0] = -self.value
+
+    description, plant, model, nominal = robot
+    table2 = load_hierarchy("table2_balance")
+    physics, balance = table2.levels
+    momentum = [e for e in balance.tasks if isinstance(e.task, Momentum)]
+    others = [e for e in balance.tasks if not isinstance(e.task, (Momentum, Posture))]
+    posture = [e for e in balance.tasks if isinstance(e.task, Posture)]
+
+    def hierarchy(with_yaw):
+        levels = [physics, LevelSpec("momentum", momentum + others)]
+        if with_yaw:
+            levels.append(LevelSpec("yaw", [TaskEntry(PelvisYawAcceleration())]))
+        return Hierarchy("split", levels + [LevelSpec("posture", posture)])
+
+    plain = HierarchicalInverseDynamics(model, hierarchy(False))
+    with_task = HierarchicalInverseDynamics(model, hierarchy(True))
+    nq = plant.num_positions()
+    x = standing_state(plant, description)
+    refs = references(plant, x, nominal)
+    base = plain.solve(x[:nq], x[nq:], refs, details=True)
+    solution = with_task.solve(x[:nq], x[nq:], refs, details=True)
+    assert base.hqp.success and solution.hqp.success, solution.hqp.status
+    for a, b in zip(base.hqp.levels[:2], solution.hqp.levels[:2]):
+        assert abs(a.optimal_cost - b.optimal_cost) <= 1e-9 * (1.0 + abs(a.optimal_cost)), a.name
+    yaw = model.floating_base_rows[2]
+    assert abs(base.qdd[yaw] - 0.3) > 0.1            # the posture alone puts it elsewhere
+    assert abs(solution.qdd[yaw] - 0.3) <= 1e-9, solution.qdd[yaw]
