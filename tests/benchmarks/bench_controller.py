@@ -1,6 +1,7 @@
 """Controller tick time: closed loop and replayed states, both formulations.
 
     python tests/benchmarks/bench_controller.py [--duration 2] [--hierarchy table2_balance]
+        [--robot sarcos_lower_body]
 
 1. Closed loop: the balance experiment (100 N x 0.1 s push at t = 0.5 s); the
    controller's `TickProfiler` records each update's wall-clock and thread CPU
@@ -39,8 +40,8 @@ def stats_ms(seconds) -> str:
             f"max {t.max():6.3f} ms  (n={t.size})")
 
 
-def closed_loop(hierarchy, formulation, duration):
-    scenario = BalanceScenario(**IDEAL_LOOP, hierarchy=hierarchy, formulation=formulation,
+def closed_loop(hierarchy, formulation, duration, robot):
+    scenario = BalanceScenario(**IDEAL_LOOP, robot=robot, hierarchy=hierarchy, formulation=formulation,
                                duration=duration, meshcat=False, pushes=[PushScenario(start_time=0.5, duration=0.1,
                                                                    force=100.0)])
     sim = build_simulation(scenario)
@@ -118,13 +119,15 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=2.0)
     parser.add_argument("--hierarchy", default="table2_balance")
+    parser.add_argument("--robot", default="sarcos_lower_body")
     parser.add_argument("--samples", type=int, default=600)
     args = parser.parse_args()
-    print(f"hierarchy {args.hierarchy}, push 100 N x 0.1 s at t = 0.5 s, {args.duration} s simulated\n")
+    print(f"robot {args.robot}, hierarchy {args.hierarchy}, push 100 N x 0.1 s at t = 0.5 s, "
+          f"{args.duration} s simulated\n")
     sims = {}
     print("closed loop (controller TickProfiler):")
     for formulation in ("full", "decomposed"):
-        sim, context, wall, cpu, rtf = closed_loop(args.hierarchy, formulation, args.duration)
+        sim, context, wall, cpu, rtf = closed_loop(args.hierarchy, formulation, args.duration, args.robot)
         sims[formulation] = (sim, context)
         print(f"  {formulation:10s} wall {stats_ms(wall)}")
         print(f"  {'':10s} cpu  {stats_ms(cpu)}   real-time factor {rtf:.2f}")
