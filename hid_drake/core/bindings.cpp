@@ -121,6 +121,11 @@ int SolveFromPython(Cascade& cascade, nb::list levels, nb::list seeds, nb::objec
 NB_MODULE(_core, m) {
   using namespace hid_drake;
   m.doc() = "The compiled core of hid_drake: the hierarchical QP cascade (Eqs. 5-11).";
+  // Cascades live inside Drake Contexts (pybind11-owned cache entries) that the interpreter
+  // may not destroy before nanobind's shutdown check: its "leaked instances" warning would
+  // then be printed at the exit of every script that still holds a diagram. The process is
+  // ending; nothing leaks while it runs (the sanitizer test checks the core under ASan).
+  nb::set_leak_warnings(false);
 
   nb::enum_<LevelStatus>(m, "LevelStatus")
       .value("solved", LevelStatus::kSolved)
