@@ -21,6 +21,7 @@ from hid_drake.cli import (
     lcm_loopback,
     model_error,
     report,
+    robot_check,
     robot_sim,
     robots,
     step,
@@ -47,8 +48,8 @@ controller over LCM (hardware, robot-sim, lcm-loopback; README: 'Deployment').
 
 
 #: The subcommands, in the order of ``hid-drake --help``.
-COMMANDS = (balance, track, step, envelope, compare, model_error, report, robots, hardware,
-            robot_sim, lcm_loopback)
+COMMANDS = (balance, track, step, envelope, compare, model_error, report, robots, robot_check,
+            hardware, robot_sim, lcm_loopback)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,176 @@
+"""``hid-drake robot-check ROBOT``: what a robot YAML means, before simulating it.
+
+Loads the robot (a shipped name or a robot YAML), and prints its mass, degrees of
+freedom, actuated joints with their effort limits, each sole's frame, polygon and
+area, the standing pose (base height, CoM and its margin inside the support
+polygon of both soles), and the torques the Table II controller commands to hold
+that pose, as a fraction of each joint's effort limit. ``--output-dir`` adds a
+top-view figure of the soles, their support polygon and the CoM.
+
+Exit code 0 when the robot can stand as configured, 1 when it cannot (the CoM
+outside the support polygon, a standing torque above its limit, no solution),
+2 for a configuration error (one line naming the file, line and key).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from hid_drake.cli.common import HelpFormatter, UserError
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "robot-check", help="show what a robot YAML means (mass, joints, soles, standing torques)",
+        description=__doc__.split("\n\n", 1)[1], formatter_class=HelpFormatter)
+    p.add_argument("robot", metavar="ROBOT",
+                   help="a shipped robot (hid-drake robots) or a robot YAML file")
+    p.add_argument("--hierarchy", default="table2_balance",
+                   help="the hierarchy whose standing torques are shown (a preset or YAML)")
+    p.add_argument("--output-dir", default=None, metavar="DIR",
+                   help="also write robot_check_<robot>.png (top view of soles and CoM) there")
+    p.set_defaults(run=run)
+
+
+def _world_polygon(plant, context, frame_name, polygon):
+    X_WF = plant.GetFrameByName(frame_name).CalcPoseInWorld(context)
+    local = np.column_stack([polygon, np.zeros(len(polygon))])
+    return X_WF, (X_WF.rotation().matrix() @ local.T).T + X_WF.translation()
+
+
+def _margin(hull: np.ndarray, point: np.ndarray) -> float:
+    """Signed distance of ``point`` inside the CCW polygon ``hull`` (negative: outside)."""
+    edges = np.roll(hull, -1, axis=0) - hull
+    normals = np.column_stack([edges[:, 1], -edges[:, 0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return float(np.min(np.einsum("ij,ij->i", normals, hull) - normals @ point))
+
+
+def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
+    """The facts `run` prints, as a dict (ValueError for a configuration error)."""
+    from hid_drake.inverse_dynamics import HierarchicalInverseDynamics, check_hierarchy_against_model
+    from hid_drake.model import WholeBodyModel
+    from hid_drake.robots import (_convex_hull_ccw, load_robot_description, make_robot_plant,
+                                  standing_state)
+    from hid_drake.tasks import ControlReferences
+
+    description = load_robot_description(robot)
+    plant, instance = make_robot_plant(description)
+    context = plant.CreateDefaultContext()
+    x0 = standing_state(plant, description)
+    plant.SetPositionsAndVelocities(context, x0)
+    nq = plant.num_positions()
+    actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices()]
+    joints = [a.joint().name() for a in actuators]
+    limits = np.array([a.effort_limit() for a in actuators])
+    soles = []
+    for contact in description.contacts:
+        X_WF, world = _world_polygon(plant, context, contact.frame, np.asarray(contact.support_polygon))
+        P = np.asarray(contact.support_polygon)
+        area = 0.5 * float(np.sum(P[:, 0] * np.roll(P[:, 1], -1) - np.roll(P[:, 0], -1) * P[:, 1]))
+        soles.append({"name": contact.name, "frame": contact.frame, "polygon": P.tolist(),
+                      "area_m2": area, "origin_world": X_WF.translation().tolist(),
+                      "normal_world": X_WF.rotation().matrix()[:, 2].tolist(),
+                      "polygon_world": world})
+    hull = _convex_hull_ccw(np.vstack([s["polygon_world"][:, :2] for s in soles]))
+    com = plant.CalcCenterOfMassPositionInWorld(context, [instance])
+    base = plant.GetBodyByName(description.floating_base_body, instance)
+    facts = {
+        "robot": description.name, "yaml": description.yaml_path, "urdf": description.urdf,
+        "mass_kg": float(plant.CalcTotalMass(context, [instance])),
+        "num_positions": nq, "num_velocities": plant.num_velocities(),
+        "floating_base_body": base.name(),
+        "actuated_joints": joints, "effort_limits": limits.tolist(),
+        "soles": soles, "support_polygon": hull,
+        "base_height_m": float(plant.EvalBodyPoseInWorld(context, base).translation()[2]),
+        "com": com.tolist(), "com_margin_m": _margin(hull, com[:2]),
+    }
+    model = WholeBodyModel(plant, description.contacts)
+    base_translation = model.floating_joint.position_start() + 4
+    nominal = np.array([description.standing_joint_positions.get(j, 0.0) for j in joints])
+    try:
+        solve = HierarchicalInverseDynamics(model, hierarchy)
+        check_hierarchy_against_model(solve.hierarchy, model, x0[base_translation:base_translation + 3])
+        references = ControlReferences(
+            com_position=com, com_velocity=np.zeros(3), com_acceleration=np.zeros(3),
+            joint_positions=nominal, base_rotation=plant.EvalBodyPoseInWorld(context, base).rotation().matrix(),
+            base_position=plant.EvalBodyPoseInWorld(context, base).translation())
+        solution = solve.solve(x0[:nq], x0[nq:], references)
+        facts["standing_solution"] = solution.hqp.status
+        facts["standing_torques"] = solution.tau.tolist()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            facts["standing_torque_fraction"] = (np.abs(solution.tau) / limits).tolist()
+    except ValueError as e:
+        facts["standing_solution"] = f"no solution: {e}"
+    return facts
+
+
+def _figure(facts: dict, path: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5.5, 5.0))
+    for sole in facts["soles"]:
+        P = np.vstack([sole["polygon_world"], sole["polygon_world"][:1]])
+        ax.plot(P[:, 0], P[:, 1], "-", lw=1.5, label=f"{sole['name']} ({sole['frame']})")
+        o = sole["origin_world"]
+        ax.plot(o[0], o[1], "+", color="k")
+    H = np.vstack([facts["support_polygon"], facts["support_polygon"][:1]])
+    ax.plot(H[:, 0], H[:, 1], "--", color="0.5", lw=1, label="support polygon")
+    com = facts["com"]
+    ax.plot(com[0], com[1], "o", color="C3",
+            label=f"CoM (margin {facts['com_margin_m'] * 1e3:.0f} mm)")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m, forward)")
+    ax.set_ylabel("y (m, left)")
+    ax.set_title(f"{facts['robot']}: soles in the standing pose (top view)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def run(args) -> int:
+    try:
+        facts = check_robot(args.robot, args.hierarchy)
+    except (ValueError, FileNotFoundError) as e:
+        raise UserError(str(e).splitlines()[0]) from None
+    print(f"robot {facts['robot']}: {facts['yaml'] or '(shipped)'}")
+    print(f"  URDF {facts['urdf']}")
+    print(f"  mass {facts['mass_kg']:.2f} kg, nq {facts['num_positions']}, nv {facts['num_velocities']}, "
+          f"floating base '{facts['floating_base_body']}'")
+    print(f"  {len(facts['actuated_joints'])} actuated joints (effort limit N m):")
+    for joint, limit in zip(facts["actuated_joints"], facts["effort_limits"]):
+        print(f"    {joint:28s} {limit:8.1f}")
+    for sole in facts["soles"]:
+        corners = ", ".join(f"({x:+.3f}, {y:+.3f})" for x, y in sole["polygon"])
+        o = sole["origin_world"]
+        print(f"  sole {sole['name']} on frame '{sole['frame']}': area {sole['area_m2'] * 1e4:.0f} cm^2, "
+              f"origin ({o[0]:+.3f}, {o[1]:+.3f}, {o[2]:+.4f}) m, polygon {corners}")
+    com = facts["com"]
+    ok = True
+    print(f"  standing: base height {facts['base_height_m']:.3f} m, CoM ({com[0]:+.3f}, {com[1]:+.3f}, "
+          f"{com[2]:.3f}) m, {facts['com_margin_m'] * 1e3:.0f} mm inside the support polygon")
+    if facts["com_margin_m"] <= 0:
+        print("  PROBLEM: the standing CoM is outside the support polygon of the soles")
+        ok = False
+    if "standing_torques" in facts:
+        fraction = np.asarray(facts["standing_torque_fraction"])
+        worst = int(np.nanargmax(fraction))
+        print(f"  standing torques ({args.hierarchy}): largest {100 * fraction[worst]:.0f} % of the "
+              f"effort limit ({facts['actuated_joints'][worst]}); status {facts['standing_solution']}")
+        over = [j for j, f in zip(facts["actuated_joints"], fraction) if not f <= 1.0]
+        if over or facts["standing_solution"] != "success":
+            print(f"  PROBLEM: cannot hold the standing pose within the limits: {over or facts['standing_solution']}")
+            ok = False
+    else:
+        print(f"  PROBLEM: {facts['standing_solution']}")
+        ok = False
+    if args.output_dir:
+        path = _figure(facts, Path(args.output_dir) / f"robot_check_{facts['robot']}.png")
+        print(f"wrote {path}")
+    return 0 if ok else 1

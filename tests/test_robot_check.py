@@ -1,0 +1,57 @@
+"""``hid-drake robot-check``: what a robot YAML means, before simulating it."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from hid_drake.cli import main
+from hid_drake.robots import load_robot_description
+
+MODELS = Path(load_robot_description("mini_biped").yaml_path).parent
+
+
+def urdf_mass(urdf: str) -> float:
+    """The sum of the URDF's <inertial><mass> values (an independent reading)."""
+    return sum(float(m.get("value")) for m in ET.parse(urdf).getroot().iter("mass"))
+
+
+def test_a_shipped_robot_is_described_and_can_stand(tmp_path, capsys):
+    assert main(["robot-check", "sarcos_lower_body", "--output-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    description = load_robot_description("sarcos_lower_body")
+    assert f"mass {urdf_mass(description.urdf):.2f} kg" in out
+    assert "14 actuated joints" in out and "l_knee_flexion" in out
+    assert "sole left_foot on frame 'l_sole': area 225 cm^2" in out   # 0.25 m x 0.09 m
+    assert "PROBLEM" not in out
+    figure = tmp_path / "robot_check_sarcos_lower_body.png"
+    assert figure.stat().st_size > 10_000
+
+
+def test_a_standing_pose_outside_the_soles_is_reported(tmp_path, capsys):
+    """Soles configured as small pads ahead of the ankles: the standing CoM is behind
+    them, which the command reports (exit code 1) instead of leaving it to a fall."""
+    text = (MODELS / "mini_biped.yaml").read_text()
+    pad = "    support_polygon: [[0.06, -0.03], [0.10, -0.03], [0.10, 0.03], [0.06, 0.03]]\n"
+    text = text.replace("    body: l_foot\n", "    body: l_foot\n" + pad)
+    text = text.replace("    body: r_foot\n", "    body: r_foot\n" + pad)
+    text = text.replace("urdf: mini_biped/mini_biped.urdf", f"urdf: {MODELS / 'mini_biped/mini_biped.urdf'}")
+    text = text.replace("  mini_biped: mini_biped ", f"  mini_biped: {MODELS / 'mini_biped'} ")
+    path = tmp_path / "pads.yaml"
+    path.write_text(text)
+    assert main(["robot-check", str(path)]) == 1
+    out = capsys.readouterr().out
+    assert "PROBLEM: the standing CoM is outside the support polygon" in out
+
+
+def test_a_configuration_error_is_one_line_with_exit_code_2(tmp_path, capsys):
+    text = (MODELS / "mini_biped.yaml").read_text().replace("l_knee: 0.5", "l_kneee: 0.5")
+    text = text.replace("urdf: mini_biped/mini_biped.urdf", f"urdf: {MODELS / 'mini_biped/mini_biped.urdf'}")
+    text = text.replace("  mini_biped: mini_biped ", f"  mini_biped: {MODELS / 'mini_biped'} ")
+    path = tmp_path / "typo.yaml"
+    path.write_text(text)
+    assert main(["robot-check", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "l_kneee" in err[0], err
