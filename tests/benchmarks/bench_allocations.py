@@ -1,0 +1,76 @@
+"""Heap allocations of one cascade solve in the compiled core (binding + cascade).
+
+    python tests/benchmarks/bench_allocations.py
+
+Counts every malloc/calloc/realloc of the process during `hid_drake._core.Cascade.solve`
+on the recorded closed-loop cascades (tests/data/recorded_cascades.npz), each solve
+after a first one of the same structure. The count comes from a small shim compiled
+here with the system C compiler and preloaded (LD_PRELOAD) into a child process that
+runs the solves; Linux/glibc only. It prints figures, it asserts nothing.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+SHIM = r"""
+#include <stddef.h>
+extern void *__libc_malloc(size_t);
+extern void *__libc_calloc(size_t, size_t);
+extern void *__libc_realloc(void *, size_t);
+static unsigned long long counter = 0;
+void *malloc(size_t n) { counter++; return __libc_malloc(n); }
+void *calloc(size_t a, size_t b) { counter++; return __libc_calloc(a, b); }
+void *realloc(void *p, size_t n) { counter++; return __libc_realloc(p, n); }
+unsigned long long hid_drake_allocation_count(void) { return counter; }
+"""
+
+
+def count_in_child() -> None:
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from hqp_reference import HIERARCHIES, load_stacks
+    from hid_drake import _core
+    from hid_drake.hqp.level import trusted_level
+
+    count = ctypes.CDLL(None).hid_drake_allocation_count
+    count.restype = ctypes.c_ulonglong
+    for hierarchy in HIERARCHIES:
+        stacks = load_stacks(hierarchy, "sequence") + load_stacks(hierarchy, "samples")
+        n = next(lv.B if lv.B is not None else lv.A for lv in stacks[0]).shape[1]
+        cascade = _core.Cascade(n)
+        calls = []
+        for levels in stacks:
+            checked = [trusted_level(lv, i, n) for i, lv in enumerate(levels)]
+            calls.append([(L.name, L.VA, L.Va, L.WB, L.Wb) for L in checked])
+        seeds = [None] * len(calls[0])
+        cascade.solve(calls[0], seeds, None)  # the first solve of this structure
+        per_solve = []
+        for levels in calls:
+            before = count()
+            cascade.solve(levels, seeds, None)
+            per_solve.append(count() - before)
+        print(f"{hierarchy:16s} allocations per cascade solve: median {int(np.median(per_solve))}, "
+              f"max {max(per_solve)} ({len(per_solve)} recorded ticks, cold working sets)")
+
+
+def main() -> int:
+    if os.environ.get("HID_DRAKE_COUNTING_ALLOCATIONS"):
+        count_in_child()
+        return 0
+    with tempfile.TemporaryDirectory() as folder:
+        source, library = Path(folder) / "count.c", Path(folder) / "libcount.so"
+        source.write_text(SHIM)
+        subprocess.run(["cc", "-O2", "-shared", "-fPIC", str(source), "-o", str(library)], check=True)
+        env = dict(os.environ, LD_PRELOAD=str(library), HID_DRAKE_COUNTING_ALLOCATIONS="1")
+        return subprocess.run([sys.executable, __file__], env=env).returncode
+
+
+if __name__ == "__main__":
+    sys.exit(main())
