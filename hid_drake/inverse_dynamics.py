@@ -179,15 +179,15 @@ class HierarchicalInverseDynamics:
                 num_variables=self.layout(active_contacts).size, **self.solver_options)
         return solver
 
-    def problem(self, q, v, references: ControlReferences, active_contacts=None):
-        """(TaskProblem, layout) at (q, v): the quantities and what the tasks read."""
+    def problem(self, q, v, references: ControlReferences, active_contacts=None) -> TaskProblem:
+        """The TaskProblem at (q, v): the quantities, the layout and what the tasks read."""
         if active_contacts is None:
             active_contacts = self.model.contact_names
         quantities = self.model.compute(q, v, self._plant_context)
         layout = self.layout(active_contacts)
         base_rotation, base_position = self.base_pose(quantities.q)
         return TaskProblem(quantities, self.model, layout, references, base_position,
-                           base_rotation), layout
+                           base_rotation)
 
     def solve(self, q, v, references: ControlReferences, active_contacts=None,
               warm_start: HqpWarmStart | None = None, *, details: bool = False,
@@ -200,7 +200,8 @@ class HierarchicalInverseDynamics:
 
         ValueError for a bad state (sizes, NaN/inf, a quaternion far from unit norm)
         or non-finite rows (naming the level and task field)."""
-        problem, layout = self.problem(q, v, references, active_contacts)
+        problem = self.problem(q, v, references, active_contacts)
+        layout = problem.layout
         levels = build_levels(self.hierarchy, problem)
         solver = self.qp_solver(layout.active_contacts)
         if prepare:
