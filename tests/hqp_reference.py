@@ -129,7 +129,7 @@ def _costs(result):
 # closed-loop cascades of the controller (tests/data, made by tests/benchmarks/record_cascades.py)
 DATA = Path(__file__).parent / "data" / "recorded_cascades.npz"
 FIELDS = ("A", "a", "B", "b", "inequality_weights", "equality_weights")
-HIERARCHIES = ("table2_balance", "table3_tracking")
+HIERARCHIES = ("table1_stepping", "table2_balance", "table3_tracking")
 
 
 def load_stacks(hierarchy, part):

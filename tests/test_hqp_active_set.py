@@ -14,15 +14,21 @@ from pydrake.solvers import ClarabelSolver, SolverOptions
 from hid_drake.hqp import HierarchicalQpSolver, HqpWarmStart, Level
 from hqp_reference import HIERARCHIES, _costs, load_stacks, random_hierarchy, reference_costs
 
-def tight_clarabel():
+TIGHT = {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10, "tol_ktratio": 1e-8,
+         "max_iter": 500}
+# Table I's levels (43 variables): a feasibility tolerance of 1e-10 stops Clarabel with
+# InsufficientProgress on half the ticks; the gap tolerances alone are tight enough
+GAP_ONLY = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "max_iter": 500}
+
+
+def tight_clarabel(settings=None):
     solver, options = ClarabelSolver(), SolverOptions()
-    for key, value in {"tol_gap_abs": 1e-10, "tol_gap_rel": 1e-10, "tol_feas": 1e-10,
-                       "tol_ktratio": 1e-8, "max_iter": 500}.items():
+    for key, value in (settings or TIGHT).items():
         options.SetOption(solver.solver_id(), key, value)
     return solver, options
 
 
-def check_levels_against_clarabel(solver, result, rel=2e-7):
+def check_levels_against_clarabel(solver, result, rel=2e-7, settings=None):
     """Every level the active set solved: its cost equals Clarabel's optimum of the
     level's own MathematicalProgram (to 2e-7 relative), and its point is feasible there.
 
@@ -32,7 +38,7 @@ def check_levels_against_clarabel(solver, result, rel=2e-7):
     level above the exact optimum. Worst measured on the recorded cascades: 1.2e-7
     (Table III's posture level mid-push); all other levels agree to 1e-9.
     """
-    clarabel, options = tight_clarabel()
+    clarabel, options = tight_clarabel(settings)
     checked = 0
     for lv in result.levels:
         if lv.status != "solved" or lv.qp is None:
@@ -62,13 +68,15 @@ def x_of(result, lv):
 @pytest.mark.parametrize("hierarchy", HIERARCHIES)
 def test_recorded_cascades_match_clarabel_on_the_same_programs(hierarchy):
     stacks = load_stacks(hierarchy, "samples")
-    n = stacks[0][0].B.shape[1] if stacks[0][0].B is not None else stacks[0][0].A.shape[1]
-    solver = HierarchicalQpSolver(n)
+    solvers = {}
     checked = 0
     for levels in stacks:
+        n = levels[0].B.shape[1] if levels[0].B is not None else levels[0].A.shape[1]
+        solver = solvers.setdefault(n, HierarchicalQpSolver(n))
         result = solver.solve(levels)
         assert result.success, result.status
-        checked += check_levels_against_clarabel(solver, result)
+        checked += check_levels_against_clarabel(
+            solver, result, settings=GAP_ONLY if hierarchy == "table1_stepping" else None)
         # the physics level (feasible in a standing robot) is met exactly
         assert result.levels[0].equality_residual_norm < 1e-8, result.summary()
     assert checked >= len(stacks)

@@ -3,7 +3,8 @@ computations: every level solved by a Drake solver on its MathematicalProgram (t
 reference backend), the numpy cascade it was ported from (tests/numpy_cascade_oracle.py),
 and itself under every warm start (its last minimum-norm step makes y unique).
 Recorded closed-loop cascades: tests/data/recorded_cascades.npz (Tables II and III, a
-100 N push; tests/benchmarks/record_cascades.py)."""
+100 N push; Table I: one step of humanoid25, double and single support;
+tests/benchmarks/record_cascades.py)."""
 
 import numpy as np
 import pytest
@@ -26,6 +27,16 @@ def _relative(a, b):
     return np.abs(a - b).max() / (1.0 + np.abs(b).max())
 
 
+def _per_size(make):
+    """A dict that makes one solver per number of variables (a recorded Table I run has
+    double- and single-support ticks)."""
+    class Solvers(dict):
+        def __missing__(self, n):
+            self[n] = make(n)
+            return self[n]
+    return Solvers()
+
+
 def _all_stacks(hierarchy):
     return load_stacks(hierarchy, "samples") + load_stacks(hierarchy, "sequence")
 
@@ -39,10 +50,14 @@ TIGHT_CLARABEL = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "tol_feas": 1e-12,
 # stops within its tolerances at a point whose cost is 2e-8 (relative) above the native
 # method's exact optimum and whose y is up to 2e-4 away along those flat-ish directions
 # (1e-9 tolerances: cost 5e-5, y 2e-3 away). The costs are what the priorities promise.
-Y_TOLERANCE = {"table2_balance": 5e-4, "table3_tracking": 1e-7}
+Y_TOLERANCE = {"table1_stepping": 1e-7, "table2_balance": 5e-4, "table3_tracking": 1e-7}
 # Clarabel's options per hierarchy (with 1e-12 it stops on some Table III ticks with a
 # solver-specific error; its default 1e-9 already meets 1e-7 there)
-REFERENCE_OPTIONS = {"table2_balance": TIGHT_CLARABEL, "table3_tracking": None}
+# Table I (5 levels, 43 variables): with the feasibility tolerance at 1e-12 Clarabel stops
+# with InsufficientProgress on about half the ticks; tight gap tolerances alone meet 1e-8
+GAP_CLARABEL = {"tol_gap_abs": 1e-12, "tol_gap_rel": 1e-12, "max_iter": 500}
+REFERENCE_OPTIONS = {"table1_stepping": GAP_CLARABEL, "table2_balance": TIGHT_CLARABEL,
+                     "table3_tracking": None}
 
 
 @pytest.mark.parametrize("hierarchy", HIERARCHIES)
@@ -51,13 +66,13 @@ def test_reference_backend_matches_native_on_recorded_ticks(hierarchy):
     tolerances): every level's cost equals the native method's to 1e-7 (1 + cost), y as
     in Y_TOLERANCE, on every recorded tick."""
     stacks = _all_stacks(hierarchy)
-    n = _num_variables(stacks[0])
-    native = HierarchicalQpSolver(n)
-    reference = HierarchicalQpSolver(n, backend="clarabel",
-                                     fallback_options=REFERENCE_OPTIONS[hierarchy])
+    native = _per_size(HierarchicalQpSolver)
+    reference = _per_size(lambda n: HierarchicalQpSolver(
+        n, backend="clarabel", fallback_options=REFERENCE_OPTIONS[hierarchy]))
     worst_y = 0.0
     for levels in stacks:
-        got, ref = native.solve(levels), reference.solve(levels)
+        n = _num_variables(levels)
+        got, ref = native[n].solve(levels), reference[n].solve(levels)
         assert got.success and ref.success, (got.status, ref.status)
         assert {lv.status for lv in ref.levels} <= {"solved_fallback", "trivial", "determined"}
         for g, e in zip(got.levels, ref.levels):
@@ -69,10 +84,10 @@ def test_reference_backend_matches_native_on_recorded_ticks(hierarchy):
 @pytest.mark.parametrize("hierarchy", HIERARCHIES)
 def test_native_matches_the_numpy_cascade_on_recorded_ticks(hierarchy):
     stacks = _all_stacks(hierarchy)
-    n = _num_variables(stacks[0])
-    native, oracle = HierarchicalQpSolver(n), NumpyCascade(n)
+    native, oracle = _per_size(HierarchicalQpSolver), _per_size(NumpyCascade)
     for levels in stacks:
-        got, ref = native.solve(levels), oracle.solve(levels)
+        n = _num_variables(levels)
+        got, ref = native[n].solve(levels), oracle[n].solve(levels)
         assert got.success and ref.success
         assert _relative(got.y, ref.y) <= 1e-7
         np.testing.assert_allclose([lv.cost for lv in got.levels],
@@ -86,7 +101,9 @@ def test_any_warm_start_gives_the_same_y_on_recorded_ticks(hierarchy):
     samples, sequence = load_stacks(hierarchy, "samples"), load_stacks(hierarchy, "sequence")
     n = _num_variables(sequence[0])
     solver = HierarchicalQpSolver(n)
-    far = [solver.solve(levels).warm_start for levels in samples]
+    # far warm starts of the sequence's structure (a Table I sample of another contact
+    # situation would be ignored: a warm start of another structure seeds nothing)
+    far = [solver.solve(levels).warm_start for levels in samples if _num_variables(levels) == n]
     previous, worst = None, 0.0
     for i, levels in enumerate(sequence):
         cold = solver.solve(levels)

@@ -2,7 +2,7 @@
 
     python tests/benchmarks/bench_hqp.py [--repeat 5]
 
-For Tables II and III: per-cascade thread CPU time with the working sets carried from
+For Tables I, II and III: per-cascade thread CPU time with the working sets carried from
 tick to tick (the controller's case: the recorded consecutive ticks during the push) and
 cold (no warm start), the active-set iterations, how many levels needed the fallback, and
 the largest difference between the warm and the cold answer. Run it when nothing else runs
@@ -33,12 +33,13 @@ def run(hierarchy, repeat):
     out = {}
     for part in ("sequence", "samples"):
         stacks = load_stacks(hierarchy, part)
-        n = next(lv.B if lv.B is not None else lv.A for lv in stacks[0]).shape[1]
-        solver = HierarchicalQpSolver(n)
+        solvers = {}   # per number of variables (Table I: double and single support)
         warm_t, cold_t, iters_w, iters_c, fallbacks, diff = [], [], 0, 0, 0, 0.0
         for _ in range(repeat):
             warm = None
             for levels in stacks:
+                n = next(lv.B if lv.B is not None else lv.A for lv in levels).shape[1]
+                solver = solvers.setdefault(n, HierarchicalQpSolver(n))
                 t0 = time.thread_time()
                 w = solver.solve(levels, warm)
                 t1 = time.thread_time()

@@ -1,12 +1,17 @@
 """Record the controller's HQP level stacks on a closed-loop balance run.
 
-    python tests/benchmarks/record_cascades.py OUT.npz [--hierarchy table2_balance]
+    python tests/benchmarks/record_cascades.py OUT.npz [--hierarchies table2_balance,...]
         [--duration 1.0] [--every 25] [--sequence-start 560 --sequence-length 20]
+    python tests/benchmarks/record_cascades.py OUT.npz --stepping --append
+        [--hierarchies table1_stepping] [--every 25] [--sequence-length 20]
 
 Writes the levels (A, a, B, b, weights) of every ``--every``-th tick plus one run of
-consecutive ticks around the push (a warm-start sequence) to an npz file, the format
-`tests/test_hqp_recorded.py` reads (``tests/data/recorded_cascades.npz`` was made
-with this script: Tables II and III, a 100 N push at t = 0.5 s that both survive).
+consecutive ticks (a warm-start sequence) to an npz file, the format
+`tests/hqp_reference.py` reads (``tests/data/recorded_cascades.npz`` was made with this
+script: Tables II and III on a balance run, a 100 N push at t = 0.5 s that both survive,
+the sequence around the push; Table I on one step of humanoid25 with ``--stepping``,
+the sequence from 5 ticks after lift-off, in single support). All on the ideal loop.
+``--append`` adds to the arrays already in OUT.
 """
 
 from __future__ import annotations
@@ -41,6 +46,29 @@ def record(hierarchy, duration, force, push_direction=0.0):
     return stacks
 
 
+def record_step(hierarchy):
+    """The stacks of one step of humanoid25 (ideal loop), and the index of the first
+    single-support tick (fewer decision variables: one contact's wrench less)."""
+    from hid_drake.diagrams.scenario import IDEAL_LOOP as ideal
+    from hid_drake.experiments.stepping import run_stepping
+    stacks = []
+    original = solver_module.HierarchicalQpSolver.solve
+
+    def recording(self, levels, warm_start=None, validate=True, details=True):
+        stacks.append([{f: getattr(lv, f) for f in FIELDS} | {"name": lv.name} for lv in levels])
+        return original(self, levels, warm_start, validate, details)
+
+    solver_module.HierarchicalQpSolver.solve = recording
+    try:
+        run_stepping(num_steps=1, compare_formulations=False, hierarchy=hierarchy, **ideal)
+    finally:
+        solver_module.HierarchicalQpSolver.solve = original
+    sizes = [next(np.shape(lv[m])[1] for lv in levels for m in ("A", "B") if lv[m] is not None)
+             for levels in stacks]
+    lift_off = next(k for k, n in enumerate(sizes) if n < sizes[0])
+    return stacks, lift_off
+
+
 def to_arrays(prefix, stacks, out):
     out[f"{prefix}/count"] = np.array(len(stacks))
     for k, levels in enumerate(stacks):
@@ -62,12 +90,19 @@ def main():
     p.add_argument("--every", type=int, default=50)
     p.add_argument("--sequence-start", type=int, default=560)
     p.add_argument("--sequence-length", type=int, default=20)
+    p.add_argument("--stepping", action="store_true",
+                   help="record one step of humanoid25 instead of a balance run")
+    p.add_argument("--append", action="store_true", help="keep the arrays already in OUT")
     args = p.parse_args()
-    out = {}
+    out = dict(np.load(args.out)) if args.append else {}
     for hierarchy, force in zip(args.hierarchies.split(","), args.forces.split(",")):
-        stacks = record(hierarchy, args.duration, float(force))
+        if args.stepping:
+            stacks, lift_off = record_step(hierarchy)
+            s0 = lift_off + 5
+        else:
+            stacks = record(hierarchy, args.duration, float(force))
+            s0 = args.sequence_start
         to_arrays(f"{hierarchy}/samples", stacks[::args.every], out)
-        s0 = args.sequence_start
         to_arrays(f"{hierarchy}/sequence", stacks[s0:s0 + args.sequence_length], out)
     np.savez_compressed(args.out, **out)
     print(f"wrote {args.out}: {len(out)} arrays")
