@@ -43,18 +43,17 @@ def count_in_child() -> None:
     count.restype = ctypes.c_ulonglong
     for hierarchy in HIERARCHIES:
         stacks = load_stacks(hierarchy, "sequence") + load_stacks(hierarchy, "samples")
-        n = next(lv.B if lv.B is not None else lv.A for lv in stacks[0]).shape[1]
-        cascade = _core.Cascade(n)
-        calls = []
+        cascades, per_solve = {}, []   # one cascade per number of variables
         for levels in stacks:
+            n = next(lv.B if lv.B is not None else lv.A for lv in levels).shape[1]
             checked = [trusted_level(lv, i, n) for i, lv in enumerate(levels)]
-            calls.append([(L.name, L.VA, L.Va, L.WB, L.Wb) for L in checked])
-        seeds = [None] * len(calls[0])
-        cascade.solve(calls[0], seeds, None)  # the first solve of this structure
-        per_solve = []
-        for levels in calls:
+            call = [(L.name, L.VA, L.Va, L.WB, L.Wb) for L in checked]
+            seeds = [None] * len(call)
+            if n not in cascades:
+                cascades[n] = _core.Cascade(n)
+                cascades[n].solve(call, seeds, None)  # the first solve of this structure
             before = count()
-            cascade.solve(levels, seeds, None)
+            cascades[n].solve(call, seeds, None)
             per_solve.append(count() - before)
         print(f"{hierarchy:16s} allocations per cascade solve: median {int(np.median(per_solve))}, "
               f"max {max(per_solve)} ({len(per_solve)} recorded ticks, cold working sets)")
