@@ -107,7 +107,7 @@ def test_ports_are_the_station_outputs():
     assert sizes == {"joint_position": N, "joint_velocity": N, "load_cell_force": N, "imu": 10,
                      "foot_wrenches": 6 * C, "status_info": STATUS_INFO_SIZE}
     assert [decoder.get_input_port(i).get_name() for i in range(decoder.num_input_ports())] \
-        == ["lcm_status", "initial_status"]
+        == ["lcm_status", "initial_status", "relock"]
 
 
 def test_before_any_status_placeholders_and_invalid():
@@ -479,8 +479,8 @@ def _raw(msg_or_bytes, count):
     ("cut in the last wrench", _status(1).encode()[:-1], Verdict.TRUNCATED),
     ("two bytes too many", _status(1).encode() + b"\x00\x00", Verdict.UNDECODABLE),
     ("negative joint count",
-     _status(1).encode()[:8 + 24] + (-3).to_bytes(4, "big", signed=True)
-     + _status(1).encode()[8 + 28:], Verdict.UNDECODABLE),
+     _status(1).encode()[:8 + 48] + (-3).to_bytes(4, "big", signed=True)
+     + _status(1).encode()[8 + 52:], Verdict.UNDECODABLE),
     ("intact", _status(1).encode(), Verdict.ACCEPTED),
 ])
 def test_decode_lcm_message_classifies_and_never_raises(label, data, verdict):
@@ -601,6 +601,7 @@ def test_receiver_clamps_to_the_rated_current_and_counts_it():
     for k, values in enumerate(currents, start=1):
         msg = lcmt_hydraulic_robot_command()
         msg.utime, msg.sequence, msg.num_joints, msg.mode = 1000 * k, k, N, int(CommandMode.RUN)
+        msg.controller_id = 77
         msg.valve_current = values
         port.FixValue(context, _raw(msg, k))
         simulator.AdvanceTo(k * DT)

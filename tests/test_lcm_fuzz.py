@@ -72,6 +72,7 @@ def _valid_status(k: int, rng) -> lcmt_hydraulic_robot_status:
 def _valid_command(k: int, rng) -> lcmt_hydraulic_robot_command:
     msg = lcmt_hydraulic_robot_command()
     msg.utime, msg.sequence, msg.num_joints = 1000 * k + 1, k, N
+    msg.controller_id = 5
     msg.valve_current = rng.uniform(-8, 8, N).tolist()
     msg.mode = int(rng.choice([CommandMode.OFF, CommandMode.DAMP, CommandMode.RUN]))
     return msg

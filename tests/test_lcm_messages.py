@@ -25,6 +25,9 @@ def _random_status(rng) -> lcmt_hydraulic_robot_status:
     msg.utime = int(rng.integers(0, 2**62))
     msg.sequence = int(rng.integers(1, 2**62))
     msg.command_sequence = int(rng.integers(1, 2**62))
+    msg.robot_id = int(rng.integers(1, 2**63))
+    msg.controller_id = int(rng.integers(1, 2**63))
+    msg.command_utime = int(rng.integers(0, 2**62))
     msg.num_joints = N_JOINTS
     msg.joint_name = list(JOINT_NAMES)
     msg.joint_position = rng.normal(size=N_JOINTS).tolist()
@@ -43,6 +46,8 @@ def _random_command(rng, mode) -> lcmt_hydraulic_robot_command:
     msg = lcmt_hydraulic_robot_command()
     msg.utime = int(rng.integers(0, 2**62))
     msg.sequence = int(rng.integers(1, 2**62))
+    msg.controller_id = int(rng.integers(1, 2**63))
+    msg.robot_id = int(rng.integers(0, 2**63))
     msg.num_joints = N_JOINTS
     msg.valve_current = (10 * rng.normal(size=N_JOINTS)).tolist()
     msg.mode = int(mode)
@@ -58,10 +63,12 @@ def _fields(msg) -> dict:
     return {name: plain(getattr(msg, name)) for name in msg.__slots__}
 
 
-STATUS_FIELDS = {"utime", "sequence", "command_sequence", "num_joints", "joint_name",
+STATUS_FIELDS = {"utime", "sequence", "command_sequence", "robot_id", "controller_id",
+                 "command_utime", "num_joints", "joint_name",
                  "joint_position", "joint_velocity", "load_cell_force", "imu_orientation",
                  "imu_angular_velocity", "imu_linear_acceleration", "num_feet", "foot_wrench"}
-COMMAND_FIELDS = {"utime", "sequence", "num_joints", "valve_current", "mode"}
+COMMAND_FIELDS = {"utime", "sequence", "controller_id", "robot_id", "num_joints",
+                  "valve_current", "mode"}
 
 
 def test_status_round_trip_all_fields():
@@ -131,11 +138,11 @@ def test_wire_sizes_follow_the_lcm_format():
     """Encoded sizes from the LCM wire format: 8-byte fingerprint, big-endian scalars."""
     rng = np.random.default_rng(3)
     status = _random_status(rng)
-    expected_status = (8 + 3 * 8 + 4 + sum(_lcm_string_size(s) for s in JOINT_NAMES)
+    expected_status = (8 + 6 * 8 + 4 + sum(_lcm_string_size(s) for s in JOINT_NAMES)
                        + 3 * N_JOINTS * 8 + 10 * 8 + 4 + N_FEET * 6 * 8)
     assert len(status.encode()) == expected_status
     command = _random_command(rng, CommandMode.RUN)
-    assert len(command.encode()) == 8 + 2 * 8 + 4 + N_JOINTS * 8 + 1
+    assert len(command.encode()) == 8 + 4 * 8 + 4 + N_JOINTS * 8 + 1
     # the payload is big-endian: the first field after the fingerprint is utime
     assert struct.unpack(">q", command.encode()[8:16])[0] == command.utime
     # both fit a single Ethernet frame (1500 bytes) at 1 kHz
@@ -188,4 +195,6 @@ def test_definitions_ship_with_the_distribution():
     assert {"lcmt_hydraulic_robot_status.lcm", "lcmt_hydraulic_robot_command.lcm"} <= shipped
     assert hasattr(generated, "lcmt_hydraulic_robot_status")
     names = {p.name for p in regenerate.lcm_definition_files()}
-    assert names == {"lcmt_hydraulic_robot_status.lcm", "lcmt_hydraulic_robot_command.lcm"}
+    assert names == {"lcmt_hydraulic_robot_status.lcm", "lcmt_hydraulic_robot_command.lcm",
+                     "lcmt_hydraulic_robot_reset.lcm"}
+    assert names <= shipped

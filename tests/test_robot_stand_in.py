@@ -26,6 +26,8 @@ from hid_drake.diagrams.robot_stand_in import (
     make_robot_stand_in,
 )
 from hid_drake.lcm import (
+    join_instance_id,
+    split_instance_id,
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
     CommandMode,
@@ -43,10 +45,15 @@ OFF, DAMP, RUN = CommandMode.OFF, CommandMode.DAMP, CommandMode.RUN
 SPEED_PER_MA = 0.2
 
 
-def _command(sequence, currents, mode=RUN, utime=None):
+CONTROLLER_ID = 0x1234_5678_9ABC
+
+
+def _command(sequence, currents, mode=RUN, utime=None, controller_id=CONTROLLER_ID, robot_id=0):
     msg = lcmt_hydraulic_robot_command()
     msg.utime = 1000 * sequence if utime is None else utime
     msg.sequence = sequence
+    msg.controller_id = controller_id
+    msg.robot_id = robot_id
     msg.num_joints = len(currents)
     msg.valve_current = list(currents)
     msg.mode = int(mode)
@@ -196,20 +203,55 @@ def test_receiver_obeys_a_restarted_controller_only_after_its_watchdog_tripped()
     for sequence in range(1, 6):
         rx.give(_command(sequence, [1.0] * N))
         rx.step()
-    rx.give(_command(1, [3.0] * N, utime=99))   # a new controller, while the old is fresh
+    new_controller = CONTROLLER_ID + 1
+    rx.give(_command(1, [3.0] * N, utime=99, controller_id=new_controller))  # old one fresh
+    rx.step()
+    assert rx.info()[CommandInfo.FOREIGN] == 1 and rx.applied()[0] == 1.0
+    rx.give(_command(1, [3.0] * N, utime=98))  # the locked controller numbering from 1 again
     rx.step()
     assert rx.info()[CommandInfo.OUT_OF_ORDER] == 1 and rx.applied()[0] == 1.0
     rx.step(11)                                   # silence: the watchdog trips
     assert rx.info()[CommandInfo.TIMED_OUT] == 1
-    rx.give(_command(1, [2.0] * N, utime=100))
+    rx.give(_command(2, [3.0] * N, utime=97))  # the same instance again: still out of order
+    rx.step()
+    assert rx.info()[CommandInfo.OUT_OF_ORDER] == 2 and (rx.applied() == 0).all()
+    rx.give(_command(1, [2.0] * N, utime=100, controller_id=new_controller))
     rx.step()
     info = rx.info()
     np.testing.assert_array_equal(rx.applied(), np.full(N, 2.0))
     assert info[CommandInfo.RESTARTS] == 1 and info[CommandInfo.SEQUENCE] == 1
     assert info[CommandInfo.SEQUENCE_GAPS] == 0 and info[CommandInfo.TIMED_OUT] == 0
-    rx.give(_command(2, [2.5] * N, utime=101))
+    assert join_instance_id(info[CommandInfo.CONTROLLER_ID_HIGH],
+                            info[CommandInfo.CONTROLLER_ID_LOW]) == new_controller
+    rx.give(_command(2, [2.5] * N, utime=101, controller_id=new_controller))
     rx.step()
     assert rx.applied()[0] == 2.5 and rx.info()[CommandInfo.RESTARTS] == 1
+    rx.give(_command(6, [9.0] * N, utime=102))  # the old controller is back: foreign now
+    rx.step()
+    assert rx.applied()[0] == 2.5 and rx.info()[CommandInfo.FOREIGN] == 2
+    echo = rx.system.GetOutputPort("command_echo").Eval(rx.context)
+    np.testing.assert_array_equal(echo, [101.0, *split_instance_id(new_controller)])
+
+
+def test_receiver_ignores_commands_for_another_robot_and_commands_without_an_id():
+    rx = RobotCommandReceiver(N, robot_id=42)
+    context = rx.CreateDefaultContext()
+    simulator = Simulator(rx, context)
+    port = rx.GetInputPort("lcm_command")
+    given = [(_command(1, [1.0] * N, robot_id=43), "FOREIGN"),
+             (_command(2, [1.0] * N, controller_id=0), "INVALID"),
+             (_command(3, [1.0] * N, robot_id=-1), "INVALID"),
+             (_command(4, [2.0] * N, robot_id=42), None),
+             (_command(5, [3.0] * N, robot_id=0), None)]  # 0: not yet locked onto a robot
+    for k, (msg, verdict) in enumerate(given, start=1):
+        port.FixValue(context, msg)
+        simulator.AdvanceTo(k * DT)
+    info = rx.GetOutputPort("command_info").Eval(context)
+    assert info[CommandInfo.FOREIGN] == 1 and info[CommandInfo.INVALID] == 2
+    assert info[CommandInfo.ACCEPTED] == 2
+    np.testing.assert_array_equal(rx.GetOutputPort("valve_command").Eval(context), [3.0] * N)
+    with pytest.raises(ValueError, match="instance id"):
+        RobotCommandReceiver(N, robot_id=0)
 
 
 @pytest.mark.parametrize("kwargs", [dict(num_joints=0), dict(num_joints=1.5),

@@ -300,30 +300,45 @@ def test_damp_current_opposes_the_joint_velocity_and_is_clamped():
     np.testing.assert_array_equal(rig.currents(), [-2.0, 10.0, 5.0, 0.0])
 
 
-def test_damp_is_latched_until_a_reset_edge_when_all_clear():
+def test_damp_is_latched_until_a_reset_press_when_all_clear():
     rig = _Rig(_config())
     _enter_run(rig)
     rig.step(25)  # no statuses: timeout -> DAMP
     assert rig.mode() == DAMP
-    rig.set_reset(1.0)  # pressed while stale: ignored
+    rig.set_reset(1.0)  # pressed while stale: nothing yet
     rig.step(2)
     assert rig.mode() == DAMP
-    rig.run_with_statuses(2, 10)  # fresh again, reset still held: no edge, still latched
+    rig.set_reset(0.0)  # released before all is clear: the press did nothing
+    rig.run_with_statuses(2, 10)  # fresh again, no press: still latched
     assert rig.mode() == DAMP
-    rig.set_reset(0.0)
     rig.run_with_statuses(12, 1, velocity=[7.0, 0.0, 0.0, 0.0])  # over the limit
-    rig.set_reset(1.0)  # edge, but the latest status is over the limit: ignored
+    rig.set_reset(1.0)  # pressed, but the latest status is over the limit: not clear
     rig.run_with_statuses(13, 1, velocity=[7.0, 0.0, 0.0, 0.0])
     assert rig.mode() == DAMP
-    rig.set_reset(0.0)
-    rig.run_with_statuses(14, 1)
-    t_reset = rig.time
-    rig.set_reset(1.0)
+    rig.run_with_statuses(14, 1)  # clear now, the press still held: re-armed
+    t_clear = rig.time
     assert rig.mode() == RUN
     rig.run_with_statuses(15, 3)
     assert rig.mode() == RUN
-    assert rig.transitions()[-1] == SupervisorTransition(t_reset, DAMP, RUN, R.RESET)
+    assert rig.transitions()[-1] == SupervisorTransition(t_clear, DAMP, RUN, R.RESET)
     assert rig.status()[SupervisorStatus.DAMP_ENTRIES] == 1
+
+
+def test_a_reset_held_when_damp_begins_must_be_released_first():
+    """A stuck reset button never re-arms: only a press that starts in DAMP counts."""
+    rig = _Rig(_config())
+    _enter_run(rig)
+    rig.set_reset(1.0)
+    rig.step(25)  # no statuses: DAMP while the reset is held
+    assert rig.mode() == DAMP
+    rig.run_with_statuses(2, 10)  # all clear, the reset still held: latched
+    assert rig.mode() == DAMP
+    rig.set_reset(0.0)
+    rig.run_with_statuses(12, 1)
+    rig.set_reset(1.0)
+    rig.run_with_statuses(13, 2)
+    assert rig.mode() == RUN
+    assert rig.transitions()[-1].reason == R.RESET
 
 
 def test_non_finite_joint_velocity_counts_as_over_the_limit_and_never_reaches_a_current():
@@ -441,7 +456,8 @@ def test_ports():
     inputs = {s.get_input_port(i).get_name(): s.get_input_port(i).size()
               for i in range(s.num_input_ports())}
     assert inputs == {"valve_command": N, "status_info": STATUS_INFO_SIZE,
-                      "joint_velocity": N, "reset": 1}
+                      "joint_velocity": N, "reset": 1, "sent_sequence": 1, "imu": 10,
+                      "deadline_fault": 1}
     assert s.GetOutputPort("valve_command").size() == N
     assert s.GetOutputPort("mode").size() == 1
     assert s.GetOutputPort("supervisor_status").size() == SUPERVISOR_STATUS_SIZE

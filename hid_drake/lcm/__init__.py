@@ -10,6 +10,13 @@ Python classes in :mod:`hid_drake.lcm.hid_drake_lcmt` are generated from them by
   6-axis wrench per foot in the robot's contact order: exactly the station's output ports.
 - :class:`lcmt_hydraulic_robot_command` (controller -> robot, 1 kHz): utime, sequence, one
   servo-valve current per joint [mA] and a :class:`CommandMode`.
+- :class:`lcmt_hydraulic_robot_reset` (operator -> controller): a reset request for the
+  safety supervisor (``python -m hid_drake.lcm.reset --lcm-url URL`` sends one).
+
+Peer identity.  Each process draws a random instance id at start (:func:`new_instance_id`)
+and sends it in every message (status ``robot_id``, command ``controller_id``); each side
+locks onto one instance of the other.  In a Drake context an id is kept as two exact float
+halves (:func:`split_instance_id`, :func:`join_instance_id`): a float64 holds only 53 bits.
 
 Drake's own ``lcmt_*`` types were checked first: ``lcmt_robot_state`` carries joint positions
 only, ``lcmt_iiwa_status`` / ``lcmt_panda_status`` have no IMU, load cells, foot wrenches or
@@ -21,18 +28,49 @@ Drake's lcmtypes for a few numbers, so the two messages here are self-contained.
 
 from __future__ import annotations
 
+import secrets
 from enum import IntEnum
 
 from hid_drake.lcm.hid_drake_lcmt import (
     lcmt_hydraulic_robot_command,
+    lcmt_hydraulic_robot_reset,
     lcmt_hydraulic_robot_status,
 )
 
-__all__ = ["lcmt_hydraulic_robot_status", "lcmt_hydraulic_robot_command", "CommandMode",
-           "DEFAULT_STATUS_CHANNEL", "DEFAULT_COMMAND_CHANNEL"]
+__all__ = ["lcmt_hydraulic_robot_status", "lcmt_hydraulic_robot_command",
+           "lcmt_hydraulic_robot_reset", "CommandMode", "DEFAULT_STATUS_CHANNEL",
+           "DEFAULT_COMMAND_CHANNEL", "DEFAULT_RESET_CHANNEL", "new_instance_id",
+           "split_instance_id", "join_instance_id", "MAX_INSTANCE_ID"]
 
 DEFAULT_STATUS_CHANNEL = "HID_ROBOT_STATUS"
 DEFAULT_COMMAND_CHANNEL = "HID_ROBOT_COMMAND"
+DEFAULT_RESET_CHANNEL = "HID_ROBOT_RESET"
+
+#: Instance ids are in [1, MAX_INSTANCE_ID] (positive int64; 0 means "none").
+MAX_INSTANCE_ID = 2**63 - 1
+
+
+def new_instance_id() -> int:
+    """A random instance id in [1, 2**63 - 1] (from the OS's entropy: two processes started
+    together differ)."""
+    return secrets.randbelow(MAX_INSTANCE_ID) + 1
+
+
+def split_instance_id(instance_id: int) -> tuple[float, float]:
+    """(high 31 bits, low 32 bits) of an id in [0, 2**63), each exact in a float64.
+
+    Raises ValueError for anything else (a negative or too big number, not an integer).
+    """
+    if isinstance(instance_id, bool) or int(instance_id) != instance_id \
+            or not 0 <= int(instance_id) <= MAX_INSTANCE_ID:
+        raise ValueError(f"an instance id is an integer in [0, 2**63), got {instance_id!r}")
+    value = int(instance_id)
+    return float(value >> 32), float(value & 0xFFFFFFFF)
+
+
+def join_instance_id(high: float, low: float) -> int:
+    """The id of :func:`split_instance_id`'s halves."""
+    return (int(high) << 32) | int(low)
 
 
 class CommandMode(IntEnum):
@@ -84,6 +122,7 @@ def _install_fast_deepcopy(lcm_type) -> None:
     lcm_type.__copy__ = __copy__
 
 
-for _lcm_type in (lcmt_hydraulic_robot_status, lcmt_hydraulic_robot_command):
+for _lcm_type in (lcmt_hydraulic_robot_status, lcmt_hydraulic_robot_command,
+                  lcmt_hydraulic_robot_reset):
     _install_fast_deepcopy(_lcm_type)
 del _lcm_type

@@ -43,9 +43,13 @@ from pydrake.systems.lcm import LcmPublisherSystem, LcmSubscriberSystem, Seriali
 from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
+    MAX_INSTANCE_ID,
     CommandMode,
+    join_instance_id,
     lcmt_hydraulic_robot_command,
     lcmt_hydraulic_robot_status,
+    new_instance_id,
+    split_instance_id,
 )
 
 __all__ = ["StatusInfo", "STATUS_INFO_SIZE", "RobotStatusDecoder", "RobotCommandEncoder",
@@ -376,7 +380,8 @@ class StatusLimits:
 
 def make_status_message(joint_names: Sequence[str], joint_position, joint_velocity,
                         load_cell_force, imu, foot_wrenches, utime: int, sequence: int,
-                        command_sequence: int = 0) -> lcmt_hydraulic_robot_status:
+                        command_sequence: int = 0, robot_id: int = 1, controller_id: int = 0,
+                        command_utime: int = 0) -> lcmt_hydraulic_robot_status:
     """An ``lcmt_hydraulic_robot_status`` from station-port-shaped arrays.
 
     ``imu`` (10) = [quaternion w, x, y, z; angular velocity; specific force];
@@ -389,6 +394,9 @@ def make_status_message(joint_names: Sequence[str], joint_position, joint_veloci
     msg.utime = int(utime)
     msg.sequence = int(sequence)
     msg.command_sequence = int(command_sequence)
+    msg.robot_id = int(robot_id)
+    msg.controller_id = int(controller_id)
+    msg.command_utime = int(command_utime)
     msg.num_joints = len(joint_names)
     msg.joint_name = list(joint_names)
     msg.joint_position = np.asarray(joint_position, dtype=float).tolist()
@@ -425,6 +433,16 @@ class StatusInfo(IntEnum):
     RECEIPT_TIME      [s] context time at which the latest accepted status was examined (NaN
                       before the first)
     TRUNCATED .. FOREIGN  rejected statuses by :class:`Verdict` (see there)
+    ROBOT_ID_HIGH, ROBOT_ID_LOW  the robot instance locked onto (split_instance_id; 0, 0:
+                      none yet, or unlocked by a relock)
+    COMMAND_CONTROLLER_HIGH, COMMAND_CONTROLLER_LOW  the latest accepted status's
+                      ``controller_id``: whose command the robot applied (0, 0: none)
+    COMMAND_UTIME     [us] the latest accepted status's ``command_utime`` (the applied
+                      command's utime, this controller's clock when it is ours; 0: none)
+    FOREIGN_AGE       [s] context time minus the receipt of the latest well-formed status of
+                      another robot instance (+inf: none): a restarted robot, or a second one
+    RELOCKS           relock requests that unlocked the decoder (see ``relock``)
+    LOCKED            1 while locked onto a robot instance
     """
 
     VALID = 0
@@ -445,6 +463,14 @@ class StatusInfo(IntEnum):
     NON_FINITE = 15
     OUT_OF_RANGE = 16
     FOREIGN = 17
+    ROBOT_ID_HIGH = 18
+    ROBOT_ID_LOW = 19
+    COMMAND_CONTROLLER_HIGH = 20
+    COMMAND_CONTROLLER_LOW = 21
+    COMMAND_UTIME = 22
+    FOREIGN_AGE = 23
+    RELOCKS = 24
+    LOCKED = 25
 
 
 STATUS_INFO_SIZE = len(StatusInfo)
@@ -462,23 +488,37 @@ class _Stream(IntEnum):
     COMMAND_SEQUENCE = 6
     RECEIPT_TIME = 7
     SEQUENCE_GAPS = 8
+    LOCKED = 9               # 1 while locked onto the robot instance ROBOT_ID_*
+    ROBOT_ID_HIGH = 10
+    ROBOT_ID_LOW = 11
+    COMMAND_CONTROLLER_HIGH = 12
+    COMMAND_CONTROLLER_LOW = 13
+    COMMAND_UTIME = 14
+    FOREIGN_RECEIPT = 15     # receipt time of the latest well-formed foreign status (NaN)
+    PREVIOUS_RELOCK = 16     # relock input at the latest examination (edge detection)
+    RELOCKS = 17
 
 
 _STREAM_SIZE = len(_Stream)
 _S_DELIVERY, _S_SEEN_SEQ, _S_SEEN_UTIME, _S_VALID, _S_SEQ, _S_UTIME, _S_CMD_SEQ, \
-    _S_RECEIPT, _S_GAPS = range(_STREAM_SIZE)
+    _S_RECEIPT, _S_GAPS, _S_LOCKED, _S_ROBOT_HI, _S_ROBOT_LO, _S_CMD_CTRL_HI, _S_CMD_CTRL_LO, \
+    _S_CMD_UTIME, _S_FOREIGN_RECEIPT, _S_PREVIOUS_RELOCK, _S_RELOCKS = range(_STREAM_SIZE)
 _INFO_FROM_STREAM = (  # (status_info index, stream index)
     (int(StatusInfo.VALID), _S_VALID), (int(StatusInfo.UTIME), _S_UTIME),
     (int(StatusInfo.SEQUENCE), _S_SEQ), (int(StatusInfo.COMMAND_SEQUENCE), _S_CMD_SEQ),
-    (int(StatusInfo.SEQUENCE_GAPS), _S_GAPS))
+    (int(StatusInfo.SEQUENCE_GAPS), _S_GAPS), (int(StatusInfo.LOCKED), _S_LOCKED),
+    (int(StatusInfo.ROBOT_ID_HIGH), _S_ROBOT_HI), (int(StatusInfo.ROBOT_ID_LOW), _S_ROBOT_LO),
+    (int(StatusInfo.COMMAND_CONTROLLER_HIGH), _S_CMD_CTRL_HI),
+    (int(StatusInfo.COMMAND_CONTROLLER_LOW), _S_CMD_CTRL_LO),
+    (int(StatusInfo.COMMAND_UTIME), _S_CMD_UTIME), (int(StatusInfo.RELOCKS), _S_RELOCKS))
 _INFO_FROM_COUNTS = tuple((int(StatusInfo[v.name]), int(v)) for v in Verdict)
 _INFO_STREAM_IDX = np.array([i for i, _ in _INFO_FROM_STREAM])
 _STREAM_INFO_IDX = np.array([s for _, s in _INFO_FROM_STREAM])
 _INFO_COUNT_IDX = np.array([i for i, _ in _INFO_FROM_COUNTS])
 _COUNT_INFO_IDX = np.array([c for _, c in _INFO_FROM_COUNTS])
-_INFO_REJECTED, _INFO_MALFORMED, _INFO_RECEIPT_TIME, _INFO_AGE = (
+_INFO_REJECTED, _INFO_MALFORMED, _INFO_RECEIPT_TIME, _INFO_AGE, _INFO_FOREIGN_AGE = (
     int(StatusInfo.REJECTED), int(StatusInfo.MALFORMED), int(StatusInfo.RECEIPT_TIME),
-    int(StatusInfo.AGE))
+    int(StatusInfo.AGE), int(StatusInfo.FOREIGN_AGE))
 
 
 def _counts_summary(counts: np.ndarray) -> tuple[float, float]:
@@ -510,7 +550,19 @@ class RobotStatusDecoder(LeafSystem):
     norm (OUT_OF_RANGE); the sequence number is above the latest accepted one
     (OUT_OF_ORDER) by at most ``max_sequence_jump`` (default 1,000: 1 s of 1 kHz
     statuses; a bigger jump is a corrupted or foreign sequence that would otherwise lock the
-    real robot out, counted OUT_OF_ORDER too).  Only an ACCEPTED status reaches the outputs (its quaternion
+    real robot out, counted OUT_OF_ORDER too).
+
+    Peer identity.  A status's ``robot_id`` must be in [1, 2**63) (else INVALID).  The first
+    accepted status locks the decoder onto its robot instance; from then on a well-formed
+    status of another instance is FOREIGN (counted, ignored; its receipt time gives
+    ``status_info[FOREIGN_AGE]``): a third publisher cannot take over, and a restarted
+    robot's software (a new instance) is not followed silently -- its statuses are foreign,
+    the locked stream goes stale and the supervisor damps.  A rising edge of the ``relock``
+    input unlocks the decoder when, and only when, a foreign instance has been heard after
+    the locked one's latest status (the robot restarted): the next well-formed status then
+    locks onto its sender and the sequence bookkeeping starts again from it (the operator's
+    reset; HardwareStation wires its reset here and to the supervisor, whose start-up checks
+    decide whether RUN may be entered again).  Only an ACCEPTED status reaches the outputs (its quaternion
     normalised); any other is counted by kind and the outputs keep the last accepted
     values.  Nothing raises: a message can only be counted.
 
@@ -536,6 +588,8 @@ class RobotStatusDecoder(LeafSystem):
       - ``lcm_status`` (abstract): LcmRawMessage from ``make_raw_subscriber(channel, lcm)``
         (or an lcmt_hydraulic_robot_status).  Anything else is a wiring error (ValueError).
       - ``initial_status`` (abstract): optional; read only at initialization (see above).
+      - ``relock`` (1): optional (unconnected = 0); a rising edge through 0.5 unlocks the
+        decoder from a robot instance that a new one has replaced (see "Peer identity").
 
     Output ports (the station interface; actuator order, contact order):
       - ``joint_position`` (n) [rad]
@@ -552,9 +606,7 @@ class RobotStatusDecoder(LeafSystem):
     ``quaternion_norm_tolerance``, ``max_sequence_jump``, ``limits`` (a :class:`StatusLimits` for n joints;
     default ``StatusLimits(n)``: the sensor model's full scales, generic joint bounds).
     Raises ValueError for no or duplicate joint names, a negative contact count, a
-    non-positive quaternion tolerance or limits for another joint count.  A robot that
-    restarts its sequence numbers is rejected as out of order until the controller is
-    restarted (fail safe).
+    non-positive quaternion tolerance or limits for another joint count.
     """
 
     def __init__(self, joint_names: Sequence[str], num_contacts: int,
@@ -604,6 +656,7 @@ class RobotStatusDecoder(LeafSystem):
         self._held_index = self.DeclareDiscreteState(held0)
         stream0 = np.zeros(_STREAM_SIZE)
         stream0[_S_RECEIPT] = np.nan
+        stream0[_S_FOREIGN_RECEIPT] = np.nan
         self._stream_index = self.DeclareDiscreteState(stream0)
         self._counts_index = self.DeclareDiscreteState(np.zeros(NUM_VERDICTS))
 
@@ -611,6 +664,7 @@ class RobotStatusDecoder(LeafSystem):
             "lcm_status", Value[object](LcmRawMessage()))
         self._initial_port = self.DeclareAbstractInputPort(
             "initial_status", Value[object](LcmRawMessage()))
+        self._relock_port = self.DeclareVectorInputPort("relock", 1)
         held = {self.discrete_state_ticket(self._held_index)}
         for name, sl in self._slices.items():
             self.DeclareVectorOutputPort(name, sl.stop - sl.start, self._make_held_output(sl),
@@ -672,7 +726,9 @@ class RobotStatusDecoder(LeafSystem):
                     or len(msg.imu_angular_velocity) != 3
                     or len(msg.imu_linear_acceleration) != 3 or len(msg.foot_wrench) != c
                     or not all(len(wrench) == 6 for wrench in msg.foot_wrench)
-                    or list(msg.joint_name) != self._joint_name_list):
+                    or list(msg.joint_name) != self._joint_name_list
+                    or int(msg.robot_id) != msg.robot_id
+                    or not 1 <= msg.robot_id <= MAX_INSTANCE_ID):
                 return Verdict.INVALID, None
             # one conversion of the concatenated fields (cheaper than one array per field)
             values = np.array(tuple(msg.joint_position) + tuple(msg.joint_velocity)
@@ -695,6 +751,19 @@ class RobotStatusDecoder(LeafSystem):
             return Verdict.OUT_OF_RANGE, None
         values[q] /= norm
         return Verdict.ACCEPTED, values
+
+    def _relocked(self, stream: np.ndarray, relock: float):
+        """The stream after the ``relock`` input (a copy), or None when nothing changes."""
+        edge = relock > 0.5 >= stream[_S_PREVIOUS_RELOCK]
+        if relock == stream[_S_PREVIOUS_RELOCK]:
+            return None
+        stream = stream.copy()
+        stream[_S_PREVIOUS_RELOCK] = relock
+        replaced = stream[_S_LOCKED] and stream[_S_FOREIGN_RECEIPT] > stream[_S_RECEIPT]
+        if edge and replaced:
+            stream[_S_LOCKED] = 0.0
+            stream[_S_RELOCKS] += 1
+        return stream
 
     def _examined(self, message, stream: np.ndarray, counts: np.ndarray, now: float,
                   port_name: str):
@@ -725,28 +794,49 @@ class RobotStatusDecoder(LeafSystem):
                     return stream, counts, None  # the same message again
                 stream[_S_SEEN_SEQ], stream[_S_SEEN_UTIME] = key
             verdict, values = self._judged_values(msg)
-            if verdict == Verdict.ACCEPTED and stream[_S_VALID] and not (
+            locked = bool(stream[_S_LOCKED])
+            if verdict == Verdict.ACCEPTED and locked and split_instance_id(msg.robot_id) != (
+                    stream[_S_ROBOT_HI], stream[_S_ROBOT_LO]):
+                verdict, values = Verdict.FOREIGN, None
+                stream[_S_FOREIGN_RECEIPT] = now
+            elif verdict == Verdict.ACCEPTED and locked and not (
                     stream[_S_SEQ] < msg.sequence <= stream[_S_SEQ] + self._max_jump):
                 verdict, values = Verdict.OUT_OF_ORDER, None
         counts = counts.copy()
         counts[int(verdict)] += 1
         if values is not None:
-            if stream[_S_VALID]:
+            if stream[_S_LOCKED]:
                 stream[_S_GAPS] += msg.sequence - stream[_S_SEQ] - 1
+            else:
+                stream[_S_LOCKED] = 1.0
+                stream[_S_ROBOT_HI], stream[_S_ROBOT_LO] = split_instance_id(msg.robot_id)
             stream[_S_VALID] = 1.0
             stream[_S_SEQ] = msg.sequence
             stream[_S_UTIME] = msg.utime
             stream[_S_CMD_SEQ] = msg.command_sequence
+            try:
+                echo = split_instance_id(msg.controller_id)
+                command_utime = float(msg.command_utime)
+            except (ValueError, TypeError, OverflowError):
+                echo, command_utime = (0.0, 0.0), 0.0  # not a valid echo: as none
+            stream[_S_CMD_CTRL_HI], stream[_S_CMD_CTRL_LO] = echo
+            stream[_S_CMD_UTIME] = command_utime
             stream[_S_RECEIPT] = now
         return stream, counts, values
 
     def _examine(self, context, discrete_state):
+        stream = context.get_discrete_state(self._stream_index).value()
+        relocked = self._relocked(stream, self._relock_port.Eval(context)[0]
+                                  if self._relock_port.HasValue(context) else 0.0)
         result = self._examined(self._message_port.Eval(context),
-                                context.get_discrete_state(self._stream_index).value(),
+                                stream if relocked is None else relocked,
                                 context.get_discrete_state(self._counts_index).value(),
                                 context.get_time(), "lcm_status")
         if result is None:
-            return EventStatus.DidNothing()
+            if relocked is None:
+                return EventStatus.DidNothing()
+            discrete_state.set_value(self._stream_index, relocked)
+            return EventStatus.Succeeded()
         stream, counts, values = result
         if values is not None:
             discrete_state.set_value(self._held_index, values)
@@ -792,7 +882,20 @@ class RobotStatusDecoder(LeafSystem):
         else:
             info[_INFO_RECEIPT_TIME] = np.nan
             info[_INFO_AGE] = np.inf
+        foreign = stream[_S_FOREIGN_RECEIPT]
+        info[_INFO_FOREIGN_AGE] = np.inf if np.isnan(foreign) else context.get_time() - foreign
         output.SetFromVector(info)
+
+
+def _instance_id(instance_id, owner: str) -> int:
+    """``instance_id`` checked (in [1, 2**63)), or a new random one for None."""
+    if instance_id is None:
+        return new_instance_id()
+    if isinstance(instance_id, bool) or int(instance_id) != instance_id \
+            or not 1 <= int(instance_id) <= MAX_INSTANCE_ID:
+        raise ValueError(f"{owner}: an instance id must be an integer in [1, 2**63), "
+                         f"got {instance_id!r}")
+    return int(instance_id)
 
 
 def _check_period_and_offset(owner: str, period: float, offset: float) -> None:
@@ -816,38 +919,55 @@ class RobotCommandEncoder(LeafSystem):
     publishes at t before it updates at t).  ``utime`` is the context time in
     microseconds.  Defensive repacking: a mode that is not OFF/DAMP/RUN or any non-finite
     current gives an OFF command, and an OFF command always carries zero currents.
+    ``controller_id`` is this controller's instance id (drawn once per process:
+    ``new_instance_id()`` when None), ``robot_id`` the robot instance the decoder is locked
+    onto (its ``status_info`` ROBOT_ID_HIGH/LOW; 0 when unconnected).
 
     Input ports:
       - ``valve_command`` (n) [mA]: servo-valve currents, actuator order.
       - ``mode`` (1): a :class:`~hid_drake.lcm.CommandMode` value (0 off, 1 damp, 2 run).
+      - ``robot_id`` (2): optional; [high, low] halves (split_instance_id) of the addressee.
 
     Output ports:
       - ``lcm_command`` (abstract, ``lcmt_hydraulic_robot_command``): for
         ``LcmPublisherSystem.Make(channel, lcmt_hydraulic_robot_command, lcm, publish_period)``.
+      - ``sent_sequence`` (1): the sequence of the latest published command (0: none yet),
+        for the supervisor's acknowledgement check (depends on the state only).
 
-    Raises ValueError at construction for n < 1, a non-positive period or an offset outside
-    [0, period).
+    Raises ValueError at construction for n < 1, a non-positive period, an offset outside
+    [0, period) or an id outside [1, 2**63).
     """
 
     def __init__(self, num_joints: int, publish_period: float = 1e-3,
-                 publish_offset: float = 0.0):
+                 publish_offset: float = 0.0, controller_id: int | None = None):
         super().__init__()
         if int(num_joints) != num_joints or num_joints < 1:
             raise ValueError(f"RobotCommandEncoder: num_joints must be an integer >= 1, "
                              f"got {num_joints}")
         _check_period_and_offset("RobotCommandEncoder", publish_period, publish_offset)
+        self._controller_id = _instance_id(controller_id, "RobotCommandEncoder")
         self._n = int(num_joints)
         self._period = float(publish_period)
         self._offset = float(publish_offset)
         self._valve_port = self.DeclareVectorInputPort("valve_command", self._n)
         self._mode_port = self.DeclareVectorInputPort("mode", 1)
+        self._robot_id_port = self.DeclareVectorInputPort("robot_id", 2)
         self._sequence_index = self.DeclareDiscreteState(np.ones(1))
         self.DeclareAbstractOutputPort(
             "lcm_command", lambda: Value[object](lcmt_hydraulic_robot_command()),
             self._calc_command,
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
                                    self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "sent_sequence", 1,
+            lambda context, output: output.SetAtIndex(
+                0, context.get_discrete_state(self._sequence_index).value()[0] - 1.0),
+            prerequisites_of_calc={self.xd_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, self._offset, self._advance_sequence)
+
+    @property
+    def controller_id(self) -> int:
+        return self._controller_id
 
     @property
     def publish_period(self) -> float:
@@ -872,6 +992,12 @@ class RobotCommandEncoder(LeafSystem):
         msg = lcmt_hydraulic_robot_command()
         msg.utime = int(round(context.get_time() * 1e6))
         msg.sequence = int(context.get_discrete_state(self._sequence_index).value()[0])
+        msg.controller_id = self._controller_id
+        robot_id = 0
+        if self._robot_id_port.HasValue(context):
+            high, low = self._robot_id_port.Eval(context)
+            robot_id = join_instance_id(high, low)
+        msg.robot_id = robot_id
         msg.num_joints = self._n
         msg.valve_current = (currents.tolist() if mode != CommandMode.OFF
                              else [0.0] * self._n)
@@ -897,14 +1023,16 @@ def add_status_receiver(builder, lcm, joint_names: Sequence[str], num_contacts: 
 
 
 def add_command_sender(builder, lcm, num_joints: int, channel: str = DEFAULT_COMMAND_CHANNEL,
-                       publish_period: float = 1e-3, publish_offset: float = 0.0):
+                       publish_period: float = 1e-3, publish_offset: float = 0.0,
+                       controller_id: int | None = None):
     """Adds :class:`RobotCommandEncoder` -> ``LcmPublisherSystem`` at ``publish_period``
     (and ``publish_offset``).
 
     Returns (encoder, publisher); connect ``valve_command`` and ``mode`` of the encoder.
     """
     encoder = builder.AddNamedSystem(
-        "robot_command_encoder", RobotCommandEncoder(num_joints, publish_period, publish_offset))
+        "robot_command_encoder", RobotCommandEncoder(num_joints, publish_period, publish_offset,
+                                                     controller_id))
     publisher = builder.AddNamedSystem(
         "robot_command_publisher",
         LcmPublisherSystem.Make(channel, lcmt_hydraulic_robot_command, lcm,
@@ -934,7 +1062,9 @@ class RobotStatusEncoder(LeafSystem):
     clock).  ``command_sequence`` is sampled by the same update: a status published at t
     carries the ``command_sequence`` input as it was at the update at t - publish_period,
     i.e. a command that was on the valves for at least the whole period before these
-    readings.
+    readings.  ``command_echo`` (the applied command's utime and controller id) is sampled
+    with it; ``robot_id`` is this robot's instance id (drawn once per process:
+    ``new_instance_id()`` when None).
 
     Input ports:
       - ``joint_position`` (n) [rad], ``joint_velocity`` (n) [rad/s],
@@ -943,16 +1073,19 @@ class RobotStatusEncoder(LeafSystem):
       - ``foot_wrenches`` (6 c): per foot [f (3) N; m (3) N m], sole frame, contact order
       - ``command_sequence`` (1): sequence number of the command being applied (0: none);
         optional (unconnected = 0).
+      - ``command_echo`` (3): [utime, controller id high, low] of that command
+        (RobotCommandReceiver's ``command_echo``); optional (unconnected = 0).
 
     Output ports:
       - ``lcm_status`` (abstract, ``lcmt_hydraulic_robot_status``).
 
     Raises ValueError at construction for no or duplicate joint names, a negative contact
-    count, a non-positive period or an offset outside [0, period).
+    count, a non-positive period, an offset outside [0, period) or an id outside [1, 2**63).
     """
 
     def __init__(self, joint_names: Sequence[str], num_contacts: int,
-                 publish_period: float = 1e-3, publish_offset: float = 0.0):
+                 publish_period: float = 1e-3, publish_offset: float = 0.0,
+                 robot_id: int | None = None):
         super().__init__()
         joint_names = tuple(joint_names)
         if not joint_names or len(set(joint_names)) != len(joint_names) \
@@ -962,6 +1095,7 @@ class RobotStatusEncoder(LeafSystem):
             raise ValueError(f"RobotStatusEncoder: num_contacts must be an integer >= 0, "
                              f"got {num_contacts}")
         _check_period_and_offset("RobotStatusEncoder", publish_period, publish_offset)
+        self._robot_id = _instance_id(robot_id, "RobotStatusEncoder")
         self._joint_names = list(joint_names)
         n, c = len(joint_names), int(num_contacts)
         self._period = float(publish_period)
@@ -970,8 +1104,10 @@ class RobotStatusEncoder(LeafSystem):
             ("joint_position", n), ("joint_velocity", n), ("load_cell_force", n),
             ("imu", IMU_SIZE), ("foot_wrenches", 6 * c))}
         self._command_sequence_port = self.DeclareVectorInputPort("command_sequence", 1)
-        # [sequence of the next status, command_sequence sampled at the latest update]
-        self._counter_index = self.DeclareDiscreteState(np.array([1.0, 0.0]))
+        self._command_echo_port = self.DeclareVectorInputPort("command_echo", 3)
+        # [sequence of the next status; command_sequence, command utime, controller id high,
+        #  low sampled at the latest update]
+        self._counter_index = self.DeclareDiscreteState(np.array([1.0, 0.0, 0.0, 0.0, 0.0]))
         self.DeclareAbstractOutputPort(
             "lcm_status", lambda: Value[object](lcmt_hydraulic_robot_status()),
             self._calc_status,
@@ -979,6 +1115,10 @@ class RobotStatusEncoder(LeafSystem):
                                    self.time_ticket()})
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, self._offset, self._advance)
         self.DeclareInitializationDiscreteUpdateEvent(self._advance)
+
+    @property
+    def robot_id(self) -> int:
+        return self._robot_id
 
     @property
     def publish_period(self) -> float:
@@ -995,19 +1135,24 @@ class RobotStatusEncoder(LeafSystem):
 
     def _advance(self, context, discrete_state):
         sequence = context.get_discrete_state(self._counter_index).value()[0]
-        discrete_state.set_value(self._counter_index,
-                                 np.array([sequence + 1.0, self._command_sequence(context)]))
+        echo = (self._command_echo_port.Eval(context)
+                if self._command_echo_port.HasValue(context) else np.zeros(3))
+        discrete_state.set_value(self._counter_index, np.concatenate(
+            [[sequence + 1.0, self._command_sequence(context)], echo]))
         return EventStatus.Succeeded()
 
     def _calc_status(self, context, value):
-        sequence, command_sequence = context.get_discrete_state(self._counter_index).value()
+        sequence, command_sequence, command_utime, controller_high, controller_low = \
+            context.get_discrete_state(self._counter_index).value()
         ports = self._ports
         value.set_value(make_status_message(
             self._joint_names, ports["joint_position"].Eval(context),
             ports["joint_velocity"].Eval(context), ports["load_cell_force"].Eval(context),
             ports["imu"].Eval(context), ports["foot_wrenches"].Eval(context),
             utime=int(round(context.get_time() * 1e6)), sequence=int(sequence),
-            command_sequence=int(command_sequence)))
+            command_sequence=int(command_sequence), robot_id=self._robot_id,
+            controller_id=join_instance_id(controller_high, controller_low),
+            command_utime=int(command_utime)))
 
 
 DEFAULT_COMMAND_TIMEOUT = 0.020  # [s] the robot's command watchdog
@@ -1021,25 +1166,29 @@ class CommandInfo(IntEnum):
 
     VALID           1 once a command has been accepted, else 0
     APPLIED_MODE    CommandMode whose currents are on the valves now (OFF before the first
-                    command and while the watchdog has tripped)
+                    command, while the watchdog has tripped and during a deadline fault)
     AGE             [s] context time minus the receipt time of the latest accepted command
                     (+inf before the first)
     SEQUENCE        sequence number of the latest accepted command (0 before the first)
     ACCEPTED        number of commands accepted
     REJECTED        number rejected (MALFORMED + OUT_OF_ORDER + FOREIGN)
     MALFORMED       rejected for their content: the sum of TRUNCATED, WRONG_FINGERPRINT,
-                    UNDECODABLE, INVALID (wrong size, unknown mode, sequence < 1) and
-                    NON_FINITE
-    OUT_OF_ORDER    rejected for a sequence number not above the latest accepted one
+                    UNDECODABLE, INVALID (wrong size, unknown mode, sequence < 1, an id
+                    outside [1, 2**63)) and NON_FINITE
+    OUT_OF_ORDER    rejected for a sequence number not above the latest accepted one of the
+                    same controller instance
     SEQUENCE_GAPS   sequence numbers skipped between consecutive accepted commands
     WATCHDOG_TRIPS  times the latest accepted command became older than the timeout
     TIMED_OUT       1 while the latest accepted command is older than the timeout
     RECEIPT_TIME    [s] context time of the latest accepted command (NaN before the first)
-    RESTARTS        commands accepted with a sequence not above the latest one because the
-                    watchdog had tripped (a restarted controller numbering from 1 again)
+    RESTARTS        commands of a new controller instance accepted after the locked one
+                    went silent (the robot in its safe state; sequence bookkeeping restarts)
     CLAMPED         accepted commands with at least one current beyond the rated current
                     (applied clamped to +-rated_current)
-    TRUNCATED .. FOREIGN  rejected commands by :class:`Verdict`
+    TRUNCATED .. FOREIGN  rejected commands by :class:`Verdict` (FOREIGN: another controller
+                    instance while the locked one is alive, or addressed to another robot)
+    CONTROLLER_ID_HIGH, CONTROLLER_ID_LOW  the controller instance locked onto (0, 0: none)
+    HOLDING         1 while the valves hold the joints (safe state, position-hold law)
     """
 
     VALID = 0
@@ -1062,6 +1211,9 @@ class CommandInfo(IntEnum):
     INVALID = 17
     NON_FINITE = 18
     FOREIGN = 19
+    CONTROLLER_ID_HIGH = 20
+    CONTROLLER_ID_LOW = 21
+    HOLDING = 22
 
 
 COMMAND_INFO_SIZE = len(CommandInfo)
@@ -1082,15 +1234,26 @@ class _Commands(IntEnum):
     TIMED_OUT = 9
     RESTARTS = 10
     CLAMPED = 11
+    CONTROLLER_ID_HIGH = 12
+    CONTROLLER_ID_LOW = 13
+    COMMAND_UTIME = 14
+    HOLDING = 15
 
 
-_APPLIED_MODES = (float(CommandMode.DAMP), float(CommandMode.RUN))
 _KNOWN_MODES = (int(CommandMode.OFF), int(CommandMode.DAMP), int(CommandMode.RUN))
 _COMMAND_INFO_FROM_STREAM = tuple((int(CommandInfo[name]), int(_Commands[name])) for name in (
     "VALID", "SEQUENCE", "SEQUENCE_GAPS", "WATCHDOG_TRIPS", "RECEIPT_TIME", "RESTARTS",
-    "CLAMPED"))
+    "CLAMPED", "CONTROLLER_ID_HIGH", "CONTROLLER_ID_LOW", "HOLDING"))
 _COMMAND_INFO_FROM_COUNTS = tuple((int(CommandInfo[v.name]), int(v)) for v in Verdict
                                   if v.name in CommandInfo.__members__)
+
+
+def _is_instance_id(value, allow_zero: bool) -> bool:
+    try:
+        return (not isinstance(value, bool) and int(value) == value
+                and (0 if allow_zero else 1) <= value <= MAX_INSTANCE_ID)
+    except (TypeError, ValueError, OverflowError):
+        return False
 
 
 class RobotCommandReceiver(LeafSystem):
@@ -1104,19 +1267,37 @@ class RobotCommandReceiver(LeafSystem):
     the one examined just before is skipped.  Verdicts as RobotStatusDecoder's (first
     failure counts): the bytes decode (TRUNCATED, WRONG_FINGERPRINT, UNDECODABLE); the
     layout (INVALID: ``num_joints`` = n with n currents, mode OFF, DAMP or RUN, sequence
-    >= 1); every current finite (NON_FINITE); the sequence above the latest accepted one
-    (OUT_OF_ORDER) -- or the watchdog has tripped (below): then a good command starts a new
-    session whatever its sequence (RESTARTS), so that a restarted controller, numbering from
-    1 again, is obeyed once it has been silent for the timeout.  A rejected command is
-    counted and never applied.  An accepted command's currents beyond ``rated_current`` are
-    **clamped** to +-rated_current and the command counted CLAMPED: the valves never get
-    more than their rated current, whatever arrives.
+    >= 1, ``controller_id`` in [1, 2**63), ``robot_id`` in [0, 2**63)); every current finite
+    (NON_FINITE); the addressee (FOREIGN: ``robot_id`` is neither 0 nor this robot's
+    ``robot_id``); the sender (below); the sequence above the latest accepted one of the
+    same controller (OUT_OF_ORDER).  A rejected command is counted and never applied.  An
+    accepted command's currents beyond ``rated_current`` are **clamped** to +-rated_current
+    and the command counted CLAMPED: the valves never get more than their rated current,
+    whatever arrives.
 
-    The valves get the latest accepted command's (clamped) currents when its mode is RUN or
-    DAMP, and zero current (spool at null, the servo valve's fail-safe: the joint is
-    hydraulically locked) when its mode is OFF, before the first command, and while the
-    command is older than ``command_timeout`` (the robot's own watchdog: a silent or dead
-    controller).  The watchdog is not latched: a fresh RUN command drives the valves again
+    Peer identity.  The first accepted command locks the receiver onto its
+    ``controller_id``.  A command of another controller instance is FOREIGN while the locked
+    one is alive; once the locked one has been silent for ``command_timeout`` (the watchdog
+    has tripped: the robot is in its safe state) a good command of a new instance is
+    accepted, the receiver locks onto it and its sequence numbers start a new session
+    (RESTARTS): a restarted controller is obeyed without restarting the robot, a second
+    controller never while the first one runs.
+
+    The valves.  They get the latest accepted command's (clamped) currents in RUN (and in
+    DAMP when the robot has no hold law, below); everything else is the robot's **safe
+    state**: mode OFF, DAMP with a hold law, before the first command, while the command is
+    older than ``command_timeout`` (the robot's own watchdog: a silent or dead controller)
+    and while the ``deadline_fault`` input is set (the robot's own tick overran its
+    budget, WallClockDeadline).  In the safe state each valve runs a position-hold law on its
+    own joint's sensors, holding the angle the joint had when the safe state began:
+
+        i = clip(hold_stiffness (q_hold - q) - hold_damping v, -rated_current, rated_current)
+
+    (a flow-control valve: a current meters oil, i.e. joint speed, towards q_hold).  With
+    zero gains (the default) the safe state is zero current: spool at null, the joint
+    hydraulically locked, sinking by leakage.  The hold positions are captured by the
+    per-step update at the first step in the safe state (zero current until then, at most
+    one step).  The watchdog is not latched: a fresh RUN command drives the valves again
     (latching is the controller's SafetySupervisor's job).
 
     Timing as in RobotStatusDecoder: a per-step discrete update examines the input (a command
@@ -1127,22 +1308,30 @@ class RobotCommandReceiver(LeafSystem):
     Input ports:
       - ``lcm_command`` (abstract): LcmRawMessage from ``make_raw_subscriber(channel, lcm)``
         (or an lcmt_hydraulic_robot_command).  Anything else is a wiring error (ValueError).
+      - ``joint_position`` (n) [rad], ``joint_velocity`` (n) [rad/s]: the joints' own
+        sensors, for the hold law; required when a hold gain is > 0.
+      - ``deadline_fault`` (1): optional (unconnected = 0); > 0.5 forces the safe state.
 
     Output ports:
       - ``valve_command`` (n) [mA]: the currents applied to the valves (actuator order),
         within +-rated_current.
       - ``command_sequence`` (1): sequence of the latest accepted command (0: none), for the
         status message.
+      - ``command_echo`` (3): [utime, controller id high, low] of the latest accepted command
+        (zeros: none), for the status message (RobotStatusEncoder).
       - ``command_info`` (``COMMAND_INFO_SIZE``): see :class:`CommandInfo`.
 
     Constructor: ``num_joints`` n, ``command_timeout`` [s], ``rated_current`` [mA] (one for
     all or one per joint, > 0; default DEFAULT_RATED_CURRENT, 10 mA: give the robot's own,
-    models/<robot>_hydraulics.yaml).  Raises ValueError for n < 1, a non-positive timeout
-    or rated current.
+    models/<robot>_hydraulics.yaml), ``robot_id`` (this robot's instance id, its status
+    ``robot_id``; None: any addressee accepted), ``hold_stiffness`` [mA/rad] and
+    ``hold_damping`` [mA/(rad/s)] (one or n values >= 0).  Raises ValueError for n < 1, a
+    non-positive timeout or rated current, negative gains or a bad id.
     """
 
     def __init__(self, num_joints: int, command_timeout: float = DEFAULT_COMMAND_TIMEOUT,
-                 rated_current=DEFAULT_RATED_CURRENT):
+                 rated_current=DEFAULT_RATED_CURRENT, robot_id: int | None = None,
+                 hold_stiffness=0.0, hold_damping=0.0):
         super().__init__()
         if int(num_joints) != num_joints or num_joints < 1:
             raise ValueError(f"RobotCommandReceiver: num_joints must be an integer >= 1, "
@@ -1157,23 +1346,48 @@ class RobotCommandReceiver(LeafSystem):
                              f"finite values > 0, got {rated_current}")
         self._rated = np.broadcast_to(rated.ravel(), (self._n,)).copy()
         self._rated.flags.writeable = False
+        gains = []
+        for name, value in (("hold_stiffness", hold_stiffness), ("hold_damping", hold_damping)):
+            gain = np.asarray(value, dtype=float)
+            if gain.size not in (1, self._n) or not (np.isfinite(gain).all()
+                                                     and (gain >= 0).all()):
+                raise ValueError(f"RobotCommandReceiver: {name} must be 1 or {self._n} "
+                                 f"finite values >= 0, got {value}")
+            gain = np.broadcast_to(gain.ravel(), (self._n,)).copy()
+            gain.flags.writeable = False
+            gains.append(gain)
+        self._hold_stiffness, self._hold_damping = gains
+        self._holds = bool((self._hold_stiffness > 0).any() or (self._hold_damping > 0).any())
+        self._applied_modes = ((float(CommandMode.RUN),) if self._holds
+                               else (float(CommandMode.DAMP), float(CommandMode.RUN)))
+        self._robot_id = None if robot_id is None else _instance_id(robot_id,
+                                                                     "RobotCommandReceiver")
         self._timeout = float(command_timeout)
         self._message_port = self.DeclareAbstractInputPort(
             "lcm_command", Value[object](LcmRawMessage()))
+        self._position_port = self.DeclareVectorInputPort("joint_position", self._n)
+        self._velocity_port = self.DeclareVectorInputPort("joint_velocity", self._n)
+        self._deadline_port = self.DeclareVectorInputPort("deadline_fault", 1)
         self._currents_index = self.DeclareDiscreteState(np.zeros(self._n))
         stream0 = np.zeros(len(_Commands))
         stream0[_Commands.RECEIPT_TIME] = np.nan
         self._stream_index = self.DeclareDiscreteState(stream0)
         self._counts_index = self.DeclareDiscreteState(np.zeros(NUM_VERDICTS))
+        self._hold_index = self.DeclareDiscreteState(np.zeros(self._n))
         state_and_time = {self.xd_ticket(), self.time_ticket()}
         self.DeclareVectorOutputPort("valve_command", self._n, self._calc_valve_command,
-                                     prerequisites_of_calc=state_and_time)
+                                     prerequisites_of_calc=state_and_time
+                                     | {self.all_input_ports_ticket()})
         self.DeclareVectorOutputPort(
             "command_sequence", 1,
             lambda context, output: output.SetAtIndex(0, self._stream(context)[_Commands.SEQUENCE]),
             prerequisites_of_calc={self.discrete_state_ticket(self._stream_index)})
+        self.DeclareVectorOutputPort(
+            "command_echo", 3, self._calc_echo,
+            prerequisites_of_calc={self.discrete_state_ticket(self._stream_index)})
         self.DeclareVectorOutputPort("command_info", COMMAND_INFO_SIZE, self._calc_info,
-                                     prerequisites_of_calc=state_and_time)
+                                     prerequisites_of_calc=state_and_time
+                                     | {self.all_input_ports_ticket()})
         self.DeclarePerStepDiscreteUpdateEvent(self._examine)
 
     @property
@@ -1184,6 +1398,10 @@ class RobotCommandReceiver(LeafSystem):
     def rated_current(self) -> np.ndarray:
         return self._rated.copy()
 
+    @property
+    def robot_id(self):
+        return self._robot_id
+
     def _stream(self, context) -> np.ndarray:
         return context.get_discrete_state(self._stream_index).value()
 
@@ -1191,14 +1409,21 @@ class RobotCommandReceiver(LeafSystem):
         return (bool(stream[_Commands.VALID])
                 and now - stream[_Commands.RECEIPT_TIME] > self._timeout)
 
-    def _applying(self, stream: np.ndarray, now: float) -> bool:
-        return stream[_Commands.MODE] in _APPLIED_MODES and not self._timed_out(stream, now)
+    def _deadline_fault(self, context) -> bool:
+        return bool(self._deadline_port.HasValue(context)
+                    and self._deadline_port.Eval(context)[0] > 0.5)
+
+    def _applying(self, stream: np.ndarray, now: float, deadline_fault: bool) -> bool:
+        return (stream[_Commands.MODE] in self._applied_modes
+                and not self._timed_out(stream, now) and not deadline_fault)
 
     def _judged_currents(self, msg) -> tuple:
-        """(verdict, currents or None) of a decoded command; order not judged."""
+        """(verdict, currents or None) of a decoded command; sender and order not judged."""
         try:
             if (msg.num_joints != self._n or len(msg.valve_current) != self._n
-                    or not msg.sequence >= 1 or msg.mode not in _KNOWN_MODES):
+                    or not msg.sequence >= 1 or msg.mode not in _KNOWN_MODES
+                    or not _is_instance_id(msg.controller_id, allow_zero=False)
+                    or not _is_instance_id(msg.robot_id, allow_zero=True)):
                 return Verdict.INVALID, None
             currents = np.array(msg.valve_current, dtype=float)
         except (TypeError, ValueError, OverflowError, AttributeError):
@@ -1207,6 +1432,8 @@ class RobotCommandReceiver(LeafSystem):
             return Verdict.INVALID, None
         if not np.isfinite(currents).all():
             return Verdict.NON_FINITE, None
+        if self._robot_id is not None and msg.robot_id not in (0, self._robot_id):
+            return Verdict.FOREIGN, None
         return Verdict.ACCEPTED, currents
 
     def _examine(self, context, discrete_state):
@@ -1226,8 +1453,7 @@ class RobotCommandReceiver(LeafSystem):
                              f"{type(message).__name__}")
         timed_out = self._timed_out(stream, now)
         trips = timed_out and not stream[K.TIMED_OUT]
-        if not (new_message or trips):
-            return EventStatus.DidNothing()
+        original = stream
         stream = stream.copy()
         if trips:
             stream[K.TIMED_OUT] = 1.0
@@ -1238,6 +1464,14 @@ class RobotCommandReceiver(LeafSystem):
                 counts = context.get_discrete_state(self._counts_index).value().copy()
                 counts[int(verdict)] += 1
                 discrete_state.set_value(self._counts_index, counts)
+        safe = not self._applying(stream, now, self._deadline_fault(context))
+        if safe and not stream[K.HOLDING] and self._holds:
+            stream[K.HOLDING] = 1.0
+            discrete_state.set_value(self._hold_index, self._position_port.Eval(context))
+        elif not safe and stream[K.HOLDING]:
+            stream[K.HOLDING] = 0.0
+        if (stream == original).all():
+            return EventStatus.DidNothing()
         discrete_state.set_value(self._stream_index, stream)
         return EventStatus.Succeeded()
 
@@ -1260,12 +1494,16 @@ class RobotCommandReceiver(LeafSystem):
         verdict, currents = self._judged_currents(msg)
         if currents is None:
             return verdict
-        restart = bool(stream[K.VALID]) and msg.sequence <= stream[K.SEQUENCE]
-        if restart and not timed_out:
-            return Verdict.OUT_OF_ORDER
-        if restart:
+        sender = split_instance_id(msg.controller_id)
+        new_sender = bool(stream[K.VALID]) and sender != (stream[K.CONTROLLER_ID_HIGH],
+                                                          stream[K.CONTROLLER_ID_LOW])
+        if new_sender and not timed_out:
+            return Verdict.FOREIGN
+        if new_sender:
             stream[K.RESTARTS] += 1
         elif stream[K.VALID]:
+            if msg.sequence <= stream[K.SEQUENCE]:
+                return Verdict.OUT_OF_ORDER
             stream[K.SEQUENCE_GAPS] += msg.sequence - stream[K.SEQUENCE] - 1
         clamped = np.clip(currents, -self._rated, self._rated)
         if (clamped != currents).any():
@@ -1275,14 +1513,30 @@ class RobotCommandReceiver(LeafSystem):
         stream[K.MODE] = msg.mode
         stream[K.RECEIPT_TIME] = now
         stream[K.TIMED_OUT] = 0.0
+        stream[K.CONTROLLER_ID_HIGH], stream[K.CONTROLLER_ID_LOW] = sender
+        stream[K.COMMAND_UTIME] = float(msg.utime)
         discrete_state.set_value(self._currents_index, clamped)
         return Verdict.ACCEPTED
 
     def _calc_valve_command(self, context, output: BasicVector):
-        if self._applying(self._stream(context), context.get_time()):
+        stream = self._stream(context)
+        if self._applying(stream, context.get_time(), self._deadline_fault(context)):
             output.SetFromVector(context.get_discrete_state(self._currents_index).value())
+        elif stream[_Commands.HOLDING]:
+            hold = context.get_discrete_state(self._hold_index).value()
+            current = (self._hold_stiffness * (hold - self._position_port.Eval(context))
+                       - self._hold_damping * self._velocity_port.Eval(context))
+            if not np.isfinite(current).all():  # a broken sensor: the valve at null
+                current = np.zeros(self._n)
+            output.SetFromVector(np.clip(current, -self._rated, self._rated))
         else:
             output.SetFromVector(np.zeros(self._n))
+
+    def _calc_echo(self, context, output: BasicVector):
+        stream = self._stream(context)
+        K = _Commands
+        output.SetFromVector([stream[K.COMMAND_UTIME], stream[K.CONTROLLER_ID_HIGH],
+                              stream[K.CONTROLLER_ID_LOW]])
 
     def _calc_info(self, context, output: BasicVector):
         stream = self._stream(context)
@@ -1298,8 +1552,9 @@ class RobotCommandReceiver(LeafSystem):
         info[CommandInfo.REJECTED] = malformed + counts[_OUT_OF_ORDER] + counts[_FOREIGN]
         timed_out = self._timed_out(stream, now)
         info[CommandInfo.TIMED_OUT] = float(timed_out)
-        info[CommandInfo.APPLIED_MODE] = (stream[_Commands.MODE] if self._applying(stream, now)
-                                          else CommandMode.OFF)
+        info[CommandInfo.APPLIED_MODE] = (
+            stream[_Commands.MODE] if self._applying(stream, now, self._deadline_fault(context))
+            else CommandMode.OFF)
         info[CommandInfo.AGE] = now - stream[_Commands.RECEIPT_TIME] if stream[_Commands.VALID] \
             else np.inf
         output.SetFromVector(info)

@@ -5,23 +5,34 @@ the status stream (from :class:`~hid_drake.systems.lcm_codec.RobotStatusDecoder`
 velocities and the controller's valve currents, and chooses the command mode of
 :class:`~hid_drake.lcm.CommandMode`:
 
-    OFF --(all clear)--> RUN --(fault)--> DAMP --(reset edge, all clear)--> RUN
+    OFF --(all clear)--> RUN --(fault)--> DAMP --(reset pressed, all clear)--> RUN
 
 "All clear": a valid status no older than ``status_timeout``, the latest status under the
-velocity limit, and finite valve currents from the controller.
+velocity limit, finite valve currents from the controller, the IMU tilt (the angle between
+the IMU's z axis and the vertical) at most ``max_tilt`` (a fallen robot never enters RUN),
+and no wall-clock deadline fault.
 
 - OFF (initial): before the first valid status nothing but "off" (zero currents) is sent;
   RUN is entered at the first commit that is all clear.
 - RUN: the controller's valve currents, clamped to the rated current.
 - DAMP (latched): entered from RUN, checked in this order (the first gives the reason),
-  when the latest valid status is older than ``status_timeout`` (default 20 ms; malformed
-  and out-of-order statuses are rejected by the decoder, so they age the stream), when the
-  controller's currents are not finite, when a joint speed exceeds ``velocity_limit`` (or is
-  not finite) in ``velocity_limit_samples`` consecutive statuses, or when more than
-  ``max_sequence_gaps`` sequence numbers went missing since RUN was entered (off by
-  default; the gaps are always counted and reported).
-  DAMP is left only by a rising edge of the ``reset`` input when all is clear; a reset that
-  is not all clear is ignored (release and press again).
+  when the latest valid status is older than ``status_timeout`` (default 20 ms; malformed,
+  out-of-order and foreign statuses are rejected by the decoder, so they age the stream;
+  the reason is ROBOT_REPLACED when another robot instance has been heard since -- a
+  restarted robot), when the controller's currents are not finite, when a joint speed
+  exceeds ``velocity_limit`` (or is not finite) in ``velocity_limit_samples`` consecutive
+  statuses, when the robot's acknowledgement lags: the commands this controller sent
+  minus the latest one the robot says it applied (the status's ``command_sequence``, counted
+  only when its ``controller_id`` is this controller's) exceeds ``max_command_lag``
+  (default 20: 20 ms of 1 kHz commands; a robot that obeys another controller, or none,
+  acknowledges nothing of ours), on a wall-clock deadline fault (``deadline_fault``, from
+  WallClockDeadline), when the IMU tilt exceeds ``max_tilt`` (the robot is falling), or
+  when more than ``max_sequence_gaps`` sequence numbers went missing since RUN was entered
+  (off by default; the gaps are always counted and reported).
+  DAMP is left by the ``reset`` input: a press (the input through 0.5 after it has been
+  low since DAMP was entered) re-arms as soon as all is clear while the input stays
+  pressed; a press that ends before all is clear does nothing (press again).  The
+  station's LCM reset (HID_ROBOT_RESET) holds the input for ``reset_hold_time``.
 
 What "damp" means for a servo valve.  The Moog Series 30 valves of the paper's robot
 (Sect. III-A) are flow-control valves: the current sets the spool opening and so the oil
@@ -65,11 +76,18 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
-from hid_drake.lcm import CommandMode
+from hid_drake.lcm import CommandMode, split_instance_id
 from hid_drake.systems.lcm_codec import STATUS_INFO_SIZE, StatusInfo
 
 __all__ = ["SafetySupervisorConfig", "SafetySupervisor", "SupervisorReason",
-           "SupervisorStatus", "SUPERVISOR_STATUS_SIZE", "SupervisorTransition"]
+           "SupervisorStatus", "SUPERVISOR_STATUS_SIZE", "SupervisorTransition", "imu_tilt"]
+
+
+def imu_tilt(imu) -> float:
+    """[rad] angle between the IMU frame's z axis and the world's vertical, from the IMU's
+    quaternion (w, x, y, z: ``imu[0:4]``, unit norm): arccos(1 - 2 (x^2 + y^2))."""
+    _, x, y = imu[0], imu[1], imu[2]
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
 
 
 class SupervisorReason(IntEnum):
@@ -81,7 +99,11 @@ class SupervisorReason(IntEnum):
     VELOCITY_LIMIT = 3       # RUN -> DAMP: joint speed over the limit in N consecutive statuses
     SEQUENCE_GAPS = 4        # RUN -> DAMP: more than max_sequence_gaps missing statuses
     INVALID_COMMAND = 5      # RUN -> DAMP: non-finite valve current from the controller
-    RESET = 6                # DAMP -> RUN: rising edge of the reset input, all clear
+    RESET = 6                # DAMP -> RUN: reset pressed, all clear
+    COMMAND_LAG = 7          # RUN -> DAMP: the robot acknowledges our commands too late
+    ROBOT_REPLACED = 8       # RUN -> DAMP: stale stream while another robot instance publishes
+    DEADLINE = 9             # RUN -> DAMP: wall-clock deadline fault (tick overruns)
+    TILT = 10                # RUN -> DAMP: IMU tilt over max_tilt (falling)
 
 
 class SupervisorStatus(IntEnum):
@@ -98,6 +120,9 @@ class SupervisorStatus(IntEnum):
     SEQUENCE_GAPS          status_info SEQUENCE_GAPS (total)
     REJECTED_STATUSES      status_info REJECTED (total)
     CLAMPED_JOINTS         joints whose RUN current is clamped to the rated current now
+    COMMAND_LAG            commands sent minus the latest acknowledged (0 unconnected)
+    TILT                   [rad] IMU tilt of the latest valid status (0 without the imu input)
+    FOREIGN_STATUSES       status_info FOREIGN (total)
     """
 
     MODE = 0
@@ -111,6 +136,9 @@ class SupervisorStatus(IntEnum):
     SEQUENCE_GAPS = 8
     REJECTED_STATUSES = 9
     CLAMPED_JOINTS = 10
+    COMMAND_LAG = 11
+    TILT = 12
+    FOREIGN_STATUSES = 13
 
 
 SUPERVISOR_STATUS_SIZE = len(SupervisorStatus)
@@ -127,7 +155,7 @@ class _State(IntEnum):
     DAMP_ENTRIES = 5
     VELOCITY_OVER_LIMIT = 6
     LAST_STATUS_SEQUENCE = 7   # sequence of the latest status examined for the velocity check
-    PREVIOUS_RESET = 8         # reset input at the latest commit (edge detection)
+    RESET_ARMED = 8            # 1 once the reset input was low in DAMP (a press may re-arm)
     GAPS_AT_RUN_ENTRY = 9      # status_info SEQUENCE_GAPS when RUN was entered
 
 
@@ -136,7 +164,7 @@ _STATE_MODE = int(_State.MODE)
 # _step unpacks the state in this order
 assert [m.name for m in _State] == [
     "MODE", "REASON", "LAST_TRANSITION_TIME", "LAST_FROM_MODE", "TRANSITION_COUNT",
-    "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT", "LAST_STATUS_SEQUENCE", "PREVIOUS_RESET",
+    "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT", "LAST_STATUS_SEQUENCE", "RESET_ARMED",
     "GAPS_AT_RUN_ENTRY"]
 _LOG_ENTRY = 4  # [time, from mode, to mode, reason] per transition
 
@@ -153,7 +181,9 @@ class _Supervision(NamedTuple):
 _OFF, _DAMP, _RUN = float(CommandMode.OFF), float(CommandMode.DAMP), float(CommandMode.RUN)
 _NO_REASON = SupervisorReason.NONE
 _INFO_USED = np.array([StatusInfo.VALID, StatusInfo.AGE, StatusInfo.SEQUENCE,
-                       StatusInfo.SEQUENCE_GAPS])
+                       StatusInfo.SEQUENCE_GAPS, StatusInfo.FOREIGN_AGE,
+                       StatusInfo.COMMAND_SEQUENCE, StatusInfo.COMMAND_CONTROLLER_HIGH,
+                       StatusInfo.COMMAND_CONTROLLER_LOW])
 _INFO_VALID, _INFO_AGE = int(StatusInfo.VALID), int(StatusInfo.AGE)
 _COPIED = ("MODE", "REASON", "LAST_TRANSITION_TIME", "LAST_FROM_MODE", "TRANSITION_COUNT",
            "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT")
@@ -185,6 +215,10 @@ class SafetySupervisorConfig:
     damping_gain            [mA/(rad/s)] >= 0: DAMP current -gain * joint_velocity (0: null).
     max_sequence_gaps       missing statuses since RUN was entered that trigger DAMP
                             (>= 0; None: only counted).
+    max_command_lag         commands sent minus the latest one the robot acknowledged that
+                            trigger DAMP (>= 1; None: not checked; needs ``sent_sequence``).
+    max_tilt                [rad] in (0, pi]: the IMU tilt above which RUN is not entered and
+                            RUN damps (needs the ``imu`` input); pi: not checked.
     transition_log_capacity transitions kept in the log (>= 1; older ones are dropped, the
                             total stays in supervisor_status TRANSITION_COUNT).
     update_period           [s] > 0: period of the state-machine commit (the control period).
@@ -196,6 +230,8 @@ class SafetySupervisorConfig:
     status_timeout: float = 0.020
     damping_gain: list[float] = field(default_factory=lambda: [0.0])
     max_sequence_gaps: Optional[int] = None
+    max_command_lag: Optional[int] = 20
+    max_tilt: float = math.radians(30.0)
     transition_log_capacity: int = 256
     update_period: float = 0.001
 
@@ -222,8 +258,12 @@ class SafetySupervisor(LeafSystem):
       - ``status_info`` (``STATUS_INFO_SIZE``): from RobotStatusDecoder (validity, age [s],
         sequence number, gap and rejection counts).
       - ``joint_velocity`` (n) [rad/s]: from RobotStatusDecoder (the latest accepted status).
-      - ``reset`` (1): optional (unconnected = 0); a rising edge through 0.5 leaves DAMP
-        when all is clear.
+      - ``reset`` (1): optional (unconnected = 0); a press (through 0.5, see above) leaves
+        DAMP when all is clear.
+      - ``sent_sequence`` (1): optional; the sequence of the latest command sent
+        (RobotCommandEncoder ``sent_sequence``), for the acknowledgement check.
+      - ``imu`` (10): optional; from RobotStatusDecoder, for the tilt check.
+      - ``deadline_fault`` (1): optional (unconnected = 0); > 0.5 is a deadline fault.
 
     Output ports:
       - ``valve_command`` (n) [mA]: the safe currents (OFF: 0; RUN: clamped to
@@ -233,11 +273,15 @@ class SafetySupervisor(LeafSystem):
       - ``transitions`` (abstract, tuple of :class:`SupervisorTransition`): the transitions
         (time, from, to, reason) in order, the latest ``transition_log_capacity`` of them.
 
+    ``controller_id``: this controller's instance id (RobotCommandEncoder's); only the
+    robot's acknowledgements of this id count (None: any controller's).
+
     Raises ValueError at construction for n < 1 or parameters out of range (see
     :class:`SafetySupervisorConfig`).
     """
 
-    def __init__(self, num_joints: int, config: SafetySupervisorConfig):
+    def __init__(self, num_joints: int, config: SafetySupervisorConfig,
+                 controller_id: Optional[int] = None):
         super().__init__()
         if int(num_joints) != num_joints or num_joints < 1:
             raise ValueError(f"SafetySupervisor: num_joints must be an integer >= 1, "
@@ -264,6 +308,17 @@ class SafetySupervisor(LeafSystem):
             raise ValueError(f"SafetySupervisor: max_sequence_gaps must be None or an integer "
                              f">= 0, got {gaps}")
         self._max_gaps = math.inf if gaps is None else int(gaps)
+        lag = config.max_command_lag
+        if lag is not None and (int(lag) != lag or lag < 1):
+            raise ValueError(f"SafetySupervisor: max_command_lag must be None or an integer "
+                             f">= 1, got {lag}")
+        self._max_lag = math.inf if lag is None else int(lag)
+        if not (math.isfinite(config.max_tilt) and 0 < config.max_tilt <= math.pi):
+            raise ValueError(f"SafetySupervisor: max_tilt must be in (0, pi], "
+                             f"got {config.max_tilt}")
+        self._max_tilt = float(config.max_tilt)
+        self._controller = (None if controller_id is None
+                            else split_instance_id(controller_id))
         capacity = config.transition_log_capacity
         if int(capacity) != capacity or capacity < 1:
             raise ValueError(f"SafetySupervisor: transition_log_capacity must be an integer "
@@ -278,6 +333,9 @@ class SafetySupervisor(LeafSystem):
         self._info_port = self.DeclareVectorInputPort("status_info", STATUS_INFO_SIZE)
         self._velocity_port = self.DeclareVectorInputPort("joint_velocity", n)
         self._reset_port = self.DeclareVectorInputPort("reset", 1)
+        self._sent_port = self.DeclareVectorInputPort("sent_sequence", 1)
+        self._imu_port = self.DeclareVectorInputPort("imu", 10)
+        self._deadline_port = self.DeclareVectorInputPort("deadline_fault", 1)
 
         state0 = np.zeros(_STATE_SIZE)
         state0[_State.MODE] = CommandMode.OFF
@@ -330,8 +388,26 @@ class SafetySupervisor(LeafSystem):
             return 0.0
         return float(self._reset_port.Eval(context)[0])
 
+    def _checks(self, context, info) -> tuple:
+        """(command lag, tilt [rad], deadline fault) from the optional inputs."""
+        lag = 0.0
+        if self._sent_port.HasValue(context):
+            acknowledged = info[StatusInfo.COMMAND_SEQUENCE]
+            if self._controller is not None and (
+                    info[StatusInfo.COMMAND_CONTROLLER_HIGH],
+                    info[StatusInfo.COMMAND_CONTROLLER_LOW]) != self._controller:
+                acknowledged = 0.0  # the robot applied somebody else's command, or none
+            lag = float(self._sent_port.Eval(context)[0]) - acknowledged
+        tilt = 0.0
+        if self._imu_port.HasValue(context) and info[_INFO_VALID] > 0:
+            tilt = imu_tilt(self._imu_port.Eval(context))
+        fault = bool(self._deadline_port.HasValue(context)
+                     and self._deadline_port.Eval(context)[0] > 0.5)
+        return lag, tilt, fault
+
     def _step(self, state: np.ndarray, log: np.ndarray, info: np.ndarray,
-              joint_velocity: np.ndarray, valve_command: np.ndarray, reset: float, now: float):
+              joint_velocity: np.ndarray, valve_command: np.ndarray, reset: float, now: float,
+              lag: float = 0.0, tilt: float = 0.0, deadline_fault: bool = False):
         """(state, log, changed, log changed) after the current inputs.
 
         Idempotent: stepping the result again with the same inputs changes nothing.
@@ -342,8 +418,8 @@ class SafetySupervisor(LeafSystem):
         unpacked = state.tolist()
         original_log = log
         (mode, reason, last_time, last_from, transitions, damp_entries, over_limit,
-         last_sequence, previous_reset, gaps_at_run) = unpacked
-        valid, age, sequence, gaps = info[_INFO_USED].tolist()
+         last_sequence, reset_armed, gaps_at_run) = unpacked
+        valid, age, sequence, gaps, foreign_age = info[_INFO_USED].tolist()[:5]
         valid = valid > 0
         fresh = valid and age <= self._timeout
         # velocity runaway: count consecutive new statuses with a joint over the limit
@@ -351,13 +427,16 @@ class SafetySupervisor(LeafSystem):
             last_sequence = sequence
             under = (np.abs(joint_velocity) <= self._velocity_limit).all()  # NaN: over
             over_limit = 0.0 if under else over_limit + 1.0
-        reset_edge = reset > 0.5 >= previous_reset
-        previous_reset = reset
+        pressed = reset > 0.5
+        if mode == _DAMP and not pressed:
+            reset_armed = 1.0
         command_finite = bool(np.isfinite(valve_command).all())
+        upright = tilt <= self._max_tilt  # NaN: not upright
 
         # RUN is entered only when no RUN exit condition holds, so a second step with the
         # same inputs makes no further transition (idempotence)
-        all_clear = fresh and command_finite and over_limit == 0.0
+        all_clear = (fresh and command_finite and over_limit == 0.0 and upright
+                     and not deadline_fault and lag <= self._max_lag)
 
         target, why = mode, _NO_REASON
         if mode == _OFF:
@@ -365,19 +444,29 @@ class SafetySupervisor(LeafSystem):
                 target, why = _RUN, SupervisorReason.FIRST_VALID_STATUS
         elif mode == _RUN:
             if not fresh:
-                target, why = _DAMP, SupervisorReason.STATUS_TIMEOUT
+                target, why = _DAMP, (SupervisorReason.ROBOT_REPLACED
+                                      if valid and foreign_age < age
+                                      else SupervisorReason.STATUS_TIMEOUT)
             elif not command_finite:
                 target, why = _DAMP, SupervisorReason.INVALID_COMMAND
             elif over_limit >= self._velocity_samples:
                 target, why = _DAMP, SupervisorReason.VELOCITY_LIMIT
+            elif lag > self._max_lag:
+                target, why = _DAMP, SupervisorReason.COMMAND_LAG
+            elif deadline_fault:
+                target, why = _DAMP, SupervisorReason.DEADLINE
+            elif not upright:
+                target, why = _DAMP, SupervisorReason.TILT
             elif gaps - gaps_at_run > self._max_gaps:
                 target, why = _DAMP, SupervisorReason.SEQUENCE_GAPS
-        elif reset_edge and all_clear:
+        elif reset_armed and pressed and all_clear:
             target, why = _RUN, SupervisorReason.RESET
 
         if target != mode:
             last_from, mode, reason, last_time = mode, target, float(why), now
             transitions += 1.0
+            # a press that caused nothing must end before it can re-arm
+            reset_armed = 1.0 if target == _DAMP and not pressed else 0.0
             if target == _DAMP:
                 damp_entries += 1.0
             else:
@@ -386,7 +475,7 @@ class SafetySupervisor(LeafSystem):
             slot = (int(transitions) - 1) % self._log_capacity
             log[_LOG_ENTRY * slot:_LOG_ENTRY * (slot + 1)] = [now, last_from, target, why]
         values = [mode, reason, last_time, last_from, transitions, damp_entries, over_limit,
-                  last_sequence, previous_reset, gaps_at_run]
+                  last_sequence, reset_armed, gaps_at_run]
         # unchanged entries are the very float objects of state.tolist(): `!=` is False for
         # them even when NaN (list comparison tests identity first)
         changed = values != unpacked
@@ -411,9 +500,10 @@ class SafetySupervisor(LeafSystem):
         info = self._info_port.Eval(context)
         joint_velocity = self._velocity_port.Eval(context)
         valve_command = self._valve_port.Eval(context)
+        lag, tilt, deadline_fault = self._checks(context, info)
         state, log, changed, log_changed = self._step(
             state, log, info, joint_velocity, valve_command, self._reset_input(context),
-            context.get_time())
+            context.get_time(), lag, tilt, deadline_fault)
         currents = self._safe_currents(state[_STATE_MODE], info, joint_velocity, valve_command)
         value.set_value(_Supervision(state, log, currents, changed, log_changed))
 
@@ -432,6 +522,8 @@ class SafetySupervisor(LeafSystem):
         status[O.STATUS_AGE] = info[StatusInfo.AGE]
         status[O.SEQUENCE_GAPS] = info[StatusInfo.SEQUENCE_GAPS]
         status[O.REJECTED_STATUSES] = info[StatusInfo.REJECTED]
+        status[O.FOREIGN_STATUSES] = info[StatusInfo.FOREIGN]
+        status[O.COMMAND_LAG], status[O.TILT], _ = self._checks(context, info)
         clamped = 0
         if state[S.MODE] == CommandMode.RUN:
             clamped = int(np.count_nonzero(np.abs(self._valve_port.Eval(context))

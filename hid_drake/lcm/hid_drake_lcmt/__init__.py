@@ -5,4 +5,5 @@ lcm-gen 1.5.3
 """
 
 from .lcmt_hydraulic_robot_command import lcmt_hydraulic_robot_command as lcmt_hydraulic_robot_command
+from .lcmt_hydraulic_robot_reset import lcmt_hydraulic_robot_reset as lcmt_hydraulic_robot_reset
 from .lcmt_hydraulic_robot_status import lcmt_hydraulic_robot_status as lcmt_hydraulic_robot_status

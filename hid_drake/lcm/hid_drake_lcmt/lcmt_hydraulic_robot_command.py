@@ -27,11 +27,11 @@ class lcmt_hydraulic_robot_command(object):
     A robot must treat a missing or late command stream as MODE_OFF itself.
     """
 
-    __slots__ = ["utime", "sequence", "num_joints", "valve_current", "mode"]
+    __slots__ = ["utime", "sequence", "controller_id", "robot_id", "num_joints", "valve_current", "mode"]
 
-    __typenames__ = ["int64_t", "int64_t", "int32_t", "double", "int8_t"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int32_t", "double", "int8_t"]
 
-    __dimensions__ = [None, None, None, ["num_joints"], None]
+    __dimensions__ = [None, None, None, None, None, ["num_joints"], None]
 
     MODE_OFF = 0
     MODE_DAMP = 1
@@ -46,7 +46,22 @@ class lcmt_hydraulic_robot_command(object):
 
         self.sequence = 0
         """
-        +1 per published command, starting at 1.
+        +1 per published command, starting at 1 (again for a new controller_id).
+        LCM Type: int64_t
+        """
+
+        self.controller_id = 0
+        """
+        Random instance id drawn by the controller process at start (> 0): the robot locks
+        onto the first controller it obeys and ignores (counts) the commands of any other
+        while that one is alive (a new id is accepted only in the robot's safe state).
+        LCM Type: int64_t
+        """
+
+        self.robot_id = 0
+        """
+        The robot instance (its status robot_id) this controller is locked onto; 0: none yet.
+        A robot ignores (counts) a command addressed to another robot instance.
         LCM Type: int64_t
         """
 
@@ -68,7 +83,7 @@ class lcmt_hydraulic_robot_command(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qqi", self.utime, self.sequence, self.num_joints))
+        buf.write(struct.pack(">qqqqi", self.utime, self.sequence, self.controller_id, self.robot_id, self.num_joints))
         buf.write(struct.pack('>%dd' % self.num_joints, *self.valve_current[:self.num_joints]))
         buf.write(struct.pack(">b", self.mode))
 
@@ -85,7 +100,7 @@ class lcmt_hydraulic_robot_command(object):
     @staticmethod
     def _decode_one(buf):
         self = lcmt_hydraulic_robot_command()
-        self.utime, self.sequence, self.num_joints = struct.unpack(">qqi", buf.read(20))
+        self.utime, self.sequence, self.controller_id, self.robot_id, self.num_joints = struct.unpack(">qqqqi", buf.read(36))
         self.valve_current = struct.unpack('>%dd' % self.num_joints, buf.read(self.num_joints * 8))
         self.mode = struct.unpack(">b", buf.read(1))[0]
         return self
@@ -93,7 +108,7 @@ class lcmt_hydraulic_robot_command(object):
     @staticmethod
     def _get_hash_recursive(parents):
         if lcmt_hydraulic_robot_command in parents: return 0
-        tmphash = (0x7718a0147ee883f1) & 0xffffffffffffffff
+        tmphash = (0xb11cf46931cdadb0) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None

@@ -23,16 +23,16 @@ class lcmt_hydraulic_robot_status(object):
     Foot order: the robot's contact order (the contacts list of
     models/<robot>.yaml).
     
-    Sequence numbers start at 1 and increase by one per published status; a
-    message whose sequence and utime are both 0 is the "no message" default and
-    is ignored by the decoder.
+    Sequence numbers start at 1 and increase by one per published status (again
+    from 1 for a new robot_id); a message whose sequence and utime are both 0 is
+    the "no message" default and is ignored by the decoder.
     """
 
-    __slots__ = ["utime", "sequence", "command_sequence", "num_joints", "joint_name", "joint_position", "joint_velocity", "load_cell_force", "imu_orientation", "imu_angular_velocity", "imu_linear_acceleration", "num_feet", "foot_wrench"]
+    __slots__ = ["utime", "sequence", "command_sequence", "robot_id", "controller_id", "command_utime", "num_joints", "joint_name", "joint_position", "joint_velocity", "load_cell_force", "imu_orientation", "imu_angular_velocity", "imu_linear_acceleration", "num_feet", "foot_wrench"]
 
-    __typenames__ = ["int64_t", "int64_t", "int64_t", "int32_t", "string", "double", "double", "double", "double", "double", "double", "int32_t", "double"]
+    __typenames__ = ["int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t", "int32_t", "string", "double", "double", "double", "double", "double", "double", "int32_t", "double"]
 
-    __dimensions__ = [None, None, None, None, ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"], [4], [3], [3], None, ["num_feet", 6]]
+    __dimensions__ = [None, None, None, None, None, None, None, ["num_joints"], ["num_joints"], ["num_joints"], ["num_joints"], [4], [3], [3], None, ["num_feet", 6]]
 
     def __init__(self):
         self.utime = 0
@@ -50,6 +50,26 @@ class lcmt_hydraulic_robot_status(object):
         self.command_sequence = 0
         """
         Sequence number of the latest command the robot applied (0: none yet).
+        LCM Type: int64_t
+        """
+
+        self.robot_id = 0
+        """
+        Random instance id drawn by the robot's process at start (> 0): a restarted robot
+        software is a new instance, and the controller locks onto one instance.
+        LCM Type: int64_t
+        """
+
+        self.controller_id = 0
+        """
+        controller_id of the latest command the robot applied (0: none yet).
+        LCM Type: int64_t
+        """
+
+        self.command_utime = 0
+        """
+        utime of the latest command the robot applied: the controller's own clock, echoed
+        (0: none yet).  now - command_utime on the controller is a one-clock round trip.
         LCM Type: int64_t
         """
 
@@ -111,7 +131,7 @@ class lcmt_hydraulic_robot_status(object):
         return buf.getvalue()
 
     def _encode_one(self, buf):
-        buf.write(struct.pack(">qqqi", self.utime, self.sequence, self.command_sequence, self.num_joints))
+        buf.write(struct.pack(">qqqqqqi", self.utime, self.sequence, self.command_sequence, self.robot_id, self.controller_id, self.command_utime, self.num_joints))
         for i0 in range(self.num_joints):
             __joint_name_encoded = self.joint_name[i0].encode('utf-8')
             buf.write(struct.pack('>I', len(__joint_name_encoded)+1))
@@ -140,7 +160,7 @@ class lcmt_hydraulic_robot_status(object):
     @staticmethod
     def _decode_one(buf):
         self = lcmt_hydraulic_robot_status()
-        self.utime, self.sequence, self.command_sequence, self.num_joints = struct.unpack(">qqqi", buf.read(28))
+        self.utime, self.sequence, self.command_sequence, self.robot_id, self.controller_id, self.command_utime, self.num_joints = struct.unpack(">qqqqqqi", buf.read(52))
         self.joint_name = []
         for i0 in range(self.num_joints):
             __joint_name_len = struct.unpack('>I', buf.read(4))[0]
@@ -160,7 +180,7 @@ class lcmt_hydraulic_robot_status(object):
     @staticmethod
     def _get_hash_recursive(parents):
         if lcmt_hydraulic_robot_status in parents: return 0
-        tmphash = (0x54b445a0ca49dee4) & 0xffffffffffffffff
+        tmphash = (0xbc78ff7b7b395c5e) & 0xffffffffffffffff
         tmphash  = (((tmphash<<1)&0xffffffffffffffff) + (tmphash>>63)) & 0xffffffffffffffff
         return tmphash
     _packed_fingerprint = None
