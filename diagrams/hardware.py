@@ -7,11 +7,19 @@ simulated robot and against the real one: only the station is swapped, as with
 ``MakeHardwareStation`` in the manipulation course (RussTedrake/manipulation, station.py).
 
     valve_command --> SafetySupervisor --> RobotCommandEncoder --> LcmPublisherSystem --> robot
-        reset ------>      ^    ^            (mode, currents)         (control rate)
-                           |    | status_info, joint_velocity
+                       ^  ^  ^  ^  ^          (mode, currents,         (control rate)
+                       |  |  |  |  +-- sent_sequence, robot_id addressee)
+                       |  |  |  +-- deadline_fault <-- WallClockDeadline (hardware mode)
+    reset, HID_ROBOT_RESET --> ResetListener --+--> reset; relock (decoder)
+                       | status_info, joint_velocity, imu
     robot --> LcmSubscriberSystem --> RobotStatusDecoder --> joint_position, joint_velocity,
                                           ^                  load_cell_force, imu,
                    initial_status --------+                  foot_wrenches, status_info
+
+Peer identity: the station draws its controller instance id once (``controller_id``,
+printed by ``hid-drake hardware``); the decoder locks onto the first robot instance, the
+encoder addresses it, and the supervisor checks that the robot acknowledges this
+controller's commands.
 
 `make_hardware_station` builds that Diagram (a :class:`HardwareStation`, named "station");
 ``hid_drake.diagrams.station.make_station(scenario, hardware=True)`` builds it from a scenario.
@@ -27,7 +35,9 @@ first status (and the loopback statistics subscribe to it).
 Station ports (the station interface of the project; actuator order, contact order):
 
 - input ``valve_command`` (n) [mA]: the controller's servo-valve currents.
-- input ``reset`` (1): optional; a rising edge through 0.5 leaves the supervisor's DAMP.
+- input ``reset`` (1): optional; a press (through 0.5) re-arms the supervisor's DAMP when
+  all is clear, and lets the decoder relock onto a restarted robot (so does a reset message
+  on ``reset_channel``).
 - input ``initial_status`` (abstract ``lcmt_hydraulic_robot_status``): optional; the robot's
   status received before the start (:meth:`HardwareStation.wait_for_first_status`), put on
   the sensor outputs at initialization so that the controller initialises from real data.
@@ -35,7 +45,8 @@ Station ports (the station interface of the project; actuator order, contact ord
   ``load_cell_force`` (n) [N], ``imu`` (10), ``foot_wrenches`` (6 c): the latest accepted
   status (see RobotStatusDecoder; placeholders and ``status_info[VALID]`` = 0 before it).
 - output ``status_info`` (StatusInfo), ``supervisor_status`` (SupervisorStatus),
-  ``transitions`` (abstract tuple of SupervisorTransition).
+  ``transitions`` (abstract tuple of SupervisorTransition), ``reset_info`` (ResetListener),
+  and ``deadline_info`` (DeadlineInfo) when the wall-clock deadline is enabled.
 """
 
 # no `from __future__ import annotations`: yaml_load_typed needs real type annotations
@@ -51,8 +62,10 @@ from pydrake.systems.lcm import LcmBuses, LcmInterfaceSystem
 from hid_drake.diagrams.interface import STATION_SENSOR_OUTPUTS, StationPorts
 from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
+    DEFAULT_RESET_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
     lcmt_hydraulic_robot_status,
+    new_instance_id,
 )
 from hid_drake.systems.lcm_codec import (
     DEFAULT_QUATERNION_NORM_TOLERANCE,
@@ -60,7 +73,10 @@ from hid_drake.systems.lcm_codec import (
     Verdict,
     add_command_sender,
     add_status_receiver,
+    make_raw_subscriber,
 )
+from hid_drake.systems.lcm_reset import DEFAULT_RESET_HOLD_TIME, ResetListener
+from hid_drake.systems.wall_clock_deadline import WallClockDeadline, WallClockDeadlineConfig
 from hid_drake.robots import make_robot_plant
 from hid_drake.systems.hydraulic_actuator import (
     hydraulics_file,
@@ -95,6 +111,10 @@ class HardwareStationConfig:
     command_publish_offset  [s] in [0, control period): when, after each control tick, the
                           command is published; None: half the control period (see
                           HardwareStation: "Timing").
+    reset_channel         operator -> controller (lcmt_hydraulic_robot_reset).
+    reset_hold_time       [s] > 0: how long one reset message holds the reset pressed.
+    wall_clock_deadline   WallClockDeadlineConfig (off by default; ``hid-drake hardware``
+                          turns it on).
     """
 
     lcm_buses: dict[str, Optional[DrakeLcmParams]] = field(
@@ -106,6 +126,10 @@ class HardwareStationConfig:
     quaternion_norm_tolerance: float = DEFAULT_QUATERNION_NORM_TOLERANCE
     first_status_timeout: float = 5.0
     command_publish_offset: Optional[float] = None
+    reset_channel: str = DEFAULT_RESET_CHANNEL
+    reset_hold_time: float = DEFAULT_RESET_HOLD_TIME
+    wall_clock_deadline: WallClockDeadlineConfig = field(
+        default_factory=WallClockDeadlineConfig)
 
     def __eq__(self, other) -> bool:
         """Field by field; the DrakeLcmParams (no ``__eq__`` of their own) by their fields."""
@@ -121,17 +145,23 @@ class HardwareStationConfig:
             getattr(self, name) == getattr(other, name)
             for name in ("lcm_bus", "status_channel", "command_channel", "supervisor",
                          "quaternion_norm_tolerance", "first_status_timeout",
-                         "command_publish_offset"))
+                         "command_publish_offset", "reset_channel", "reset_hold_time",
+                         "wall_clock_deadline"))
 
     def validate(self) -> None:
         if self.lcm_bus not in self.lcm_buses:
             raise ValueError(f"hardware station: lcm_bus {self.lcm_bus!r} is not one of "
                              f"lcm_buses {sorted(self.lcm_buses)}")
-        for name in ("status_channel", "command_channel"):
+        for name in ("status_channel", "command_channel", "reset_channel"):
             if not getattr(self, name):
                 raise ValueError(f"hardware station: {name} must not be empty")
-        if self.status_channel == self.command_channel:
-            raise ValueError("hardware station: status_channel and command_channel must differ")
+        if len({self.status_channel, self.command_channel, self.reset_channel}) != 3:
+            raise ValueError("hardware station: status_channel, command_channel and "
+                             "reset_channel must differ")
+        if not (np.isfinite(self.reset_hold_time) and self.reset_hold_time > 0):
+            raise ValueError(f"hardware station: reset_hold_time must be > 0, "
+                             f"got {self.reset_hold_time}")
+        self.wall_clock_deadline.validate()
         if not (np.isfinite(self.first_status_timeout) and self.first_status_timeout > 0):
             raise ValueError(f"hardware station: first_status_timeout must be > 0, "
                              f"got {self.first_status_timeout}")
@@ -209,8 +239,9 @@ def supervisor_config_for(robot: RobotInterface, config: SafetySupervisorConfig,
         rated_current=list(np.atleast_1d(rated)), velocity_limit=list(np.atleast_1d(limit)),
         velocity_limit_samples=config.velocity_limit_samples,
         status_timeout=config.status_timeout, damping_gain=list(np.atleast_1d(config.damping_gain)),
-        max_sequence_gaps=config.max_sequence_gaps,
-        transition_log_capacity=config.transition_log_capacity, update_period=control_period)
+        max_sequence_gaps=config.max_sequence_gaps, max_command_lag=config.max_command_lag,
+        max_tilt=config.max_tilt, transition_log_capacity=config.transition_log_capacity,
+        update_period=control_period)
 
 
 # -------------------------------------------------------------------------- LCM
@@ -277,10 +308,12 @@ class HardwareStation(Diagram, StationPorts):
     """
 
     def __init__(self, robot: RobotInterface, config: HardwareStationConfig, lcm,
-                 pump_lcm: bool, control_period: float):
+                 pump_lcm: bool, control_period: float, controller_id: Optional[int] = None,
+                 wall_clock=time.perf_counter):
         Diagram.__init__(self)
         if not (np.isfinite(control_period) and control_period > 0):
             raise ValueError(f"hardware station: control_period must be > 0, got {control_period}")
+        self._controller_id = new_instance_id() if controller_id is None else int(controller_id)
         self._robot = robot
         self._lcm = lcm
         self._config = config
@@ -295,27 +328,49 @@ class HardwareStation(Diagram, StationPorts):
             limits=StatusLimits.for_robot(n, robot.position_lower_limits,
                                           robot.position_upper_limits, robot.velocity_limits))
         supervisor_config = supervisor_config_for(robot, config.supervisor, control_period)
-        self._supervisor = builder.AddNamedSystem("safety_supervisor",
-                                                  SafetySupervisor(n, supervisor_config))
+        self._supervisor = builder.AddNamedSystem(
+            "safety_supervisor", SafetySupervisor(n, supervisor_config, self._controller_id))
         offset = config.command_publish_offset
         self._encoder, _ = add_command_sender(
             builder, lcm, n, channel=config.command_channel, publish_period=control_period,
-            publish_offset=0.5 * control_period if offset is None else offset)
+            publish_offset=0.5 * control_period if offset is None else offset,
+            controller_id=self._controller_id)
+        reset_subscriber = builder.AddNamedSystem(
+            "reset_subscriber", make_raw_subscriber(config.reset_channel, lcm))
+        self._reset_listener = builder.AddNamedSystem(
+            "reset_listener", ResetListener(self._controller_id, config.reset_hold_time))
         decoder, supervisor, encoder = self._decoder, self._supervisor, self._encoder
+        listener = self._reset_listener
+        builder.Connect(reset_subscriber.get_output_port(), listener.GetInputPort("lcm_reset"))
+        builder.Connect(listener.GetOutputPort("reset"), supervisor.GetInputPort("reset"))
+        builder.Connect(listener.GetOutputPort("reset"), decoder.GetInputPort("relock"))
         builder.Connect(decoder.GetOutputPort("status_info"),
                         supervisor.GetInputPort("status_info"))
         builder.Connect(decoder.GetOutputPort("joint_velocity"),
                         supervisor.GetInputPort("joint_velocity"))
+        builder.Connect(decoder.GetOutputPort("imu"), supervisor.GetInputPort("imu"))
+        builder.Connect(decoder.GetOutputPort("robot_id"), encoder.GetInputPort("robot_id"))
+        builder.Connect(encoder.GetOutputPort("sent_sequence"),
+                        supervisor.GetInputPort("sent_sequence"))
         builder.Connect(supervisor.GetOutputPort("valve_command"),
                         encoder.GetInputPort("valve_command"))
         builder.Connect(supervisor.GetOutputPort("mode"), encoder.GetInputPort("mode"))
+        self._deadline = None
+        if config.wall_clock_deadline.enabled:
+            self._deadline = builder.AddNamedSystem(
+                "wall_clock_deadline",
+                WallClockDeadline(control_period, config.wall_clock_deadline, wall_clock))
+            builder.Connect(self._deadline.GetOutputPort("deadline_fault"),
+                            supervisor.GetInputPort("deadline_fault"))
+            builder.ExportOutput(self._deadline.GetOutputPort("deadline_info"), "deadline_info")
         builder.ExportInput(supervisor.GetInputPort("valve_command"), "valve_command")
-        builder.ExportInput(supervisor.GetInputPort("reset"), "reset")
+        builder.ExportInput(listener.GetInputPort("manual_reset"), "reset")
         builder.ExportInput(decoder.GetInputPort("initial_status"), "initial_status")
         for name in STATION_SENSOR_OUTPUTS + ("status_info",):
             builder.ExportOutput(decoder.GetOutputPort(name), name)
         for name in ("supervisor_status", "transitions"):
             builder.ExportOutput(supervisor.GetOutputPort(name), name)
+        builder.ExportOutput(listener.GetOutputPort("reset_info"), "reset_info")
         builder.BuildInto(self)
         self.set_name("station")
 
@@ -324,6 +379,15 @@ class HardwareStation(Diagram, StationPorts):
     @property
     def robot(self) -> RobotInterface:
         return self._robot
+
+    @property
+    def controller_id(self) -> int:
+        """This controller's instance id (in every command)."""
+        return self._controller_id
+
+    @property
+    def wall_clock_deadline(self) -> Optional[WallClockDeadline]:
+        return self._deadline
 
     @property
     def lcm(self):
@@ -390,7 +454,8 @@ class HardwareStation(Diagram, StationPorts):
 
 
 def make_hardware_station(robot, config: Optional[HardwareStationConfig] = None, *, lcm=None,
-                          control_period: float = 1e-3, pump_lcm: Optional[bool] = None
+                          control_period: float = 1e-3, pump_lcm: Optional[bool] = None,
+                          controller_id: Optional[int] = None, wall_clock=time.perf_counter
                           ) -> HardwareStation:
     """The hardware station for ``robot`` (a RobotDescription or RobotInterface).
 
@@ -400,7 +465,8 @@ def make_hardware_station(robot, config: Optional[HardwareStationConfig] = None,
     (``ApplyLcmBusConfig`` has put an LcmInterfaceSystem in the caller's builder) or when
     ``pump_lcm`` is False (a bus shared with other systems and pumped once by the caller's
     diagram, as in LcmLoopbackStation).  ``control_period`` [s]: command rate and
-    supervisor period.
+    supervisor period.  ``controller_id``: the instance id (None: drawn at random);
+    ``wall_clock``: the wall-clock deadline's clock (tests inject one).
 
     Raises ValueError for a bad configuration (see HardwareStationConfig).
     """
@@ -410,4 +476,4 @@ def make_hardware_station(robot, config: Optional[HardwareStationConfig] = None,
         robot = robot_interface(robot)
     bus, pumped = _resolve_lcm(lcm, config.lcm_buses, config.lcm_bus, "hardware station")
     return HardwareStation(robot, config, bus, pumped if pump_lcm is None else bool(pump_lcm),
-                           control_period)
+                           control_period, controller_id, wall_clock)

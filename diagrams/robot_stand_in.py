@@ -10,11 +10,15 @@ receives.
     station sensor outputs, command_sequence -> RobotStatusEncoder -> LcmPublisherSystem
                                                        (1 kHz, mid-period by default)
 
-- Commands are checked (sizes, finite, known mode, increasing sequence) and applied only in
-  RUN or DAMP; OFF, no command yet, or no command for ``command_timeout`` (the robot's own
-  watchdog) give zero current: the servo valves at null, the joints hydraulically locked.
-- Statuses carry sequence numbers 1, 2, ... and ``command_sequence``, the command on the
-  valves during the sample period that ended with the readings (RobotStatusEncoder).
+- Commands are checked (sizes, finite, known mode, increasing sequence, the controller
+  instance locked onto) and applied in RUN; DAMP, OFF, no command yet, no command for
+  ``command_timeout`` (the robot's own watchdog) and a wall-clock deadline fault put the
+  robot in its safe state: each valve holds its joint where it was with a position-hold
+  law on the joint's own encoder (``hold_stiffness``, ``hold_damping``; zero gains: zero
+  current, the servo valves at null, the joints hydraulically locked).
+- Statuses carry sequence numbers 1, 2, ..., the robot's instance id (drawn once per
+  stand-in) and ``command_sequence`` / ``controller_id`` / ``command_utime`` of the command
+  on the valves during the sample period that ended with the readings (RobotStatusEncoder).
 
 :func:`make_lcm_loopback_station` puts a stand-in and a HardwareStation on one in-process
 ``memq://`` bus inside a Diagram with the station's ports: a station that goes through LCM
@@ -22,6 +26,7 @@ and the SafetySupervisor, for ``hid-drake lcm-loopback`` and the tests.
 """
 
 # no `from __future__ import annotations`: yaml_load_typed needs real type annotations
+import time
 from dataclasses import dataclass, field
 from typing import Optional
 
@@ -47,7 +52,9 @@ from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
     lcmt_hydraulic_robot_status,
+    new_instance_id,
 )
+from hid_drake.systems.wall_clock_deadline import WallClockDeadline, WallClockDeadlineConfig
 from hid_drake.systems.lcm_codec import (
     DEFAULT_COMMAND_TIMEOUT,
     DEFAULT_RATED_CURRENT,
@@ -61,6 +68,10 @@ __all__ = ["RobotStandInConfig", "RobotStandIn", "make_robot_stand_in", "LcmLoop
            "DEFAULT_LOOPBACK_URL"]
 
 DEFAULT_LOOPBACK_URL = "memq://hid_drake_loopback"
+#: The safe state's hold gains: with the Sarcos valves' ~2.3 rad/s per mA (no load) a
+#: position error of 1 deg meters ~0.35 mA (a 1/(50 ms) return), and k_d x 2.3 = 0.23 < 1.
+DEFAULT_HOLD_STIFFNESS = 20.0   # [mA/rad]
+DEFAULT_HOLD_DAMPING = 0.1      # [mA/(rad/s)]
 
 
 @dataclass
@@ -74,8 +85,15 @@ class RobotStandInConfig:
     status_publish_offset  [s] in [0, status_period): when, after each robot update, the
                         status is published; None: half the period (HardwareStation:
                         "Timing").
-    command_timeout     [s] > 0: the robot's watchdog; zero current when the latest accepted
-                        command is older.
+    command_timeout     [s] > 0: the robot's watchdog; the safe state when the latest
+                        accepted command is older.
+    hold_stiffness      [mA/rad] >= 0 (one, or one per joint): the safe state's position
+                        hold, i = k_p (q_hold - q) - k_d v, clipped to the rated current
+                        (RobotCommandReceiver); 0 with hold_damping 0: zero current.
+    hold_damping        [mA/(rad/s)] >= 0: k_d of the hold (keep k_d x the valve's no-load
+                        joint speed per mA well below 1).
+    wall_clock_deadline WallClockDeadlineConfig of the robot's own tick (off by default;
+                        ``hid-drake robot-sim`` turns it on): a fault forces the safe state.
     """
 
     lcm_buses: dict[str, Optional[DrakeLcmParams]] = field(
@@ -86,6 +104,10 @@ class RobotStandInConfig:
     status_period: float = 1e-3
     status_publish_offset: Optional[float] = None
     command_timeout: float = DEFAULT_COMMAND_TIMEOUT
+    hold_stiffness: list[float] = field(default_factory=lambda: [DEFAULT_HOLD_STIFFNESS])
+    hold_damping: list[float] = field(default_factory=lambda: [DEFAULT_HOLD_DAMPING])
+    wall_clock_deadline: WallClockDeadlineConfig = field(
+        default_factory=WallClockDeadlineConfig)
 
     def validate(self) -> None:
         if self.lcm_bus not in self.lcm_buses:
@@ -103,6 +125,12 @@ class RobotStandInConfig:
         if offset is not None and not (np.isfinite(offset) and 0 <= offset < self.status_period):
             raise ValueError(f"robot stand-in: status_publish_offset must be None or in "
                              f"[0, status_period), got {offset}")
+        for name in ("hold_stiffness", "hold_damping"):
+            gains = np.asarray(getattr(self, name), dtype=float)
+            if gains.size == 0 or not (np.isfinite(gains).all() and (gains >= 0).all()):
+                raise ValueError(f"robot stand-in: {name} must be finite values >= 0, "
+                                 f"got {getattr(self, name)}")
+        self.wall_clock_deadline.validate()
 
     @property
     def effective_status_publish_offset(self) -> float:
@@ -121,6 +149,7 @@ class RobotStandIn(Diagram):
 
     Ports: every input of the station but ``valve_command`` and every output of the
     station, under the station's names, plus
+      - output ``deadline_info`` (DeadlineInfo) when the wall-clock deadline is enabled,
       - output ``applied_valve_command`` (n) [mA]: the currents on the valves,
       - output ``command_info`` (CommandInfo): the command stream as the robot sees it,
       - output ``status_message`` (abstract lcmt_hydraulic_robot_status): the status the
@@ -129,7 +158,7 @@ class RobotStandIn(Diagram):
     """
 
     def __init__(self, station, joint_names, config: RobotStandInConfig, lcm, pump_lcm: bool,
-                 rated_current=None):
+                 rated_current=None, robot_id=None, wall_clock=time.perf_counter):
         Diagram.__init__(self)
         n, c = station_interface_sizes(station)
         joint_names = tuple(joint_names)
@@ -144,6 +173,7 @@ class RobotStandIn(Diagram):
         self._lcm = lcm
         self._config = config
         self._joint_names = joint_names
+        self._robot_id = new_instance_id() if robot_id is None else int(robot_id)
         builder = DiagramBuilder()
         if pump_lcm:
             builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
@@ -153,11 +183,13 @@ class RobotStandIn(Diagram):
         self._receiver = builder.AddNamedSystem(
             "robot_command_receiver", RobotCommandReceiver(
                 n, config.command_timeout,
-                DEFAULT_RATED_CURRENT if rated_current is None else rated_current))
+                DEFAULT_RATED_CURRENT if rated_current is None else rated_current,
+                robot_id=self._robot_id, hold_stiffness=config.hold_stiffness,
+                hold_damping=config.hold_damping))
         offset = config.effective_status_publish_offset
         self._encoder = builder.AddNamedSystem(
             "robot_status_encoder",
-            RobotStatusEncoder(joint_names, c, config.status_period, offset))
+            RobotStatusEncoder(joint_names, c, config.status_period, offset, self._robot_id))
         publisher = builder.AddNamedSystem(
             "robot_status_publisher",
             LcmPublisherSystem.Make(config.status_channel, lcmt_hydraulic_robot_status, lcm,
@@ -168,6 +200,18 @@ class RobotStandIn(Diagram):
                         station.GetInputPort("valve_command"))
         builder.Connect(receiver.GetOutputPort("command_sequence"),
                         encoder.GetInputPort("command_sequence"))
+        builder.Connect(receiver.GetOutputPort("command_echo"),
+                        encoder.GetInputPort("command_echo"))
+        for name in ("joint_position", "joint_velocity"):  # the joints' own sensors: the hold
+            builder.Connect(station.GetOutputPort(name), receiver.GetInputPort(name))
+        self._deadline = None
+        if config.wall_clock_deadline.enabled:
+            self._deadline = builder.AddNamedSystem(
+                "wall_clock_deadline",
+                WallClockDeadline(config.status_period, config.wall_clock_deadline, wall_clock))
+            builder.Connect(self._deadline.GetOutputPort("deadline_fault"),
+                            receiver.GetInputPort("deadline_fault"))
+            builder.ExportOutput(self._deadline.GetOutputPort("deadline_info"), "deadline_info")
         for name in STATION_SENSOR_OUTPUTS:
             builder.Connect(station.GetOutputPort(name), encoder.GetInputPort(name))
         builder.Connect(encoder.GetOutputPort("lcm_status"), publisher.get_input_port())
@@ -201,6 +245,11 @@ class RobotStandIn(Diagram):
         return self._joint_names
 
     @property
+    def robot_id(self) -> int:
+        """This robot's instance id (in every status)."""
+        return self._robot_id
+
+    @property
     def receiver(self) -> RobotCommandReceiver:
         return self._receiver
 
@@ -211,21 +260,24 @@ class RobotStandIn(Diagram):
 
 def make_robot_stand_in(station, joint_names, config: Optional[RobotStandInConfig] = None, *,
                         lcm=None, pump_lcm: Optional[bool] = None,
-                        rated_current=None) -> RobotStandIn:
+                        rated_current=None, robot_id: Optional[int] = None,
+                        wall_clock=time.perf_counter) -> RobotStandIn:
     """Wraps ``station`` (any Diagram with the station interface) as a robot on LCM.
 
     ``joint_names``: the station's joints in actuator order (what the statuses report; the
     controller's decoder checks them).  ``lcm`` and ``pump_lcm`` as for
     make_hardware_station (None, a URL, a DrakeLcm: pumped here; LcmBuses: not).
     ``rated_current`` [mA]: the robot-side clamp of every applied current (None:
-    DEFAULT_RATED_CURRENT).
+    DEFAULT_RATED_CURRENT).  ``robot_id``: the instance id (None: drawn at random);
+    ``wall_clock``: the wall-clock deadline's clock.
     Raises ValueError when the station lacks the interface or the names do not fit.
     """
     config = RobotStandInConfig() if config is None else config
     config.validate()
     bus, pumped = _resolve_lcm(lcm, config.lcm_buses, config.lcm_bus, "robot stand-in")
     return RobotStandIn(station, joint_names, config, bus,
-                        pumped if pump_lcm is None else bool(pump_lcm), rated_current)
+                        pumped if pump_lcm is None else bool(pump_lcm), rated_current,
+                        robot_id, wall_clock)
 
 
 class LcmLoopbackStation(Diagram):
@@ -246,7 +298,8 @@ class LcmLoopbackStation(Diagram):
 
     def __init__(self, simulated_station, robot: RobotInterface,
                  hardware_config: HardwareStationConfig, stand_in_config: RobotStandInConfig,
-                 lcm_url: str, control_period: float, expose_reset: bool = True):
+                 lcm_url: str, control_period: float, expose_reset: bool = True,
+                 controller_id=None, robot_id=None):
         Diagram.__init__(self)
         lcm, _ = make_lcm({"loopback": DrakeLcmParams(lcm_url=lcm_url)}, "loopback")
         if lcm is None:
@@ -256,10 +309,11 @@ class LcmLoopbackStation(Diagram):
         builder.AddNamedSystem("lcm_interface", LcmInterfaceSystem(lcm))
         self._stand_in = builder.AddSystem(
             make_robot_stand_in(simulated_station, robot.joint_names, stand_in_config, lcm=lcm,
-                                pump_lcm=False, rated_current=robot.rated_currents))
+                                pump_lcm=False, rated_current=robot.rated_currents,
+                                robot_id=robot_id))
         self._hardware = builder.AddSystem(
             make_hardware_station(robot, hardware_config, lcm=lcm, control_period=control_period,
-                                  pump_lcm=False))
+                                  pump_lcm=False, controller_id=controller_id))
         stand_in, hardware = self._stand_in, self._hardware
         builder.Connect(stand_in.GetOutputPort("status_message"),
                         hardware.GetInputPort("initial_status"))
@@ -301,12 +355,14 @@ def make_lcm_loopback_station(simulated_station, robot,
                               hardware_config: Optional[HardwareStationConfig] = None,
                               stand_in_config: Optional[RobotStandInConfig] = None, *,
                               lcm_url: str = DEFAULT_LOOPBACK_URL,
-                              control_period: float = 1e-3,
-                              expose_reset: bool = True) -> LcmLoopbackStation:
+                              control_period: float = 1e-3, expose_reset: bool = True,
+                              controller_id: Optional[int] = None,
+                              robot_id: Optional[int] = None) -> LcmLoopbackStation:
     """``simulated_station`` behind LCM (see LcmLoopbackStation); ``robot`` a RobotDescription
     or RobotInterface.  By default the stand-in uses the hardware station's channels; give a
     ``stand_in_config`` with other channels to put something (a faulty network) between them.
     Each ``memq://`` bus is private to its DrakeLcm: two loopback stations do not interfere.
+    ``controller_id``, ``robot_id``: the two instance ids (None: drawn at random).
     """
     hardware_config = HardwareStationConfig() if hardware_config is None else hardware_config
     if stand_in_config is None:
@@ -315,7 +371,7 @@ def make_lcm_loopback_station(simulated_station, robot,
     if not isinstance(robot, RobotInterface):
         robot = robot_interface(robot)
     return LcmLoopbackStation(simulated_station, robot, hardware_config, stand_in_config,
-                              lcm_url, control_period, expose_reset)
+                              lcm_url, control_period, expose_reset, controller_id, robot_id)
 
 
 @dataclass

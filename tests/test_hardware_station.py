@@ -80,6 +80,7 @@ Q_TARGET = np.array([0.5, -0.3, 0.4, 0.2])
 KP = 5.0               # mA/rad: |i| <= 2.5 mA, |v| <= 0.5 rad/s in normal operation
 WIRE_STATUS, WIRE_COMMAND = "WIRE_STATUS", "WIRE_COMMAND"
 TIMEOUT = 0.0207       # s; off the 0.5 ms grid of receipt and commit times
+CONTROLLER_ID, ROBOT_ID = 0x5EED_0001, 0x5EED_0002
 
 
 def _hardware_alone(url, robot=ROBOT, **config):
@@ -105,7 +106,7 @@ def test_ports_are_the_station_interface_plus_the_supervisor():
     assert {name: port.size() for name, port in outputs.items() if name != "transitions"} == {
         "joint_position": N, "joint_velocity": N, "load_cell_force": N, "imu": 10,
         "foot_wrenches": 6 * C, "status_info": STATUS_INFO_SIZE,
-        "supervisor_status": SUPERVISOR_STATUS_SIZE}
+        "supervisor_status": SUPERVISOR_STATUS_SIZE, "reset_info": 3}
     assert "transitions" in outputs
     assert station_interface_sizes(station) == (N, C)
     # the station makes its own bus and pumps it
@@ -327,16 +328,20 @@ class _Loop:
     """LcmLoopbackStation(fake robot) + PdValveController, with a _Network in between."""
 
     def __init__(self, url, status_policy=None, command_policy=None, controller=None,
-                 supervisor=None, command_timeout=0.020, robot=ROBOT, q0=None):
+                 supervisor=None, command_timeout=0.020, robot=ROBOT, q0=None,
+                 hold_stiffness=0.0, hold_damping=0.0):
+        """The robot's safe state is zero current unless hold gains are given."""
         supervisor = supervisor or SafetySupervisorConfig(status_timeout=TIMEOUT)
         hardware_config = HardwareStationConfig(supervisor=supervisor)
         stand_in_config = RobotStandInConfig(status_channel=WIRE_STATUS,
                                              command_channel=WIRE_COMMAND,
-                                             command_timeout=command_timeout)
+                                             command_timeout=command_timeout,
+                                             hold_stiffness=[hold_stiffness],
+                                             hold_damping=[hold_damping])
         builder = DiagramBuilder()
         self.station = builder.AddSystem(make_lcm_loopback_station(
             make_fake_station(q0=q0, speed_per_ma=SPEED_PER_MA), robot, hardware_config,
-            stand_in_config, lcm_url=url))
+            stand_in_config, lcm_url=url, controller_id=CONTROLLER_ID, robot_id=ROBOT_ID))
         self.network = _Network(self.station.lcm, status_policy, command_policy)
         self.controller = builder.AddSystem(controller or PdValveController(Q_TARGET, kp=KP))
         connect_station_and_controller(builder, self.station, self.controller)

@@ -9,6 +9,8 @@ from pydrake.systems.lcm import LcmInterfaceSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from hid_drake.lcm import (
+    join_instance_id,
+    split_instance_id,
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
     CommandMode,
@@ -105,7 +107,7 @@ def test_ports_are_the_station_outputs():
     sizes = {decoder.get_output_port(i).get_name(): decoder.get_output_port(i).size()
              for i in range(decoder.num_output_ports())}
     assert sizes == {"joint_position": N, "joint_velocity": N, "load_cell_force": N, "imu": 10,
-                     "foot_wrenches": 6 * C, "status_info": STATUS_INFO_SIZE}
+                     "foot_wrenches": 6 * C, "status_info": STATUS_INFO_SIZE, "robot_id": 2}
     assert [decoder.get_input_port(i).get_name() for i in range(decoder.num_input_ports())] \
         == ["lcm_status", "initial_status", "relock"]
 
@@ -613,3 +615,107 @@ def test_receiver_clamps_to_the_rated_current_and_counts_it():
     assert info[CommandInfo.CLAMPED] == 1 and info[CommandInfo.ACCEPTED] == 2
     with pytest.raises(ValueError, match="rated_current"):
         RobotCommandReceiver(N, rated_current=[1.0, 0.0, 1.0, 1.0])
+
+
+# ------------------------------------------------------------------- peer identity
+
+ROBOT_A, ROBOT_B = 0x7FFF_FFFF_FFFF_FF01, 12345  # the first needs both 32-bit halves
+
+
+def test_the_decoder_locks_onto_the_first_robot_and_ignores_any_other():
+    d = _Decoder()
+    d.give(_status(1, robot_id=ROBOT_A))
+    d.step()
+    # a third publisher with its own instance and far higher sequence numbers
+    for k in range(2, 6):
+        d.give(_status(k, sequence=500 + k, robot_id=ROBOT_B))
+        d.step()
+        d.give(_status(k + 10, sequence=k, robot_id=ROBOT_A))
+        d.step()
+    info = d.info()
+    assert info[StatusInfo.FOREIGN] == 4 and info[StatusInfo.ACCEPTED] == 5
+    assert info[StatusInfo.SEQUENCE] == 5 and info[StatusInfo.OUT_OF_ORDER] == 0
+    assert join_instance_id(info[StatusInfo.ROBOT_ID_HIGH],
+                            info[StatusInfo.ROBOT_ID_LOW]) == ROBOT_A
+    np.testing.assert_array_equal(d.system.GetOutputPort("robot_id").Eval(d.context),
+                                  split_instance_id(ROBOT_A))
+    _assert_sensor_values(d.outputs(), 15)  # only robot A's readings
+    # B's latest was examined one step before A's latest
+    assert info[StatusInfo.FOREIGN_AGE] == pytest.approx(info[StatusInfo.AGE] + DT)
+
+
+@pytest.mark.parametrize("robot_id", [0, -1, 2**63 - 1 + 1])
+def test_a_status_without_a_valid_instance_id_is_invalid(robot_id):
+    d = _Decoder()
+    msg = _status(1)
+    msg.robot_id = robot_id
+    verdict, _ = d.system.judge(msg)
+    assert verdict == Verdict.INVALID
+
+
+def test_relock_onto_a_restarted_robot_only_on_request_and_only_after_it_was_heard():
+    d = _Decoder()
+    relock = d.system.GetInputPort("relock")
+    relock.FixValue(d.context, [0.0])
+    for k in range(1, 4):
+        d.give(_status(k, robot_id=ROBOT_A))
+        d.step()
+    relock.FixValue(d.context, [1.0])  # a request while A is the only robot: nothing
+    d.step()
+    relock.FixValue(d.context, [0.0])
+    assert d.info()[StatusInfo.RELOCKS] == 0 and d.info()[StatusInfo.LOCKED] == 1
+    # robot A restarts: instance B, numbering from 1 again
+    for k in range(1, 4):
+        d.give(_status(20 + k, sequence=k, robot_id=ROBOT_B))
+        d.step()
+    assert d.info()[StatusInfo.FOREIGN] == 3 and d.info()[StatusInfo.SEQUENCE] == 3
+    _assert_sensor_values(d.outputs(), 3)
+    relock.FixValue(d.context, [1.0])  # the operator's reset
+    d.give(_status(24, sequence=4, robot_id=ROBOT_B))
+    d.step()
+    info = d.info()
+    assert info[StatusInfo.RELOCKS] == 1 and info[StatusInfo.LOCKED] == 1
+    assert join_instance_id(info[StatusInfo.ROBOT_ID_HIGH],
+                            info[StatusInfo.ROBOT_ID_LOW]) == ROBOT_B
+    assert info[StatusInfo.SEQUENCE] == 4 and info[StatusInfo.SEQUENCE_GAPS] == 0
+    _assert_sensor_values(d.outputs(), 24)
+    d.give(_status(25, sequence=50, robot_id=ROBOT_A))  # the old instance is foreign now
+    d.step()
+    assert d.info()[StatusInfo.FOREIGN] == 4 and d.info()[StatusInfo.SEQUENCE] == 4
+
+
+def test_the_status_echo_of_the_applied_command_reaches_status_info():
+    d = _Decoder()
+    msg = _status(1)
+    msg.controller_id, msg.command_utime = ROBOT_A, 123456
+    d.give(msg)
+    d.step()
+    info = d.info()
+    assert join_instance_id(info[StatusInfo.COMMAND_CONTROLLER_HIGH],
+                            info[StatusInfo.COMMAND_CONTROLLER_LOW]) == ROBOT_A
+    assert info[StatusInfo.COMMAND_UTIME] == 123456
+
+
+def test_the_command_encoder_carries_its_instance_and_addressee():
+    encoder = RobotCommandEncoder(N, controller_id=ROBOT_B)
+    context = encoder.CreateDefaultContext()
+    encoder.GetInputPort("valve_command").FixValue(context, np.zeros(N))
+    encoder.GetInputPort("mode").FixValue(context, [float(CommandMode.RUN)])
+    msg = encoder.GetOutputPort("lcm_command").Eval(context)
+    assert msg.controller_id == ROBOT_B and msg.robot_id == 0
+    encoder.GetInputPort("robot_id").FixValue(context, split_instance_id(ROBOT_A))
+    assert encoder.GetOutputPort("lcm_command").Eval(context).robot_id == ROBOT_A
+    assert encoder.GetOutputPort("sent_sequence").Eval(context)[0] == 0
+    with pytest.raises(ValueError, match="instance id"):
+        RobotCommandEncoder(N, controller_id=0)
+    assert RobotCommandEncoder(N).controller_id != RobotCommandEncoder(N).controller_id
+
+
+def test_instance_ids_split_into_exact_float_halves():
+    for value in (1, 2**32 - 1, 2**32, ROBOT_A, 2**63 - 1):
+        high, low = split_instance_id(value)
+        assert float(int(high)) == high and float(int(low)) == low
+        assert join_instance_id(high, low) == value
+    for bad in (-1, 2**63, 1.5, True):
+        with pytest.raises(ValueError):
+            split_instance_id(bad)

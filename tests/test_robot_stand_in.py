@@ -305,7 +305,9 @@ def test_stand_in_over_memq_against_a_scripted_controller():
     silent controller give zero current."""
     lcm = DrakeLcm("memq://stand_in_script")
     stand_in = make_robot_stand_in(make_fake_station(speed_per_ma=SPEED_PER_MA), NAMES,
-                                   RobotStandInConfig(command_timeout=0.0055), lcm=lcm)
+                                   RobotStandInConfig(command_timeout=0.0055,
+                                                      hold_stiffness=[0.0], hold_damping=[0.0]),
+                                   lcm=lcm)
     statuses = []
     lcm.Subscribe(DEFAULT_STATUS_CHANNEL,
                   lambda data: statuses.append(lcmt_hydraulic_robot_status.decode(data)))
@@ -362,6 +364,7 @@ def test_loopback_station_has_the_station_ports_and_private_buses():
     assert inputs == {"valve_command", "reset"}
     assert outputs == {"joint_position", "joint_velocity", "load_cell_force", "imu",
                        "foot_wrenches", "status_info", "supervisor_status", "transitions",
+                       "reset_info",
                        "true_state", "applied_valve_command", "command_info"}
     assert a.get_name() == "station" and a.lcm is not b.lcm
     received = []

@@ -601,6 +601,8 @@ class RobotStatusDecoder(LeafSystem):
         sole origin
       - ``status_info`` (``STATUS_INFO_SIZE``): see :class:`StatusInfo` (validity, message
         age [s], robot utime [us], sequence numbers, counts by verdict, receipt time [s]).
+      - ``robot_id`` (2): [high, low] halves of the robot instance locked onto (zeros while
+        unlocked), for the RobotCommandEncoder's addressee.
 
     Constructor: ``joint_names`` (actuator order), ``num_contacts`` c,
     ``quaternion_norm_tolerance``, ``max_sequence_jump``, ``limits`` (a :class:`StatusLimits` for n joints;
@@ -674,6 +676,9 @@ class RobotStatusDecoder(LeafSystem):
             prerequisites_of_calc={self.discrete_state_ticket(self._stream_index),
                                    self.discrete_state_ticket(self._counts_index),
                                    self.time_ticket()})
+        self.DeclareVectorOutputPort(
+            "robot_id", 2, self._calc_robot_id,
+            prerequisites_of_calc={self.discrete_state_ticket(self._stream_index)})
         self.DeclarePerStepDiscreteUpdateEvent(self._examine)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._examine_initial_status)
 
@@ -867,6 +872,13 @@ class RobotStatusDecoder(LeafSystem):
         def calc(context, output: BasicVector):
             output.SetFromVector(context.get_discrete_state(self._held_index).value()[sl])
         return calc
+
+    def _calc_robot_id(self, context, output: BasicVector):
+        stream = context.get_discrete_state(self._stream_index).value()
+        if stream[_S_LOCKED]:
+            output.SetFromVector(stream[[_S_ROBOT_HI, _S_ROBOT_LO]])
+        else:
+            output.SetFromVector(np.zeros(2))
 
     def _calc_status_info(self, context, output: BasicVector):
         stream = context.get_discrete_state(self._stream_index).value()
@@ -1270,7 +1282,8 @@ class RobotCommandReceiver(LeafSystem):
     >= 1, ``controller_id`` in [1, 2**63), ``robot_id`` in [0, 2**63)); every current finite
     (NON_FINITE); the addressee (FOREIGN: ``robot_id`` is neither 0 nor this robot's
     ``robot_id``); the sender (below); the sequence above the latest accepted one of the
-    same controller (OUT_OF_ORDER).  A rejected command is counted and never applied.  An
+    same controller by at most ``max_sequence_jump`` (OUT_OF_ORDER; a corrupted sequence far
+    ahead would lock the real controller out).  A rejected command is counted and never applied.  An
     accepted command's currents beyond ``rated_current`` are **clamped** to +-rated_current
     and the command counted CLAMPED: the valves never get more than their rated current,
     whatever arrives.
@@ -1325,14 +1338,19 @@ class RobotCommandReceiver(LeafSystem):
     all or one per joint, > 0; default DEFAULT_RATED_CURRENT, 10 mA: give the robot's own,
     models/<robot>_hydraulics.yaml), ``robot_id`` (this robot's instance id, its status
     ``robot_id``; None: any addressee accepted), ``hold_stiffness`` [mA/rad] and
-    ``hold_damping`` [mA/(rad/s)] (one or n values >= 0).  Raises ValueError for n < 1, a
+    ``hold_damping`` [mA/(rad/s)] (one or n values >= 0), ``max_sequence_jump`` (default
+    1,000).  Raises ValueError for n < 1, a
     non-positive timeout or rated current, negative gains or a bad id.
     """
 
     def __init__(self, num_joints: int, command_timeout: float = DEFAULT_COMMAND_TIMEOUT,
                  rated_current=DEFAULT_RATED_CURRENT, robot_id: int | None = None,
-                 hold_stiffness=0.0, hold_damping=0.0):
+                 hold_stiffness=0.0, hold_damping=0.0,
+                 max_sequence_jump: int = DEFAULT_MAX_SEQUENCE_JUMP):
         super().__init__()
+        if int(max_sequence_jump) != max_sequence_jump or max_sequence_jump < 1:
+            raise ValueError("RobotCommandReceiver: max_sequence_jump must be an integer >= 1")
+        self._max_jump = int(max_sequence_jump)
         if int(num_joints) != num_joints or num_joints < 1:
             raise ValueError(f"RobotCommandReceiver: num_joints must be an integer >= 1, "
                              f"got {num_joints}")
@@ -1502,7 +1520,7 @@ class RobotCommandReceiver(LeafSystem):
         if new_sender:
             stream[K.RESTARTS] += 1
         elif stream[K.VALID]:
-            if msg.sequence <= stream[K.SEQUENCE]:
+            if not stream[K.SEQUENCE] < msg.sequence <= stream[K.SEQUENCE] + self._max_jump:
                 return Verdict.OUT_OF_ORDER
             stream[K.SEQUENCE_GAPS] += msg.sequence - stream[K.SEQUENCE] - 1
         clamped = np.clip(currents, -self._rated, self._rated)

@@ -24,8 +24,9 @@ and no wall-clock deadline fault.
   statuses, when the robot's acknowledgement lags: the commands this controller sent
   minus the latest one the robot says it applied (the status's ``command_sequence``, counted
   only when its ``controller_id`` is this controller's) exceeds ``max_command_lag``
-  (default 20: 20 ms of 1 kHz commands; a robot that obeys another controller, or none,
-  acknowledges nothing of ours), on a wall-clock deadline fault (``deadline_fault``, from
+  (default 50: 50 ms of 1 kHz commands, more than the status timeout, so that a stalled
+  status stream is reported as such first; in one process the lag is 2-3; a robot that
+  obeys another controller, or none, acknowledges nothing of ours), on a wall-clock deadline fault (``deadline_fault``, from
   WallClockDeadline), when the IMU tilt exceeds ``max_tilt`` (the robot is falling), or
   when more than ``max_sequence_gaps`` sequence numbers went missing since RUN was entered
   (off by default; the gaps are always counted and reported).
@@ -230,7 +231,7 @@ class SafetySupervisorConfig:
     status_timeout: float = 0.020
     damping_gain: list[float] = field(default_factory=lambda: [0.0])
     max_sequence_gaps: Optional[int] = None
-    max_command_lag: Optional[int] = 20
+    max_command_lag: Optional[int] = 50
     max_tilt: float = math.radians(30.0)
     transition_log_capacity: int = 256
     update_period: float = 0.001
