@@ -52,6 +52,7 @@ from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
     CommandMode,
+    join_instance_id,
     lcmt_hydraulic_robot_command,
     lcmt_hydraulic_robot_status,
 )
@@ -924,3 +925,145 @@ def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
     assert stats["commands"] == {"accepted": 2000, "rejected": 0, "dropped": 0,
                                  "watchdog_trips": 0}
     assert stats["end_to_end_latency_ms"]["max"] == pytest.approx(2.0)
+
+
+# ---------------------------------------------------------------------- peer identity
+
+OTHER_ROBOT = 0x0BAD_0BAD_0BAD
+
+
+def test_a_third_publisher_is_counted_foreign_and_never_reaches_the_controller():
+    """Another process sends well-formed statuses with far higher sequence numbers (it
+    used to lock the real robot out): the decoder stays locked onto the real robot.  The
+    subscriber keeps the latest message of a tick, so each intruder status displaces one of
+    the robot's (every second tick from 10 ms on)."""
+    def status_policy(msg):
+        if msg.utime < 10_000 or msg.sequence % 2:
+            return [msg]
+        intruder = lcmt_hydraulic_robot_status.decode(msg.encode())
+        intruder.robot_id, intruder.sequence = OTHER_ROBOT, msg.sequence + 500
+        intruder.joint_position = [9.0e-3] * N  # readings the real robot never had
+        return [intruder]
+
+    loop = _Loop("memq://loop_intruder", status_policy=status_policy)
+    loop.run(0.060)
+    t, info = loop.log("status_info")
+    final = info[:, -1]
+    # statuses published at 10.5 .. 59.5 ms; the even sequences of them are the intruder's
+    intruded = sum(1 for s in range(12, 62) if s % 2 == 0)
+    assert final[StatusInfo.FOREIGN] == intruded and final[StatusInfo.OUT_OF_ORDER] == 0
+    assert final[StatusInfo.SEQUENCE_GAPS] == intruded
+    assert [tr.to_mode for tr in loop.transitions()] == [RUN]
+    _, supervisor = loop.log("supervisor_status")
+    assert supervisor[SupervisorStatus.FOREIGN_STATUSES, -1] == intruded
+    loop.assert_controller_saw_only_real_readings()
+
+
+def _restarting_robot(restart_time, sequence_offset):
+    """A network that makes the robot look restarted from ``restart_time`` on: a new
+    instance id and sequence numbers from 1 again."""
+    def status_policy(msg):
+        if msg.utime >= restart_time * 1e6:
+            msg.robot_id = OTHER_ROBOT
+            msg.sequence -= sequence_offset
+        return [msg]
+    return status_policy
+
+
+def test_a_restarted_robot_damps_and_is_relocked_only_by_an_lcm_reset():
+    from hid_drake.lcm.reset import send_reset
+    loop = _Loop("memq://loop_restart", status_policy=_restarting_robot(0.030, 30))
+    loop.run(0.080)
+    damp = loop.transitions()[1]
+    assert (damp.from_mode, damp.to_mode, damp.reason) == (RUN, DAMP, R.ROBOT_REPLACED)
+    # the last status of the old instance was published at 29.5 ms
+    assert damp.time == pytest.approx(np.ceil((0.0295 + TIMEOUT) / DT) * DT, abs=1e-12)
+    t, info = loop.log("status_info")
+    assert info[StatusInfo.FOREIGN, -1] == 50 and info[StatusInfo.SEQUENCE, -1] == 31
+    send_reset(loop.station.lcm, controller_id=CONTROLLER_ID + 1)  # another controller's
+    loop.run(0.090)
+    assert len(loop.transitions()) == 2
+    send_reset(loop.station.lcm, controller_id=CONTROLLER_ID)  # the operator's reset
+    loop.run(0.100)
+    rerun = loop.transitions()[2]
+    assert (rerun.from_mode, rerun.to_mode, rerun.reason) == (DAMP, RUN, R.RESET)
+    assert 0.090 < rerun.time <= 0.093
+    t, info = loop.log("status_info")
+    final = info[:, -1]
+    assert final[StatusInfo.RELOCKS] == 1
+    assert join_instance_id(final[StatusInfo.ROBOT_ID_HIGH],
+                            final[StatusInfo.ROBOT_ID_LOW]) == OTHER_ROBOT
+    station_context = loop.station.GetMyContextFromRoot(loop.context)
+    reset_info = loop.station.GetOutputPort("reset_info").Eval(station_context)
+    assert reset_info[0] == 1 and reset_info[1] == 1  # accepted, rejected
+    loop.assert_controller_saw_only_real_readings()
+
+
+def test_a_robot_that_stops_acknowledging_our_commands_damps_on_the_lag():
+    """From 30 ms the statuses say the robot applies another controller's commands."""
+    def status_policy(msg):
+        if msg.utime >= 30_000:
+            msg.controller_id = CONTROLLER_ID + 7
+        return [msg]
+
+    loop = _Loop("memq://loop_lag", status_policy=status_policy)
+    loop.run(0.080)
+    damp = loop.transitions()[1]
+    assert (damp.from_mode, damp.to_mode, damp.reason) == (RUN, DAMP, R.COMMAND_LAG)
+    # nothing of ours is acknowledged: the lag is the number of commands sent, over 50
+    # after the 51st command (published at 50.5 ms), committed at the next tick
+    assert damp.time == pytest.approx(0.051, abs=1.5e-3)
+    t, supervisor = loop.log("supervisor_status")
+    assert (supervisor[SupervisorStatus.COMMAND_LAG, t < 0.029] <= 3).all()
+
+
+def test_a_falling_robot_damps_and_a_reset_rearms_only_once_it_is_upright():
+    """From 20 ms the IMU reads 40 deg of roll (the default max_tilt is 30 deg), from 60 ms
+    upright again."""
+    tilted = [np.cos(np.radians(40) / 2), np.sin(np.radians(40) / 2), 0.0, 0.0]
+
+    def status_policy(msg):
+        if 20_000 <= msg.utime < 60_000:
+            msg.imu_orientation = tilted
+        return [msg]
+
+    loop = _Loop("memq://loop_fallen", status_policy=status_policy)
+    loop.run(0.040)
+    damp = loop.transitions()[1]
+    assert (damp.to_mode, damp.reason) == (DAMP, R.TILT)
+    assert damp.time == pytest.approx(0.0215, abs=1e-3)
+    _, supervisor = loop.log("supervisor_status")
+    assert supervisor[SupervisorStatus.TILT, -1] == pytest.approx(np.radians(40), rel=1e-9)
+    loop.reset(1.0)  # held while the robot lies there: nothing
+    loop.run(0.055)
+    assert len(loop.transitions()) == 2
+    loop.run(0.070)  # upright again, the reset still held: RUN
+    rerun = loop.transitions()[2]
+    assert (rerun.to_mode, rerun.reason) == (RUN, R.RESET)
+    assert 0.060 < rerun.time < 0.063
+
+
+def test_the_robots_safe_state_holds_the_joints_where_damp_found_them():
+    """A runaway controller: DAMP on the velocity limit; the stand-in's valves then hold
+    the angles of the damp instant with their own encoders (the fake robot moves at
+    0.2 rad/s per mA: a hold current k_p (q_hold - q) returns it there)."""
+    stiffness = 20.0
+    controller = PdValveController(Q_TARGET, kp=KP, runaway_time=0.030, runaway_current=30.0)
+    loop = _Loop("memq://loop_hold", controller=controller, hold_stiffness=stiffness)
+    loop.run(0.120)
+    damp = loop.transitions()[1]
+    assert damp.reason == R.VELOCITY_LIMIT
+    t, applied = loop.log("applied_valve_command")
+    _, info = loop.log("command_info")
+    _, true = loop.log("true_state")
+    holding = info[CommandInfo.HOLDING] == 1
+    first = np.argmax(holding)
+    assert t[first] == pytest.approx(damp.time + DT, abs=1.5 * DT)
+    assert holding[first:].all()
+    # the law, recomputed from the logged encoder readings and the captured angles
+    q_hold = true[:N, first]
+    k = np.flatnonzero(holding)
+    np.testing.assert_allclose(applied[:, k], np.clip(stiffness * (q_hold[:, None]
+                                                                   - true[:N, k]), -RATED, RATED),
+                               rtol=0, atol=1e-12)
+    assert (true[:N, k] == q_hold[:, None]).all()  # held where damp found it

@@ -372,3 +372,45 @@ def test_loopback_station_has_the_station_ports_and_private_buses():
     a.lcm.Publish(DEFAULT_STATUS_CHANNEL, b"not for b")
     b.lcm.HandleSubscriptions(0)
     assert received == []
+
+
+def test_receiver_safe_state_holds_each_joint_on_its_own_encoder():
+    """OFF, DAMP, before the first command, after the watchdog: i = clip(k_p (q_hold - q)
+    - k_d v) with q_hold the encoder reading when the safe state began."""
+    kp, kd = np.array([20.0, 10.0, 5.0, 40.0]), 0.1
+    rated = 2.0
+    rx = RobotCommandReceiver(N, command_timeout=0.0055, rated_current=rated,
+                              hold_stiffness=kp, hold_damping=kd)
+    context = rx.CreateDefaultContext()
+    simulator = Simulator(rx, context)
+    command, q_port, v_port = (rx.GetInputPort(name) for name in
+                               ("lcm_command", "joint_position", "joint_velocity"))
+    command.FixValue(context, lcmt_hydraulic_robot_command())
+    q0 = np.array([0.1, -0.2, 0.3, 0.0])
+    q_port.FixValue(context, q0)
+    v_port.FixValue(context, np.zeros(N))
+    simulator.AdvanceTo(DT)  # no command yet: holding q0
+    valve = rx.GetOutputPort("valve_command")
+    info = rx.GetOutputPort("command_info")
+    assert info.Eval(context)[CommandInfo.HOLDING] == 1
+    q, v = q0 + [0.01, -0.02, 1.0, 0.0], np.array([0.5, 0.0, 0.0, -1.0])
+    q_port.FixValue(context, q)
+    v_port.FixValue(context, v)
+    np.testing.assert_allclose(valve.Eval(context), np.clip(kp * (q0 - q) - kd * v,
+                                                            -rated, rated), rtol=1e-15)
+    command.FixValue(context, _command(1, [1.5] * N, mode=RUN))  # RUN: the command
+    simulator.AdvanceTo(2 * DT)
+    np.testing.assert_array_equal(valve.Eval(context), [1.5] * N)
+    assert info.Eval(context)[CommandInfo.HOLDING] == 0
+    q_damp = q + 0.05
+    q_port.FixValue(context, q_damp)
+    command.FixValue(context, _command(2, [1.5] * N, mode=DAMP))  # DAMP: hold from here
+    simulator.AdvanceTo(3 * DT)
+    q_port.FixValue(context, q_damp + 0.01)
+    v_port.FixValue(context, np.zeros(N))
+    np.testing.assert_allclose(valve.Eval(context), np.clip(kp * -0.01, -rated, rated),
+                               rtol=1e-12)
+    q_port.FixValue(context, np.full(N, np.nan))  # a broken encoder: valve at null
+    np.testing.assert_array_equal(valve.Eval(context), np.zeros(N))
+    with pytest.raises(ValueError, match="hold_stiffness"):
+        RobotCommandReceiver(N, hold_stiffness=-1.0)

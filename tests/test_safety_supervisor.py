@@ -543,3 +543,37 @@ def test_command_stream_over_memq_is_off_before_the_first_status():
             assert c.mode == DAMP and list(c.valve_current) == [0.0] * N, t
     modes = [c.mode for c in commands]
     assert modes.count(OFF) == first + 1 and modes.count(DAMP) == 80 - (last + 21) + 1
+
+
+def test_a_fallen_robot_never_enters_run():
+    """The IMU (from the decoder) at 40 deg of tilt: the first valid status does not start
+    RUN; upright, it does."""
+    builder = DiagramBuilder()
+    decoder = builder.AddSystem(RobotStatusDecoder(NAMES, 1))
+    supervisor = builder.AddSystem(SafetySupervisor(N, _config()))
+    for name in ("status_info", "joint_velocity", "imu"):
+        builder.Connect(decoder.GetOutputPort(name), supervisor.GetInputPort(name))
+    builder.ExportInput(decoder.GetInputPort("lcm_status"), "lcm_status")
+    builder.ExportInput(supervisor.GetInputPort("valve_command"), "valve_command")
+    builder.ExportOutput(supervisor.GetOutputPort("mode"), "mode")
+    builder.ExportOutput(supervisor.GetOutputPort("supervisor_status"), "supervisor_status")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram.GetInputPort("valve_command").FixValue(context, np.zeros(N))
+    angle = np.radians(40.0)
+    for k in range(1, 11):
+        msg = _status(k)
+        # pitched about y by 40 deg; upright from status 6 on
+        msg.imu_orientation = ([np.cos(angle / 2), 0.0, np.sin(angle / 2), 0.0] if k < 6
+                               else [1.0, 0.0, 0.0, 0.0])
+        diagram.GetInputPort("lcm_status").FixValue(context, msg)
+        simulator.AdvanceTo(k * DT)
+        mode = diagram.GetOutputPort("mode").Eval(context)[0]
+        status = diagram.GetOutputPort("supervisor_status").Eval(context)
+        if k < 6:
+            assert mode == OFF
+            assert status[SupervisorStatus.TILT] == pytest.approx(angle, rel=1e-9)
+    assert mode == RUN
+    with pytest.raises(ValueError, match="max_tilt"):
+        SafetySupervisor(N, _config(max_tilt=0.0))
