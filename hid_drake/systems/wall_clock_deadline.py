@@ -168,8 +168,7 @@ class WallClockDeadline(LeafSystem):
             gap = now - last
             state[D.LAST_GAP] = gap
             state[D.MAX_GAP] = max(state[D.MAX_GAP], gap)
-            state[D.HISTOGRAM + int(np.searchsorted(self._edges, gap * (1 - 1e-12),
-                                                    side="right"))] += 1
+            state[D.HISTOGRAM + int(np.searchsorted(self._edges, gap))] += 1  # (a, b]
             overrun = gap > self._threshold
             state[D.OVERRUNS] += overrun
             state[D.CONSECUTIVE] = state[D.CONSECUTIVE] + 1 if overrun else 0.0
