@@ -713,9 +713,11 @@ def test_statistics_and_end_to_end_latency_of_a_faulty_loop():
     # one given at initialization, not sent)
     assert stats["status_messages"] == 30 and stats["command_messages"] == 30
     assert stats["statuses"] == {"accepted": 29, "rejected": 2, "malformed": 2,
-                                 "out_of_order": 0, "dropped": 2}
-    assert stats["commands"] == {"accepted": 30, "rejected": 0, "dropped": 0,
+                                 "out_of_order": 0, "foreign": 0, "dropped": 2, "relocks": 0}
+    assert stats["commands"] == {"accepted": 30, "rejected": 0, "foreign": 0, "dropped": 0,
                                  "watchdog_trips": 0}
+    assert stats["controller_id"] == CONTROLLER_ID and stats["robot_id"] == ROBOT_ID
+    assert 0 < stats["command_lag"] <= 3
     assert stats["safe_mode_entries"] == 0 and stats["mode"] == "run"
     assert stats["transitions"] == [{"time_s": 0.0, "from": "off", "to": "run",
                                      "reason": "first_valid_status"}]
@@ -780,8 +782,36 @@ def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes
     import json
 
     from hid_drake.cli import main
+    _robot_answering_once(monkeypatch, "memq://cli_hardware")
+    code = main(["hardware", "--lcm-url", "memq://cli_hardware", "--duration", "0.05",
+                 "--realtime-rate", "1000", "--quiet", "--first-status-timeout", "1",
+                 "--no-wall-clock-deadline"])
+    captured = capsys.readouterr()
+    assert captured.out.startswith("{"), (code, captured.err)
+    stats = json.loads(captured.out)
+    assert code == 1
+    assert [(t["to"], t["reason"]) for t in stats["transitions"]] == [
+        ("run", "first_valid_status"), ("damp", "status_timeout")]
+    # each transition printed when it happened, and why the exit code is 1
+    err = captured.err.splitlines()
+    assert any(line.startswith("supervisor: t = 0.000 s") and "off -> run (first_valid_status)"
+               in line for line in err), err
+    assert any("run -> damp (status_timeout)" in line for line in err), err
+    assert any(line.startswith("hardware: entered damp at t = 0.021 s: status_timeout: no valid "
+                               "status") for line in err), err
+    assert list(stats["end_to_end_latency_ms"]) == ["unavailable"]
+    assert "two processes" in stats["end_to_end_latency_ms"]["unavailable"]
+    # the status was received at t0; the default timeout is 20 ms (damp at the first
+    # control tick where its age exceeds it)
+    assert stats["transitions"][1]["time_s"] == pytest.approx(0.021, abs=1.5e-3)
+    # commands at 0 .. 50 ms; the last one is not pumped (seen) before the run ends
+    assert stats["statuses"]["accepted"] == 1 and stats["command_messages"] == 50
+
+
+def _robot_answering_once(monkeypatch, url):
+    """The fake controller, and a robot that sends one status when the station listens."""
     _fake_controller_module(monkeypatch)
-    lcm = DrakeLcm("memq://cli_hardware")
+    lcm = DrakeLcm(url)
     monkeypatch.setattr("hid_drake.diagrams.hardware.make_lcm",
                         lambda buses, bus, lcm_url=None: (lcm, LcmBuses()))
     names = robot_interface(load_robot_description("sarcos_lower_body")).joint_names
@@ -795,19 +825,30 @@ def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes
         return wait(station, timeout)
 
     monkeypatch.setattr(HardwareStation, "wait_for_first_status", robot_answers_once)
-    code = main(["hardware", "--lcm-url", "memq://cli_hardware", "--duration", "0.05",
+
+
+def test_cli_hardware_damps_on_wall_clock_overruns_and_says_so(capsys, monkeypatch):
+    """At --realtime-rate 1000 a 1 ms tick has 2 us of wall time: every tick overruns, and
+    the 10th in a row is a deadline fault (long before the 20 ms status timeout)."""
+    import json
+
+    from hid_drake.cli import main
+    _robot_answering_once(monkeypatch, "memq://cli_deadline")
+    code = main(["hardware", "--lcm-url", "memq://cli_deadline", "--duration", "0.03",
                  "--realtime-rate", "1000", "--quiet", "--first-status-timeout", "1"])
     captured = capsys.readouterr()
-    assert captured.out.startswith("{"), (code, captured.err)
     stats = json.loads(captured.out)
     assert code == 1
     assert [(t["to"], t["reason"]) for t in stats["transitions"]] == [
-        ("run", "first_valid_status"), ("damp", "status_timeout")]
-    # the status was received at t0; the default timeout is 20 ms (damp at the first
-    # control tick where its age exceeds it)
-    assert stats["transitions"][1]["time_s"] == pytest.approx(0.021, abs=1.5e-3)
-    # commands at 0 .. 50 ms; the last one is not pumped (seen) before the run ends
-    assert stats["statuses"]["accepted"] == 1 and stats["command_messages"] == 50
+        ("run", "first_valid_status"), ("damp", "deadline")]
+    # ticks 0, 1, ...: the gaps before ticks 1 .. 10 are the 10 consecutive overruns
+    assert stats["transitions"][1]["time_s"] == pytest.approx(0.011, abs=1.5e-3)
+    wall = stats["wall_clock"]
+    assert wall["overruns"] == wall["ticks"] - 1 and sum(wall["gap_histogram_ms"].values()) \
+        == wall["ticks"] - 1
+    err = captured.err
+    assert "wall clock: tick gap" in err and "hardware: entered damp at t = 0.01" in err
+    assert "overran the wall-clock budget" in err
 
 
 def test_cli_hardware_without_a_robot_is_a_one_line_error(capsys, monkeypatch):
@@ -922,7 +963,7 @@ def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
     stats = lcm_statistics(loopback, run.context, monitor)
     assert stats["mode"] == "run" and stats["safe_mode_entries"] == 0
     assert stats["statuses"]["rejected"] == 0 and stats["statuses"]["dropped"] == 0
-    assert stats["commands"] == {"accepted": 2000, "rejected": 0, "dropped": 0,
+    assert stats["commands"] == {"accepted": 2000, "rejected": 0, "foreign": 0, "dropped": 0,
                                  "watchdog_trips": 0}
     assert stats["end_to_end_latency_ms"]["max"] == pytest.approx(2.0)
 

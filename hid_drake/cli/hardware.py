@@ -4,7 +4,15 @@ import json
 import sys
 
 from hid_drake.cli.common import EXIT_FELL, EXIT_SURVIVED, HelpFormatter, UserError, check_robot, positive
-from hid_drake.cli.lcm_options import add_robot_options, lcm_url, run_realtime, scenario_for_lcm_command
+from hid_drake.cli.lcm_options import (
+    TransitionPrinter,
+    add_robot_options,
+    add_wall_clock_options,
+    lcm_url,
+    run_realtime,
+    scenario_for_lcm_command,
+    wall_clock_config,
+)
 
 
 HARDWARE_DESCRIPTION = """\
@@ -12,10 +20,15 @@ The controller diagram of the scenario (estimator -> HID -> Eq. 15 torque loop)
 against a robot over LCM: waits up to --first-status-timeout for a well-formed
 status on HID_ROBOT_STATUS, starts from it, and then runs at --realtime-rate,
 sending valve currents on HID_ROBOT_COMMAND through the safety supervisor (off
-before the first valid status, damp on a stale stream, a velocity runaway or a
-bad command; latched: restart the command to leave it). Runs for --duration or
-until Ctrl-C, then prints the link's statistics (JSON) on stdout. Exit code 0:
-the supervisor never entered damp; 1: it did; 2: a user error, or no robot.
+before the first valid status and while the IMU tilts more than 30 deg; damp on
+a stale stream, a restarted robot, a velocity runaway, a bad command, a robot
+that stops acknowledging this controller's commands, a fall, or wall-clock tick
+overruns). Damp is latched: 'python -m hid_drake.lcm.reset --lcm-url URL'
+re-arms it when all is clear (and lets the controller lock onto a restarted
+robot). Every supervisor transition is printed on stderr when it happens. Runs
+for --duration or until Ctrl-C, then prints the link's statistics (JSON) on
+stdout. Exit code 0: the supervisor never entered damp; 1: it did (stderr says
+why); 2: a user error, or no robot.
 """
 
 
@@ -34,6 +47,7 @@ def register(sub) -> None:
                    help="the state estimator (default: the scenario's)")
     p.add_argument("--first-status-timeout", type=positive, default=5.0, metavar="S",
                    help="how long to wait for the robot's first status")
+    add_wall_clock_options(p)
     p.set_defaults(run=run)
 
 
@@ -47,14 +61,18 @@ def run(args) -> int:
     check_robot(scenario, args)
     config = scenario.hardware_station
     config.first_status_timeout = args.first_status_timeout
+    config.wall_clock_deadline = wall_clock_config(args)
     try:
         diagram, station, _ = build_hardware_diagram(scenario, lcm=args.lcm_url)
     except ValueError as e:
         raise UserError(f"hardware: {e}") from None
-    monitor = LcmTrafficMonitor(station.lcm, config.status_channel, config.command_channel)
+    # two processes, two clocks: the message-clock latency is not one clock's
+    monitor = LcmTrafficMonitor(station.lcm, config.status_channel, config.command_channel,
+                                same_clock=False)
     if not args.quiet:
-        print(f"waiting for the robot's first status on {config.status_channel} at "
-              f"{args.lcm_url} ...", file=sys.stderr, flush=True)
+        print(f"controller instance {station.controller_id}; waiting for the robot's first "
+              f"status on {config.status_channel} at {args.lcm_url} ...", file=sys.stderr,
+              flush=True)
     try:
         first = station.wait_for_first_status()
     except TimeoutError as e:
@@ -63,7 +81,42 @@ def run(args) -> int:
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     station.set_initial_status(context, first)
-    run_realtime(simulator, args.duration, args.realtime_rate, args.quiet, context.get_time)
+    printer = TransitionPrinter(station, context)
+    run_realtime(simulator, args.duration, args.realtime_rate, args.quiet, context.get_time,
+                 after_step=printer)
+    printer()
     stats = lcm_statistics(station, context, monitor)
     print(json.dumps(stats, indent=2))
-    return EXIT_SURVIVED if stats["safe_mode_entries"] == 0 else EXIT_FELL
+    if stats["safe_mode_entries"] == 0:
+        return EXIT_SURVIVED
+    for line in damp_explanation(stats):
+        print(f"hardware: {line}", file=sys.stderr)
+    return EXIT_FELL
+
+
+_REASONS = {
+    "status_timeout": "no valid status from the robot for the status timeout (robot "
+                      "stopped, network down, or every status rejected: see 'statuses')",
+    "robot_replaced": "another robot instance publishes (a restarted robot): send a reset "
+                      "to lock onto it",
+    "velocity_limit": "a joint exceeded its velocity limit",
+    "invalid_command": "the controller computed a non-finite valve current",
+    "command_lag": "the robot stopped acknowledging this controller's commands (another "
+                   "controller, or commands lost)",
+    "deadline": "the control ticks overran the wall-clock budget (see 'wall_clock'; "
+                "--realtime-rate, --max-overruns, --max-tick-gap)",
+    "tilt": "the IMU tilted beyond the limit: the robot is falling",
+    "sequence_gaps": "too many statuses missing",
+}
+
+
+def damp_explanation(stats) -> list[str]:
+    """One line per entry into damp: when and why (for stderr)."""
+    lines = []
+    for t in stats["transitions"]:
+        if t["to"] == "damp":
+            lines.append(f"entered damp at t = {t['time_s']:.3f} s: {t['reason']}: "
+                         f"{_REASONS.get(t['reason'], t['reason'])}")
+    if stats["mode"] == "damp":
+        lines.append("still in damp at the end (exit code 1)")
+    return lines

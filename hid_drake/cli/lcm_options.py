@@ -66,26 +66,87 @@ def print_lcm_line(stats) -> None:
     text = (f"lcm: {stats['status_messages']} statuses, {stats['command_messages']} commands; "
             f"dropped {stats['statuses']['dropped']}, rejected {stats['statuses']['rejected']}, "
             f"safe-mode entries {stats['safe_mode_entries']}")
-    if latency["median"] is not None:
+    if latency.get("median") is not None:
         text += f"; latency median {latency['median']:.2f} ms, p99 {latency['p99']:.2f} ms"
     print(text)
 
 
-def run_realtime(simulator, duration, rate, quiet, context_time):
-    """AdvanceTo(duration or forever) at ``rate``; Ctrl-C stops it.  True if interrupted."""
+def add_wall_clock_options(p) -> None:
+    p.add_argument("--no-wall-clock-deadline", action="store_true",
+                   help="do not measure the ticks against the wall clock (by default a tick "
+                        "gap over 2x the period / --realtime-rate is an overrun, and "
+                        "--max-overruns in a row or one gap over --max-tick-gap is a fault)")
+    p.add_argument("--max-overruns", type=positive_integer, default=10, metavar="N",
+                   help="consecutive overruns that are a deadline fault")
+    p.add_argument("--max-tick-gap", type=positive, default=0.020, metavar="S",
+                   help="one wall-clock gap between ticks longer than this is a deadline fault")
+
+
+def positive_integer(text):
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def wall_clock_config(args):
+    """The WallClockDeadlineConfig of the flags of add_wall_clock_options."""
+    from hid_drake.systems.wall_clock_deadline import WallClockDeadlineConfig
+    return WallClockDeadlineConfig(enabled=not args.no_wall_clock_deadline,
+                                   realtime_rate=args.realtime_rate,
+                                   max_consecutive_overruns=args.max_overruns,
+                                   max_gap=args.max_tick_gap)
+
+
+class TransitionPrinter:
+    """Prints each supervisor transition when it happens (called after every step):
+    ``supervisor: t = 0.021 s (wall 12:00:01.234): run -> damp (status_timeout)``."""
+
+    def __init__(self, station, root_context, stream=None):
+        from hid_drake.systems.safety_supervisor import SupervisorStatus
+        self._status = station.GetOutputPort("supervisor_status")
+        self._transitions = station.GetOutputPort("transitions")
+        self._context = station.GetMyContextFromRoot(root_context)
+        self._count_index = int(SupervisorStatus.TRANSITION_COUNT)
+        self._stream = stream
+        self.printed = 0
+
+    def __call__(self):
+        count = int(self._status.Eval(self._context)[self._count_index])
+        if count == self.printed:
+            return
+        transitions = self._transitions.Eval(self._context)
+        for t in transitions[len(transitions) - (count - self.printed):]:
+            wall = time.strftime("%H:%M:%S", time.localtime())
+            print(f"supervisor: t = {t.time:.3f} s (wall {wall}): {t.from_mode.name.lower()} "
+                  f"-> {t.to_mode.name.lower()} ({t.reason.name.lower()})",
+                  file=self._stream or sys.stderr, flush=True)
+        self.printed = count
+
+
+def run_realtime(simulator, duration, rate, quiet, context_time, after_step=None):
+    """AdvanceTo(duration or forever) at ``rate``; Ctrl-C stops it.  True if interrupted.
+
+    ``after_step``: called after every simulator step (e.g. a TransitionPrinter)."""
     from pydrake.systems.framework import EventStatus
     simulator.set_target_realtime_rate(rate)
-    if not quiet:
-        progress = Progress(sys.stderr)
-        start, last = time.perf_counter(), [time.perf_counter()]
+    progress = None if quiet else Progress(sys.stderr)
+    start, last = time.perf_counter(), [time.perf_counter()]
 
-        def monitor(root_context):
+    def monitor(root_context):
+        if after_step is not None:
+            after_step()
+        if progress is not None:
             now = time.perf_counter()
             if now - last[0] >= 1.0:
                 last[0] = now
                 progress(root_context.get_time(), duration or math.inf, now - start)
-            return EventStatus.Succeeded()
+        return EventStatus.Succeeded()
 
+    if progress is not None or after_step is not None:
         simulator.set_monitor(monitor)
     interrupted = False
     try:
@@ -93,7 +154,7 @@ def run_realtime(simulator, duration, rate, quiet, context_time):
         simulator.AdvanceTo(duration if duration is not None else math.inf)
     except KeyboardInterrupt:
         interrupted = True
-    if not quiet:
+    if progress is not None:
         progress.done()
     print(f"stopped at t = {context_time():.3f} s" + (" (Ctrl-C)" if interrupted else ""),
           file=sys.stderr)

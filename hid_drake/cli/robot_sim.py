@@ -4,15 +4,25 @@ import json
 import sys
 
 from hid_drake.cli.common import HelpFormatter, UserError, check_robot
-from hid_drake.cli.lcm_options import add_robot_options, lcm_url, run_realtime, scenario_for_lcm_command
+from hid_drake.cli.lcm_options import (
+    add_robot_options,
+    add_wall_clock_options,
+    lcm_url,
+    run_realtime,
+    scenario_for_lcm_command,
+    wall_clock_config,
+)
 
 
 ROBOT_SIM_DESCRIPTION = """\
 The simulated robot of the scenario as a robot on LCM (the stand-in for the
 real one): publishes its sensors on HID_ROBOT_STATUS at 1 kHz and applies the
-valve currents of HID_ROBOT_COMMAND in run or damp mode (zero current when
-off, or when no command came for 20 ms: the robot's own watchdog). Runs for
---duration or until Ctrl-C at --realtime-rate, then prints what it received.
+valve currents of HID_ROBOT_COMMAND in run mode; in its safe state (damp, off,
+no command for 20 ms: the robot's own watchdog, or its own wall-clock deadline
+fault) each valve holds its joint where it was (--safe-state zero: zero
+current). It obeys one controller instance; another one only after the first
+has been silent for 20 ms. Runs for --duration or until Ctrl-C at
+--realtime-rate, then prints what it received.
 """
 
 
@@ -25,6 +35,9 @@ def register(sub) -> None:
     add_robot_options(p, pushes=True)
     p.add_argument("--sensors", choices=["realistic", "ideal"],
                    help="the simulated sensors (default: the scenario's)")
+    p.add_argument("--safe-state", choices=["hold", "zero"], default="hold",
+                   help="the valves in the safe state: hold the joints, or zero current")
+    add_wall_clock_options(p)
     p.set_defaults(run=run)
 
 
@@ -37,7 +50,10 @@ def run(args) -> int:
 
     scenario = scenario_for_lcm_command(args)
     check_robot(scenario, args)
-    config = RobotStandInConfig(lcm_buses={"default": DrakeLcmParams(lcm_url=args.lcm_url)})
+    config = RobotStandInConfig(lcm_buses={"default": DrakeLcmParams(lcm_url=args.lcm_url)},
+                                wall_clock_deadline=wall_clock_config(args))
+    if args.safe_state == "zero":
+        config.hold_stiffness, config.hold_damping = [0.0], [0.0]
     try:
         robot = make_simulated_robot_stand_in(scenario, config=config)
     except ValueError as e:  # e.g. actuation ideal: no valves to command
@@ -47,10 +63,16 @@ def run(args) -> int:
     context = simulator.get_mutable_context()
     robot.set_initial_conditions(context)
     if not args.quiet:
-        print(f"publishing {config.status_channel}, listening to {config.command_channel} at "
-              f"{args.lcm_url}", file=sys.stderr, flush=True)
+        print(f"robot instance {stand_in.robot_id}: publishing {config.status_channel}, "
+              f"listening to {config.command_channel} at {args.lcm_url}", file=sys.stderr,
+              flush=True)
     run_realtime(simulator, args.duration, args.realtime_rate, args.quiet, context.get_time)
     info = stand_in.GetOutputPort("command_info").Eval(context)
-    print(json.dumps({name.lower(): float(info[index]) for name, index in
-                      CommandInfo.__members__.items()}, indent=2))
+    report = {name.lower(): float(info[index]) for name, index in
+              CommandInfo.__members__.items()}
+    if stand_in.HasOutputPort("deadline_info"):
+        from hid_drake.systems.wall_clock_deadline import deadline_statistics
+        report["wall_clock"] = deadline_statistics(
+            stand_in.GetOutputPort("deadline_info").Eval(context))
+    print(json.dumps(report, indent=2))
     return 0

@@ -8,9 +8,12 @@ counters of both sides and an `LcmTrafficMonitor`'s latencies for summary.json.
 
 End-to-end latency: for each command the robot applied, the time from its publication to
 the first status that names it in ``command_sequence`` (the first one whose readings it could
-affect, see RobotStatusEncoder), both as the messages' clocks say (``utime``; in one process
-that is simulated time, and a status is decoded at the simulated time it is published) and
-in wall-clock time between the monitor's receipt of the two messages.
+affect, see RobotStatusEncoder), both as the messages' clocks say (the status's ``utime``
+minus the command's; in one process both are the one simulated clock, and a status is
+decoded at the simulated time it is published) and in wall-clock time between the monitor's
+receipt of the two messages (the monitor's one clock).  Between two processes the messages'
+clocks are two clocks (each process's simulator time): that latency is reported as
+unavailable rather than as a difference of unrelated clocks.
 """
 
 from __future__ import annotations
@@ -24,10 +27,11 @@ import numpy as np
 from hid_drake.diagrams import simulation
 from hid_drake.diagrams.hardware import HardwareStationConfig, robot_interface
 from hid_drake.diagrams.robot_stand_in import DEFAULT_LOOPBACK_URL, make_lcm_loopback_station
-from hid_drake.lcm import CommandMode
+from hid_drake.lcm import CommandMode, join_instance_id
 from hid_drake.robots import load_robot_description
 from hid_drake.systems.lcm_codec import CommandInfo, StatusInfo
 from hid_drake.systems.safety_supervisor import SupervisorStatus
+from hid_drake.systems.wall_clock_deadline import deadline_statistics
 
 __all__ = ["LcmTrafficMonitor", "lcm_statistics", "build_lcm_loopback_simulation"]
 
@@ -55,8 +59,10 @@ class LcmTrafficMonitor:
     each per command) and the commands not yet named by a status.
     """
 
-    def __init__(self, lcm, status_channel: str, command_channel: str, clock=time.perf_counter):
+    def __init__(self, lcm, status_channel: str, command_channel: str, clock=time.perf_counter,
+                 same_clock: bool = True):
         self._clock = clock
+        self._same_clock = bool(same_clock)
         self.status_messages = 0
         self.command_messages = 0
         self._pending = {}  # command sequence -> (utime [us], wall [s]) of its publication
@@ -101,10 +107,16 @@ class LcmTrafficMonitor:
         return np.frombuffer(self._latency_wall, dtype=float).copy()
 
     def summary(self) -> dict:
+        """Counts and latencies; ``end_to_end_latency_ms`` is ``{"unavailable": why}`` when
+        the monitor was told that robot and controller run on two clocks (same_clock
+        False)."""
         to_ms = 1e3
+        latency = (_percentiles(self.latencies * to_ms) if self._same_clock else
+                   {"unavailable": "robot and controller in two processes: their message "
+                                   "clocks differ; see end_to_end_latency_wall_ms"})
         return {"status_messages": self.status_messages,
                 "command_messages": self.command_messages,
-                "end_to_end_latency_ms": _percentiles(self.latencies * to_ms),
+                "end_to_end_latency_ms": latency,
                 "end_to_end_latency_wall_ms": _percentiles(self.wall_latencies * to_ms)}
 
 
@@ -113,8 +125,10 @@ def lcm_statistics(station, root_context, monitor: LcmTrafficMonitor | None = No
 
     ``station``: a HardwareStation, or an LcmLoopbackStation (then the robot side's command
     counters too).  Keys: ``status_messages`` / ``command_messages`` (published, seen by the
-    monitor), ``statuses`` (accepted, rejected, malformed, out_of_order, dropped = sequence
-    gaps), ``commands`` (the robot's view: accepted, rejected, dropped, watchdog_trips),
+    monitor), ``statuses`` (accepted, rejected, malformed, out_of_order, foreign, dropped =
+    sequence gaps, relocks), ``controller_id``, ``robot_id`` (locked onto; None), ``command_lag``
+    (commands sent minus acknowledged), ``wall_clock`` (deadline statistics, when enabled),
+    ``commands`` (the robot's view: accepted, rejected, foreign, dropped, watchdog_trips),
     ``safe_mode_entries`` (entries into DAMP), ``mode``, ``transitions``, and the monitor's
     ``end_to_end_latency_ms`` / ``end_to_end_latency_wall_ms`` (median, p99, max, samples).
     """
@@ -128,19 +142,30 @@ def lcm_statistics(station, root_context, monitor: LcmTrafficMonitor | None = No
                      "rejected": int(info[StatusInfo.REJECTED]),
                      "malformed": int(info[StatusInfo.MALFORMED]),
                      "out_of_order": int(info[StatusInfo.OUT_OF_ORDER]),
-                     "dropped": int(info[StatusInfo.SEQUENCE_GAPS])},
+                     "foreign": int(info[StatusInfo.FOREIGN]),
+                     "dropped": int(info[StatusInfo.SEQUENCE_GAPS]),
+                     "relocks": int(info[StatusInfo.RELOCKS])},
+        "controller_id": hardware.controller_id,
+        "robot_id": (join_instance_id(info[StatusInfo.ROBOT_ID_HIGH],
+                                      info[StatusInfo.ROBOT_ID_LOW])
+                     if info[StatusInfo.LOCKED] else None),
+        "command_lag": int(supervisor[SupervisorStatus.COMMAND_LAG]),
         "safe_mode_entries": int(supervisor[SupervisorStatus.DAMP_ENTRIES]),
         "mode": CommandMode(int(supervisor[SupervisorStatus.MODE])).name.lower(),
         "transitions": [{"time_s": t.time, "from": t.from_mode.name.lower(),
                          "to": t.to_mode.name.lower(), "reason": t.reason.name.lower()}
                         for t in transitions],
     }
+    if hardware.HasOutputPort("deadline_info"):
+        stats["wall_clock"] = deadline_statistics(
+            hardware.GetOutputPort("deadline_info").Eval(context))
     stand_in = getattr(station, "stand_in", None)
     if stand_in is not None:
         commands = stand_in.GetOutputPort("command_info").Eval(
             stand_in.GetMyContextFromRoot(root_context))
         stats["commands"] = {"accepted": int(commands[CommandInfo.ACCEPTED]),
                              "rejected": int(commands[CommandInfo.REJECTED]),
+                             "foreign": int(commands[CommandInfo.FOREIGN]),
                              "dropped": int(commands[CommandInfo.SEQUENCE_GAPS]),
                              "watchdog_trips": int(commands[CommandInfo.WATCHDOG_TRIPS])}
     if monitor is not None:
