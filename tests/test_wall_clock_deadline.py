@@ -83,6 +83,7 @@ def test_warnings_are_rate_limited_by_wall_time():
 def test_the_realtime_rate_scales_the_expected_gap():
     system = WallClockDeadline(DT, WallClockDeadlineConfig(realtime_rate=0.25), lambda: 0.0)
     assert system.overrun_threshold == pytest.approx(2 * DT / 0.25)
+    assert system.max_gap == pytest.approx(0.020 / 0.25)
 
 
 @pytest.mark.parametrize("config", [dict(realtime_rate=0.0), dict(overrun_factor=0.5),

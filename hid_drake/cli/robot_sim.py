@@ -70,9 +70,22 @@ def run(args) -> int:
     info = stand_in.GetOutputPort("command_info").Eval(context)
     report = {name.lower(): float(info[index]) for name, index in
               CommandInfo.__members__.items()}
+    report["base"] = base_pose_report(robot.station.plant, context)
     if stand_in.HasOutputPort("deadline_info"):
         from hid_drake.systems.wall_clock_deadline import deadline_statistics
         report["wall_clock"] = deadline_statistics(
             stand_in.GetOutputPort("deadline_info").Eval(context))
     print(json.dumps(report, indent=2))
     return 0
+
+
+def base_pose_report(plant, root_context) -> dict:
+    """Height [m] and tilt [deg] (angle of its z axis from the vertical) of the floating
+    base at the end: did the robot stay up?"""
+    import numpy as np
+    (body,) = plant.GetFloatingBaseBodies()
+    pose = plant.EvalBodyPoseInWorld(plant.GetMyContextFromRoot(root_context),
+                                     plant.get_body(body))
+    z_axis = pose.rotation().matrix()[:, 2]
+    return {"height_m": float(pose.translation()[2]),
+            "tilt_deg": float(np.degrees(np.arccos(np.clip(z_axis[2], -1.0, 1.0))))}

@@ -41,8 +41,9 @@ class WallClockDeadlineConfig:
                              between ticks is the control period / realtime_rate
     overrun_factor           >= 1: a gap longer than this x the expected gap is an overrun
     max_consecutive_overruns >= 1: this many overruns in a row is a deadline fault
-    max_gap                  [s] > 0: one gap longer than this (wall clock) is a deadline
-                             fault (default 20 ms: the robot's watchdog)
+    max_gap                  [s] > 0: one gap longer than this / realtime_rate (wall clock)
+                             is a deadline fault (default 20 ms: the robot's watchdog; at
+                             rate 1 a wall-clock gap of 20 ms)
     warn_interval            [s] >= 0: at most one stderr warning per this much wall time
     """
 
@@ -134,6 +135,7 @@ class WallClockDeadline(LeafSystem):
         self._config = config
         self._expected = self._period / config.realtime_rate
         self._threshold = config.overrun_factor * self._expected
+        self._max_gap = config.max_gap / config.realtime_rate
         self._clock = clock
         self._warn = warn
         self._edges = np.array(GAP_BIN_EDGES_MS[1:-1]) * 1e-3
@@ -157,6 +159,11 @@ class WallClockDeadline(LeafSystem):
         """[s] the wall-clock gap above which a tick is an overrun."""
         return self._threshold
 
+    @property
+    def max_gap(self) -> float:
+        """[s] the wall-clock gap that is a deadline fault by itself."""
+        return self._max_gap
+
     def _tick(self, context, discrete_state):
         D = DeadlineInfo
         state = context.get_discrete_state(self._state_index).value().copy()
@@ -173,7 +180,7 @@ class WallClockDeadline(LeafSystem):
             state[D.OVERRUNS] += overrun
             state[D.CONSECUTIVE] = state[D.CONSECUTIVE] + 1 if overrun else 0.0
             fault = (state[D.CONSECUTIVE] >= self._config.max_consecutive_overruns
-                     or gap > self._config.max_gap)
+                     or gap > self._max_gap)
             state[D.FAULT] = float(fault)
             state[D.FAULTS] += fault
             last_warn = state[D.LAST_WARN]
