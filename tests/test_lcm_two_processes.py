@@ -89,11 +89,21 @@ import sys, time
 import numpy as np
 from pydrake.lcm import DrakeLcm
 from hid_drake.lcm import lcmt_hydraulic_robot_command, lcmt_hydraulic_robot_status
+from hid_drake.systems.lcm_codec import decode_lcm_message
 lcm = DrakeLcm(sys.argv[1])
 duration = float(sys.argv[2])
 latest = {}
-lcm.Subscribe("HID_ROBOT_STATUS", lambda data: latest.__setitem__("status", data))
-lcm.Subscribe("HID_ROBOT_COMMAND", lambda data: latest.__setitem__("command", data))
+
+
+def keep(name, lcm_type, data):  # the real robot's and controller's (not our own) messages
+    msg, _ = decode_lcm_message(lcm_type, data)  # never raises (lcm-gen's decode does)
+    if msg is not None and msg.sequence < 1000 and getattr(msg, "robot_id", 0) != 4242:
+        latest[name] = data
+
+
+lcm.Subscribe("HID_ROBOT_STATUS", lambda data: keep("status", lcmt_hydraulic_robot_status, data))
+lcm.Subscribe("HID_ROBOT_COMMAND", lambda data: keep("command", lcmt_hydraulic_robot_command,
+                                                    data))
 rng = np.random.default_rng(7)
 sent = {"garbage": 0, "truncated": 0, "empty": 0, "foreign_status": 0, "foreign_command": 0}
 end = time.monotonic() + duration
@@ -141,6 +151,8 @@ def orchestrate(out_path):
     time.sleep(2.0)
     injector = subprocess.run([sys.executable, "-c", INJECTOR, URL, "6"], cwd=ROOT,
                               capture_output=True, text=True, timeout=60)
+    if injector.returncode != 0:
+        raise RuntimeError(f"injector failed: {injector.stderr[-2000:]}")
     report["injected"] = injector.stdout.strip()
     time.sleep(1.0)
     report["robot_a"] = robot_a.finish(60, interrupt=True)

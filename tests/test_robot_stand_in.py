@@ -414,3 +414,46 @@ def test_receiver_safe_state_holds_each_joint_on_its_own_encoder():
     np.testing.assert_array_equal(valve.Eval(context), np.zeros(N))
     with pytest.raises(ValueError, match="hold_stiffness"):
         RobotCommandReceiver(N, hold_stiffness=-1.0)
+
+
+def _time_standing(hold_stiffness, hold_damping, duration):
+    """The simulated Sarcos stand-in with no controller at all (its safe state from t = 0,
+    standing with the chambers' standing torques): the time its pelvis first drops 10 cm
+    or tilts 30 deg (None: it stood for ``duration``), and the largest tilt [deg]."""
+    from hid_drake.diagrams.robot_stand_in import make_simulated_robot_stand_in
+    from hid_drake.diagrams.scenario import BalanceScenario
+    config = RobotStandInConfig(hold_stiffness=[hold_stiffness], hold_damping=[hold_damping])
+    robot = make_simulated_robot_stand_in(BalanceScenario(meshcat=False),
+                                          lcm="memq://standing", config=config)
+    simulator = Simulator(robot.stand_in)
+    context = simulator.get_mutable_context()
+    robot.set_initial_conditions(context)
+    plant = robot.station.plant
+    (base,) = plant.GetFloatingBaseBodies()
+    plant_context = plant.GetMyContextFromRoot(context)
+
+    def pose():
+        X = plant.EvalBodyPoseInWorld(plant_context, plant.get_body(base))
+        return X.translation()[2], np.degrees(np.arccos(np.clip(X.rotation().matrix()[2, 2],
+                                                                -1, 1)))
+
+    simulator.Initialize()
+    height0, _ = pose()
+    worst = 0.0
+    for k in range(1, int(round(duration / 0.05)) + 1):
+        simulator.AdvanceTo(0.05 * k)
+        height, tilt = pose()
+        worst = max(worst, tilt)
+        if height < height0 - 0.10 or tilt > 30.0:
+            return 0.05 * k, worst
+    return None, worst
+
+
+@pytest.mark.slow
+def test_the_stand_in_stays_up_in_its_safe_state_and_topples_at_zero_current():
+    """The safe state that holds: each valve's position hold on its own encoder keeps the
+    robot standing; zero current (valves at null) lets it topple within seconds."""
+    fell, _ = _time_standing(0.0, 0.0, 4.0)
+    assert fell is not None and 1.0 < fell < 4.0, fell
+    fell, worst_tilt = _time_standing(20.0, 0.1, 4.0)
+    assert fell is None and worst_tilt < 1.0, (fell, worst_tilt)
