@@ -828,8 +828,10 @@ def _robot_answering_once(monkeypatch, url):
 
 
 def test_cli_hardware_damps_on_wall_clock_overruns_and_says_so(capsys, monkeypatch):
-    """At --realtime-rate 1000 a 1 ms tick has 2 us of wall time: every tick overruns, and
-    the 10th in a row is a deadline fault (long before the 20 ms status timeout)."""
+    """At --realtime-rate 1000 a 1 ms tick has 1 us of wall time: every tick overruns (> 2
+    us), and the first gap is longer than --max-tick-gap / rate = 20 us: a deadline fault
+    at the tick at 1 ms, committed by the supervisor at 2 ms (long before the 20 ms status
+    timeout)."""
     import json
 
     from hid_drake.cli import main
@@ -841,13 +843,12 @@ def test_cli_hardware_damps_on_wall_clock_overruns_and_says_so(capsys, monkeypat
     assert code == 1
     assert [(t["to"], t["reason"]) for t in stats["transitions"]] == [
         ("run", "first_valid_status"), ("damp", "deadline")]
-    # ticks 0, 1, ...: the gaps before ticks 1 .. 10 are the 10 consecutive overruns
-    assert stats["transitions"][1]["time_s"] == pytest.approx(0.011, abs=1.5e-3)
+    assert stats["transitions"][1]["time_s"] == pytest.approx(0.002, abs=1e-9)
     wall = stats["wall_clock"]
     assert wall["overruns"] == wall["ticks"] - 1 and sum(wall["gap_histogram_ms"].values()) \
         == wall["ticks"] - 1
     err = captured.err
-    assert "wall clock: tick gap" in err and "hardware: entered damp at t = 0.01" in err
+    assert "wall clock: tick gap" in err and "hardware: entered damp at t = 0.002 s" in err
     assert "overran the wall-clock budget" in err
 
 
@@ -1011,7 +1012,7 @@ def _restarting_robot(restart_time, sequence_offset):
     return status_policy
 
 
-def test_a_restarted_robot_damps_and_is_relocked_only_by_an_lcm_reset():
+def test_a_restarted_robot_damps_and_is_relocked_only_by_an_lcm_reset_but_not_rerun():
     from hid_drake.lcm.reset import send_reset
     loop = _Loop("memq://loop_restart", status_policy=_restarting_robot(0.030, 30))
     loop.run(0.080)
@@ -1026,12 +1027,19 @@ def test_a_restarted_robot_damps_and_is_relocked_only_by_an_lcm_reset():
     assert len(loop.transitions()) == 2
     send_reset(loop.station.lcm, controller_id=CONTROLLER_ID)  # the operator's reset
     loop.run(0.100)
-    rerun = loop.transitions()[2]
-    assert (rerun.from_mode, rerun.to_mode, rerun.reason) == (DAMP, RUN, R.RESET)
-    assert 0.090 < rerun.time <= 0.093
+    # relocked onto the new instance: its statuses are accepted again ...
     t, info = loop.log("status_info")
     final = info[:, -1]
-    assert final[StatusInfo.RELOCKS] == 1
+    assert final[StatusInfo.RELOCKS] == 1 and final[StatusInfo.AGE] < TIMEOUT
+    loop.assert_controller_saw_only_real_readings()
+    # ... but this controller's state is the old robot's: no RUN, whatever the resets
+    loop.reset(1.0)
+    loop.run(0.105)
+    loop.reset(0.0)
+    loop.run(0.110)
+    loop.reset(1.0)
+    loop.run(0.115)
+    assert [tr.to_mode for tr in loop.transitions()] == [RUN, DAMP]
     assert join_instance_id(final[StatusInfo.ROBOT_ID_HIGH],
                             final[StatusInfo.ROBOT_ID_LOW]) == OTHER_ROBOT
     station_context = loop.station.GetMyContextFromRoot(loop.context)

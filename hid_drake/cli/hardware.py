@@ -24,8 +24,8 @@ before the first valid status and while the IMU tilts more than 30 deg; damp on
 a stale stream, a restarted robot, a velocity runaway, a bad command, a robot
 that stops acknowledging this controller's commands, a fall, or wall-clock tick
 overruns). Damp is latched: 'python -m hid_drake.lcm.reset --lcm-url URL'
-re-arms it when all is clear (and lets the controller lock onto a restarted
-robot). Every supervisor transition is printed on stderr when it happens. Runs
+re-arms it when all is clear (after a robot restart it only locks onto the new
+robot: restart this command to run it). Every supervisor transition is printed on stderr when it happens. Runs
 for --duration or until Ctrl-C, then prints the link's statistics (JSON) on
 stdout. Exit code 0: the supervisor never entered damp; 1: it did (stderr says
 why); 2: a user error, or no robot.
@@ -117,6 +117,10 @@ def damp_explanation(stats) -> list[str]:
         if t["to"] == "damp":
             lines.append(f"entered damp at t = {t['time_s']:.3f} s: {t['reason']}: "
                          f"{_REASONS.get(t['reason'], t['reason'])}")
+    if stats["statuses"]["relocks"]:
+        lines.append(f"relocked onto a new robot instance ({stats['robot_id']}); this "
+                     f"controller's state is the old robot's, so it does not re-arm: restart "
+                     f"'hid-drake hardware' (the robot accepts it in its safe state)")
     if stats["mode"] == "damp":
         lines.append("still in damp at the end (exit code 1)")
     return lines

@@ -34,6 +34,11 @@ and no wall-clock deadline fault.
   low since DAMP was entered) re-arms as soon as all is clear while the input stays
   pressed; a press that ends before all is clear does nothing (press again).  The
   station's LCM reset (HID_ROBOT_RESET) holds the input for ``reset_hold_time``.
+  Never after the decoder has relocked onto a new robot instance (``status_info``
+  RELOCKS > 0): the controller's estimator and torque loop hold the old robot's state
+  (in a two-process run, re-arming onto a restarted robot damped again on the velocity
+  limit 94 ms later and the robot fell); the reset relocks the link, and a new controller
+  process is the way back to RUN (the robot accepts it in its safe state).
 
 What "damp" means for a servo valve.  The Moog Series 30 valves of the paper's robot
 (Sect. III-A) are flow-control valves: the current sets the spool opening and so the oil
@@ -183,8 +188,7 @@ _OFF, _DAMP, _RUN = float(CommandMode.OFF), float(CommandMode.DAMP), float(Comma
 _NO_REASON = SupervisorReason.NONE
 _INFO_USED = np.array([StatusInfo.VALID, StatusInfo.AGE, StatusInfo.SEQUENCE,
                        StatusInfo.SEQUENCE_GAPS, StatusInfo.FOREIGN_AGE,
-                       StatusInfo.COMMAND_SEQUENCE, StatusInfo.COMMAND_CONTROLLER_HIGH,
-                       StatusInfo.COMMAND_CONTROLLER_LOW])
+                       StatusInfo.RELOCKS])
 _INFO_VALID, _INFO_AGE = int(StatusInfo.VALID), int(StatusInfo.AGE)
 _COPIED = ("MODE", "REASON", "LAST_TRANSITION_TIME", "LAST_FROM_MODE", "TRANSITION_COUNT",
            "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT")
@@ -420,7 +424,7 @@ class SafetySupervisor(LeafSystem):
         original_log = log
         (mode, reason, last_time, last_from, transitions, damp_entries, over_limit,
          last_sequence, reset_armed, gaps_at_run) = unpacked
-        valid, age, sequence, gaps, foreign_age = info[_INFO_USED].tolist()[:5]
+        valid, age, sequence, gaps, foreign_age, relocks = info[_INFO_USED].tolist()
         valid = valid > 0
         fresh = valid and age <= self._timeout
         # velocity runaway: count consecutive new statuses with a joint over the limit
@@ -460,7 +464,7 @@ class SafetySupervisor(LeafSystem):
                 target, why = _DAMP, SupervisorReason.TILT
             elif gaps - gaps_at_run > self._max_gaps:
                 target, why = _DAMP, SupervisorReason.SEQUENCE_GAPS
-        elif reset_armed and pressed and all_clear:
+        elif reset_armed and pressed and all_clear and relocks == 0:
             target, why = _RUN, SupervisorReason.RESET
 
         if target != mode:
