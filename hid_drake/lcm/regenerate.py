@@ -6,6 +6,10 @@ file run::
 
     python -m hid_drake.lcm.regenerate
 
+(after adding a new ``.lcm`` file whose class ``hid_drake/lcm/__init__.py`` imports, run the
+file as a script, ``python hid_drake/lcm/regenerate.py``: ``-m`` imports that package first,
+which needs the class that is not generated yet).
+
 ``lcm-gen`` comes with the pip ``lcm`` package: the real executable sits in the package's
 ``bin`` directory (``lcm.LCM_BIN_DIR``); the ``lcm-gen`` script next to ``sys.executable`` is
 only a launcher for it.  The generated code names the lcm-gen version, so another ``lcm``

@@ -22,9 +22,10 @@ from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus, LeafSystem
 
-__all__ = ["WallClockDeadlineConfig", "WallClockDeadline", "DeadlineInfo", "GAP_BIN_EDGES_MS",
+__all__ = ["WallClockDeadlineConfig", "WallClockDeadline", "DeadlineInfo", "DEADLINE_INFO_SIZE",
+           "GAP_BIN_EDGES_MS",
            "deadline_statistics"]
 
 #: Histogram bin edges of the tick gaps [ms] (the last bin is open).
