@@ -55,7 +55,9 @@ from dataclasses import dataclass, field
 from typing import Optional
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.lcm import DrakeLcm, DrakeLcmInterface, DrakeLcmParams
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import LcmBuses, LcmInterfaceSystem
 
@@ -77,7 +79,7 @@ from hid_drake.systems.lcm_codec import (
 )
 from hid_drake.systems.lcm_reset import DEFAULT_RESET_HOLD_TIME, ResetListener
 from hid_drake.systems.wall_clock_deadline import WallClockDeadline, WallClockDeadlineConfig
-from hid_drake.robots import make_robot_plant
+from hid_drake.robots import make_robot_plant, standing_positions
 from hid_drake.systems.hydraulic_actuator import (
     hydraulics_file,
     joint_parameters,
@@ -86,7 +88,12 @@ from hid_drake.systems.hydraulic_actuator import (
 from hid_drake.systems.safety_supervisor import SafetySupervisor, SafetySupervisorConfig
 
 __all__ = ["HardwareStationConfig", "RobotInterface", "robot_interface", "HardwareStation",
-           "make_hardware_station", "make_lcm"]
+           "make_hardware_station", "make_lcm", "base_height_above_soles",
+           "DEFAULT_MIN_START_HEIGHT_FRACTION"]
+
+#: A robot whose base is lower above its lowest sole than this fraction of the standing
+#: pose's is not standing (fallen, sitting, or lying): the controller does not start.
+DEFAULT_MIN_START_HEIGHT_FRACTION = 0.7
 
 # ------------------------------------------------------------------ configuration
 
@@ -242,6 +249,29 @@ def supervisor_config_for(robot: RobotInterface, config: SafetySupervisorConfig,
         max_sequence_gaps=config.max_sequence_gaps, max_command_lag=config.max_command_lag,
         max_tilt=config.max_tilt, transition_log_capacity=config.transition_log_capacity,
         update_period=control_period)
+
+
+def base_height_above_soles(description, msg=None) -> float:
+    """[m] height of the floating base's origin above the lowest sole frame origin, along
+    the vertical, by leg kinematics: the joint angles of the status ``msg`` (by name) and the
+    base orientation of its IMU quaternion (the IMU frame taken as the base frame, as the
+    tilt check does); None: the standing pose of ``description``.  A start-up check: a
+    robot that is not standing has its base far lower above its feet."""
+    plant, instance = make_robot_plant(description)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, standing_positions(plant, description, instance))
+    if msg is not None:
+        for name, angle in zip(msg.joint_name, msg.joint_position):
+            plant.GetJointByName(name, instance).set_angle(context, float(angle))
+        base = plant.GetBodyByName(description.floating_base_body, instance)
+        w, x, y, z = msg.imu_orientation
+        plant.SetFreeBodyPose(context, base, RigidTransform(
+            Quaternion(np.array([w, x, y, z]) / np.linalg.norm([w, x, y, z])), np.zeros(3)))
+    base = plant.GetBodyByName(description.floating_base_body, instance)
+    base_z = plant.EvalBodyPoseInWorld(context, base).translation()[2]
+    soles = [plant.GetFrameByName(contact.frame, instance).CalcPoseInWorld(context)
+             .translation()[2] for contact in description.contacts]
+    return float(base_z - min(soles))
 
 
 # -------------------------------------------------------------------------- LCM

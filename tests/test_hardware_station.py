@@ -808,14 +808,15 @@ def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes
     assert stats["statuses"]["accepted"] == 1 and stats["command_messages"] == 50
 
 
-def _robot_answering_once(monkeypatch, url):
-    """The fake controller, and a robot that sends one status when the station listens."""
+def _robot_answering_once(monkeypatch, url, imu=IMU_AT_REST):
+    """The fake controller, and a robot that sends one status when the station listens
+    (joints at zero: straight legs)."""
     _fake_controller_module(monkeypatch)
     lcm = DrakeLcm(url)
     monkeypatch.setattr("hid_drake.diagrams.hardware.make_lcm",
                         lambda buses, bus, lcm_url=None: (lcm, LcmBuses()))
     names = robot_interface(load_robot_description("sarcos_lower_body")).joint_names
-    status = make_status_message(names, np.zeros(14), np.zeros(14), np.zeros(14), IMU_AT_REST,
+    status = make_status_message(names, np.zeros(14), np.zeros(14), np.zeros(14), imu,
                                  np.zeros(12), utime=5, sequence=1)
     wait = HardwareStation.wait_for_first_status
 
@@ -850,6 +851,43 @@ def test_cli_hardware_damps_on_wall_clock_overruns_and_says_so(capsys, monkeypat
     err = captured.err
     assert "wall clock: tick gap" in err and "hardware: entered damp at t = 0.002 s" in err
     assert "overran the wall-clock budget" in err
+
+
+def test_the_base_height_above_the_soles_by_leg_kinematics():
+    from hid_drake.diagrams.hardware import base_height_above_soles
+    description = load_robot_description("sarcos_lower_body")
+    names = robot_interface(description).joint_names
+    standing = np.array([description.standing_joint_positions.get(n, 0.0) for n in names])
+    # the standing pose puts the soles on z = 0 (robots.py): the base's z is the height
+    assert base_height_above_soles(description) == pytest.approx(
+        description.standing_base_position[2], rel=1e-12)
+
+    def status(q, quaternion=(1.0, 0.0, 0.0, 0.0)):
+        return make_status_message(names, q, np.zeros(14), np.zeros(14),
+                                   np.concatenate([quaternion, IMU_AT_REST[4:]]), np.zeros(12),
+                                   utime=1, sequence=1)
+
+    assert base_height_above_soles(description, status(standing)) == pytest.approx(
+        description.standing_base_position[2], rel=1e-12)
+    crouch = standing.copy()
+    for side in "lr":
+        crouch[names.index(f"{side}_knee_flexion")] = 1.6
+    low = base_height_above_soles(description, status(crouch))
+    assert low < 0.9 * description.standing_base_position[2]
+    # lying on its back: the base is about level with the feet
+    lying = base_height_above_soles(description, status(
+        standing, (np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0)))
+    assert abs(lying) < 0.05
+
+
+def test_cli_hardware_refuses_to_start_a_robot_that_is_not_standing(capsys, monkeypatch):
+    """The first status says the pelvis is pitched 90 deg (lying; joints at zero): exit 2,
+    before anything is commanded."""
+    lying = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0, 0, 0, 0, 0, 0, 9.81])
+    _robot_answering_once(monkeypatch, "memq://cli_lying", imu=lying)
+    _one_error_line(capsys, ["hardware", "--lcm-url", "memq://cli_lying", "--duration", "0.01",
+                             "--realtime-rate", "1000", "--quiet", "--first-status-timeout",
+                             "1"], "the robot is not standing", "stand it up")
 
 
 def test_cli_hardware_without_a_robot_is_a_one_line_error(capsys, monkeypatch):

@@ -78,6 +78,7 @@ def run(args) -> int:
     except TimeoutError as e:
         raise UserError(f"hardware: {e}; is the robot (or 'hid-drake robot-sim') running on "
                         f"this URL?") from None
+    check_standing(scenario, first)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     station.set_initial_status(context, first)
@@ -108,6 +109,25 @@ _REASONS = {
     "tilt": "the IMU tilted beyond the limit: the robot is falling",
     "sequence_gaps": "too many statuses missing",
 }
+
+
+def check_standing(scenario, first) -> None:
+    """UserError unless the first status shows a standing robot: its base at least
+    DEFAULT_MIN_START_HEIGHT_FRACTION of the standing pose's height above its lowest sole
+    (leg kinematics of the status).  The tilt is the supervisor's (no RUN beyond max_tilt)."""
+    from hid_drake.diagrams.hardware import (
+        DEFAULT_MIN_START_HEIGHT_FRACTION,
+        base_height_above_soles,
+    )
+    from hid_drake.robots import load_robot_description
+    description = load_robot_description(scenario.robot, packages=scenario.packages)
+    height = base_height_above_soles(description, first)
+    standing = base_height_above_soles(description)
+    if not height >= DEFAULT_MIN_START_HEIGHT_FRACTION * standing:
+        raise UserError(f"hardware: the robot is not standing: its base is {height:.3f} m above "
+                        f"its lowest sole (standing: {standing:.3f} m, at least "
+                        f"{DEFAULT_MIN_START_HEIGHT_FRACTION:.0%} needed); stand it up and "
+                        f"start again")
 
 
 def damp_explanation(stats) -> list[str]:
