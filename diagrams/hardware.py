@@ -323,7 +323,10 @@ class HardwareStation(Diagram, StationPorts):
     ``robot_status_subscriber`` (LcmSubscriberSystem) -> ``robot_status_decoder``
     (RobotStatusDecoder), ``safety_supervisor`` (SafetySupervisor, committing at the control
     period), ``robot_command_encoder`` (RobotCommandEncoder) -> ``robot_command_publisher``
-    (LcmPublisherSystem at the control period).  Build it with :func:`make_hardware_station`.
+    (LcmPublisherSystem at the control period), ``reset_subscriber`` -> ``reset_listener``
+    (ResetListener: the ``reset`` input or-ed with the LCM reset, to the supervisor and the
+    decoder's relock), and ``wall_clock_deadline`` (WallClockDeadline) when enabled.  Build
+    it with :func:`make_hardware_station`.
 
     Timing.  Drake publishes at the end of a step, and a bus is pumped after a step's
     updates.  The controller's periodic update at t_k computes the valve currents; the

@@ -210,7 +210,7 @@ def test_two_processes_over_udp_multicast_in_a_network_namespace(tmp_path):
     assert robot_a["foreign"] > 0 and robot_a["clamped"] == 0 and robot_a["restarts"] == 0, \
         robot_a
     # controller 2 against robot B, which accepted it after controller 1 went silent.  Not
-    # asserted: that it stays in RUN (in one of three runs it damped on the velocity limit
+    # asserted: that it stays in RUN (in one of four runs it damped on the velocity limit
     # 0.2 s after its start, robot B holding and standing: README, open items)
     code_2, stats_2 = report["hardware_2"]
     assert stats_2["transitions"][0]["to"] == "run", report["hardware_2_stderr"]
