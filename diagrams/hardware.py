@@ -247,7 +247,9 @@ def supervisor_config_for(robot: RobotInterface, config: SafetySupervisorConfig,
         velocity_limit_samples=config.velocity_limit_samples,
         status_timeout=config.status_timeout, damping_gain=list(np.atleast_1d(config.damping_gain)),
         max_sequence_gaps=config.max_sequence_gaps, max_command_lag=config.max_command_lag,
-        max_tilt=config.max_tilt, transition_log_capacity=config.transition_log_capacity,
+        max_tilt=config.max_tilt, frozen_encoder_current=config.frozen_encoder_current,
+        frozen_encoder_samples=config.frozen_encoder_samples,
+        transition_log_capacity=config.transition_log_capacity,
         update_period=control_period)
 
 
@@ -382,6 +384,8 @@ class HardwareStation(Diagram, StationPorts):
         builder.Connect(decoder.GetOutputPort("joint_velocity"),
                         supervisor.GetInputPort("joint_velocity"))
         builder.Connect(decoder.GetOutputPort("imu"), supervisor.GetInputPort("imu"))
+        builder.Connect(decoder.GetOutputPort("joint_position"),
+                        supervisor.GetInputPort("joint_position"))
         builder.Connect(decoder.GetOutputPort("robot_id"), encoder.GetInputPort("robot_id"))
         builder.Connect(encoder.GetOutputPort("sent_sequence"),
                         supervisor.GetInputPort("sent_sequence"))

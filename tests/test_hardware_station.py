@@ -30,7 +30,7 @@ from lcm_fakes import (
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.lcm import DrakeLcm, DrakeLcmParams
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.lcm import ApplyLcmBusConfig, LcmBuses, LcmInterfaceSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
@@ -1154,3 +1154,84 @@ def test_the_robots_safe_state_holds_the_joints_where_damp_found_them():
                                                                    - true[:N, k]), -RATED, RATED),
                                rtol=0, atol=1e-12)
     assert (true[:N, k] == q_hold[:, None]).all()  # held where damp found it
+
+
+class _FrozenEncoder(LeafSystem):
+    """joint_position passed through until ``freeze_time``, then joint ``joint`` reads the
+    value it had then (a frozen encoder), the others still pass."""
+
+    def __init__(self, n, joint, freeze_time):
+        super().__init__()
+        self._joint, self._freeze_time = joint, freeze_time
+        self._input = self.DeclareVectorInputPort("joint_position", n)
+        self._held = self.DeclareDiscreteState(1)
+        self.DeclareVectorOutputPort("joint_position", n, self._calc,
+                                     prerequisites_of_calc={self.all_sources_ticket()})
+        self.DeclarePeriodicDiscreteUpdateEvent(DT, 0.0, self._update)
+
+    def _update(self, context, discrete_state):
+        if context.get_time() < self._freeze_time:
+            discrete_state.set_value(self._held, [self._input.Eval(context)[self._joint]])
+        return EventStatus.Succeeded()
+
+    def _calc(self, context, output):
+        q = self._input.Eval(context).copy()
+        if context.get_time() >= self._freeze_time:
+            q[self._joint] = context.get_discrete_state(self._held).value()[0]
+        output.SetFromVector(q)
+
+
+def _with_frozen_encoder(station, joint, freeze_time):
+    """The station Diagram with joint ``joint``'s encoder frozen from ``freeze_time``."""
+    builder = DiagramBuilder()
+    builder.AddSystem(station)
+    n = station.GetOutputPort("joint_position").size()
+    frozen = builder.AddSystem(_FrozenEncoder(n, joint, freeze_time))
+    builder.Connect(station.GetOutputPort("joint_position"), frozen.get_input_port())
+    for i in range(station.num_input_ports()):
+        port = station.get_input_port(i)
+        builder.ExportInput(port, port.get_name())
+    for i in range(station.num_output_ports()):
+        port = station.get_output_port(i)
+        if port.get_name() != "joint_position":
+            builder.ExportOutput(port, port.get_name())
+    builder.ExportOutput(frozen.get_output_port(), "joint_position")
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return diagram
+
+
+@pytest.mark.slow
+def test_full_chain_a_frozen_knee_encoder_is_detected_before_the_robot_falls():
+    """The full chain through LCM; the left knee's encoder freezes at 0.25 s, before a 100
+    N push at 0.3 s.  Undetected (frozen_encoder_current 2 mA: the controller never drove
+    the knee that hard) the robot fell at ~2 s, the supervisor damping on the velocity limit
+    at 2.04 s.  At the default 0.5 mA the supervisor damps on the frozen encoder at 1.08 s
+    and the robot, held by its valves, stands to the end (3 s).  The clean 100 N push of
+    test_full_chain_through_lcm_balances_a_100_n_push runs with the same check: no damp."""
+    from hid_drake.diagrams import simulation
+    from hid_drake.diagrams.scenario import BalanceScenario, PushScenario
+    from hid_drake.experiments.balance import run_balance
+    scenario = BalanceScenario(duration=3.0, meshcat=False,
+                               pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)])
+    description = load_robot_description(scenario.robot)
+    robot = robot_interface(description)
+    knee = robot.joint_names.index("l_knee_flexion")
+    made = {}
+
+    def wrap(station):
+        made["loopback"] = make_lcm_loopback_station(
+            _with_frozen_encoder(station, knee, 0.25), robot, scenario.hardware_station,
+            lcm_url="memq://frozen_knee", control_period=scenario.control_period,
+            expose_reset=False)
+        return made["loopback"]
+
+    sim = simulation.build_simulation(scenario, wrap_station=wrap)
+    run = run_balance(scenario, sim=sim)
+    loopback = made["loopback"]
+    transitions = loopback.GetOutputPort("transitions").Eval(
+        loopback.GetMyContextFromRoot(run.context))
+    damp = [t for t in transitions if t.to_mode == DAMP]
+    assert damp and damp[0].reason == R.FROZEN_ENCODER, transitions
+    assert 0.25 < damp[0].time < 1.5, damp
+    assert run.summary["survived"], run.summary["survival_checks"]

@@ -457,7 +457,7 @@ def test_ports():
               for i in range(s.num_input_ports())}
     assert inputs == {"valve_command": N, "status_info": STATUS_INFO_SIZE,
                       "joint_velocity": N, "reset": 1, "sent_sequence": 1, "imu": 10,
-                      "deadline_fault": 1}
+                      "deadline_fault": 1, "joint_position": N}
     assert s.GetOutputPort("valve_command").size() == N
     assert s.GetOutputPort("mode").size() == 1
     assert s.GetOutputPort("supervisor_status").size() == SUPERVISOR_STATUS_SIZE
@@ -577,3 +577,45 @@ def test_a_fallen_robot_never_enters_run():
     assert mode == RUN
     with pytest.raises(ValueError, match="max_tilt"):
         SafetySupervisor(N, _config(max_tilt=0.0))
+
+
+def test_a_frozen_encoder_under_a_large_current_damps_after_n_statuses():
+    """Joint 2's reading stops changing from status 5 on while the controller drives its
+    valve at 3 mA (>= frozen_encoder_current 2 mA): the 4th status in a row with the same
+    reading (frozen_encoder_samples 4) damps.  The same still reading under 1 mA does not."""
+    def run(current_on_joint_2):
+        builder = DiagramBuilder()
+        decoder = builder.AddSystem(RobotStatusDecoder(NAMES, 1))
+        supervisor = builder.AddSystem(SafetySupervisor(N, _config(
+            frozen_encoder_current=2.0, frozen_encoder_samples=4)))
+        for name in ("status_info", "joint_velocity", "joint_position"):
+            builder.Connect(decoder.GetOutputPort(name), supervisor.GetInputPort(name))
+        builder.ExportInput(decoder.GetInputPort("lcm_status"), "lcm_status")
+        builder.ExportInput(supervisor.GetInputPort("valve_command"), "valve_command")
+        for name in ("mode", "supervisor_status", "transitions"):
+            builder.ExportOutput(supervisor.GetOutputPort(name), name)
+        diagram = builder.Build()
+        simulator = Simulator(diagram)
+        context = simulator.get_mutable_context()
+        diagram.GetInputPort("valve_command").FixValue(context, [0.5, 0.5, current_on_joint_2,
+                                                                 0.5])
+        runs = []
+        for k in range(1, 16):
+            msg = _status(k)
+            q = 0.1 + 0.01 * k * np.ones(N)  # every joint moves ...
+            q[2] = 0.1 + 0.01 * min(k, 5)    # ... but joint 2 reads the same from status 5 on
+            msg.joint_position = q.tolist()
+            diagram.GetInputPort("lcm_status").FixValue(context, msg)
+            simulator.AdvanceTo(k * DT)
+            runs.append(diagram.GetOutputPort("supervisor_status").Eval(context)[
+                SupervisorStatus.FROZEN_ENCODER_SAMPLES])
+        return runs, tuple(diagram.GetOutputPort("transitions").Eval(context))
+
+    runs, transitions = run(3.0)
+    assert (transitions[-1].to_mode, transitions[-1].reason) == (DAMP, R.FROZEN_ENCODER)
+    # status k is examined at the step to k ms; the run counts repeats after status 5
+    assert max(runs) >= 4 and runs[:5] == [0.0] * 5
+    runs, transitions = run(1.0)
+    assert [t.to_mode for t in transitions] == [RUN] and max(runs) == 0
+    with pytest.raises(ValueError, match="frozen_encoder_samples"):
+        SafetySupervisor(N, _config(frozen_encoder_samples=1))

@@ -10,7 +10,8 @@ velocities and the controller's valve currents, and chooses the command mode of
 "All clear": a valid status no older than ``status_timeout``, the latest status under the
 velocity limit, finite valve currents from the controller, the IMU tilt (the angle between
 the IMU's z axis and the vertical) at most ``max_tilt`` (a fallen robot never enters RUN),
-and no wall-clock deadline fault.
+no wall-clock deadline fault, the robot acknowledging our commands (lag at most
+``max_command_lag``) and no frozen encoder.
 
 - OFF (initial): before the first valid status nothing but "off" (zero currents) is sent;
   RUN is entered at the first commit that is all clear.
@@ -26,10 +27,14 @@ and no wall-clock deadline fault.
   only when its ``controller_id`` is this controller's) exceeds ``max_command_lag``
   (default 50: 50 ms of 1 kHz commands, more than the status timeout, so that a stalled
   status stream is reported as such first; in one process the lag is 2-3; a robot that
-  obeys another controller, or none, acknowledges nothing of ours), on a wall-clock deadline fault (``deadline_fault``, from
-  WallClockDeadline), when the IMU tilt exceeds ``max_tilt`` (the robot is falling), or
-  when more than ``max_sequence_gaps`` sequence numbers went missing since RUN was entered
-  (off by default; the gaps are always counted and reported).
+  obeys another controller, or none, acknowledges nothing of ours), on a wall-clock
+  deadline fault (``deadline_fault``, from WallClockDeadline), when the IMU tilt exceeds
+  ``max_tilt`` (the robot is falling), on a frozen encoder (a joint whose reading stays
+  bit-identical over ``frozen_encoder_samples`` statuses while the controller drives its
+  valve with at least ``frozen_encoder_current``: a flow-control valve at that current
+  moves the joint by many encoder counts per sample), or when more than
+  ``max_sequence_gaps`` sequence numbers went missing since RUN was entered (off by
+  default; the gaps are always counted and reported).
   DAMP is left by the ``reset`` input: a press (the input through 0.5 after it has been
   low since DAMP was entered) re-arms as soon as all is clear while the input stays
   pressed; a press that ends before all is clear does nothing (press again).  The
@@ -110,6 +115,7 @@ class SupervisorReason(IntEnum):
     ROBOT_REPLACED = 8       # RUN -> DAMP: stale stream while another robot instance publishes
     DEADLINE = 9             # RUN -> DAMP: wall-clock deadline fault (tick overruns)
     TILT = 10                # RUN -> DAMP: IMU tilt over max_tilt (falling)
+    FROZEN_ENCODER = 11      # RUN -> DAMP: a joint's encoder did not move under a large current
 
 
 class SupervisorStatus(IntEnum):
@@ -129,6 +135,8 @@ class SupervisorStatus(IntEnum):
     COMMAND_LAG            commands sent minus the latest acknowledged (0 unconnected)
     TILT                   [rad] IMU tilt of the latest valid status (0 without the imu input)
     FOREIGN_STATUSES       status_info FOREIGN (total)
+    FROZEN_ENCODER_SAMPLES the longest run, over the joints, of consecutive statuses with the
+                           joint's encoder reading unchanged under a large valve current
     """
 
     MODE = 0
@@ -145,6 +153,7 @@ class SupervisorStatus(IntEnum):
     COMMAND_LAG = 11
     TILT = 12
     FOREIGN_STATUSES = 13
+    FROZEN_ENCODER_SAMPLES = 14
 
 
 SUPERVISOR_STATUS_SIZE = len(SupervisorStatus)
@@ -180,6 +189,7 @@ class _Supervision(NamedTuple):
 
     state: np.ndarray      # _State layout
     log: np.ndarray        # transition ring
+    encoders: np.ndarray   # [last status sequence; previous joint positions (n); runs (n)]
     currents: np.ndarray   # safe valve currents [mA]
     changed: bool          # state differs from the committed one
     log_changed: bool      # a transition was appended
@@ -190,6 +200,9 @@ _INFO_USED = np.array([StatusInfo.VALID, StatusInfo.AGE, StatusInfo.SEQUENCE,
                        StatusInfo.SEQUENCE_GAPS, StatusInfo.FOREIGN_AGE,
                        StatusInfo.RELOCKS])
 _INFO_VALID, _INFO_AGE = int(StatusInfo.VALID), int(StatusInfo.AGE)
+#: Commands sent minus acknowledged up to which the controller's currents count as on the
+#: valves for the frozen-encoder check (2-3 in one process: RobotStatusEncoder's timing).
+_APPLIED_LAG = 5
 _COPIED = ("MODE", "REASON", "LAST_TRANSITION_TIME", "LAST_FROM_MODE", "TRANSITION_COUNT",
            "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT")
 _STATUS_FROM_STATE = np.array([SupervisorStatus[name] for name in _COPIED])
@@ -224,6 +237,13 @@ class SafetySupervisorConfig:
                             trigger DAMP (>= 1; None: not checked; needs ``sent_sequence``).
     max_tilt                [rad] in (0, pi]: the IMU tilt above which RUN is not entered and
                             RUN damps (needs the ``imu`` input); pi: not checked.
+    frozen_encoder_current  [mA] > 0: a controller current at least this large on a joint
+                            moves it (a flow-control valve meters oil: at 0.5 mA the Sarcos
+                            joints run at ~1.2 rad/s unloaded, ~12 encoder counts per ms) ...
+    frozen_encoder_samples  ... so this many consecutive statuses (>= 2) with the joint's
+                            reading bit-identical under such a current, in RUN with the robot
+                            acknowledging our latest commands, are a frozen encoder (needs
+                            the ``joint_position`` input); None: not checked.
     transition_log_capacity transitions kept in the log (>= 1; older ones are dropped, the
                             total stays in supervisor_status TRANSITION_COUNT).
     update_period           [s] > 0: period of the state-machine commit (the control period).
@@ -237,6 +257,8 @@ class SafetySupervisorConfig:
     max_sequence_gaps: Optional[int] = None
     max_command_lag: Optional[int] = 50
     max_tilt: float = math.radians(30.0)
+    frozen_encoder_current: float = 0.5
+    frozen_encoder_samples: Optional[int] = 10
     transition_log_capacity: int = 256
     update_period: float = 0.001
 
@@ -269,6 +291,8 @@ class SafetySupervisor(LeafSystem):
         (RobotCommandEncoder ``sent_sequence``), for the acknowledgement check.
       - ``imu`` (10): optional; from RobotStatusDecoder, for the tilt check.
       - ``deadline_fault`` (1): optional (unconnected = 0); > 0.5 is a deadline fault.
+      - ``joint_position`` (n) [rad]: optional; from RobotStatusDecoder, for the
+        frozen-encoder check.
 
     Output ports:
       - ``valve_command`` (n) [mA]: the safe currents (OFF: 0; RUN: clamped to
@@ -324,6 +348,16 @@ class SafetySupervisor(LeafSystem):
         self._max_tilt = float(config.max_tilt)
         self._controller = (None if controller_id is None
                             else split_instance_id(controller_id))
+        if not (math.isfinite(config.frozen_encoder_current)
+                and config.frozen_encoder_current > 0):
+            raise ValueError(f"SafetySupervisor: frozen_encoder_current must be > 0, "
+                             f"got {config.frozen_encoder_current}")
+        frozen = config.frozen_encoder_samples
+        if frozen is not None and (int(frozen) != frozen or frozen < 2):
+            raise ValueError(f"SafetySupervisor: frozen_encoder_samples must be None or an "
+                             f"integer >= 2, got {frozen}")
+        self._frozen_current = float(config.frozen_encoder_current)
+        self._frozen_samples = math.inf if frozen is None else int(frozen)
         capacity = config.transition_log_capacity
         if int(capacity) != capacity or capacity < 1:
             raise ValueError(f"SafetySupervisor: transition_log_capacity must be an integer "
@@ -341,6 +375,7 @@ class SafetySupervisor(LeafSystem):
         self._sent_port = self.DeclareVectorInputPort("sent_sequence", 1)
         self._imu_port = self.DeclareVectorInputPort("imu", 10)
         self._deadline_port = self.DeclareVectorInputPort("deadline_fault", 1)
+        self._position_port = self.DeclareVectorInputPort("joint_position", n)
 
         state0 = np.zeros(_STATE_SIZE)
         state0[_State.MODE] = CommandMode.OFF
@@ -349,11 +384,15 @@ class SafetySupervisor(LeafSystem):
         self._state_index = self.DeclareDiscreteState(state0)
         log0 = np.zeros(_LOG_ENTRY * self._log_capacity)
         self._log_index = self.DeclareDiscreteState(log0)
+        encoders0 = np.zeros(1 + 2 * n)
+        encoders0[1:1 + n] = np.nan
+        self._encoders_index = self.DeclareDiscreteState(encoders0)
 
         self._next = self.DeclareCacheEntry(
             "supervision after the current inputs",
             ValueProducer(allocate=lambda: Value[object](
-                _Supervision(state0.copy(), log0.copy(), np.zeros(n), False, False)),
+                _Supervision(state0.copy(), log0.copy(), encoders0.copy(), np.zeros(n), False,
+                             False)),
                 calc=self._calc_next),
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
                                    self.time_ticket()})
@@ -410,9 +449,28 @@ class SafetySupervisor(LeafSystem):
                      and self._deadline_port.Eval(context)[0] > 0.5)
         return lag, tilt, fault
 
+    def _encoders(self, context, info, valve_command, applied: bool):
+        """The frozen-encoder bookkeeping after the current inputs (a copy when a new
+        status arrived, else the committed array): per joint, the run of consecutive
+        statuses with an unchanged reading under |current| >= frozen_encoder_current.
+        Counted only while the currents reach the valves (``applied``: in RUN, the robot
+        acknowledging our latest commands); otherwise the runs restart."""
+        encoders = context.get_discrete_state(self._encoders_index).value()
+        sequence = info[StatusInfo.SEQUENCE]
+        if (not self._position_port.HasValue(context) or info[_INFO_VALID] <= 0
+                or sequence == encoders[0]):
+            return encoders
+        n = self._n
+        q = self._position_port.Eval(context)
+        pushed = np.abs(valve_command) >= self._frozen_current  # NaN: not pushed
+        still = q == encoders[1:1 + n]
+        runs = np.where(still & pushed & applied, encoders[1 + n:] + 1.0, 0.0)
+        return np.concatenate([[sequence], q, runs])
+
     def _step(self, state: np.ndarray, log: np.ndarray, info: np.ndarray,
               joint_velocity: np.ndarray, valve_command: np.ndarray, reset: float, now: float,
-              lag: float = 0.0, tilt: float = 0.0, deadline_fault: bool = False):
+              lag: float = 0.0, tilt: float = 0.0, deadline_fault: bool = False,
+              frozen_encoder: bool = False):
         """(state, log, changed, log changed) after the current inputs.
 
         Idempotent: stepping the result again with the same inputs changes nothing.
@@ -441,7 +499,7 @@ class SafetySupervisor(LeafSystem):
         # RUN is entered only when no RUN exit condition holds, so a second step with the
         # same inputs makes no further transition (idempotence)
         all_clear = (fresh and command_finite and over_limit == 0.0 and upright
-                     and not deadline_fault and lag <= self._max_lag)
+                     and not deadline_fault and lag <= self._max_lag and not frozen_encoder)
 
         target, why = mode, _NO_REASON
         if mode == _OFF:
@@ -462,6 +520,8 @@ class SafetySupervisor(LeafSystem):
                 target, why = _DAMP, SupervisorReason.DEADLINE
             elif not upright:
                 target, why = _DAMP, SupervisorReason.TILT
+            elif frozen_encoder:
+                target, why = _DAMP, SupervisorReason.FROZEN_ENCODER
             elif gaps - gaps_at_run > self._max_gaps:
                 target, why = _DAMP, SupervisorReason.SEQUENCE_GAPS
         elif reset_armed and pressed and all_clear and relocks == 0:
@@ -506,11 +566,17 @@ class SafetySupervisor(LeafSystem):
         joint_velocity = self._velocity_port.Eval(context)
         valve_command = self._valve_port.Eval(context)
         lag, tilt, deadline_fault = self._checks(context, info)
+        encoders = self._encoders(context, info, valve_command,
+                                  state[_STATE_MODE] == _RUN and lag <= _APPLIED_LAG)
+        frozen = bool((encoders[1 + self._n:] >= self._frozen_samples).any())
         state, log, changed, log_changed = self._step(
             state, log, info, joint_velocity, valve_command, self._reset_input(context),
-            context.get_time(), lag, tilt, deadline_fault)
+            context.get_time(), lag, tilt, deadline_fault, frozen)
+        encoders_changed = encoders is not context.get_discrete_state(
+            self._encoders_index).value()
         currents = self._safe_currents(state[_STATE_MODE], info, joint_velocity, valve_command)
-        value.set_value(_Supervision(state, log, currents, changed, log_changed))
+        value.set_value(_Supervision(state, log, encoders, currents,
+                                     changed or encoders_changed, log_changed))
 
     def _calc_valve_command(self, context, output: BasicVector):
         output.SetFromVector(self._next.Eval(context).currents)
@@ -529,6 +595,7 @@ class SafetySupervisor(LeafSystem):
         status[O.REJECTED_STATUSES] = info[StatusInfo.REJECTED]
         status[O.FOREIGN_STATUSES] = info[StatusInfo.FOREIGN]
         status[O.COMMAND_LAG], status[O.TILT], _ = self._checks(context, info)
+        status[O.FROZEN_ENCODER_SAMPLES] = self._next.Eval(context).encoders[1 + self._n:].max()
         clamped = 0
         if state[S.MODE] == CommandMode.RUN:
             clamped = int(np.count_nonzero(np.abs(self._valve_port.Eval(context))
@@ -554,6 +621,7 @@ class SafetySupervisor(LeafSystem):
         if not supervision.changed:
             return EventStatus.DidNothing()
         discrete_state.set_value(self._state_index, supervision.state)
+        discrete_state.set_value(self._encoders_index, supervision.encoders)
         if supervision.log_changed:
             discrete_state.set_value(self._log_index, supervision.log)
         return EventStatus.Succeeded()
