@@ -148,7 +148,10 @@ def orchestrate(out_path):
     subprocess.run(["ip", "link", "set", "lo", "up"], check=True)
     subprocess.run(["ip", "route", "add", "224.0.0.0/4", "dev", "lo"], check=True)
     cli = ["-m", "hid_drake.cli"]
-    common = ["--lcm-url", URL, "--realtime-rate", RATE]
+    # the machine is shared: a loaded moment must not end the run on a deadline fault (the
+    # deadline has its own tests, with a scripted clock); overruns are still counted
+    common = ["--lcm-url", URL, "--realtime-rate", RATE, "--max-overruns", "1000000",
+              "--max-tick-gap", "5"]
     report = {}
     robot_a = _Process(cli + ["robot-sim", *common, "--duration", "1000"])
     robot_a.wait_for("robot instance", 120)
