@@ -41,9 +41,9 @@ no wall-clock deadline fault, the robot acknowledging our commands (lag at most
   station's LCM reset (HID_ROBOT_RESET) holds the input for ``reset_hold_time``.
   Never after the decoder has relocked onto a new robot instance (``status_info``
   RELOCKS > 0): the controller's estimator and torque loop hold the old robot's state
-  (in a two-process run, re-arming onto a restarted robot damped again on the velocity
-  limit 94 ms later and the robot fell); the reset relocks the link, and a new controller
-  process is the way back to RUN (the robot accepts it in its safe state).
+  (in two-process runs, re-arming onto a restarted robot damped again on the velocity
+  limit 24-94 ms later, and once the robot fell); the reset relocks the link, and a new
+  controller process is the way back to RUN (the robot accepts it in its safe state).
 
 What "damp" means for a servo valve.  The Moog Series 30 valves of the paper's robot
 (Sect. III-A) are flow-control valves: the current sets the spool opening and so the oil
