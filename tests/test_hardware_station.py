@@ -30,7 +30,7 @@ from lcm_fakes import (
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.lcm import DrakeLcm, DrakeLcmParams
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, EventStatus, LeafSystem
 from pydrake.systems.lcm import ApplyLcmBusConfig, LcmBuses, LcmInterfaceSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
@@ -52,6 +52,7 @@ from hid_drake.lcm import (
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
     CommandMode,
+    join_instance_id,
     lcmt_hydraulic_robot_command,
     lcmt_hydraulic_robot_status,
 )
@@ -80,6 +81,7 @@ Q_TARGET = np.array([0.5, -0.3, 0.4, 0.2])
 KP = 5.0               # mA/rad: |i| <= 2.5 mA, |v| <= 0.5 rad/s in normal operation
 WIRE_STATUS, WIRE_COMMAND = "WIRE_STATUS", "WIRE_COMMAND"
 TIMEOUT = 0.0207       # s; off the 0.5 ms grid of receipt and commit times
+CONTROLLER_ID, ROBOT_ID = 0x5EED_0001, 0x5EED_0002
 
 
 def _hardware_alone(url, robot=ROBOT, **config):
@@ -105,7 +107,7 @@ def test_ports_are_the_station_interface_plus_the_supervisor():
     assert {name: port.size() for name, port in outputs.items() if name != "transitions"} == {
         "joint_position": N, "joint_velocity": N, "load_cell_force": N, "imu": 10,
         "foot_wrenches": 6 * C, "status_info": STATUS_INFO_SIZE,
-        "supervisor_status": SUPERVISOR_STATUS_SIZE}
+        "supervisor_status": SUPERVISOR_STATUS_SIZE, "reset_info": 3}
     assert "transitions" in outputs
     assert station_interface_sizes(station) == (N, C)
     # the station makes its own bus and pumps it
@@ -327,16 +329,20 @@ class _Loop:
     """LcmLoopbackStation(fake robot) + PdValveController, with a _Network in between."""
 
     def __init__(self, url, status_policy=None, command_policy=None, controller=None,
-                 supervisor=None, command_timeout=0.020, robot=ROBOT, q0=None):
+                 supervisor=None, command_timeout=0.020, robot=ROBOT, q0=None,
+                 hold_stiffness=0.0, hold_damping=0.0):
+        """The robot's safe state is zero current unless hold gains are given."""
         supervisor = supervisor or SafetySupervisorConfig(status_timeout=TIMEOUT)
         hardware_config = HardwareStationConfig(supervisor=supervisor)
         stand_in_config = RobotStandInConfig(status_channel=WIRE_STATUS,
                                              command_channel=WIRE_COMMAND,
-                                             command_timeout=command_timeout)
+                                             command_timeout=command_timeout,
+                                             hold_stiffness=[hold_stiffness],
+                                             hold_damping=[hold_damping])
         builder = DiagramBuilder()
         self.station = builder.AddSystem(make_lcm_loopback_station(
             make_fake_station(q0=q0, speed_per_ma=SPEED_PER_MA), robot, hardware_config,
-            stand_in_config, lcm_url=url))
+            stand_in_config, lcm_url=url, controller_id=CONTROLLER_ID, robot_id=ROBOT_ID))
         self.network = _Network(self.station.lcm, status_policy, command_policy)
         self.controller = builder.AddSystem(controller or PdValveController(Q_TARGET, kp=KP))
         connect_station_and_controller(builder, self.station, self.controller)
@@ -707,9 +713,11 @@ def test_statistics_and_end_to_end_latency_of_a_faulty_loop():
     # one given at initialization, not sent)
     assert stats["status_messages"] == 30 and stats["command_messages"] == 30
     assert stats["statuses"] == {"accepted": 29, "rejected": 2, "malformed": 2,
-                                 "out_of_order": 0, "dropped": 2}
-    assert stats["commands"] == {"accepted": 30, "rejected": 0, "dropped": 0,
+                                 "out_of_order": 0, "foreign": 0, "dropped": 2, "relocks": 0}
+    assert stats["commands"] == {"accepted": 30, "rejected": 0, "foreign": 0, "dropped": 0,
                                  "watchdog_trips": 0}
+    assert stats["controller_id"] == CONTROLLER_ID and stats["robot_id"] == ROBOT_ID
+    assert 0 < stats["command_lag"] <= 3
     assert stats["safe_mode_entries"] == 0 and stats["mode"] == "run"
     assert stats["transitions"] == [{"time_s": 0.0, "from": "off", "to": "run",
                                      "reason": "first_valid_status"}]
@@ -774,12 +782,41 @@ def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes
     import json
 
     from hid_drake.cli import main
+    _robot_answering_once(monkeypatch, "memq://cli_hardware")
+    code = main(["hardware", "--lcm-url", "memq://cli_hardware", "--duration", "0.05",
+                 "--realtime-rate", "1000", "--quiet", "--first-status-timeout", "1",
+                 "--no-wall-clock-deadline"])
+    captured = capsys.readouterr()
+    assert captured.out.startswith("{"), (code, captured.err)
+    stats = json.loads(captured.out)
+    assert code == 1
+    assert [(t["to"], t["reason"]) for t in stats["transitions"]] == [
+        ("run", "first_valid_status"), ("damp", "status_timeout")]
+    # each transition printed when it happened, and why the exit code is 1
+    err = captured.err.splitlines()
+    assert any(line.startswith("supervisor: t = 0.000 s") and "off -> run (first_valid_status)"
+               in line for line in err), err
+    assert any("run -> damp (status_timeout)" in line for line in err), err
+    assert any(line.startswith("hardware: entered damp at t = 0.021 s: status_timeout: no valid "
+                               "status") for line in err), err
+    assert list(stats["end_to_end_latency_ms"]) == ["unavailable"]
+    assert "two processes" in stats["end_to_end_latency_ms"]["unavailable"]
+    # the status was received at t0; the default timeout is 20 ms (damp at the first
+    # control tick where its age exceeds it)
+    assert stats["transitions"][1]["time_s"] == pytest.approx(0.021, abs=1.5e-3)
+    # commands at 0 .. 50 ms; the last one is not pumped (seen) before the run ends
+    assert stats["statuses"]["accepted"] == 1 and stats["command_messages"] == 50
+
+
+def _robot_answering_once(monkeypatch, url, imu=IMU_AT_REST):
+    """The fake controller, and a robot that sends one status when the station listens
+    (joints at zero: straight legs)."""
     _fake_controller_module(monkeypatch)
-    lcm = DrakeLcm("memq://cli_hardware")
+    lcm = DrakeLcm(url)
     monkeypatch.setattr("hid_drake.diagrams.hardware.make_lcm",
                         lambda buses, bus, lcm_url=None: (lcm, LcmBuses()))
     names = robot_interface(load_robot_description("sarcos_lower_body")).joint_names
-    status = make_status_message(names, np.zeros(14), np.zeros(14), np.zeros(14), IMU_AT_REST,
+    status = make_status_message(names, np.zeros(14), np.zeros(14), np.zeros(14), imu,
                                  np.zeros(12), utime=5, sequence=1)
     wait = HardwareStation.wait_for_first_status
 
@@ -789,19 +826,68 @@ def test_cli_hardware_starts_from_the_first_status_and_damps_when_the_robot_goes
         return wait(station, timeout)
 
     monkeypatch.setattr(HardwareStation, "wait_for_first_status", robot_answers_once)
-    code = main(["hardware", "--lcm-url", "memq://cli_hardware", "--duration", "0.05",
+
+
+def test_cli_hardware_damps_on_wall_clock_overruns_and_says_so(capsys, monkeypatch):
+    """At --realtime-rate 1000 a 1 ms tick has 1 us of wall time: every tick overruns (> 2
+    us), and the first gap is longer than --max-tick-gap / rate = 20 us: a deadline fault
+    at the tick at 1 ms, committed by the supervisor at 2 ms (long before the 20 ms status
+    timeout)."""
+    import json
+
+    from hid_drake.cli import main
+    _robot_answering_once(monkeypatch, "memq://cli_deadline")
+    code = main(["hardware", "--lcm-url", "memq://cli_deadline", "--duration", "0.03",
                  "--realtime-rate", "1000", "--quiet", "--first-status-timeout", "1"])
     captured = capsys.readouterr()
-    assert captured.out.startswith("{"), (code, captured.err)
     stats = json.loads(captured.out)
     assert code == 1
     assert [(t["to"], t["reason"]) for t in stats["transitions"]] == [
-        ("run", "first_valid_status"), ("damp", "status_timeout")]
-    # the status was received at t0; the default timeout is 20 ms (damp at the first
-    # control tick where its age exceeds it)
-    assert stats["transitions"][1]["time_s"] == pytest.approx(0.021, abs=1.5e-3)
-    # commands at 0 .. 50 ms; the last one is not pumped (seen) before the run ends
-    assert stats["statuses"]["accepted"] == 1 and stats["command_messages"] == 50
+        ("run", "first_valid_status"), ("damp", "deadline")]
+    assert stats["transitions"][1]["time_s"] == pytest.approx(0.002, abs=1e-9)
+    wall = stats["wall_clock"]
+    assert wall["overruns"] == wall["ticks"] - 1 and sum(wall["gap_histogram_ms"].values()) \
+        == wall["ticks"] - 1
+    err = captured.err
+    assert "wall clock: tick gap" in err and "hardware: entered damp at t = 0.002 s" in err
+    assert "overran the wall-clock budget" in err
+
+
+def test_the_base_height_above_the_soles_by_leg_kinematics():
+    from hid_drake.diagrams.hardware import base_height_above_soles
+    description = load_robot_description("sarcos_lower_body")
+    names = robot_interface(description).joint_names
+    standing = np.array([description.standing_joint_positions.get(n, 0.0) for n in names])
+    # the standing pose puts the soles on z = 0 (robots.py): the base's z is the height
+    assert base_height_above_soles(description) == pytest.approx(
+        description.standing_base_position[2], rel=1e-12)
+
+    def status(q, quaternion=(1.0, 0.0, 0.0, 0.0)):
+        return make_status_message(names, q, np.zeros(14), np.zeros(14),
+                                   np.concatenate([quaternion, IMU_AT_REST[4:]]), np.zeros(12),
+                                   utime=1, sequence=1)
+
+    assert base_height_above_soles(description, status(standing)) == pytest.approx(
+        description.standing_base_position[2], rel=1e-12)
+    crouch = standing.copy()
+    for side in "lr":
+        crouch[names.index(f"{side}_knee_flexion")] = 1.6
+    low = base_height_above_soles(description, status(crouch))
+    assert low < 0.9 * description.standing_base_position[2]
+    # lying on its back: the base is about level with the feet
+    lying = base_height_above_soles(description, status(
+        standing, (np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0)))
+    assert abs(lying) < 0.05
+
+
+def test_cli_hardware_refuses_to_start_a_robot_that_is_not_standing(capsys, monkeypatch):
+    """The first status says the pelvis is pitched 90 deg (lying; joints at zero): exit 2,
+    before anything is commanded."""
+    lying = np.array([np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0, 0, 0, 0, 0, 0, 9.81])
+    _robot_answering_once(monkeypatch, "memq://cli_lying", imu=lying)
+    _one_error_line(capsys, ["hardware", "--lcm-url", "memq://cli_lying", "--duration", "0.01",
+                             "--realtime-rate", "1000", "--quiet", "--first-status-timeout",
+                             "1"], "the robot is not standing", "stand it up")
 
 
 def test_cli_hardware_without_a_robot_is_a_one_line_error(capsys, monkeypatch):
@@ -916,6 +1002,236 @@ def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
     stats = lcm_statistics(loopback, run.context, monitor)
     assert stats["mode"] == "run" and stats["safe_mode_entries"] == 0
     assert stats["statuses"]["rejected"] == 0 and stats["statuses"]["dropped"] == 0
-    assert stats["commands"] == {"accepted": 2000, "rejected": 0, "dropped": 0,
+    assert stats["commands"] == {"accepted": 2000, "rejected": 0, "foreign": 0, "dropped": 0,
                                  "watchdog_trips": 0}
     assert stats["end_to_end_latency_ms"]["max"] == pytest.approx(2.0)
+
+
+# ---------------------------------------------------------------------- peer identity
+
+OTHER_ROBOT = 0x0BAD_0BAD_0BAD
+
+
+def test_a_third_publisher_is_counted_foreign_and_never_reaches_the_controller():
+    """Another process sends well-formed statuses with far higher sequence numbers (it
+    used to lock the real robot out): the decoder stays locked onto the real robot.  The
+    subscriber keeps the latest message of a tick, so each intruder status displaces one of
+    the robot's (every second tick from 10 ms on)."""
+    def status_policy(msg):
+        if msg.utime < 10_000 or msg.sequence % 2:
+            return [msg]
+        intruder = lcmt_hydraulic_robot_status.decode(msg.encode())
+        intruder.robot_id, intruder.sequence = OTHER_ROBOT, msg.sequence + 500
+        intruder.joint_position = [9.0e-3] * N  # readings the real robot never had
+        return [intruder]
+
+    loop = _Loop("memq://loop_intruder", status_policy=status_policy)
+    loop.run(0.060)
+    t, info = loop.log("status_info")
+    final = info[:, -1]
+    # statuses published at 10.5 .. 59.5 ms; the even sequences of them are the intruder's
+    intruded = sum(1 for s in range(12, 62) if s % 2 == 0)
+    assert final[StatusInfo.FOREIGN] == intruded and final[StatusInfo.OUT_OF_ORDER] == 0
+    assert final[StatusInfo.SEQUENCE_GAPS] == intruded
+    assert [tr.to_mode for tr in loop.transitions()] == [RUN]
+    _, supervisor = loop.log("supervisor_status")
+    assert supervisor[SupervisorStatus.FOREIGN_STATUSES, -1] == intruded
+    loop.assert_controller_saw_only_real_readings()
+
+
+def _restarting_robot(restart_time, sequence_offset):
+    """A network that makes the robot look restarted from ``restart_time`` on: a new
+    instance id and sequence numbers from 1 again."""
+    def status_policy(msg):
+        if msg.utime >= restart_time * 1e6:
+            msg.robot_id = OTHER_ROBOT
+            msg.sequence -= sequence_offset
+        return [msg]
+    return status_policy
+
+
+def test_a_restarted_robot_damps_and_is_relocked_only_by_an_lcm_reset_but_not_rerun():
+    from hid_drake.lcm.reset import send_reset
+    loop = _Loop("memq://loop_restart", status_policy=_restarting_robot(0.030, 30))
+    loop.run(0.080)
+    damp = loop.transitions()[1]
+    assert (damp.from_mode, damp.to_mode, damp.reason) == (RUN, DAMP, R.ROBOT_REPLACED)
+    # the last status of the old instance was published at 29.5 ms
+    assert damp.time == pytest.approx(np.ceil((0.0295 + TIMEOUT) / DT) * DT, abs=1e-12)
+    t, info = loop.log("status_info")
+    assert info[StatusInfo.FOREIGN, -1] == 50 and info[StatusInfo.SEQUENCE, -1] == 31
+    send_reset(loop.station.lcm, controller_id=CONTROLLER_ID + 1)  # another controller's
+    loop.run(0.090)
+    assert len(loop.transitions()) == 2
+    send_reset(loop.station.lcm, controller_id=CONTROLLER_ID)  # the operator's reset
+    loop.run(0.100)
+    # relocked onto the new instance: its statuses are accepted again ...
+    t, info = loop.log("status_info")
+    final = info[:, -1]
+    assert final[StatusInfo.RELOCKS] == 1 and final[StatusInfo.AGE] < TIMEOUT
+    loop.assert_controller_saw_only_real_readings()
+    # ... but this controller's state is the old robot's: no RUN, whatever the resets
+    loop.reset(1.0)
+    loop.run(0.105)
+    loop.reset(0.0)
+    loop.run(0.110)
+    loop.reset(1.0)
+    loop.run(0.115)
+    assert [tr.to_mode for tr in loop.transitions()] == [RUN, DAMP]
+    assert join_instance_id(final[StatusInfo.ROBOT_ID_HIGH],
+                            final[StatusInfo.ROBOT_ID_LOW]) == OTHER_ROBOT
+    station_context = loop.station.GetMyContextFromRoot(loop.context)
+    reset_info = loop.station.GetOutputPort("reset_info").Eval(station_context)
+    assert reset_info[0] == 1 and reset_info[1] == 1  # accepted, rejected
+    loop.assert_controller_saw_only_real_readings()
+
+
+def test_a_robot_that_stops_acknowledging_our_commands_damps_on_the_lag():
+    """From 30 ms the statuses say the robot applies another controller's commands."""
+    def status_policy(msg):
+        if msg.utime >= 30_000:
+            msg.controller_id = CONTROLLER_ID + 7
+        return [msg]
+
+    loop = _Loop("memq://loop_lag", status_policy=status_policy)
+    loop.run(0.080)
+    damp = loop.transitions()[1]
+    assert (damp.from_mode, damp.to_mode, damp.reason) == (RUN, DAMP, R.COMMAND_LAG)
+    # nothing of ours is acknowledged: the lag is the number of commands sent, over 50
+    # after the 51st command (published at 50.5 ms), committed at the next tick
+    assert damp.time == pytest.approx(0.051, abs=1.5e-3)
+    t, supervisor = loop.log("supervisor_status")
+    assert (supervisor[SupervisorStatus.COMMAND_LAG, t < 0.029] <= 3).all()
+
+
+def test_a_falling_robot_damps_and_a_reset_rearms_only_once_it_is_upright():
+    """From 20 ms the IMU reads 40 deg of roll (the default max_tilt is 30 deg), from 60 ms
+    upright again."""
+    tilted = [np.cos(np.radians(40) / 2), np.sin(np.radians(40) / 2), 0.0, 0.0]
+
+    def status_policy(msg):
+        if 20_000 <= msg.utime < 60_000:
+            msg.imu_orientation = tilted
+        return [msg]
+
+    loop = _Loop("memq://loop_fallen", status_policy=status_policy)
+    loop.run(0.040)
+    damp = loop.transitions()[1]
+    assert (damp.to_mode, damp.reason) == (DAMP, R.TILT)
+    assert damp.time == pytest.approx(0.0215, abs=1e-3)
+    _, supervisor = loop.log("supervisor_status")
+    assert supervisor[SupervisorStatus.TILT, -1] == pytest.approx(np.radians(40), rel=1e-9)
+    loop.reset(1.0)  # held while the robot lies there: nothing
+    loop.run(0.055)
+    assert len(loop.transitions()) == 2
+    loop.run(0.070)  # upright again, the reset still held: RUN
+    rerun = loop.transitions()[2]
+    assert (rerun.to_mode, rerun.reason) == (RUN, R.RESET)
+    assert 0.060 < rerun.time < 0.063
+
+
+def test_the_robots_safe_state_holds_the_joints_where_damp_found_them():
+    """A runaway controller: DAMP on the velocity limit; the stand-in's valves then hold
+    the angles of the damp instant with their own encoders (the fake robot moves at
+    0.2 rad/s per mA: a hold current k_p (q_hold - q) returns it there)."""
+    stiffness = 20.0
+    controller = PdValveController(Q_TARGET, kp=KP, runaway_time=0.030, runaway_current=30.0)
+    loop = _Loop("memq://loop_hold", controller=controller, hold_stiffness=stiffness)
+    loop.run(0.120)
+    damp = loop.transitions()[1]
+    assert damp.reason == R.VELOCITY_LIMIT
+    t, applied = loop.log("applied_valve_command")
+    _, info = loop.log("command_info")
+    _, true = loop.log("true_state")
+    holding = info[CommandInfo.HOLDING] == 1
+    first = np.argmax(holding)
+    assert t[first] == pytest.approx(damp.time + DT, abs=1.5 * DT)
+    assert holding[first:].all()
+    # the law, recomputed from the logged encoder readings and the captured angles
+    q_hold = true[:N, first]
+    k = np.flatnonzero(holding)
+    np.testing.assert_allclose(applied[:, k], np.clip(stiffness * (q_hold[:, None]
+                                                                   - true[:N, k]), -RATED, RATED),
+                               rtol=0, atol=1e-12)
+    assert (true[:N, k] == q_hold[:, None]).all()  # held where damp found it
+
+
+class _FrozenEncoder(LeafSystem):
+    """joint_position passed through until ``freeze_time``, then joint ``joint`` reads the
+    value it had then (a frozen encoder), the others still pass."""
+
+    def __init__(self, n, joint, freeze_time):
+        super().__init__()
+        self._joint, self._freeze_time = joint, freeze_time
+        self._input = self.DeclareVectorInputPort("joint_position", n)
+        self._held = self.DeclareDiscreteState(1)
+        self.DeclareVectorOutputPort("joint_position", n, self._calc,
+                                     prerequisites_of_calc={self.all_sources_ticket()})
+        self.DeclarePeriodicDiscreteUpdateEvent(DT, 0.0, self._update)
+
+    def _update(self, context, discrete_state):
+        if context.get_time() < self._freeze_time:
+            discrete_state.set_value(self._held, [self._input.Eval(context)[self._joint]])
+        return EventStatus.Succeeded()
+
+    def _calc(self, context, output):
+        q = self._input.Eval(context).copy()
+        if context.get_time() >= self._freeze_time:
+            q[self._joint] = context.get_discrete_state(self._held).value()[0]
+        output.SetFromVector(q)
+
+
+def _with_frozen_encoder(station, joint, freeze_time):
+    """The station Diagram with joint ``joint``'s encoder frozen from ``freeze_time``."""
+    builder = DiagramBuilder()
+    builder.AddSystem(station)
+    n = station.GetOutputPort("joint_position").size()
+    frozen = builder.AddSystem(_FrozenEncoder(n, joint, freeze_time))
+    builder.Connect(station.GetOutputPort("joint_position"), frozen.get_input_port())
+    for i in range(station.num_input_ports()):
+        port = station.get_input_port(i)
+        builder.ExportInput(port, port.get_name())
+    for i in range(station.num_output_ports()):
+        port = station.get_output_port(i)
+        if port.get_name() != "joint_position":
+            builder.ExportOutput(port, port.get_name())
+    builder.ExportOutput(frozen.get_output_port(), "joint_position")
+    diagram = builder.Build()
+    diagram.set_name("station")
+    return diagram
+
+
+@pytest.mark.slow
+def test_full_chain_a_frozen_knee_encoder_is_detected_before_the_robot_falls():
+    """The full chain through LCM; the left knee's encoder freezes at 0.25 s, before a 100
+    N push at 0.3 s.  Undetected (frozen_encoder_current 2 mA: the controller never drove
+    the knee that hard) the robot fell at ~2 s, the supervisor damping on the velocity limit
+    at 2.04 s.  At the default 0.5 mA the supervisor damps on the frozen encoder at 1.08 s
+    and the robot, held by its valves, stands to the end (3 s).  The clean 100 N push of
+    test_full_chain_through_lcm_balances_a_100_n_push runs with the same check: no damp."""
+    from hid_drake.diagrams import simulation
+    from hid_drake.diagrams.scenario import BalanceScenario, PushScenario
+    from hid_drake.experiments.balance import run_balance
+    scenario = BalanceScenario(duration=3.0, meshcat=False,
+                               pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)])
+    description = load_robot_description(scenario.robot)
+    robot = robot_interface(description)
+    knee = robot.joint_names.index("l_knee_flexion")
+    made = {}
+
+    def wrap(station):
+        made["loopback"] = make_lcm_loopback_station(
+            _with_frozen_encoder(station, knee, 0.25), robot, scenario.hardware_station,
+            lcm_url="memq://frozen_knee", control_period=scenario.control_period,
+            expose_reset=False)
+        return made["loopback"]
+
+    sim = simulation.build_simulation(scenario, wrap_station=wrap)
+    run = run_balance(scenario, sim=sim)
+    loopback = made["loopback"]
+    transitions = loopback.GetOutputPort("transitions").Eval(
+        loopback.GetMyContextFromRoot(run.context))
+    damp = [t for t in transitions if t.to_mode == DAMP]
+    assert damp and damp[0].reason == R.FROZEN_ENCODER, transitions
+    assert 0.25 < damp[0].time < 1.5, damp
+    assert run.summary["survived"], run.summary["survival_checks"]

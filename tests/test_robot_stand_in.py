@@ -26,6 +26,8 @@ from hid_drake.diagrams.robot_stand_in import (
     make_robot_stand_in,
 )
 from hid_drake.lcm import (
+    join_instance_id,
+    split_instance_id,
     DEFAULT_COMMAND_CHANNEL,
     DEFAULT_STATUS_CHANNEL,
     CommandMode,
@@ -43,10 +45,15 @@ OFF, DAMP, RUN = CommandMode.OFF, CommandMode.DAMP, CommandMode.RUN
 SPEED_PER_MA = 0.2
 
 
-def _command(sequence, currents, mode=RUN, utime=None):
+CONTROLLER_ID = 0x1234_5678_9ABC
+
+
+def _command(sequence, currents, mode=RUN, utime=None, controller_id=CONTROLLER_ID, robot_id=0):
     msg = lcmt_hydraulic_robot_command()
     msg.utime = 1000 * sequence if utime is None else utime
     msg.sequence = sequence
+    msg.controller_id = controller_id
+    msg.robot_id = robot_id
     msg.num_joints = len(currents)
     msg.valve_current = list(currents)
     msg.mode = int(mode)
@@ -196,20 +203,55 @@ def test_receiver_obeys_a_restarted_controller_only_after_its_watchdog_tripped()
     for sequence in range(1, 6):
         rx.give(_command(sequence, [1.0] * N))
         rx.step()
-    rx.give(_command(1, [3.0] * N, utime=99))   # a new controller, while the old is fresh
+    new_controller = CONTROLLER_ID + 1
+    rx.give(_command(1, [3.0] * N, utime=99, controller_id=new_controller))  # old one fresh
+    rx.step()
+    assert rx.info()[CommandInfo.FOREIGN] == 1 and rx.applied()[0] == 1.0
+    rx.give(_command(1, [3.0] * N, utime=98))  # the locked controller numbering from 1 again
     rx.step()
     assert rx.info()[CommandInfo.OUT_OF_ORDER] == 1 and rx.applied()[0] == 1.0
     rx.step(11)                                   # silence: the watchdog trips
     assert rx.info()[CommandInfo.TIMED_OUT] == 1
-    rx.give(_command(1, [2.0] * N, utime=100))
+    rx.give(_command(2, [3.0] * N, utime=97))  # the same instance again: still out of order
+    rx.step()
+    assert rx.info()[CommandInfo.OUT_OF_ORDER] == 2 and (rx.applied() == 0).all()
+    rx.give(_command(1, [2.0] * N, utime=100, controller_id=new_controller))
     rx.step()
     info = rx.info()
     np.testing.assert_array_equal(rx.applied(), np.full(N, 2.0))
     assert info[CommandInfo.RESTARTS] == 1 and info[CommandInfo.SEQUENCE] == 1
     assert info[CommandInfo.SEQUENCE_GAPS] == 0 and info[CommandInfo.TIMED_OUT] == 0
-    rx.give(_command(2, [2.5] * N, utime=101))
+    assert join_instance_id(info[CommandInfo.CONTROLLER_ID_HIGH],
+                            info[CommandInfo.CONTROLLER_ID_LOW]) == new_controller
+    rx.give(_command(2, [2.5] * N, utime=101, controller_id=new_controller))
     rx.step()
     assert rx.applied()[0] == 2.5 and rx.info()[CommandInfo.RESTARTS] == 1
+    rx.give(_command(6, [9.0] * N, utime=102))  # the old controller is back: foreign now
+    rx.step()
+    assert rx.applied()[0] == 2.5 and rx.info()[CommandInfo.FOREIGN] == 2
+    echo = rx.system.GetOutputPort("command_echo").Eval(rx.context)
+    np.testing.assert_array_equal(echo, [101.0, *split_instance_id(new_controller)])
+
+
+def test_receiver_ignores_commands_for_another_robot_and_commands_without_an_id():
+    rx = RobotCommandReceiver(N, robot_id=42)
+    context = rx.CreateDefaultContext()
+    simulator = Simulator(rx, context)
+    port = rx.GetInputPort("lcm_command")
+    given = [(_command(1, [1.0] * N, robot_id=43), "FOREIGN"),
+             (_command(2, [1.0] * N, controller_id=0), "INVALID"),
+             (_command(3, [1.0] * N, robot_id=-1), "INVALID"),
+             (_command(4, [2.0] * N, robot_id=42), None),
+             (_command(5, [3.0] * N, robot_id=0), None)]  # 0: not yet locked onto a robot
+    for k, (msg, verdict) in enumerate(given, start=1):
+        port.FixValue(context, msg)
+        simulator.AdvanceTo(k * DT)
+    info = rx.GetOutputPort("command_info").Eval(context)
+    assert info[CommandInfo.FOREIGN] == 1 and info[CommandInfo.INVALID] == 2
+    assert info[CommandInfo.ACCEPTED] == 2
+    np.testing.assert_array_equal(rx.GetOutputPort("valve_command").Eval(context), [3.0] * N)
+    with pytest.raises(ValueError, match="instance id"):
+        RobotCommandReceiver(N, robot_id=0)
 
 
 @pytest.mark.parametrize("kwargs", [dict(num_joints=0), dict(num_joints=1.5),
@@ -263,7 +305,9 @@ def test_stand_in_over_memq_against_a_scripted_controller():
     silent controller give zero current."""
     lcm = DrakeLcm("memq://stand_in_script")
     stand_in = make_robot_stand_in(make_fake_station(speed_per_ma=SPEED_PER_MA), NAMES,
-                                   RobotStandInConfig(command_timeout=0.0055), lcm=lcm)
+                                   RobotStandInConfig(command_timeout=0.0055,
+                                                      hold_stiffness=[0.0], hold_damping=[0.0]),
+                                   lcm=lcm)
     statuses = []
     lcm.Subscribe(DEFAULT_STATUS_CHANNEL,
                   lambda data: statuses.append(lcmt_hydraulic_robot_status.decode(data)))
@@ -320,6 +364,7 @@ def test_loopback_station_has_the_station_ports_and_private_buses():
     assert inputs == {"valve_command", "reset"}
     assert outputs == {"joint_position", "joint_velocity", "load_cell_force", "imu",
                        "foot_wrenches", "status_info", "supervisor_status", "transitions",
+                       "reset_info",
                        "true_state", "applied_valve_command", "command_info"}
     assert a.get_name() == "station" and a.lcm is not b.lcm
     received = []
@@ -327,3 +372,88 @@ def test_loopback_station_has_the_station_ports_and_private_buses():
     a.lcm.Publish(DEFAULT_STATUS_CHANNEL, b"not for b")
     b.lcm.HandleSubscriptions(0)
     assert received == []
+
+
+def test_receiver_safe_state_holds_each_joint_on_its_own_encoder():
+    """OFF, DAMP, before the first command, after the watchdog: i = clip(k_p (q_hold - q)
+    - k_d v) with q_hold the encoder reading when the safe state began."""
+    kp, kd = np.array([20.0, 10.0, 5.0, 40.0]), 0.1
+    rated = 2.0
+    rx = RobotCommandReceiver(N, command_timeout=0.0055, rated_current=rated,
+                              hold_stiffness=kp, hold_damping=kd)
+    context = rx.CreateDefaultContext()
+    simulator = Simulator(rx, context)
+    command, q_port, v_port = (rx.GetInputPort(name) for name in
+                               ("lcm_command", "joint_position", "joint_velocity"))
+    command.FixValue(context, lcmt_hydraulic_robot_command())
+    q0 = np.array([0.1, -0.2, 0.3, 0.0])
+    q_port.FixValue(context, q0)
+    v_port.FixValue(context, np.zeros(N))
+    simulator.AdvanceTo(DT)  # no command yet: holding q0
+    valve = rx.GetOutputPort("valve_command")
+    info = rx.GetOutputPort("command_info")
+    assert info.Eval(context)[CommandInfo.HOLDING] == 1
+    q, v = q0 + [0.01, -0.02, 1.0, 0.0], np.array([0.5, 0.0, 0.0, -1.0])
+    q_port.FixValue(context, q)
+    v_port.FixValue(context, v)
+    np.testing.assert_allclose(valve.Eval(context), np.clip(kp * (q0 - q) - kd * v,
+                                                            -rated, rated), rtol=1e-15)
+    command.FixValue(context, _command(1, [1.5] * N, mode=RUN))  # RUN: the command
+    simulator.AdvanceTo(2 * DT)
+    np.testing.assert_array_equal(valve.Eval(context), [1.5] * N)
+    assert info.Eval(context)[CommandInfo.HOLDING] == 0
+    q_damp = q + 0.05
+    q_port.FixValue(context, q_damp)
+    command.FixValue(context, _command(2, [1.5] * N, mode=DAMP))  # DAMP: hold from here
+    simulator.AdvanceTo(3 * DT)
+    q_port.FixValue(context, q_damp + 0.01)
+    v_port.FixValue(context, np.zeros(N))
+    np.testing.assert_allclose(valve.Eval(context), np.clip(kp * -0.01, -rated, rated),
+                               rtol=1e-12)
+    q_port.FixValue(context, np.full(N, np.nan))  # a broken encoder: valve at null
+    np.testing.assert_array_equal(valve.Eval(context), np.zeros(N))
+    with pytest.raises(ValueError, match="hold_stiffness"):
+        RobotCommandReceiver(N, hold_stiffness=-1.0)
+
+
+def _time_standing(hold_stiffness, hold_damping, duration):
+    """The simulated Sarcos stand-in with no controller at all (its safe state from t = 0,
+    standing with the chambers' standing torques): the time its pelvis first drops 10 cm
+    or tilts 30 deg (None: it stood for ``duration``), and the largest tilt [deg]."""
+    from hid_drake.diagrams.robot_stand_in import make_simulated_robot_stand_in
+    from hid_drake.diagrams.scenario import BalanceScenario
+    config = RobotStandInConfig(hold_stiffness=[hold_stiffness], hold_damping=[hold_damping])
+    robot = make_simulated_robot_stand_in(BalanceScenario(meshcat=False),
+                                          lcm="memq://standing", config=config)
+    simulator = Simulator(robot.stand_in)
+    context = simulator.get_mutable_context()
+    robot.set_initial_conditions(context)
+    plant = robot.station.plant
+    (base,) = plant.GetFloatingBaseBodies()
+    plant_context = plant.GetMyContextFromRoot(context)
+
+    def pose():
+        X = plant.EvalBodyPoseInWorld(plant_context, plant.get_body(base))
+        return X.translation()[2], np.degrees(np.arccos(np.clip(X.rotation().matrix()[2, 2],
+                                                                -1, 1)))
+
+    simulator.Initialize()
+    height0, _ = pose()
+    worst = 0.0
+    for k in range(1, int(round(duration / 0.05)) + 1):
+        simulator.AdvanceTo(0.05 * k)
+        height, tilt = pose()
+        worst = max(worst, tilt)
+        if height < height0 - 0.10 or tilt > 30.0:
+            return 0.05 * k, worst
+    return None, worst
+
+
+@pytest.mark.slow
+def test_the_stand_in_stays_up_in_its_safe_state_and_topples_at_zero_current():
+    """The safe state that holds: each valve's position hold on its own encoder keeps the
+    robot standing; zero current (valves at null) lets it topple within seconds."""
+    fell, _ = _time_standing(0.0, 0.0, 4.0)
+    assert fell is not None and 1.0 < fell < 4.0, fell
+    fell, worst_tilt = _time_standing(20.0, 0.1, 4.0)
+    assert fell is None and worst_tilt < 1.0, (fell, worst_tilt)

@@ -300,30 +300,45 @@ def test_damp_current_opposes_the_joint_velocity_and_is_clamped():
     np.testing.assert_array_equal(rig.currents(), [-2.0, 10.0, 5.0, 0.0])
 
 
-def test_damp_is_latched_until_a_reset_edge_when_all_clear():
+def test_damp_is_latched_until_a_reset_press_when_all_clear():
     rig = _Rig(_config())
     _enter_run(rig)
     rig.step(25)  # no statuses: timeout -> DAMP
     assert rig.mode() == DAMP
-    rig.set_reset(1.0)  # pressed while stale: ignored
+    rig.set_reset(1.0)  # pressed while stale: nothing yet
     rig.step(2)
     assert rig.mode() == DAMP
-    rig.run_with_statuses(2, 10)  # fresh again, reset still held: no edge, still latched
+    rig.set_reset(0.0)  # released before all is clear: the press did nothing
+    rig.run_with_statuses(2, 10)  # fresh again, no press: still latched
     assert rig.mode() == DAMP
-    rig.set_reset(0.0)
     rig.run_with_statuses(12, 1, velocity=[7.0, 0.0, 0.0, 0.0])  # over the limit
-    rig.set_reset(1.0)  # edge, but the latest status is over the limit: ignored
+    rig.set_reset(1.0)  # pressed, but the latest status is over the limit: not clear
     rig.run_with_statuses(13, 1, velocity=[7.0, 0.0, 0.0, 0.0])
     assert rig.mode() == DAMP
-    rig.set_reset(0.0)
-    rig.run_with_statuses(14, 1)
-    t_reset = rig.time
-    rig.set_reset(1.0)
+    rig.run_with_statuses(14, 1)  # clear now, the press still held: re-armed
+    t_clear = rig.time
     assert rig.mode() == RUN
     rig.run_with_statuses(15, 3)
     assert rig.mode() == RUN
-    assert rig.transitions()[-1] == SupervisorTransition(t_reset, DAMP, RUN, R.RESET)
+    assert rig.transitions()[-1] == SupervisorTransition(t_clear, DAMP, RUN, R.RESET)
     assert rig.status()[SupervisorStatus.DAMP_ENTRIES] == 1
+
+
+def test_a_reset_held_when_damp_begins_must_be_released_first():
+    """A stuck reset button never re-arms: only a press that starts in DAMP counts."""
+    rig = _Rig(_config())
+    _enter_run(rig)
+    rig.set_reset(1.0)
+    rig.step(25)  # no statuses: DAMP while the reset is held
+    assert rig.mode() == DAMP
+    rig.run_with_statuses(2, 10)  # all clear, the reset still held: latched
+    assert rig.mode() == DAMP
+    rig.set_reset(0.0)
+    rig.run_with_statuses(12, 1)
+    rig.set_reset(1.0)
+    rig.run_with_statuses(13, 2)
+    assert rig.mode() == RUN
+    assert rig.transitions()[-1].reason == R.RESET
 
 
 def test_non_finite_joint_velocity_counts_as_over_the_limit_and_never_reaches_a_current():
@@ -441,7 +456,8 @@ def test_ports():
     inputs = {s.get_input_port(i).get_name(): s.get_input_port(i).size()
               for i in range(s.num_input_ports())}
     assert inputs == {"valve_command": N, "status_info": STATUS_INFO_SIZE,
-                      "joint_velocity": N, "reset": 1}
+                      "joint_velocity": N, "reset": 1, "sent_sequence": 1, "imu": 10,
+                      "deadline_fault": 1, "joint_position": N}
     assert s.GetOutputPort("valve_command").size() == N
     assert s.GetOutputPort("mode").size() == 1
     assert s.GetOutputPort("supervisor_status").size() == SUPERVISOR_STATUS_SIZE
@@ -527,3 +543,79 @@ def test_command_stream_over_memq_is_off_before_the_first_status():
             assert c.mode == DAMP and list(c.valve_current) == [0.0] * N, t
     modes = [c.mode for c in commands]
     assert modes.count(OFF) == first + 1 and modes.count(DAMP) == 80 - (last + 21) + 1
+
+
+def test_a_fallen_robot_never_enters_run():
+    """The IMU (from the decoder) at 40 deg of tilt: the first valid status does not start
+    RUN; upright, it does."""
+    builder = DiagramBuilder()
+    decoder = builder.AddSystem(RobotStatusDecoder(NAMES, 1))
+    supervisor = builder.AddSystem(SafetySupervisor(N, _config()))
+    for name in ("status_info", "joint_velocity", "imu"):
+        builder.Connect(decoder.GetOutputPort(name), supervisor.GetInputPort(name))
+    builder.ExportInput(decoder.GetInputPort("lcm_status"), "lcm_status")
+    builder.ExportInput(supervisor.GetInputPort("valve_command"), "valve_command")
+    builder.ExportOutput(supervisor.GetOutputPort("mode"), "mode")
+    builder.ExportOutput(supervisor.GetOutputPort("supervisor_status"), "supervisor_status")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram.GetInputPort("valve_command").FixValue(context, np.zeros(N))
+    angle = np.radians(40.0)
+    for k in range(1, 11):
+        msg = _status(k)
+        # pitched about y by 40 deg; upright from status 6 on
+        msg.imu_orientation = ([np.cos(angle / 2), 0.0, np.sin(angle / 2), 0.0] if k < 6
+                               else [1.0, 0.0, 0.0, 0.0])
+        diagram.GetInputPort("lcm_status").FixValue(context, msg)
+        simulator.AdvanceTo(k * DT)
+        mode = diagram.GetOutputPort("mode").Eval(context)[0]
+        status = diagram.GetOutputPort("supervisor_status").Eval(context)
+        if k < 6:
+            assert mode == OFF
+            assert status[SupervisorStatus.TILT] == pytest.approx(angle, rel=1e-9)
+    assert mode == RUN
+    with pytest.raises(ValueError, match="max_tilt"):
+        SafetySupervisor(N, _config(max_tilt=0.0))
+
+
+def test_a_frozen_encoder_under_a_large_current_damps_after_n_statuses():
+    """Joint 2's reading stops changing from status 5 on while the controller drives its
+    valve at 3 mA (>= frozen_encoder_current 2 mA): the 4th status in a row with the same
+    reading (frozen_encoder_samples 4) damps.  The same still reading under 1 mA does not."""
+    def run(current_on_joint_2):
+        builder = DiagramBuilder()
+        decoder = builder.AddSystem(RobotStatusDecoder(NAMES, 1))
+        supervisor = builder.AddSystem(SafetySupervisor(N, _config(
+            frozen_encoder_current=2.0, frozen_encoder_samples=4)))
+        for name in ("status_info", "joint_velocity", "joint_position"):
+            builder.Connect(decoder.GetOutputPort(name), supervisor.GetInputPort(name))
+        builder.ExportInput(decoder.GetInputPort("lcm_status"), "lcm_status")
+        builder.ExportInput(supervisor.GetInputPort("valve_command"), "valve_command")
+        for name in ("mode", "supervisor_status", "transitions"):
+            builder.ExportOutput(supervisor.GetOutputPort(name), name)
+        diagram = builder.Build()
+        simulator = Simulator(diagram)
+        context = simulator.get_mutable_context()
+        diagram.GetInputPort("valve_command").FixValue(context, [0.5, 0.5, current_on_joint_2,
+                                                                 0.5])
+        runs = []
+        for k in range(1, 16):
+            msg = _status(k)
+            q = 0.1 + 0.01 * k * np.ones(N)  # every joint moves ...
+            q[2] = 0.1 + 0.01 * min(k, 5)    # ... but joint 2 reads the same from status 5 on
+            msg.joint_position = q.tolist()
+            diagram.GetInputPort("lcm_status").FixValue(context, msg)
+            simulator.AdvanceTo(k * DT)
+            runs.append(diagram.GetOutputPort("supervisor_status").Eval(context)[
+                SupervisorStatus.FROZEN_ENCODER_SAMPLES])
+        return runs, tuple(diagram.GetOutputPort("transitions").Eval(context))
+
+    runs, transitions = run(3.0)
+    assert (transitions[-1].to_mode, transitions[-1].reason) == (DAMP, R.FROZEN_ENCODER)
+    # status k is examined at the step to k ms; the run counts repeats after status 5
+    assert max(runs) >= 4 and runs[:5] == [0.0] * 5
+    runs, transitions = run(1.0)
+    assert [t.to_mode for t in transitions] == [RUN] and max(runs) == 0
+    with pytest.raises(ValueError, match="frozen_encoder_samples"):
+        SafetySupervisor(N, _config(frozen_encoder_samples=1))

@@ -5,23 +5,45 @@ the status stream (from :class:`~hid_drake.systems.lcm_codec.RobotStatusDecoder`
 velocities and the controller's valve currents, and chooses the command mode of
 :class:`~hid_drake.lcm.CommandMode`:
 
-    OFF --(all clear)--> RUN --(fault)--> DAMP --(reset edge, all clear)--> RUN
+    OFF --(all clear)--> RUN --(fault)--> DAMP --(reset pressed, all clear)--> RUN
 
 "All clear": a valid status no older than ``status_timeout``, the latest status under the
-velocity limit, and finite valve currents from the controller.
+velocity limit, finite valve currents from the controller, the IMU tilt (the angle between
+the IMU's z axis and the vertical) at most ``max_tilt`` (a fallen robot never enters RUN),
+no wall-clock deadline fault, the robot acknowledging our commands (lag at most
+``max_command_lag``) and no frozen encoder.
 
 - OFF (initial): before the first valid status nothing but "off" (zero currents) is sent;
   RUN is entered at the first commit that is all clear.
 - RUN: the controller's valve currents, clamped to the rated current.
 - DAMP (latched): entered from RUN, checked in this order (the first gives the reason),
-  when the latest valid status is older than ``status_timeout`` (default 20 ms; malformed
-  and out-of-order statuses are rejected by the decoder, so they age the stream), when the
-  controller's currents are not finite, when a joint speed exceeds ``velocity_limit`` (or is
-  not finite) in ``velocity_limit_samples`` consecutive statuses, or when more than
+  when the latest valid status is older than ``status_timeout`` (default 20 ms; malformed,
+  out-of-order and foreign statuses are rejected by the decoder, so they age the stream;
+  the reason is ROBOT_REPLACED when another robot instance has been heard since -- a
+  restarted robot), when the controller's currents are not finite, when a joint speed
+  exceeds ``velocity_limit`` (or is not finite) in ``velocity_limit_samples`` consecutive
+  statuses, when the robot's acknowledgement lags: the commands this controller sent
+  minus the latest one the robot says it applied (the status's ``command_sequence``, counted
+  only when its ``controller_id`` is this controller's) exceeds ``max_command_lag``
+  (default 50: 50 ms of 1 kHz commands, more than the status timeout, so that a stalled
+  status stream is reported as such first; in one process the lag is 2-3; a robot that
+  obeys another controller, or none, acknowledges nothing of ours), on a wall-clock
+  deadline fault (``deadline_fault``, from WallClockDeadline), when the IMU tilt exceeds
+  ``max_tilt`` (the robot is falling), on a frozen encoder (a joint whose reading stays
+  bit-identical over ``frozen_encoder_samples`` statuses while the controller drives its
+  valve with at least ``frozen_encoder_current``: a flow-control valve at that current
+  moves the joint by many encoder counts per sample), or when more than
   ``max_sequence_gaps`` sequence numbers went missing since RUN was entered (off by
   default; the gaps are always counted and reported).
-  DAMP is left only by a rising edge of the ``reset`` input when all is clear; a reset that
-  is not all clear is ignored (release and press again).
+  DAMP is left by the ``reset`` input: a press (the input through 0.5 after it has been
+  low since DAMP was entered) re-arms as soon as all is clear while the input stays
+  pressed; a press that ends before all is clear does nothing (press again).  The
+  station's LCM reset (HID_ROBOT_RESET) holds the input for ``reset_hold_time``.
+  Never after the decoder has relocked onto a new robot instance (``status_info``
+  RELOCKS > 0): the controller's estimator and torque loop hold the old robot's state
+  (in two-process runs, re-arming onto a restarted robot damped again on the velocity
+  limit 24-94 ms later, and once the robot fell); the reset relocks the link, and a new
+  controller process is the way back to RUN (the robot accepts it in its safe state).
 
 What "damp" means for a servo valve.  The Moog Series 30 valves of the paper's robot
 (Sect. III-A) are flow-control valves: the current sets the spool opening and so the oil
@@ -65,11 +87,18 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
-from hid_drake.lcm import CommandMode
+from hid_drake.lcm import CommandMode, split_instance_id
 from hid_drake.systems.lcm_codec import STATUS_INFO_SIZE, StatusInfo
 
 __all__ = ["SafetySupervisorConfig", "SafetySupervisor", "SupervisorReason",
-           "SupervisorStatus", "SUPERVISOR_STATUS_SIZE", "SupervisorTransition"]
+           "SupervisorStatus", "SUPERVISOR_STATUS_SIZE", "SupervisorTransition", "imu_tilt"]
+
+
+def imu_tilt(imu) -> float:
+    """[rad] angle between the IMU frame's z axis and the world's vertical, from the IMU's
+    quaternion (w, x, y, z: ``imu[0:4]``, unit norm): arccos(1 - 2 (x^2 + y^2))."""
+    _, x, y = imu[0], imu[1], imu[2]
+    return math.acos(max(-1.0, min(1.0, 1.0 - 2.0 * (x * x + y * y))))
 
 
 class SupervisorReason(IntEnum):
@@ -81,7 +110,12 @@ class SupervisorReason(IntEnum):
     VELOCITY_LIMIT = 3       # RUN -> DAMP: joint speed over the limit in N consecutive statuses
     SEQUENCE_GAPS = 4        # RUN -> DAMP: more than max_sequence_gaps missing statuses
     INVALID_COMMAND = 5      # RUN -> DAMP: non-finite valve current from the controller
-    RESET = 6                # DAMP -> RUN: rising edge of the reset input, all clear
+    RESET = 6                # DAMP -> RUN: reset pressed, all clear
+    COMMAND_LAG = 7          # RUN -> DAMP: the robot acknowledges our commands too late
+    ROBOT_REPLACED = 8       # RUN -> DAMP: stale stream while another robot instance publishes
+    DEADLINE = 9             # RUN -> DAMP: wall-clock deadline fault (tick overruns)
+    TILT = 10                # RUN -> DAMP: IMU tilt over max_tilt (falling)
+    FROZEN_ENCODER = 11      # RUN -> DAMP: a joint's encoder did not move under a large current
 
 
 class SupervisorStatus(IntEnum):
@@ -98,6 +132,11 @@ class SupervisorStatus(IntEnum):
     SEQUENCE_GAPS          status_info SEQUENCE_GAPS (total)
     REJECTED_STATUSES      status_info REJECTED (total)
     CLAMPED_JOINTS         joints whose RUN current is clamped to the rated current now
+    COMMAND_LAG            commands sent minus the latest acknowledged (0 unconnected)
+    TILT                   [rad] IMU tilt of the latest valid status (0 without the imu input)
+    FOREIGN_STATUSES       status_info FOREIGN (total)
+    FROZEN_ENCODER_SAMPLES the longest run, over the joints, of consecutive statuses with the
+                           joint's encoder reading unchanged under a large valve current
     """
 
     MODE = 0
@@ -111,6 +150,10 @@ class SupervisorStatus(IntEnum):
     SEQUENCE_GAPS = 8
     REJECTED_STATUSES = 9
     CLAMPED_JOINTS = 10
+    COMMAND_LAG = 11
+    TILT = 12
+    FOREIGN_STATUSES = 13
+    FROZEN_ENCODER_SAMPLES = 14
 
 
 SUPERVISOR_STATUS_SIZE = len(SupervisorStatus)
@@ -127,7 +170,7 @@ class _State(IntEnum):
     DAMP_ENTRIES = 5
     VELOCITY_OVER_LIMIT = 6
     LAST_STATUS_SEQUENCE = 7   # sequence of the latest status examined for the velocity check
-    PREVIOUS_RESET = 8         # reset input at the latest commit (edge detection)
+    RESET_ARMED = 8            # 1 once the reset input was low in DAMP (a press may re-arm)
     GAPS_AT_RUN_ENTRY = 9      # status_info SEQUENCE_GAPS when RUN was entered
 
 
@@ -136,7 +179,7 @@ _STATE_MODE = int(_State.MODE)
 # _step unpacks the state in this order
 assert [m.name for m in _State] == [
     "MODE", "REASON", "LAST_TRANSITION_TIME", "LAST_FROM_MODE", "TRANSITION_COUNT",
-    "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT", "LAST_STATUS_SEQUENCE", "PREVIOUS_RESET",
+    "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT", "LAST_STATUS_SEQUENCE", "RESET_ARMED",
     "GAPS_AT_RUN_ENTRY"]
 _LOG_ENTRY = 4  # [time, from mode, to mode, reason] per transition
 
@@ -146,6 +189,7 @@ class _Supervision(NamedTuple):
 
     state: np.ndarray      # _State layout
     log: np.ndarray        # transition ring
+    encoders: np.ndarray   # [last status sequence; previous joint positions (n); runs (n)]
     currents: np.ndarray   # safe valve currents [mA]
     changed: bool          # state differs from the committed one
     log_changed: bool      # a transition was appended
@@ -153,8 +197,12 @@ class _Supervision(NamedTuple):
 _OFF, _DAMP, _RUN = float(CommandMode.OFF), float(CommandMode.DAMP), float(CommandMode.RUN)
 _NO_REASON = SupervisorReason.NONE
 _INFO_USED = np.array([StatusInfo.VALID, StatusInfo.AGE, StatusInfo.SEQUENCE,
-                       StatusInfo.SEQUENCE_GAPS])
+                       StatusInfo.SEQUENCE_GAPS, StatusInfo.FOREIGN_AGE,
+                       StatusInfo.RELOCKS])
 _INFO_VALID, _INFO_AGE = int(StatusInfo.VALID), int(StatusInfo.AGE)
+#: Commands sent minus acknowledged up to which the controller's currents count as on the
+#: valves for the frozen-encoder check (2-3 in one process: RobotStatusEncoder's timing).
+_APPLIED_LAG = 5
 _COPIED = ("MODE", "REASON", "LAST_TRANSITION_TIME", "LAST_FROM_MODE", "TRANSITION_COUNT",
            "DAMP_ENTRIES", "VELOCITY_OVER_LIMIT")
 _STATUS_FROM_STATE = np.array([SupervisorStatus[name] for name in _COPIED])
@@ -185,6 +233,17 @@ class SafetySupervisorConfig:
     damping_gain            [mA/(rad/s)] >= 0: DAMP current -gain * joint_velocity (0: null).
     max_sequence_gaps       missing statuses since RUN was entered that trigger DAMP
                             (>= 0; None: only counted).
+    max_command_lag         commands sent minus the latest one the robot acknowledged that
+                            trigger DAMP (>= 1; None: not checked; needs ``sent_sequence``).
+    max_tilt                [rad] in (0, pi]: the IMU tilt above which RUN is not entered and
+                            RUN damps (needs the ``imu`` input); pi: not checked.
+    frozen_encoder_current  [mA] > 0: a controller current at least this large on a joint
+                            moves it (a flow-control valve meters oil: at 0.5 mA the Sarcos
+                            joints run at ~1.2 rad/s unloaded, ~12 encoder counts per ms) ...
+    frozen_encoder_samples  ... so this many consecutive statuses (>= 2) with the joint's
+                            reading bit-identical under such a current, in RUN with the robot
+                            acknowledging our latest commands, are a frozen encoder (needs
+                            the ``joint_position`` input); None: not checked.
     transition_log_capacity transitions kept in the log (>= 1; older ones are dropped, the
                             total stays in supervisor_status TRANSITION_COUNT).
     update_period           [s] > 0: period of the state-machine commit (the control period).
@@ -196,6 +255,10 @@ class SafetySupervisorConfig:
     status_timeout: float = 0.020
     damping_gain: list[float] = field(default_factory=lambda: [0.0])
     max_sequence_gaps: Optional[int] = None
+    max_command_lag: Optional[int] = 50
+    max_tilt: float = math.radians(30.0)
+    frozen_encoder_current: float = 0.5
+    frozen_encoder_samples: Optional[int] = 10
     transition_log_capacity: int = 256
     update_period: float = 0.001
 
@@ -222,8 +285,14 @@ class SafetySupervisor(LeafSystem):
       - ``status_info`` (``STATUS_INFO_SIZE``): from RobotStatusDecoder (validity, age [s],
         sequence number, gap and rejection counts).
       - ``joint_velocity`` (n) [rad/s]: from RobotStatusDecoder (the latest accepted status).
-      - ``reset`` (1): optional (unconnected = 0); a rising edge through 0.5 leaves DAMP
-        when all is clear.
+      - ``reset`` (1): optional (unconnected = 0); a press (through 0.5, see above) leaves
+        DAMP when all is clear.
+      - ``sent_sequence`` (1): optional; the sequence of the latest command sent
+        (RobotCommandEncoder ``sent_sequence``), for the acknowledgement check.
+      - ``imu`` (10): optional; from RobotStatusDecoder, for the tilt check.
+      - ``deadline_fault`` (1): optional (unconnected = 0); > 0.5 is a deadline fault.
+      - ``joint_position`` (n) [rad]: optional; from RobotStatusDecoder, for the
+        frozen-encoder check.
 
     Output ports:
       - ``valve_command`` (n) [mA]: the safe currents (OFF: 0; RUN: clamped to
@@ -233,11 +302,15 @@ class SafetySupervisor(LeafSystem):
       - ``transitions`` (abstract, tuple of :class:`SupervisorTransition`): the transitions
         (time, from, to, reason) in order, the latest ``transition_log_capacity`` of them.
 
+    ``controller_id``: this controller's instance id (RobotCommandEncoder's); only the
+    robot's acknowledgements of this id count (None: any controller's).
+
     Raises ValueError at construction for n < 1 or parameters out of range (see
     :class:`SafetySupervisorConfig`).
     """
 
-    def __init__(self, num_joints: int, config: SafetySupervisorConfig):
+    def __init__(self, num_joints: int, config: SafetySupervisorConfig,
+                 controller_id: Optional[int] = None):
         super().__init__()
         if int(num_joints) != num_joints or num_joints < 1:
             raise ValueError(f"SafetySupervisor: num_joints must be an integer >= 1, "
@@ -264,6 +337,27 @@ class SafetySupervisor(LeafSystem):
             raise ValueError(f"SafetySupervisor: max_sequence_gaps must be None or an integer "
                              f">= 0, got {gaps}")
         self._max_gaps = math.inf if gaps is None else int(gaps)
+        lag = config.max_command_lag
+        if lag is not None and (int(lag) != lag or lag < 1):
+            raise ValueError(f"SafetySupervisor: max_command_lag must be None or an integer "
+                             f">= 1, got {lag}")
+        self._max_lag = math.inf if lag is None else int(lag)
+        if not (math.isfinite(config.max_tilt) and 0 < config.max_tilt <= math.pi):
+            raise ValueError(f"SafetySupervisor: max_tilt must be in (0, pi], "
+                             f"got {config.max_tilt}")
+        self._max_tilt = float(config.max_tilt)
+        self._controller = (None if controller_id is None
+                            else split_instance_id(controller_id))
+        if not (math.isfinite(config.frozen_encoder_current)
+                and config.frozen_encoder_current > 0):
+            raise ValueError(f"SafetySupervisor: frozen_encoder_current must be > 0, "
+                             f"got {config.frozen_encoder_current}")
+        frozen = config.frozen_encoder_samples
+        if frozen is not None and (int(frozen) != frozen or frozen < 2):
+            raise ValueError(f"SafetySupervisor: frozen_encoder_samples must be None or an "
+                             f"integer >= 2, got {frozen}")
+        self._frozen_current = float(config.frozen_encoder_current)
+        self._frozen_samples = math.inf if frozen is None else int(frozen)
         capacity = config.transition_log_capacity
         if int(capacity) != capacity or capacity < 1:
             raise ValueError(f"SafetySupervisor: transition_log_capacity must be an integer "
@@ -278,6 +372,10 @@ class SafetySupervisor(LeafSystem):
         self._info_port = self.DeclareVectorInputPort("status_info", STATUS_INFO_SIZE)
         self._velocity_port = self.DeclareVectorInputPort("joint_velocity", n)
         self._reset_port = self.DeclareVectorInputPort("reset", 1)
+        self._sent_port = self.DeclareVectorInputPort("sent_sequence", 1)
+        self._imu_port = self.DeclareVectorInputPort("imu", 10)
+        self._deadline_port = self.DeclareVectorInputPort("deadline_fault", 1)
+        self._position_port = self.DeclareVectorInputPort("joint_position", n)
 
         state0 = np.zeros(_STATE_SIZE)
         state0[_State.MODE] = CommandMode.OFF
@@ -286,11 +384,15 @@ class SafetySupervisor(LeafSystem):
         self._state_index = self.DeclareDiscreteState(state0)
         log0 = np.zeros(_LOG_ENTRY * self._log_capacity)
         self._log_index = self.DeclareDiscreteState(log0)
+        encoders0 = np.zeros(1 + 2 * n)
+        encoders0[1:1 + n] = np.nan
+        self._encoders_index = self.DeclareDiscreteState(encoders0)
 
         self._next = self.DeclareCacheEntry(
             "supervision after the current inputs",
             ValueProducer(allocate=lambda: Value[object](
-                _Supervision(state0.copy(), log0.copy(), np.zeros(n), False, False)),
+                _Supervision(state0.copy(), log0.copy(), encoders0.copy(), np.zeros(n), False,
+                             False)),
                 calc=self._calc_next),
             prerequisites_of_calc={self.all_input_ports_ticket(), self.xd_ticket(),
                                    self.time_ticket()})
@@ -330,8 +432,45 @@ class SafetySupervisor(LeafSystem):
             return 0.0
         return float(self._reset_port.Eval(context)[0])
 
+    def _checks(self, context, info) -> tuple:
+        """(command lag, tilt [rad], deadline fault) from the optional inputs."""
+        lag = 0.0
+        if self._sent_port.HasValue(context):
+            acknowledged = info[StatusInfo.COMMAND_SEQUENCE]
+            if self._controller is not None and (
+                    info[StatusInfo.COMMAND_CONTROLLER_HIGH],
+                    info[StatusInfo.COMMAND_CONTROLLER_LOW]) != self._controller:
+                acknowledged = 0.0  # the robot applied somebody else's command, or none
+            lag = float(self._sent_port.Eval(context)[0]) - acknowledged
+        tilt = 0.0
+        if self._imu_port.HasValue(context) and info[_INFO_VALID] > 0:
+            tilt = imu_tilt(self._imu_port.Eval(context))
+        fault = bool(self._deadline_port.HasValue(context)
+                     and self._deadline_port.Eval(context)[0] > 0.5)
+        return lag, tilt, fault
+
+    def _encoders(self, context, info, valve_command, applied: bool):
+        """The frozen-encoder bookkeeping after the current inputs (a copy when a new
+        status arrived, else the committed array): per joint, the run of consecutive
+        statuses with an unchanged reading under |current| >= frozen_encoder_current.
+        Counted only while the currents reach the valves (``applied``: in RUN, the robot
+        acknowledging our latest commands); otherwise the runs restart."""
+        encoders = context.get_discrete_state(self._encoders_index).value()
+        sequence = info[StatusInfo.SEQUENCE]
+        if (not self._position_port.HasValue(context) or info[_INFO_VALID] <= 0
+                or sequence == encoders[0]):
+            return encoders
+        n = self._n
+        q = self._position_port.Eval(context)
+        pushed = np.abs(valve_command) >= self._frozen_current  # NaN: not pushed
+        still = q == encoders[1:1 + n]
+        runs = np.where(still & pushed & applied, encoders[1 + n:] + 1.0, 0.0)
+        return np.concatenate([[sequence], q, runs])
+
     def _step(self, state: np.ndarray, log: np.ndarray, info: np.ndarray,
-              joint_velocity: np.ndarray, valve_command: np.ndarray, reset: float, now: float):
+              joint_velocity: np.ndarray, valve_command: np.ndarray, reset: float, now: float,
+              lag: float = 0.0, tilt: float = 0.0, deadline_fault: bool = False,
+              frozen_encoder: bool = False):
         """(state, log, changed, log changed) after the current inputs.
 
         Idempotent: stepping the result again with the same inputs changes nothing.
@@ -342,8 +481,8 @@ class SafetySupervisor(LeafSystem):
         unpacked = state.tolist()
         original_log = log
         (mode, reason, last_time, last_from, transitions, damp_entries, over_limit,
-         last_sequence, previous_reset, gaps_at_run) = unpacked
-        valid, age, sequence, gaps = info[_INFO_USED].tolist()
+         last_sequence, reset_armed, gaps_at_run) = unpacked
+        valid, age, sequence, gaps, foreign_age, relocks = info[_INFO_USED].tolist()
         valid = valid > 0
         fresh = valid and age <= self._timeout
         # velocity runaway: count consecutive new statuses with a joint over the limit
@@ -351,13 +490,16 @@ class SafetySupervisor(LeafSystem):
             last_sequence = sequence
             under = (np.abs(joint_velocity) <= self._velocity_limit).all()  # NaN: over
             over_limit = 0.0 if under else over_limit + 1.0
-        reset_edge = reset > 0.5 >= previous_reset
-        previous_reset = reset
+        pressed = reset > 0.5
+        if mode == _DAMP and not pressed:
+            reset_armed = 1.0
         command_finite = bool(np.isfinite(valve_command).all())
+        upright = tilt <= self._max_tilt  # NaN: not upright
 
         # RUN is entered only when no RUN exit condition holds, so a second step with the
         # same inputs makes no further transition (idempotence)
-        all_clear = fresh and command_finite and over_limit == 0.0
+        all_clear = (fresh and command_finite and over_limit == 0.0 and upright
+                     and not deadline_fault and lag <= self._max_lag and not frozen_encoder)
 
         target, why = mode, _NO_REASON
         if mode == _OFF:
@@ -365,19 +507,31 @@ class SafetySupervisor(LeafSystem):
                 target, why = _RUN, SupervisorReason.FIRST_VALID_STATUS
         elif mode == _RUN:
             if not fresh:
-                target, why = _DAMP, SupervisorReason.STATUS_TIMEOUT
+                target, why = _DAMP, (SupervisorReason.ROBOT_REPLACED
+                                      if valid and foreign_age < age
+                                      else SupervisorReason.STATUS_TIMEOUT)
             elif not command_finite:
                 target, why = _DAMP, SupervisorReason.INVALID_COMMAND
             elif over_limit >= self._velocity_samples:
                 target, why = _DAMP, SupervisorReason.VELOCITY_LIMIT
+            elif lag > self._max_lag:
+                target, why = _DAMP, SupervisorReason.COMMAND_LAG
+            elif deadline_fault:
+                target, why = _DAMP, SupervisorReason.DEADLINE
+            elif not upright:
+                target, why = _DAMP, SupervisorReason.TILT
+            elif frozen_encoder:
+                target, why = _DAMP, SupervisorReason.FROZEN_ENCODER
             elif gaps - gaps_at_run > self._max_gaps:
                 target, why = _DAMP, SupervisorReason.SEQUENCE_GAPS
-        elif reset_edge and all_clear:
+        elif reset_armed and pressed and all_clear and relocks == 0:
             target, why = _RUN, SupervisorReason.RESET
 
         if target != mode:
             last_from, mode, reason, last_time = mode, target, float(why), now
             transitions += 1.0
+            # a press that caused nothing must end before it can re-arm
+            reset_armed = 1.0 if target == _DAMP and not pressed else 0.0
             if target == _DAMP:
                 damp_entries += 1.0
             else:
@@ -386,7 +540,7 @@ class SafetySupervisor(LeafSystem):
             slot = (int(transitions) - 1) % self._log_capacity
             log[_LOG_ENTRY * slot:_LOG_ENTRY * (slot + 1)] = [now, last_from, target, why]
         values = [mode, reason, last_time, last_from, transitions, damp_entries, over_limit,
-                  last_sequence, previous_reset, gaps_at_run]
+                  last_sequence, reset_armed, gaps_at_run]
         # unchanged entries are the very float objects of state.tolist(): `!=` is False for
         # them even when NaN (list comparison tests identity first)
         changed = values != unpacked
@@ -411,11 +565,18 @@ class SafetySupervisor(LeafSystem):
         info = self._info_port.Eval(context)
         joint_velocity = self._velocity_port.Eval(context)
         valve_command = self._valve_port.Eval(context)
+        lag, tilt, deadline_fault = self._checks(context, info)
+        encoders = self._encoders(context, info, valve_command,
+                                  state[_STATE_MODE] == _RUN and lag <= _APPLIED_LAG)
+        frozen = bool((encoders[1 + self._n:] >= self._frozen_samples).any())
         state, log, changed, log_changed = self._step(
             state, log, info, joint_velocity, valve_command, self._reset_input(context),
-            context.get_time())
+            context.get_time(), lag, tilt, deadline_fault, frozen)
+        encoders_changed = encoders is not context.get_discrete_state(
+            self._encoders_index).value()
         currents = self._safe_currents(state[_STATE_MODE], info, joint_velocity, valve_command)
-        value.set_value(_Supervision(state, log, currents, changed, log_changed))
+        value.set_value(_Supervision(state, log, encoders, currents,
+                                     changed or encoders_changed, log_changed))
 
     def _calc_valve_command(self, context, output: BasicVector):
         output.SetFromVector(self._next.Eval(context).currents)
@@ -432,6 +593,9 @@ class SafetySupervisor(LeafSystem):
         status[O.STATUS_AGE] = info[StatusInfo.AGE]
         status[O.SEQUENCE_GAPS] = info[StatusInfo.SEQUENCE_GAPS]
         status[O.REJECTED_STATUSES] = info[StatusInfo.REJECTED]
+        status[O.FOREIGN_STATUSES] = info[StatusInfo.FOREIGN]
+        status[O.COMMAND_LAG], status[O.TILT], _ = self._checks(context, info)
+        status[O.FROZEN_ENCODER_SAMPLES] = self._next.Eval(context).encoders[1 + self._n:].max()
         clamped = 0
         if state[S.MODE] == CommandMode.RUN:
             clamped = int(np.count_nonzero(np.abs(self._valve_port.Eval(context))
@@ -457,6 +621,7 @@ class SafetySupervisor(LeafSystem):
         if not supervision.changed:
             return EventStatus.DidNothing()
         discrete_state.set_value(self._state_index, supervision.state)
+        discrete_state.set_value(self._encoders_index, supervision.encoders)
         if supervision.log_changed:
             discrete_state.set_value(self._log_index, supervision.log)
         return EventStatus.Succeeded()
