@@ -16,6 +16,7 @@ from hid_drake.cli import main as cli_main
 from hid_drake.diagrams.scenario import (IDEAL_LOOP, BalanceScenario, PushScenario, load_scenario,
                                          scenario_file)
 from hid_drake.experiments.balance import run_balance
+from hid_drake.experiments.outputs import latest_run_folder
 
 
 def run(**kwargs):
@@ -45,6 +46,7 @@ def test_cli_writes_summary_and_figures(tmp_path):
     code = cli_main(["balance", "--no-meshcat", "--duration", "0.4", "--push-time", "0.1",
                      "--push-force", "50", "--output-dir", str(tmp_path)])
     assert code == 0
+    tmp_path = latest_run_folder(tmp_path)   # the run's own folder under --output-dir
     summary = json.loads((tmp_path / "summary.json").read_text())
     for key in ("survived", "max_com_deviation_m", "recovery_time_s", "min_cop_margin_m",
                 "max_sole_slip_m", "max_sole_tilt_deg", "max_abs_torque_ratio", "controller_tick_ms"):

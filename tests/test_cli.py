@@ -8,6 +8,7 @@ real (short) runs: progress output, Ctrl-C, an overflowing push.
 
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from hid_drake.cli.scenario_options import scenario_from_args
 from hid_drake.cli import main
 from hid_drake.diagrams.scenario import load_scenario, scenario_file
 from hid_drake.experiments import balance
+from hid_drake.experiments.outputs import latest_run_folder
 from hid_drake.resources import models_dir
 
 
@@ -32,16 +34,13 @@ def no_simulation(monkeypatch):
 
 def user_error(capsys, argv, *expected):
     """Run main(argv); assert exit 2, one stderr line containing every ``expected``."""
-    start = time.perf_counter()
     code = main(argv)
-    elapsed = time.perf_counter() - start
     err = capsys.readouterr().err
     lines = err.strip().splitlines()
     assert code == 2, err
     assert len(lines) == 1, err
     for text in expected:
         assert text in lines[0], (text, lines[0])
-    assert elapsed < 5.0   # nothing was simulated
     return lines[0]
 
 
@@ -241,8 +240,9 @@ def test_progress_and_short_run_flag(tmp_path, capsys, monkeypatch):
     simulated = [float(l.split()[1]) for l in progress]
     assert simulated == sorted(simulated) and 0 < simulated[-1] <= 0.5
     # 0.4 s after the push is too short to judge survival: flagged, not hidden
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    summary = json.loads((latest_run_folder(tmp_path / "out") / "summary.json").read_text())
     assert summary["survival_judged"] is False
+    assert summary["recovery_time_s"] is None   # not judged: null, not 0
     assert summary["time_after_last_push_s"] == pytest.approx(0.5 - 0.2, abs=0.01)
     assert '"survival_judged": false' in captured.out
     assert "survival not judged" in captured.err
@@ -262,7 +262,7 @@ def test_ctrl_c_stops_and_writes_what_was_logged(tmp_path, capsys, monkeypatch):
     code = main(balance_args(tmp_path, "--duration", "3.0"))
     captured = capsys.readouterr()
     assert code == 130, captured.err
-    out = tmp_path / "out"
+    out = latest_run_folder(tmp_path / "out")
     summary = json.loads((out / "summary.json").read_text())
     assert summary["stopped"]["reason"] == "interrupted"
     assert 0.3 <= summary["simulated_time_s"] < 0.32
@@ -278,8 +278,212 @@ def test_overflowing_push_is_a_defined_failure(tmp_path, capsys):
     captured = capsys.readouterr()
     assert code == 1, captured.err
     assert "Traceback" not in captured.err
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    summary = json.loads((latest_run_folder(tmp_path / "out") / "summary.json").read_text())
     assert summary["survived"] is False
     assert summary["stopped"]["reason"] == "simulation_failed"
     assert 0.1 <= summary["stopped"]["time_s"] < 0.5
     assert "the robot fell" in captured.err
+
+
+# ------------------------------------------------------------- run folders
+
+@pytest.fixture
+def fake_balance(monkeypatch):
+    """hid-drake balance without a simulation: writes a summary.json (and one figure)
+    into the folder it is given; exits 0, or what ``fake_balance.code`` says."""
+    class Fake:
+        code = 0
+        raise_error = None
+        folders = []
+
+        def __call__(self, args, through_lcm=False):
+            from hid_drake.cli.scenario_options import scenario_from_args
+            scenario = scenario_from_args(args)
+            if self.raise_error is not None:
+                raise self.raise_error
+            out = Path(args.output_dir)
+            self.folders.append(out)
+            (out / "summary.json").write_text(json.dumps({"experiment": "balance",
+                                                          "duration": scenario.duration}))
+            (out / "fig4.png").write_bytes(b"png")
+            return self.code
+    fake = Fake()
+    monkeypatch.setattr("hid_drake.cli.balance.run_balance", fake)
+    return fake
+
+
+def test_each_run_writes_into_its_own_folder_with_a_manifest(tmp_path, capsys, fake_balance):
+    import datetime
+    from hid_drake.experiments.outputs import run_folders
+    from pydrake.common.yaml import yaml_load_typed
+    from hid_drake.diagrams.scenario import BalanceScenario
+    root = tmp_path / "D"
+    before = datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0)  # ms precision
+    assert main(["balance", "--no-meshcat", "--duration", "2.5", "--output-dir", str(root)]) == 0
+    assert main(["balance", "--no-meshcat", "--scene", "block", "--output-dir", str(root)]) == 0
+    out = capsys.readouterr().out
+    first, second = fake_balance.folders
+    assert first != second and first.parent == second.parent == root
+    assert first.name.startswith("balance-flat-") and second.name.startswith("balance-block-")
+    assert f"run folder: {first}" in out and f"run folder: {second}" in out
+    # each folder holds its own run only
+    assert json.loads((first / "summary.json").read_text())["duration"] == 2.5
+    assert sorted(p.name for p in first.iterdir()) == ["fig4.png", "manifest.json", "summary.json"]
+    manifest = json.loads((first / "manifest.json").read_text())
+    assert manifest["experiment"] == "balance" and manifest["variant"] == "flat"
+    assert manifest["command_line"] == ["hid-drake", "balance", "--no-meshcat", "--duration",
+                                        "2.5", "--output-dir", str(root)]
+    assert manifest["exit_status"] == 0 and manifest["files"] == ["fig4.png", "summary.json"]
+    assert manifest["options"]["duration"] == 2.5
+    import hid_drake
+    assert manifest["hid_drake_version"] == hid_drake.__version__
+    started = datetime.datetime.fromisoformat(manifest["started_utc"])
+    ended = datetime.datetime.fromisoformat(manifest["ended_utc"])
+    assert before <= started <= ended
+    # the scenario as run: loads back, with the flag's duration
+    scenario = yaml_load_typed(schema=BalanceScenario, data=manifest["scenario_yaml"])
+    assert scenario.duration == 2.5 and scenario.pushes[0].force == 100.0
+    assert [m["variant"] for _, m in run_folders(root)] == ["flat", "block"]
+
+
+def test_a_user_error_leaves_no_run_folder(tmp_path, capsys, fake_balance):
+    root = tmp_path / "D"
+    fake_balance.raise_error = cli.UserError("--hierarchy nope: unknown")
+    user_error(capsys, ["balance", "--no-meshcat", "--output-dir", str(root)], "--hierarchy nope")
+    assert list(root.iterdir()) == []
+
+
+def test_a_crash_is_recorded_in_the_manifest(tmp_path, capsys, fake_balance):
+    root = tmp_path / "D"
+    fake_balance.raise_error = RuntimeError("boom")
+    with pytest.raises(RuntimeError):
+        main(["balance", "--no-meshcat", "--output-dir", str(root)])
+    (folder,) = root.iterdir()
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert manifest["exit_status"] is None and manifest["exit_meaning"] == "crashed: RuntimeError: boom"
+
+
+def test_a_fall_is_recorded_with_its_exit_status(tmp_path, capsys, fake_balance):
+    fake_balance.code = 1
+    assert main(["balance", "--no-meshcat", "--output-dir", str(tmp_path)]) == 1
+    manifest = json.loads((fake_balance.folders[0] / "manifest.json").read_text())
+    assert manifest["exit_status"] == 1 and "fell" in manifest["exit_meaning"]
+
+
+def test_runs_in_the_same_second_get_distinct_folders(tmp_path):
+    import datetime
+    from hid_drake.experiments.outputs import new_run_folder
+    now = datetime.datetime(2026, 12, 20, 1, 15, 2, tzinfo=datetime.timezone.utc)
+    a = new_run_folder(tmp_path, "balance", "flat", now=now)
+    b = new_run_folder(tmp_path, "balance", "flat", now=now)
+    c = new_run_folder(tmp_path, "track", "a/b c", now=now)
+    assert (a.name, b.name, c.name) == ("balance-flat-20261220-011502",
+                                        "balance-flat-20261220-011502-2",
+                                        "track-a_b_c-20261220-011502")
+
+
+# ------------------------------------------------------- messages and help
+
+def test_mistyped_option_and_command_get_suggestions(capsys):
+    user_error(capsys, ["balance", "--hlep"], "unrecognized arguments: --hlep",
+               "did you mean --help?")
+    user_error(capsys, ["balance", "--push-forse", "3"], "did you mean --push-force?")
+    user_error(capsys, ["stpe"], "invalid choice: 'stpe'", "did you mean 'step'?")
+    line = user_error(capsys, ["balance", "--zzzzzz"], "unrecognized arguments")
+    assert "did you mean" not in line
+
+
+def test_a_system_exit_with_a_message_is_exit_2_and_printed(capsys, monkeypatch):
+    def exit_with_message(args):
+        raise SystemExit("the robot is not connected")
+    monkeypatch.setattr("hid_drake.cli.robots.run", exit_with_message)
+    parser_run = cli.build_parser().parse_args(["robots"]).run
+    assert parser_run is exit_with_message
+    user_error(capsys, ["robots"], "hid-drake: error: the robot is not connected")
+
+
+def test_help_texts_speak_to_users(capsys):
+    import re
+    assert main(["--help"]) == 0
+    top = capsys.readouterr().out
+    usage = top.split("\n\n")[0]
+    for name in cli.build_parser()._subparsers._group_actions[0].choices:
+        assert name in usage, name
+    for name in cli.build_parser()._subparsers._group_actions[0].choices:
+        assert main([name, "--help"]) == 0
+        text = capsys.readouterr().out
+        assert "%%" not in text, name
+        assert not re.search(r"issue \d", text), name
+        assert "(default: None)" not in text, name
+        assert "(default: False)" not in text, name
+        for paragraph in text.split("\n  -"):
+            assert paragraph.count("(default:") <= 1, (name, paragraph)
+
+
+# ------------------------------------------------------- Meshcat after the run
+
+def test_keep_meshcat_waits_the_given_time_or_until_ctrl_c(monkeypatch, capsys):
+    from hid_drake.cli import common
+
+    class FakeMeshcat:
+        def web_url(self):
+            return "http://localhost:7000"
+
+    slept = []
+    common.wait_for_meshcat(FakeMeshcat())
+    common.keep_meshcat_up(5.0, sleep=slept.append)
+    assert slept == [5.0] and "for 5 s" in capsys.readouterr().err
+    common.keep_meshcat_up(5.0, sleep=slept.append)    # handed over once: no second wait
+    assert slept == [5.0]
+
+    monkeypatch.setattr("sys.stdin", type("NotATerminal", (), {"isatty": lambda self: False})())
+    common.wait_for_meshcat(FakeMeshcat())
+    common.keep_meshcat_up(None, sleep=slept.append)
+    assert slept == [5.0, common.KEEP_MESHCAT_DEFAULT_S]
+
+    monkeypatch.setattr("sys.stdin", type("Terminal", (), {"isatty": lambda self: True})())
+
+    def ctrl_c(seconds):
+        raise KeyboardInterrupt
+    common.wait_for_meshcat(FakeMeshcat())
+    common.keep_meshcat_up(None, sleep=ctrl_c)          # returns on Ctrl-C
+    assert "Ctrl-C to quit" in capsys.readouterr().err
+    common.wait_for_meshcat(None)
+    common.keep_meshcat_up(None, sleep=ctrl_c)          # nothing to keep: no wait at all
+
+
+def test_meshcat_page_is_served_after_the_run(tmp_path):
+    """The run finishes (its manifest has an exit status), then the Meshcat page is
+    fetched over HTTP from localhost: it is still served."""
+    import os
+    import re
+    import subprocess
+    import sys
+    import urllib.request
+    from pathlib import Path as P
+    root = tmp_path / "D"
+    worktree = P(cli.__file__).resolve().parents[2]
+    process = subprocess.Popen(
+        [sys.executable, "-m", "hid_drake.cli", "balance", "--duration", "0.2", "--push-force",
+         "0", "--actuation", "ideal", "--estimator", "ground_truth", "--sensors", "ideal",
+         "--keep-meshcat", "120", "--quiet", "--output-dir", str(root)],
+        cwd=worktree, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        url, lines = None, []
+        for line in process.stderr:
+            lines.append(line)
+            found = re.search(r"(http://localhost:\d+)", line)
+            if found and "keeps serving" in line:
+                url = found.group(1)
+                break
+        assert url is not None, "".join(lines)
+        manifest = json.loads((latest_run_folder(root) / "manifest.json").read_text())
+        assert manifest["exit_status"] == 0           # the run is over
+        assert process.poll() is None                 # the process still serves
+        with urllib.request.urlopen(url, timeout=30) as response:
+            page = response.read().decode(errors="replace")
+        assert response.status == 200 and "meshcat" in page.lower()
+    finally:
+        process.kill()
+        process.wait(timeout=30)

@@ -12,6 +12,7 @@ from pydrake.multibody.tree import BodyIndex, SpatialInertia
 from hid_drake.diagrams.scenario import BalanceScenario, load_scenario
 from hid_drake.model_error import JointFriction, ModelErrorConfig, model_error_urdf
 from hid_drake.robots import add_robot, load_robot_description
+from hid_drake.experiments.outputs import latest_run_folder
 
 ERROR = ModelErrorConfig(mass_scale=1.1, inertia_scale=1.15, link_mass_scales={"l_thigh": 1.3},
                          com_offsets={"pelvis": [0.01, 0.0, 0.0], "torso": [0.0, -0.02, 0.005]},
@@ -147,6 +148,7 @@ def test_cli_model_error_writes_summary_and_figure(tmp_path, capsys):
 
     from hid_drake.cli import main
     assert main(["model-error", "--short", "--output-dir", str(tmp_path)]) == 0
+    tmp_path = latest_run_folder(tmp_path)   # the run's own folder under --output-dir
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert set(summary["runs"]) == {"perfect_model", "model_error"}
     assert summary["paper_cop_prediction_error_m"] == 0.02

@@ -34,6 +34,7 @@ from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario
 from hid_drake.diagrams.station import make_station
 from hid_drake.experiments.scene_balance import run_scene, scene_scenario
 from hid_drake.robots import load_robot_description, make_robot_plant, standing_positions
+from hid_drake.experiments.outputs import latest_run_folder
 
 ROBOT = load_robot_description("sarcos_lower_body")
 
@@ -150,6 +151,7 @@ def test_cli_balance_on_a_scene(tmp_path):
     code = cli_main(["balance", "--scene", "balance_board_sagittal", "--duration", "1.0",
                      "--no-meshcat", "--quiet", "--output-dir", str(tmp_path)])
     assert code == 0
+    tmp_path = latest_run_folder(tmp_path)   # the run's own folder under --output-dir
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["scene"] == "balance_board_sagittal" and s["scenario"]["pushes"] == []
     assert (s["actuation"], s["estimator"], s["sensors"]) == ("ideal", "ground_truth", "ideal")

@@ -11,12 +11,14 @@ import pytest
 from hid_drake.cli import main
 from hid_drake.diagrams.scenario import SteppingScenario, StepTiming
 from hid_drake.experiments.stepping import default_steps, stepping_scenario
+from hid_drake.experiments.outputs import latest_run_folder
 
 
 @pytest.fixture(scope="module")
 def one_step(tmp_path_factory):
     out = tmp_path_factory.mktemp("step")
     code = main(["step", "--steps", "1", "--no-meshcat", "--quiet", "--output-dir", str(out)])
+    out = latest_run_folder(out)   # the run's own folder under --output-dir
     return code, out, json.loads((out / "summary.json").read_text())
 
 

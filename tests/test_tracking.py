@@ -20,6 +20,7 @@ from hid_drake.experiments.tracking import (
     tracking_metrics,
     tracking_scenario,
 )
+from hid_drake.experiments.outputs import latest_run_folder
 
 
 def test_metrics_of_a_known_error():
@@ -76,7 +77,7 @@ def test_short_tracking_run_through_the_cli(tmp_path):
                      "--ramp-periods", "0.3", "--no-meshcat", "--quiet",
                      "--output-dir", str(tmp_path)])
     assert code == 0
-    s = json.loads((tmp_path / "summary.json").read_text())
+    s = json.loads((latest_run_folder(tmp_path) / "summary.json").read_text())
     for key in ("com_rmse_m", "com_velocity_rmse_mps", "controller_tick_ms", "survived",
                 "controller_tick_cpu_ms", "paper"):
         assert key in s
@@ -123,7 +124,7 @@ def test_tracking_with_the_full_chain(tmp_path):
                      "--ramp-periods", "0.2", "--full-chain", "--no-meshcat", "--quiet",
                      "--output-dir", str(tmp_path)])
     assert code == 0
-    s = json.loads((tmp_path / "summary.json").read_text())
+    s = json.loads((latest_run_folder(tmp_path) / "summary.json").read_text())
     assert (s["actuation"], s["estimator"], s["sensors"]) == ("hydraulic", "leg_kinematics",
                                                              "realistic")
     assert s["survived"] and s["controller_status_counts"]["OK"] == 1500

@@ -12,6 +12,7 @@ from hid_drake.cli.common import (
     Progress,
     UserError,
     check_output_dir,
+    wait_for_meshcat,
 )
 from hid_drake.cli.lcm_options import print_lcm_line
 from hid_drake.cli.scenario_options import add_balance_parser, scenario_from_args
@@ -114,12 +115,7 @@ def run_balance(args, through_lcm: bool = False) -> int:
     if through_lcm:
         print_lcm_line(run.summary["lcm"])
     print("wrote: " + ", ".join(str(p) for p in paths))
-    if meshcat is not None:
-        if sys.stdin is not None and sys.stdin.isatty():
-            input("Replay the recording in Meshcat; press Enter to quit. ")
-        else:
-            print(f"note: stdin is not a terminal, so the command does not wait: the Meshcat "
-                  f"recording at {meshcat.web_url()} ends with the process", file=sys.stderr)
+    wait_for_meshcat(meshcat)   # kept serving after the run (hid_drake.cli.main)
     if s["stopped"] and s["stopped"]["reason"] == "interrupted":
         return EXIT_INTERRUPTED
     return EXIT_SURVIVED if s["survived"] else EXIT_FELL

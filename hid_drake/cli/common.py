@@ -5,6 +5,7 @@ progress helper (`Progress`)."""
 import argparse
 import logging
 import math
+import re
 import sys
 import tempfile
 import time
@@ -32,14 +33,54 @@ class UserError(Exception):
 
 
 class Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line (no usage block) and do not exit."""
+    """An ArgumentParser whose errors are one line (no usage block) and do not exit, with
+    the closest valid name for a mistyped option or subcommand (``--hlep``: did you
+    mean '--help'?)."""
 
     def error(self, message):
-        raise UserError(f"{message} (see '{self.prog} --help')")
+        raise UserError(f"{message}{self._suggestion(message)} (see '{self.prog} --help')")
+
+    def parse_args(self, args=None, namespace=None):
+        """As argparse's, but an unknown option is reported by the subcommand's parser
+        (its options are the candidates of the suggestion, its name in the message)."""
+        args, extras = self.parse_known_args(args, namespace)
+        if extras:
+            commands = self._subparsers._group_actions[0].choices if self._subparsers else {}
+            parser = commands.get(getattr(args, "command", None), self)
+            parser.error(f"unrecognized arguments: {' '.join(extras)}")
+        return args
+
+    def _suggestion(self, message: str) -> str:
+        import difflib
+        unknown = re.match(r"unrecognized arguments: (.*)", message)
+        if unknown:
+            options = [flag for action in self._actions for flag in action.option_strings]
+            for word in unknown.group(1).split():
+                if word.startswith("-"):
+                    match = difflib.get_close_matches(word.split("=")[0], options, n=1, cutoff=0.6)
+                    if match:
+                        return f"; did you mean {match[0]}?"
+            return ""
+        choice = re.match(r"argument (\S+): invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if choice:
+            choices = re.findall(r"'([^']*)'", choice.group(3))
+            match = difflib.get_close_matches(choice.group(2), choices, n=1, cutoff=0.6)
+            if match:
+                return f"; did you mean '{match[0]}'?"
+        return ""
 
 
 class HelpFormatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
-    pass
+    """Option help with its default appended once: not for flags (store_true), not when
+    the default is None (the help says what happens then), not when the help already
+    names its default."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if action.default is None or action.default is False or "(default" in text \
+                or "%(default)" in text:
+            return text
+        return super()._get_help_string(action)
 
 
 def _number(text: str, flag_check, what: str) -> float:
@@ -96,7 +137,20 @@ def add_run_options(p, output_dir: str, writes: str, realtime_help: str = "0 = a
                    help=f"target real-time rate; {realtime_help}")
     p.add_argument("--output-dir", default=output_dir, metavar="DIR", help=f"where {writes} go")
     p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
+    add_keep_meshcat_option(p)
     p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
+
+
+#: How long Meshcat stays up after a run when stdin is not a terminal (a script, a pipe,
+#: a notebook's subprocess) and --keep-meshcat is not given [s].
+KEEP_MESHCAT_DEFAULT_S = 60.0
+
+
+def add_keep_meshcat_option(p) -> None:
+    p.add_argument("--keep-meshcat", type=nonnegative, metavar="SECONDS",
+                   help="keep Meshcat serving the recording this long after the run (0: close "
+                        "at once); default: until Ctrl-C in a terminal, else "
+                        f"{KEEP_MESHCAT_DEFAULT_S:g} s")
 
 
 def name_or_file(value: str, flag: str, names, what: str, kind: str) -> Path | None:
@@ -205,14 +259,42 @@ def open_meshcat(enabled: bool):
     return meshcat
 
 
+#: The Meshcat of the command being run, handed over by `wait_for_meshcat` and kept
+#: serving by `keep_meshcat_up` after the command has written its outputs.
+_meshcats_to_keep = []
+
+
 def wait_for_meshcat(meshcat) -> None:
-    if meshcat is None:
+    """Keep ``meshcat`` (None: nothing) serving after the command returns: `main` of
+    `hid_drake.cli` then waits (`keep_meshcat_up`) once the run's manifest is written."""
+    if meshcat is not None:
+        _meshcats_to_keep.append(meshcat)
+
+
+def keep_meshcat_up(seconds=None, sleep=time.sleep) -> None:
+    """Keep the Meshcat handed to `wait_for_meshcat` serving: ``seconds`` long, or (None)
+    until Ctrl-C when stdin is a terminal, else `KEEP_MESHCAT_DEFAULT_S`. Ctrl-C ends
+    the wait early (the run's exit code stands)."""
+    if not _meshcats_to_keep:
         return
-    if sys.stdin is not None and sys.stdin.isatty():
-        input("Replay the recording in Meshcat; press Enter to quit. ")
-    else:
-        print(f"note: stdin is not a terminal, so the command does not wait: the Meshcat "
-              f"recording at {meshcat.web_url()} ends with the process", file=sys.stderr)
+    meshcat = _meshcats_to_keep[-1]
+    try:
+        terminal = sys.stdin is not None and sys.stdin.isatty()
+        if seconds is None and terminal:
+            print(f"Meshcat keeps serving the recording at {meshcat.web_url()} (replay it "
+                  f"there); Ctrl-C to quit.", file=sys.stderr, flush=True)
+            while True:
+                sleep(3600.0)
+        if seconds is None:
+            seconds = KEEP_MESHCAT_DEFAULT_S
+        if seconds > 0:
+            print(f"Meshcat keeps serving the recording at {meshcat.web_url()} for {seconds:g} s "
+                  f"(--keep-meshcat SECONDS; Ctrl-C to quit now).", file=sys.stderr, flush=True)
+            sleep(seconds)
+    except KeyboardInterrupt:
+        print("", file=sys.stderr)
+    finally:
+        _meshcats_to_keep.clear()
 
 
 def fmt(value, scale: float = 1.0, digits: int = 4) -> str:
@@ -238,3 +320,68 @@ def run_experiment(args, run):
     finally:
         drake_logger.removeFilter(quiet_drake)
     return result, meshcat
+
+
+EXIT_MEANINGS = {EXIT_SURVIVED: "completed (the robot stood)",
+                 EXIT_FELL: "the robot fell, or the simulation failed",
+                 EXIT_USAGE: "user error", EXIT_INTERRUPTED: "interrupted"}
+
+
+def run_in_own_folder(args, argv, variant: str, scenario_yaml=None) -> int:
+    """``args.run(args)`` with ``args.output_dir`` replaced by a new run folder under it
+    (`hid_drake.experiments.outputs.new_run_folder`), described by its manifest.json
+    (written at the start, completed at the end with the exit status and the files).
+
+    A user error found by the command (exit 2, nothing simulated) leaves no folder
+    behind. The folder is printed on stdout at the end.
+    """
+    import datetime
+    import shutil
+
+    from hid_drake.experiments.outputs import MANIFEST_NAME, new_run_folder, source_version, \
+        write_manifest
+    root = check_output_dir(args.output_dir)
+    try:
+        folder = new_run_folder(root, args.command, variant)
+    except OSError as e:
+        raise UserError(f"--output-dir {args.output_dir}: cannot create a run folder "
+                        f"({e.strerror or e})") from None
+    started = datetime.datetime.now(datetime.timezone.utc)
+    options = {k: v for k, v in vars(args).items() if k not in ("run",)}
+    manifest = {"manifest_version": 1, "experiment": args.command, "variant": variant,
+                "run": folder.name, "command_line": ["hid-drake", *argv], "options": options,
+                **source_version(), "scenario_yaml": scenario_yaml,
+                "started_utc": started.isoformat(timespec="milliseconds"), "ended_utc": None,
+                "wall_time_s": None, "exit_status": None, "exit_meaning": "running", "files": []}
+    write_manifest(folder, manifest)
+    args.output_dir = str(folder)
+    code, meaning = None, None
+    try:
+        code = args.run(args)
+        meaning = EXIT_MEANINGS.get(code, f"exit code {code}")
+        return code
+    except UserError:
+        code, meaning = EXIT_USAGE, EXIT_MEANINGS[EXIT_USAGE]
+        raise
+    except KeyboardInterrupt:
+        code, meaning = EXIT_INTERRUPTED, EXIT_MEANINGS[EXIT_INTERRUPTED]
+        raise
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else EXIT_USAGE)
+        meaning = EXIT_MEANINGS.get(code, f"exit code {code}")
+        raise
+    except BaseException as e:
+        meaning = f"crashed: {type(e).__name__}: {e}"
+        raise
+    finally:
+        files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
+                       if p.is_file() and p.name != MANIFEST_NAME)
+        if code == EXIT_USAGE and not files:
+            shutil.rmtree(folder, ignore_errors=True)   # nothing ran: no folder
+        else:
+            ended = datetime.datetime.now(datetime.timezone.utc)
+            manifest.update(ended_utc=ended.isoformat(timespec="milliseconds"),
+                            wall_time_s=round((ended - started).total_seconds(), 3),
+                            exit_status=code, exit_meaning=meaning, files=files)
+            write_manifest(folder, manifest)
+            print(f"run folder: {folder}", flush=True)

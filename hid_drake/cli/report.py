@@ -1,4 +1,4 @@
-"""``hid-drake report``: the latest summaries under a folder as one markdown table."""
+"""``hid-drake report``: every run under a folder, by experiment, as markdown."""
 
 import sys
 from pathlib import Path
@@ -8,12 +8,15 @@ from hid_drake.cli.common import HelpFormatter, UserError
 
 def register(sub) -> None:
     p = sub.add_parser("report", help="our numbers next to the paper's (markdown)",
-                       description="Collect the latest summary.json of every experiment under "
-                                   "ROOT (recursively) into one markdown table of our numbers "
-                                   "next to the paper's; print it and write it to --output.",
+                       description="List every run under ROOT (recursively: each folder with "
+                                   "a manifest.json, as the commands write them) under its "
+                                   "experiment, with how it ended and our numbers next to the "
+                                   "paper's; folders with a summary.json but no manifest are "
+                                   "listed as unknown. Prints the markdown and writes it to "
+                                   "--output.",
                        formatter_class=HelpFormatter)
     p.add_argument("root", nargs="?", default="hid_drake_output", metavar="ROOT",
-                   help="the output root to search")
+                   help="the output root to search (the --output-dir of the runs)")
     p.add_argument("--output", metavar="FILE", help="also write the report here "
                                                     "(default: ROOT/report.md)")
     p.set_defaults(run=run)
