@@ -55,7 +55,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import MatrixGain, PassThrough
-from pydrake.visualization import ApplyVisualizationConfig
+from hid_drake.systems.balance_visualizer import add_station_visualization
 
 from hid_drake.diagrams.hardware import HardwareStationConfig, make_hardware_station
 from hid_drake.diagrams.interface import STATION_SENSOR_OUTPUTS, StationPorts
@@ -219,9 +219,8 @@ class SimulatedStation(Diagram, StationPorts):
             builder.ExportOutput(actuator.GetOutputPort("chamber_pressures"), "true_chamber_pressures")
 
         if meshcat is not None:
-            ApplyVisualizationConfig(scenario.visualization, builder, plant=plant,
-                                     scene_graph=scene_graph, meshcat=meshcat,
-                                     lcm=DrakeLcm("memq://null"))
+            add_station_visualization(builder, plant, scene_graph, meshcat,  # arrows to scale
+                                      scenario.visualization, DrakeLcm("memq://null"), [instance])
         builder.BuildInto(self)
         self.set_name("station")
         self.plant, self.scene_graph, self.instance = plant, scene_graph, instance

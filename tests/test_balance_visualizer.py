@@ -136,3 +136,50 @@ def test_validation(meshcat):
         BalanceVisualizer(meshcat, plant, [Contact("x", "nope", POLY)])
     with pytest.raises(ValueError, match="support_polygon"):
         BalanceVisualizer(meshcat, plant, [Contact("x", "left_sole", POLY[:2])])
+
+
+def test_contact_force_arrows_scaled_to_the_robots_weight():
+    from hid_drake.systems.balance_visualizer import (WEIGHT_ARROW_LENGTH_M,
+                                                      contact_force_arrow_params)
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=1e-3)
+    plant.AddRigidBody("a", SpatialInertia.SolidBoxWithMass(3.0, L, W, H))
+    plant.AddRigidBody("b", SpatialInertia.SolidBoxWithMass(48.0, L, W, H))
+    plant.Finalize()
+    params = contact_force_arrow_params(plant, 0.02)
+    weight = 51.0 * 9.81
+    # the robot's weight is WEIGHT_ARROW_LENGTH_M long; one foot's half of it half as long
+    assert weight / params.newtons_per_meter == pytest.approx(WEIGHT_ARROW_LENGTH_M)
+    assert 0.5 * weight / params.newtons_per_meter == pytest.approx(0.15)
+    assert params.publish_period == 0.02
+    assert params.newtons_per_meter > 100 * 10.0 / 100   # not Drake's 10 N/m (a 25 m arrow)
+
+
+def test_station_visualization_without_the_half_space_warning(caplog):
+    """The station's Meshcat: Drake's visualization with the scaled contact arrows, and
+    no "Meshcat does not display HalfSpace geometry" warning for the ground."""
+    import logging
+
+    from pydrake.lcm import DrakeLcm
+    from pydrake.multibody.meshcat import ContactVisualizer
+    from pydrake.visualization import VisualizationConfig
+
+    from hid_drake.systems.balance_visualizer import add_station_visualization
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=1e-3)
+    plant.RegisterCollisionGeometry(plant.world_body(), RigidTransform(), HalfSpace(),
+                                    "ground", CoulombFriction(1.0, 1.0))
+    body = plant.AddRigidBody("box", SpatialInertia.SolidBoxWithMass(3.0, L, W, H))
+    plant.RegisterCollisionGeometry(body, RigidTransform(), Sphere(R), "s",
+                                    CoulombFriction(1.0, 1.0))
+    plant.Finalize()
+    meshcat = Meshcat()
+    with caplog.at_level(logging.WARNING, logger="drake"):
+        add_station_visualization(builder, plant, scene_graph, meshcat, VisualizationConfig(),
+                                  DrakeLcm("memq://null"))
+        diagram = builder.Build()
+        context = diagram.CreateDefaultContext()
+        diagram.ForcedPublish(context)
+    assert not [r for r in caplog.records if "HalfSpace" in r.getMessage()]
+    visualizers = [s for s in diagram.GetSystems() if isinstance(s, ContactVisualizer)]
+    assert len(visualizers) == 1      # ours: Drake's own (publish_contacts) is replaced

@@ -95,3 +95,53 @@ def test_plot_of_a_fall(tmp_path):
     log.cop_measured["left_foot"][1500:1600] = [0.3, 0.0]        # far off the sole: clipped
     paths = plot_balance(log, tmp_path)
     assert all(p.stat().st_size > 10_000 for p in paths)
+
+
+def _cops_title(log):
+    import matplotlib.pyplot as plt
+    from hid_drake.experiments.plots import _plot_cops
+    fig, ax = plt.subplots()
+    _plot_cops(ax, log)
+    title = ax.get_title(loc="left")
+    plt.close(fig)
+    return title
+
+
+def test_titles_say_fall_and_push_only_when_the_record_shows_them():
+    from hid_drake.experiments.plots import balance_title, fall_time
+    log = push_response_log()
+    assert balance_title(log) == ("Push recovery (cf. Fig. 4), push: 150 N backward (180 deg) "
+                                  "at t = 1.00 s for 0.10 s")
+    log.pushes = []
+    assert balance_title(log) == "Balance (cf. Fig. 4), no push"
+    # a foot that moves with its support (a balance board): traces end, no fall claimed
+    log.sole_position["right_foot"][1060:] += [0.0, 0.0, 0.02]
+    title = _cops_title(log)
+    assert "traces end at t = 1.06 s" in title
+    assert "fall" not in title and "fell" not in title and fall_time(log) is None
+    # the pelvis drops below 70 % of its height at t = 2.5 s: a fall, said so
+    log.pelvis_height[2500:] = 0.5
+    assert fall_time(log) == 2.5
+    assert "the robot fell at t = 2.50 s" in balance_title(log)
+    assert "(the robot fell at t = 2.50 s)" in _cops_title(log)
+
+
+def test_log_bars_at_the_floor_are_marked():
+    import matplotlib.pyplot as plt
+    from hid_drake.experiments.plots import log_bars_with_floor
+    fig, ax = plt.subplots()
+    ax.set_yscale("log")
+    n = log_bars_with_floor(ax, [0, 1, 2, 3], [0.0, 4e-13, 3e-5, np.nan], 0.4, floor=1e-12)
+    assert n == 3
+    bars = ax.patches
+    assert [b.get_height() for b in bars] == [1e-12, 1e-12, 3e-5, 1e-12]
+    assert [b.get_hatch() for b in bars] == ["//", "//", None, "//"]
+    labels = sorted(t.get_text() for t in ax.texts)
+    assert labels == ["< 1e-12", "< 1e-12", "n/a"]
+    plt.close(fig)
+
+
+def test_lengths_in_figures_have_units_and_two_significant_digits():
+    from hid_drake.experiments.outputs import format_length, format_reduction
+    assert format_length(5.04e-5) == "50 µm" and format_length(0.0058) == "5.8 mm"
+    assert format_reduction(0.4) == "40 % less" and format_reduction(-0.08) == "8 % more"

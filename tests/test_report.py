@@ -10,7 +10,8 @@ import pytest
 
 from hid_drake.cli import main as cli_main
 from hid_drake.experiments.outputs import new_run_folder, write_manifest, write_summary
-from hid_drake.experiments.report import collect_runs, format_length, report_markdown
+from hid_drake.experiments.outputs import format_length
+from hid_drake.experiments.report import collect_runs, report_markdown
 
 T0 = datetime.datetime(2026, 12, 20, 1, 0, 0, tzinfo=datetime.timezone.utc)
 

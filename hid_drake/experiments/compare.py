@@ -289,6 +289,7 @@ def plot_comparison(summary: dict, path, dpi: int = 130) -> Path:
     import matplotlib.pyplot as plt
 
     cases = list(summary["cases"])
+    from hid_drake.experiments.plots import log_bars_with_floor
     fig, axes = plt.subplots(2, len(cases), figsize=(6.5 * len(cases), 7.5), squeeze=False,
                              layout="constrained")
     colors = {"cascade": "tab:blue", "weighted": "tab:orange"}
@@ -313,14 +314,15 @@ def plot_comparison(summary: dict, path, dpi: int = 130) -> Path:
         for k, label in enumerate(("cascade", "weighted")):
             means = [summary["cases"][case][label]["task_violation_mean"].get(t, np.nan)
                      for t in tasks]
-            bottom.bar(x + (k - 0.5) * width, np.maximum(means, 1e-12), width,
-                       color=colors[label], label=label)
+            log_bars_with_floor(bottom, x + (k - 0.5) * width, means, width, floor=1e-12,
+                                color=colors[label], label=label)
         bottom.set_yscale("log")
         bottom.set_xticks(x)
         bottom.set_xticklabels([f"{t}\n(priority {levels[t]})" for t in tasks], rotation=60,
                                ha="right", fontsize=7)
         bottom.set_ylabel("mean violation (task units)")
-        bottom.set_title(f"{case}: violation of each task at the same states", fontsize=9)
+        bottom.set_title(f"{case}: violation of each task at the same states\n(hatched: "
+                         f"below 1e-12, 0 included, drawn at 1e-12)", fontsize=9)
         bottom.legend(fontsize=7)
     fig.suptitle(f"Strict cascade vs one weighted QP ({summary['hierarchy']}, "
                  f"{summary['priority_ratio']:g} per priority, "

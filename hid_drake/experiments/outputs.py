@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import datetime
 import json
+import math
 import re
 import subprocess
 from pathlib import Path
@@ -36,7 +37,8 @@ import numpy as np
 
 __all__ = ["MANIFEST_NAME", "json_default", "output_folder", "write_summary", "save_figure",
            "new_run_folder", "write_manifest", "read_manifest", "run_folders",
-           "latest_run_folder", "source_version", "null_unjudged"]
+           "latest_run_folder", "source_version", "null_unjudged", "format_length",
+           "format_reduction"]
 
 MANIFEST_NAME = "manifest.json"
 MANIFEST_VERSION = 1
@@ -83,6 +85,27 @@ def write_summary(summary: dict, output_dir) -> Path:
     null_unjudged(summary)
     path.write_text(json.dumps(summary, indent=2, default=json_default) + "\n")
     return path
+
+
+def format_length(meters, signed: bool = False) -> str:
+    """A length with two significant digits: in mm from 1 mm, in µm below ("4.2 mm",
+    "0.58 mm" is "580 µm", "0.31 µm", "120 mm"); "n/a" for None or NaN."""
+    if meters is None or (isinstance(meters, float) and math.isnan(meters)):
+        return "n/a"
+    value = float(meters)
+    if value == 0.0:
+        return "0 mm"
+    scale, unit = (1e3, "mm") if abs(value) >= 1e-3 else (1e6, "µm")
+    scaled = value * scale
+    digits = 1 - math.floor(math.log10(abs(scaled)))      # two significant digits
+    text = f"{round(scaled, digits):.{max(0, digits)}f} {unit}"
+    return ("+" + text) if signed and value > 0 else text
+
+
+def format_reduction(fraction: float) -> str:
+    """A relative reduction in words: 0.4 is "40 % less", -0.08 is "8 % more"."""
+    percent = 100.0 * float(fraction)
+    return f"{abs(percent):.0f} % {'less' if percent >= 0 else 'more'}"
 
 
 def save_figure(fig, path, dpi) -> Path:

@@ -24,7 +24,8 @@ import numpy as np  # noqa: E402
 from hid_drake.experiments.log import BalanceLog  # noqa: E402
 
 __all__ = ["plot_balance", "plot_station", "plot_estimator_error", "fig2_joints", "push_description",
-           "cop_view_limits", "off_sole_mask"]
+           "balance_title", "fall_time", "cop_view_limits", "off_sole_mask", "legend_outside",
+           "log_bars_with_floor"]
 
 #: Margin of the CoP view around the feet (m).
 COP_VIEW_MARGIN_M = 0.03
@@ -56,6 +57,57 @@ def push_description(log: BalanceLog) -> str:
         parts.append(f"{size:.0f} N {_direction_name(deg)} ({deg:.0f} deg) at "
                      f"t = {start:.2f} s for {duration:.2f} s")
     return "push: " + "; ".join(parts)
+
+
+#: The survival check of `hid_drake.experiments.metrics`: the robot has fallen once its
+#: pelvis is below this fraction of its initial height.
+FALLEN_PELVIS_HEIGHT_FRACTION = 0.7
+
+
+def fall_time(log: BalanceLog) -> float | None:
+    """The first time the pelvis is below `FALLEN_PELVIS_HEIGHT_FRACTION` of its initial
+    height (the robot fell), or None if it never is."""
+    height = np.asarray(log.pelvis_height, dtype=float)
+    if height.size == 0:
+        return None
+    fallen = height < FALLEN_PELVIS_HEIGHT_FRACTION * height[0]
+    return float(log.time[np.argmax(fallen)]) if np.any(fallen) else None
+
+
+def balance_title(log: BalanceLog) -> str:
+    """The figure title of a balance run, from its own record: "Push recovery" only with
+    a push, "the robot fell at t = ..." only when it fell (`fall_time`)."""
+    title = (f"Push recovery (cf. Fig. 4), {push_description(log)}" if log.pushes else
+             "Balance (cf. Fig. 4), no push")
+    fell = fall_time(log)
+    if fell is not None:
+        title += f"; the robot fell at t = {fell:.2f} s (pelvis below 70 % of its height)"
+    return title
+
+
+def legend_outside(ax, **kwargs):
+    """The legend to the right of ``ax``, outside the data."""
+    return ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0,
+                     **kwargs)
+
+
+def log_bars_with_floor(ax, x, values, width, floor: float = 1e-12, **bar_kwargs):
+    """Bars of ``values`` on a log axis; values below ``floor`` (0 included, which a log
+    axis cannot show) are drawn at ``floor``, hatched, and labelled "< floor" so that a
+    bar at the floor is not read as a value. Returns how many were floored."""
+    values = np.asarray(values, dtype=float)
+    floored = ~(values >= floor)       # also NaN
+    heights = np.where(floored, floor, values)
+    bars = ax.bar(x, heights, width, **bar_kwargs)
+    for bar, low, value in zip(bars, floored, values):
+        if low:
+            bar.set_hatch("//")
+            bar.set_alpha(0.45)
+            ax.annotate("n/a" if np.isnan(value) else f"< {floor:.0e}",
+                        (bar.get_x() + bar.get_width() / 2, floor), xytext=(0, 2),
+                        textcoords="offset points", ha="center", va="bottom", fontsize=6,
+                        rotation=90)
+    return int(np.sum(floored))
 
 
 def _plot_com(ax, log: BalanceLog):
@@ -221,7 +273,12 @@ def _plot_cops(ax, log: BalanceLog):
     if off_labelled:
         title += "; the CoP left a sole"
     if left_place:
-        title += f"\ntraces end at t = {min(left_place):.2f} s, when a foot left its place (fall)"
+        title += (f"\ntraces end at t = {min(left_place):.2f} s, when a foot moved > "
+                  f"{1e3 * IN_PLACE_DISTANCE_M:.0f} mm or tilted > {IN_PLACE_TILT_DEG:.0f} deg "
+                  f"from its first pose in the world")
+        fell = fall_time(log)
+        if fell is not None:
+            title += f" (the robot fell at t = {fell:.2f} s)"
     ax.set_title(title, fontsize=9, loc="left")
     ax.grid(True, lw=0.4, alpha=0.6)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
@@ -238,14 +295,15 @@ def plot_balance(log: BalanceLog, output_dir, dpi: int = 130) -> list[Path]:
       traces, measured CoPs outside the sole marked with red crosses; equal aspect
       ratio, clipped to the feet (`cop_view_limits`).
 
-    Every title names the push (`push_description`); a panel has the same axis
-    ranges in every figure that shows it.
+    Every title names the push (`push_description`) and says "fell" only when the
+    record shows a fall (`balance_title`); a panel has the same axis ranges in every
+    figure that shows it.
     - ``fig4.png``: all four panels in the paper's layout.
     """
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    title = f"Push recovery (cf. Fig. 4), {push_description(log)}"
+    title = balance_title(log)
 
     fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8.0, 7.0), layout="constrained")
     _timeseries(axes, log)

@@ -12,14 +12,12 @@ unknown, without metrics.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from hid_drake.experiments.outputs import MANIFEST_NAME, run_folders
+from hid_drake.experiments.outputs import format_length, run_folders
 
-__all__ = ["PAPER", "EXPERIMENT_TITLES", "Run", "collect_runs", "summary_rows", "report_markdown",
-           "format_length"]
+__all__ = ["PAPER", "EXPERIMENT_TITLES", "Run", "collect_runs", "summary_rows", "report_markdown"]
 
 #: What the paper reports (Herzog et al. 2014), by the metric it is compared with.
 PAPER = {
@@ -91,21 +89,6 @@ def collect_runs(root) -> list[Run]:
             continue
         runs.append(Run(path.parent, None, _read_summary(path.parent)))
     return runs
-
-
-def format_length(meters, signed: bool = False) -> str:
-    """A length with two significant digits: in mm from 1 mm, in µm below ("4.2 mm",
-    "0.58 mm" is "580 µm", "0.31 µm", "120 mm"); "n/a" for None or NaN."""
-    if meters is None or (isinstance(meters, float) and math.isnan(meters)):
-        return "n/a"
-    value = float(meters)
-    if value == 0.0:
-        return "0 mm"
-    scale, unit = (1e3, "mm") if abs(value) >= 1e-3 else (1e6, "µm")
-    scaled = value * scale
-    digits = 1 - math.floor(math.log10(abs(scaled)))      # two significant digits
-    text = f"{round(scaled, digits):.{max(0, digits)}f} {unit}"
-    return ("+" + text) if signed and value > 0 else text
 
 
 def _mm(value) -> str:

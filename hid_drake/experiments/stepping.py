@@ -40,7 +40,7 @@ from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, Step, Stepp
 from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.experiments.tracking import tick_statistics
-from hid_drake.experiments.outputs import output_folder, save_figure, write_summary
+from hid_drake.experiments.outputs import format_reduction, output_folder, save_figure, write_summary
 
 __all__ = ["PAPER_WORST_CASE_REDUCTION", "default_steps", "stepping_scenario", "SteppingRun",
            "run_stepping", "stepping_metrics", "timing_summary", "plot_fig3", "plot_stepping",
@@ -295,15 +295,16 @@ def plot_fig3(run: SteppingRun, path, dpi: int = 130) -> Path:
     red = run.summary["timing"].get("reduction")
     title = "Time per control cycle, stepping task of Table I (cf. Fig. 3)"
     if red:
-        title += (f"\nworst case {100 * red['worst_case_cpu']:.0f} % less with the decomposition "
-                  f"(p99 {100 * red['p99_cpu']:.0f} %, median {100 * red['median_cpu']:.0f} %; "
-                  f"paper ~{100 * PAPER_WORST_CASE_REDUCTION:.0f} %)")
+        title += (f"\nthe decomposed formulation takes: worst case "
+                  f"{format_reduction(red['worst_case_cpu'])}, p99 {format_reduction(red['p99_cpu'])}, "
+                  f"median {format_reduction(red['median_cpu'])} than the full one (paper, worst "
+                  f"case: ~{format_reduction(PAPER_WORST_CASE_REDUCTION)})")
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("thread CPU time per tick [ms]")
     top = max(ms.max() for ms in run.cpu_ms.values())
     ax.set_ylim(0, 1.25 * top)
-    ax.legend(fontsize=7, loc="upper right", ncol=3)
+    fig.legend(*ax.get_legend_handles_labels(), fontsize=7, loc="outside lower center", ncol=3)
     ax.grid(True, lw=0.4, alpha=0.6)
     return save_figure(fig, path, dpi)
 

@@ -37,7 +37,7 @@ import numpy as np
 
 from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, ComTrajectoryScenario
 from hid_drake.experiments.balance import BalanceRun, run_balance
-from hid_drake.experiments.outputs import output_folder, save_figure, write_summary
+from hid_drake.experiments.outputs import format_length, output_folder, save_figure, write_summary
 
 __all__ = ["TrackingMotion", "TRACKING_MOTIONS", "PAPER_TICK_MS", "TrackingRun",
            "tracking_scenario", "run_tracking", "tracking_metrics", "tick_statistics",
@@ -239,9 +239,9 @@ def plot_tracking(run: TrackingRun, path, dpi: int = 130) -> Path:
         bottom.plot(run.time, run.com_velocity_reference[:, k], color="tab:green", lw=1.6,
                     ls="--", label="desired")
         rmse = run.summary["com_rmse_axis_m"]["xyz"[k]]
-        top.set_title(f"{names[k]} CoM position, RMSE {rmse * 1e3:.1f} mm", fontsize=9)
+        top.set_title(f"{names[k]} CoM position, RMSE {format_length(rmse)}", fontsize=9)
         bottom.set_title(f"{names[k]} CoM velocity, RMSE "
-                         f"{run.summary['com_velocity_rmse_axis_mps']['xyz'[k]] * 1e3:.1f} mm/s",
+                         f"{format_length(run.summary['com_velocity_rmse_axis_mps']['xyz'[k]])}/s",
                          fontsize=9)
         top.set_ylabel("position − initial [m]")
         bottom.set_ylabel("velocity [m/s]")
@@ -252,10 +252,12 @@ def plot_tracking(run: TrackingRun, path, dpi: int = 130) -> Path:
                            zorder=0, label="fade-in (not in RMSE)")
             ax.axvline(run.window[0], color="0.5", lw=0.6, ls=":")
             ax.grid(True, lw=0.4, alpha=0.6)
-        top.legend(fontsize=7, loc="upper left")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=7, loc="outside lower center", ncol=len(labels))
     fig.suptitle(f"CoM tracking (cf. {m.paper_figure}): {m.frequency_hz} Hz sine, amplitude "
-                 f"{m.amplitude} m (x, y, z); paper RMSE {m.paper_rmse_m} m, ours "
-                 f"{run.summary['com_vertical_rmse_m']:.4f} m (vertical)", fontsize=9)
+                 f"{m.amplitude} m (x, y, z)\nvertical RMSE: ours "
+                 f"{format_length(run.summary['com_vertical_rmse_m'])}, paper "
+                 f"{format_length(m.paper_rmse_m)}", fontsize=9)
     return save_figure(fig, path, dpi)
 
 

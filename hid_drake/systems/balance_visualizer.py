@@ -33,6 +33,7 @@ publish, so its markers are recorded into the same animation as the robot drawn 
 
 from __future__ import annotations
 
+import logging
 from typing import Sequence
 
 import numpy as np
@@ -45,7 +46,17 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from hid_drake.systems.foot_wrench_sensor import _lookup_frame
 
-__all__ = ["BalanceVisualizer", "add_balance_visualization"]
+__all__ = ["BalanceVisualizer", "add_balance_visualization", "add_station_visualization",
+           "contact_force_arrow_params", "drop_meshcat_half_space_warning"]
+
+#: A contact force equal to the robot's weight is drawn as an arrow this long [m] (a foot
+#: carrying half the weight: half of it), so that the arrows stay in the view of a robot
+#: of any size; moments: the weight times 5 cm as long.
+WEIGHT_ARROW_LENGTH_M = 0.3
+
+#: What Drake logs once per Meshcat run for the ground's collision half space (the
+#: proximity view cannot draw it; the ground has a box visual instead).
+MESHCAT_HALF_SPACE_WARNING = "Meshcat does not display HalfSpace geometry"
 
 COM_RGBA = Rgba(0.85, 0.1, 0.1, 1.0)
 COM_REFERENCE_RGBA = Rgba(0.1, 0.75, 0.1, 0.8)
@@ -235,6 +246,61 @@ class BalanceVisualizer(LeafSystem):
         self._meshcat.PublishRecording()
 
 
+class _DropDrakeMessage(logging.Filter):
+    """Drops Drake log records that contain ``text`` (a known, harmless message)."""
+
+    def __init__(self, text: str):
+        super().__init__()
+        self.text = text
+
+    def filter(self, record) -> bool:
+        return self.text not in record.getMessage()
+
+
+def drop_meshcat_half_space_warning() -> None:
+    """Filter `MESHCAT_HALF_SPACE_WARNING` out of the "drake" logger (once)."""
+    logger = logging.getLogger("drake")
+    if not any(isinstance(f, _DropDrakeMessage) and f.text == MESHCAT_HALF_SPACE_WARNING
+               for f in logger.filters):
+        logger.addFilter(_DropDrakeMessage(MESHCAT_HALF_SPACE_WARNING))
+
+
+def contact_force_arrow_params(plant, publish_period: float, model_instances=None
+                               ) -> ContactVisualizerParams:
+    """ContactVisualizer settings that scale the force arrows to the robot: its weight
+    (the mass of ``model_instances``, default every body of the finalized ``plant``) is
+    `WEIGHT_ARROW_LENGTH_M` long. (Drake's default, 10 N per metre, draws a 51 kg
+    robot's foot force as a 25 m line.)"""
+    context = plant.CreateDefaultContext()
+    mass = (plant.CalcTotalMass(context) if model_instances is None else
+            plant.CalcTotalMass(context, list(model_instances)))
+    weight = max(mass, 1e-3) * 9.81
+    params = ContactVisualizerParams()
+    params.publish_period = publish_period
+    params.newtons_per_meter = weight / WEIGHT_ARROW_LENGTH_M
+    params.newton_meters_per_meter = 0.05 * weight / WEIGHT_ARROW_LENGTH_M
+    params.radius = 0.004
+    return params
+
+
+def add_station_visualization(builder, plant, scene_graph, meshcat, config, lcm,
+                              model_instances=None) -> None:
+    """Drake's ``ApplyVisualizationConfig(config, ...)`` with the contact force arrows
+    scaled to the robot (`contact_force_arrow_params`) instead of Drake's fixed scale,
+    and without Drake's warning that Meshcat cannot draw the ground's half space."""
+    import copy
+
+    from pydrake.visualization import ApplyVisualizationConfig
+    drop_meshcat_half_space_warning()
+    own = copy.copy(config)
+    own.publish_contacts = False
+    ApplyVisualizationConfig(own, builder, plant=plant, scene_graph=scene_graph,
+                             meshcat=meshcat, lcm=lcm)
+    if config.publish_contacts:
+        ContactVisualizer.AddToBuilder(builder, plant, meshcat, contact_force_arrow_params(
+            plant, config.publish_period, model_instances))
+
+
 def _find_scene_graph(builder) -> SceneGraph:
     graphs = [s for s in builder.GetSystems() if isinstance(s, SceneGraph)]
     if len(graphs) != 1:
@@ -256,8 +322,9 @@ def add_balance_visualization(builder, plant, meshcat, contacts: Sequence,
     ``predicted_centers_of_pressure``, ``com_reference``).
 
     Adds: a ``MeshcatVisualizer`` of ``scene_graph`` (illustration role; found in the
-    builder if not given), a ``ContactVisualizer`` for the plant's contact forces (arrows,
-    default scale 500 N per metre, unless ``show_contact_forces=False``), and the
+    builder if not given), a ``ContactVisualizer`` for the plant's contact forces (arrows
+    scaled to the robot's weight, `contact_force_arrow_params`, unless
+    ``show_contact_forces=False``), and the
     BalanceVisualizer, whose ``plant_state`` is connected to ``plant.get_state_output_port()``
     when ``connect_plant_state``.  All three publish every ``publish_period``.
 
@@ -273,11 +340,7 @@ def add_balance_visualization(builder, plant, meshcat, contacts: Sequence,
     cv = None
     if show_contact_forces:
         if contact_params is None:
-            contact_params = ContactVisualizerParams()
-            contact_params.publish_period = publish_period
-            contact_params.newtons_per_meter = 500.0
-            contact_params.newton_meters_per_meter = 50.0
-            contact_params.radius = 0.004
+            contact_params = contact_force_arrow_params(plant, publish_period, model_instances)
         cv = ContactVisualizer.AddToBuilder(builder, plant, meshcat, contact_params)
     vis = builder.AddSystem(BalanceVisualizer(meshcat, plant, contacts,
                                               publish_period=publish_period,
