@@ -35,7 +35,7 @@ import yaml
 from hid_drake.hqp import Level
 from hid_drake.tasks import EQUALITY, TASK_TYPES, ActuatedDynamics, Task, TaskProblem
 from hid_drake.tasks.base import has_unit_row_weights
-from hid_drake.yaml_config import read_yaml_file
+from hid_drake.yaml_config import ConfigError, closest, read_yaml_file
 
 PRESETS = ("table1_stepping", "table2_balance", "table3_tracking", "baseline_righetti2012")
 
@@ -86,24 +86,38 @@ class Hierarchy:
         return [e for level in self.levels for e in level.tasks if isinstance(e.task, task_type)]
 
     @staticmethod
-    def from_dict(data: dict, source: str = "hierarchy") -> "Hierarchy":
+    def from_dict(data: dict, source: str = "hierarchy", file=None) -> "Hierarchy":
+        """A hierarchy from its YAML data. Problems are ValueErrors starting with
+        ``source``; with ``file`` (the YAML file the data came from) they are
+        `ConfigError`s naming file:line and the key (e.g. ``levels[1].tasks[0].weight``)."""
+        def fail(message: str, key: str):
+            if file is None:
+                raise ValueError(f"{source}: {message}")
+            raise ConfigError(f"{key}: {message}" if key else message, file, key=key or None)
+
         if not isinstance(data, dict) or "levels" not in data:
-            raise ValueError(f"{source}: a hierarchy needs a 'levels' list")
+            fail("a hierarchy needs a 'levels' list" + (
+                closest("levels", data) if isinstance(data, dict) and data else ""), "")
         levels_data = data["levels"]
         if not isinstance(levels_data, list) or not levels_data:
-            raise ValueError(f"{source}: 'levels' must be a non-empty list")
+            fail("'levels' must be a non-empty list", "levels")
         levels = []
         for i, level_data in enumerate(levels_data):
+            at = f"levels[{i}]"
             if not isinstance(level_data, dict) or "tasks" not in level_data:
-                raise ValueError(f"{source}: level {i} needs a 'tasks' list")
+                fail(f"level {i} needs a 'tasks' list", at)
             level_name = str(level_data.get("name", f"level_{i + 1}"))
-            unknown = set(level_data) - {"name", "tasks"}
+            unknown = sorted(set(level_data) - {"name", "tasks"})
             if unknown:
-                raise ValueError(f"{source}: level {level_name!r} has unknown keys {sorted(unknown)}")
-            entries = [_task_entry(t, f"{source}: level {level_name!r}, task {j}")
-                       for j, t in enumerate(level_data["tasks"] or [])]
+                fail(f"level {level_name!r} has unknown key '{unknown[0]}'"
+                     f"{closest(unknown[0], ['name', 'tasks'])}", f"{at}.{unknown[0]}")
+            entries = []
+            for j, task_data in enumerate(level_data["tasks"] or []):
+                def fail_task(message, key, _at=f"{at}.tasks[{j}]"):
+                    fail(message, f"{_at}.{key}" if key else _at)
+                entries.append(_task_entry(task_data, f"level {level_name!r}, task {j}", fail_task))
             if not entries:
-                raise ValueError(f"{source}: level {level_name!r} has no tasks")
+                fail(f"level {level_name!r} has no tasks", f"{at}.tasks")
             levels.append(LevelSpec(level_name, entries))
         return Hierarchy(str(data.get("name", source)), levels)
 
@@ -111,9 +125,10 @@ class Hierarchy:
     def from_yaml(path) -> "Hierarchy":
         """A hierarchy from a YAML file, read as every configuration file is
         (`hid_drake.yaml_config.read_yaml_file`: a missing or unreadable file and YAML
-        syntax errors are ValueErrors naming the file and line)."""
+        syntax errors are ValueErrors naming the file and line); every problem with its
+        content names file:line and the key (`from_dict`)."""
         text, _ = read_yaml_file(path, "hierarchy")
-        return Hierarchy.from_dict(yaml.safe_load(text), source=str(path))
+        return Hierarchy.from_dict(yaml.safe_load(text), source=str(path), file=path)
 
     def to_dict(self) -> dict:
         levels = []
@@ -134,25 +149,35 @@ def _type_name(task: Task) -> str:
     return type(task).__name__
 
 
-def _task_entry(data, where: str) -> TaskEntry:
+def _task_entry(data, where: str, fail) -> TaskEntry:
+    """The `TaskEntry` of one task's YAML data; ``fail(message, key)`` raises a problem
+    with it (``key`` relative to the task, e.g. "weight")."""
     if not isinstance(data, dict) or "type" not in data:
-        raise ValueError(f"{where}: each task needs a 'type' (one of {sorted(TASK_TYPES)})")
+        fail(f"{where}: each task needs a 'type' (one of {sorted(TASK_TYPES)})", "")
     params = dict(data)
     task_type = params.pop("type")
-    weight = float(params.pop("weight", 1.0))
+    raw_weight = params.pop("weight", 1.0)
+    try:
+        weight = float(raw_weight)
+    except (TypeError, ValueError):
+        weight = float("nan")
+    if isinstance(raw_weight, bool) or not (np.isfinite(weight) and weight > 0):
+        fail(f"{where}: weight must be a positive number, got {raw_weight!r}", "weight")
     name = str(params.pop("name", task_type))
     if task_type not in TASK_TYPES:
-        raise ValueError(f"{where}: unknown task type {task_type!r}; known: {sorted(TASK_TYPES)}")
+        fail(f"{where}: unknown task type {task_type!r}{closest(str(task_type), TASK_TYPES)}",
+             "type")
     cls = TASK_TYPES[task_type]
     allowed = {f.name for f in dataclasses.fields(cls)}
-    unknown = set(params) - allowed
+    unknown = sorted(set(params) - allowed)
     if unknown:
-        raise ValueError(f"{where} ({task_type}): unknown parameters {sorted(unknown)}; "
-                         f"allowed: {sorted(allowed)}")
+        fail(f"{where} ({task_type}): unknown parameter '{unknown[0]}'"
+             f"{closest(unknown[0], allowed)}", unknown[0])
     try:
         task = cls(**params)
     except (TypeError, ValueError) as e:
-        raise ValueError(f"{where} ({task_type}): {e}") from e
+        named = [key for key in params if key in str(e)]
+        fail(f"{where} ({task_type}): {e}", named[0] if named else "")
     return TaskEntry(task, weight, name)
 
 

@@ -615,12 +615,13 @@ def _actuator_specs(plant, mi, config: ActuatorsConfig | None, efforts: dict, fi
         for j in config.joints:
             if j not in one_dof:
                 raise ConfigError(f"actuators.joints: '{j}' is not a 1-DoF joint of the URDF"
-                                  f"{closest(j, one_dof)}", file)
+                                  f"{closest(j, one_dof)}", file,
+                                  key=f"actuators.joints[{config.joints.index(j)}]")
         chosen = list(dict.fromkeys(config.joints))
     for j, value in config.effort_limits.items():
         if j not in chosen and j not in actuated:
             raise ConfigError(f"actuators.effort_limits: '{j}' is not an actuated joint"
-                              f"{closest(j, chosen)}", file)
+                              f"{closest(j, chosen)}", file, key=f"actuators.effort_limits.{j}")
         if not (math.isfinite(value) and value > 0):
             raise ConfigError(f"actuators.effort_limits.{j}: must be a positive number, got {value}",
                               file)
@@ -663,7 +664,7 @@ def _check_joint_positions(plant, mi, d: RobotDescription, file) -> None:
         try:
             joint = _single_dof_joint(plant, j, mi, "standing_pose.joint_positions")
         except ValueError as e:
-            raise ConfigError(str(e), file) from None
+            raise ConfigError(str(e), file, key=f"standing_pose.joint_positions.{j}") from None
         lo, hi = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
         if not lo <= val <= hi:
             raise ConfigError(f"standing_pose.joint_positions.{j}: {val} is outside the joint's "

@@ -10,6 +10,10 @@ and checked against the dataclass schema here, so that every mistake is one
   'duration'?`` (the closest valid key, by `difflib`),
 - a value of the wrong kind: ``file:line: pushes[0].force: expected a number,
   got 'abc'``.
+
+A check made after loading (a joint the URDF does not have, a negative weight) raises
+``ConfigError(message, file, key="standing_pose.joint_positions.l_kne")``: the line of
+that key is looked up in the file (`key_line`), so that it too names file:line.
 """
 
 from __future__ import annotations
@@ -24,15 +28,62 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
-__all__ = ["ConfigError", "read_yaml_file", "check_node", "load_yaml_config", "closest"]
+__all__ = ["ConfigError", "read_yaml_file", "check_node", "load_yaml_config", "closest",
+           "key_line", "node_line"]
+
+
+def node_line(node, key: str) -> int | None:
+    """The line (1-based) of ``key`` in a composed YAML node tree: a dotted path with list
+    indices, e.g. ``levels[1].tasks[0].weight`` or ``standing_pose.joint_positions.l_knee``
+    (the line of the deepest part of it that exists; None if not even the first does)."""
+    import re
+    line = None
+    for part in re.findall(r"[^.\[\]]+|\[\d+\]", key):
+        if isinstance(node, yaml.SequenceNode) and part.startswith("["):
+            index = int(part[1:-1])
+            if index >= len(node.value):
+                return line
+            node = node.value[index]
+            line = _line(node)
+        elif isinstance(node, yaml.MappingNode):
+            for key_node, value_node in node.value:
+                if str(key_node.value) == part:
+                    node, line = value_node, _line(key_node)
+                    break
+            else:
+                return line
+        else:
+            return line
+    return line
+
+
+def key_line(file, key: str) -> int | None:
+    """The line of ``key`` (`node_line`) in the YAML file ``file``; None if the file
+    cannot be read or parsed, or has no such key."""
+    try:
+        node = yaml.compose(Path(file).read_text(), Loader=yaml.SafeLoader)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return None
+    return None if node is None else node_line(node, key)
 
 
 class ConfigError(ValueError):
-    """A user error in a configuration file or option, located as precisely as known."""
+    """A user error in a configuration file or option, located as precisely as known:
+    ``file:line: message``. Without ``line``, the ``key`` (a dotted path, `node_line`;
+    default: the path the message starts with, as in "contacts[0].body: ...") is looked
+    up in ``file`` for it."""
 
-    def __init__(self, message: str, file: str | None = None, line: int | None = None):
+    def __init__(self, message: str, file: str | None = None, line: int | None = None,
+                 key: str | None = None):
+        import re
         self.file = None if file is None else str(file)
+        if key is None:
+            leading = re.match(r"([A-Za-z_]\w*(?:\[\d+\])?(?:\.\w+(?:\[\d+\])?)*)[:\s]", message)
+            key = leading.group(1) if leading else None
+        if line is None and key is not None and self.file is not None:
+            line = key_line(self.file, key)
         self.line = line
+        self.key = key
         self.message = message
         where = ""
         if self.file is not None:

@@ -101,11 +101,11 @@ def test_yaml_round_trip_and_user_file(tmp_path):
     ({"levels": []}, "levels"),
     ({"levels": [{"name": "a", "tasks": []}]}, "no tasks"),
     ({"levels": [{"name": "a", "tasks": [{"type": "teleport"}]}]}, "unknown task type"),
-    ({"levels": [{"name": "a", "tasks": [{"type": "momentum", "kp": 3}]}]}, "unknown parameters"),
+    ({"levels": [{"name": "a", "tasks": [{"type": "momentum", "kp": 3}]}]}, "unknown parameter 'kp'; valid: "),
     ({"levels": [{"name": "a", "tasks": [{"type": "friction_cone", "friction_coefficient": -1}]}]},
      "friction_coefficient"),
     ({"levels": [{"name": "a", "tasks": [{"type": "posture", "weight": 0}]}]}, "weight"),
-    ({"levels": [{"name": "a", "extra": 1, "tasks": [{"type": "posture"}]}]}, "unknown keys"),
+    ({"levels": [{"name": "a", "extra": 1, "tasks": [{"type": "posture"}]}]}, "unknown key 'extra'"),
 ])
 def test_bad_hierarchies_raise_with_the_location(data, match):
     with pytest.raises(ValueError, match=match):
@@ -277,3 +277,41 @@ def test_duplicate_level_names_raise():
     with pytest.raises(ValueError, match="unique"):
         Hierarchy.from_dict({"levels": [{"name": "a", "tasks": [{"type": "posture"}]},
                                         {"name": "a", "tasks": [{"type": "posture"}]}]})
+
+
+def _hierarchy_file(tmp_path, weight_text):
+    text = (f"name: mine\n"
+            f"levels:\n"
+            f"  - name: physics\n"
+            f"    tasks:\n"
+            f"      - {{type: newton_euler}}\n"
+            f"  - name: motion\n"
+            f"    tasks:\n"
+            f"      - {{type: posture}}\n"
+            f"      - type: momentum\n"
+            f"        weight: {weight_text}\n")
+    path = tmp_path / "mine.yaml"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("weight_text, shown", [(".nan", "nan"), ("-1.0", "-1.0"), ("0", "0"),
+                                                ("heavy", "'heavy'")])
+def test_a_bad_task_weight_names_file_line_and_key(tmp_path, weight_text, shown):
+    path = _hierarchy_file(tmp_path, weight_text)
+    weight_line = 10   # the file's 10th line holds the weight
+    assert path.read_text().splitlines()[weight_line - 1].strip().startswith("weight:")
+    with pytest.raises(ValueError) as error:
+        load_hierarchy(str(path))
+    message = str(error.value)
+    assert message.startswith(f"{path}:{weight_line}: levels[1].tasks[1].weight: "), message
+    assert f"weight must be a positive number, got {shown}" in message
+
+
+def test_an_unknown_task_type_in_a_file_names_its_line_and_the_closest_type(tmp_path):
+    path = tmp_path / "typo.yaml"
+    path.write_text("levels:\n  - tasks:\n      - {type: newton_euler}\n"
+                    "      - {type: posturee}\n")
+    with pytest.raises(ValueError, match=r"typo.yaml:4: levels\[0\].tasks\[1\].type: .*"
+                                         r"did you mean 'posture'"):
+        load_hierarchy(str(path))

@@ -318,3 +318,28 @@ def test_mini_biped_balances_under_a_lateral_100_N_push():
     s = result.summary
     assert s["survived"] and s["survival_judged"], s
     assert s["recovery_time_s"] is not None and s["recovery_time_s"] < 2.0
+
+
+def _line_of(path, text):
+    """The 1-based line of the first line of ``path`` that contains ``text``."""
+    lines = open(path).read().splitlines()
+    return next(i + 1 for i, line in enumerate(lines) if text in line)
+
+
+@pytest.mark.parametrize("edit, wrong, suggestion", [
+    (lambda d: d["standing_pose"]["joint_positions"].update(l_kne=0.5), "l_kne", "l_knee"),
+    (lambda d: d.update(actuators={"joints": ["l_knee", "l_hip_pich"]}), "l_hip_pich",
+     "l_hip_pitch"),
+    (lambda d: d["contacts"].__setitem__(0, {"name": "left_foot", "body": "l_fot"}), "l_fot",
+     "l_foot"),
+])
+def test_a_misspelled_name_in_the_robot_yaml_names_file_and_line(tmp_path, edit, wrong,
+                                                                  suggestion):
+    data = yaml_data()
+    edit(data)
+    path = write(tmp_path, data)
+    with pytest.raises(ValueError) as error:
+        load_robot_description(path)
+    message = str(error.value)
+    assert message.startswith(f"{path}:{_line_of(path, wrong)}: "), message
+    assert f"did you mean '{suggestion}'" in message
