@@ -86,4 +86,11 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     errors = [o for cell in notebook.cells if cell.cell_type == "code"
               for o in cell.get("outputs", []) if o.get("output_type") == "error"]
     assert not errors
+    for cell in notebook.cells:
+        for output in cell.get("outputs", []):
+            if output.get("output_type") == "stream":
+                # progress is one line updated in place (a display), not "\r" lines that
+                # a saved notebook keeps as blank outputs
+                assert "\r" not in output["text"], output["text"][:200]
+                assert output["text"].strip(), "a blank output"
     CHECKS[path.stem](tmp_path)
