@@ -27,9 +27,8 @@ actuators (--actuation, --estimator, --sensors change that). The simulation
 prints its progress (simulated time, real-time factor) on stderr, then a
 summary on stdout, and writes Fig. 4-style plots, the torque tracking (Fig. 2)
 and estimator error plots, summary.json and log.npz into --output-dir. With
-Meshcat (the default) the run is recorded; open the printed URL to replay it.
-In a terminal the command waits for Enter before it closes Meshcat (the
-recording ends with the process).
+Meshcat (the default) the run is recorded; open the printed URL to replay it:
+Meshcat keeps serving after the run (--keep-meshcat).
 
 The run is a scenario (diagrams/*.yaml; schema: BalanceScenario in
 hid_drake/diagrams/scenario.py); the flags below override the scenario's
