@@ -311,6 +311,9 @@ def run_experiment(args, run):
     try:
         meshcat = open_meshcat(not args.no_meshcat)
         progress = None if args.quiet else Progress(sys.stderr)
+        if progress is not None:   # the diagram takes seconds to build: say so at once
+            print("building the simulation (robot, controller, sensors) ...", file=sys.stderr,
+                  flush=True)
         try:
             result = run(meshcat, progress)
         except ValueError as e:
