@@ -77,7 +77,8 @@ def test_short_tracking_run_through_the_cli(tmp_path):
                      "--ramp-periods", "0.3", "--no-meshcat", "--quiet",
                      "--output-dir", str(tmp_path)])
     assert code == 0
-    s = json.loads((latest_run_folder(tmp_path) / "summary.json").read_text())
+    tmp_path = latest_run_folder(tmp_path)   # the run's own folder under --output-dir
+    s = json.loads((tmp_path / "summary.json").read_text())
     for key in ("com_rmse_m", "com_velocity_rmse_mps", "controller_tick_ms", "survived",
                 "controller_tick_cpu_ms", "paper"):
         assert key in s
