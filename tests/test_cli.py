@@ -389,6 +389,7 @@ def test_mistyped_option_and_command_get_suggestions(capsys):
                "did you mean --help?")
     user_error(capsys, ["balance", "--push-forse", "3"], "did you mean --push-force?")
     user_error(capsys, ["stpe"], "invalid choice: 'stpe'", "did you mean 'step'?")
+    user_error(capsys, ["--hlep"], "unrecognized arguments: --hlep", "did you mean --help?")
     line = user_error(capsys, ["balance", "--zzzzzz"], "unrecognized arguments")
     assert "did you mean" not in line
 

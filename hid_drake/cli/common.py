@@ -43,7 +43,11 @@ class Parser(argparse.ArgumentParser):
     def parse_args(self, args=None, namespace=None):
         """As argparse's, but an unknown option is reported by the subcommand's parser
         (its options are the candidates of the suggestion, its name in the message)."""
-        args, extras = self.parse_known_args(args, namespace)
+        argv = sys.argv[1:] if args is None else list(args)
+        own_options = [flag for action in self._actions for flag in action.option_strings]
+        if self._subparsers and argv and argv[0].startswith("-") and argv[0] not in own_options:
+            self.error(f"unrecognized arguments: {argv[0]}")   # before "a command is required"
+        args, extras = self.parse_known_args(argv, namespace)
         if extras:
             commands = self._subparsers._group_actions[0].choices if self._subparsers else {}
             parser = commands.get(getattr(args, "command", None), self)
