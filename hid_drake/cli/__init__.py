@@ -121,7 +121,6 @@ def main(argv=None) -> int:
     """Parse ``argv`` (default: ``sys.argv[1:]``), run the command, return its exit code."""
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
-    code = None
     try:
         args = parser.parse_args(argv)
         if args.command in RUN_VARIANTS:

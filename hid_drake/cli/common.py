@@ -3,6 +3,7 @@ argument types, the checks of files and folders before a run, Meshcat, and the o
 progress helper (`Progress`)."""
 
 import argparse
+import difflib
 import logging
 import math
 import re
@@ -55,7 +56,6 @@ class Parser(argparse.ArgumentParser):
         return args
 
     def _suggestion(self, message: str) -> str:
-        import difflib
         unknown = re.match(r"unrecognized arguments: (.*)", message)
         if unknown:
             options = [flag for action in self._actions for flag in action.option_strings]
@@ -133,28 +133,24 @@ positive_int = integer_at_least(1)
 nonnegative_int = integer_at_least(0)
 
 
-def add_run_options(p, output_dir: str, writes: str, realtime_help: str = "0 = as fast as possible",
-                    realtime_default=0.0) -> None:
-    """The options every simulating command ends with: --realtime-rate, --output-dir
-    (``writes``: what goes there), --no-meshcat, --quiet."""
-    p.add_argument("--realtime-rate", type=nonnegative, default=realtime_default, metavar="RATE",
-                   help=f"target real-time rate; {realtime_help}")
-    p.add_argument("--output-dir", default=output_dir, metavar="DIR", help=f"where {writes} go")
-    p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
-    add_keep_meshcat_option(p)
-    p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
-
-
 #: How long Meshcat stays up after a run when stdin is not a terminal (a script, a pipe,
 #: a notebook's subprocess) and --keep-meshcat is not given [s].
 KEEP_MESHCAT_DEFAULT_S = 60.0
 
 
-def add_keep_meshcat_option(p) -> None:
+def add_run_options(p, output_dir: str, writes: str, realtime_help: str = "0 = as fast as possible",
+                    realtime_default=0.0) -> None:
+    """The options every simulating command ends with: --realtime-rate, --output-dir
+    (``writes``: what goes there), --no-meshcat, --keep-meshcat, --quiet."""
+    p.add_argument("--realtime-rate", type=nonnegative, default=realtime_default, metavar="RATE",
+                   help=f"target real-time rate; {realtime_help}")
+    p.add_argument("--output-dir", default=output_dir, metavar="DIR", help=f"where {writes} go")
+    p.add_argument("--no-meshcat", action="store_true", help="run headless, no Meshcat")
     p.add_argument("--keep-meshcat", type=nonnegative, metavar="SECONDS",
                    help="keep Meshcat serving the recording this long after the run (0: close "
                         "at once); default: until Ctrl-C in a terminal, else "
                         f"{KEEP_MESHCAT_DEFAULT_S:g} s")
+    p.add_argument("--quiet", action="store_true", help="no progress output while simulating")
 
 
 def name_or_file(value: str, flag: str, names, what: str, kind: str) -> Path | None:
