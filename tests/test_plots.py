@@ -145,3 +145,16 @@ def test_lengths_in_figures_have_units_and_two_significant_digits():
     from hid_drake.experiments.outputs import format_length, format_reduction
     assert format_length(5.04e-5) == "50 µm" and format_length(0.0058) == "5.8 mm"
     assert format_reduction(0.4) == "40 % less" and format_reduction(-0.08) == "8 % more"
+
+
+def test_scene_figure_of_a_support_that_does_not_move_has_no_empty_legend(tmp_path):
+    """fig5 of the block (a support that does not move): no "No artists with labels"
+    warning from an empty legend."""
+    import warnings
+
+    from hid_drake.experiments.scene_balance import run_scene, write_scene_outputs
+    run = run_scene("block", duration=0.05, meshcat=None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        write_scene_outputs(run, tmp_path)
+    assert (tmp_path / "fig5.png").stat().st_size > 10_000

@@ -179,7 +179,8 @@ def plot_scene(run: BalanceRun, path, dpi: int = 130) -> Path:
         for k, (s, e) in enumerate(intervals):
             a.axvspan(s, e, color="0.85", zorder=0, label="moving" if (i == 0 and k == 0) else None)
         a.grid(True, lw=0.4, alpha=0.6)
-        a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+        if a.get_legend_handles_labels()[1]:   # (d) of a support that does not move: none
+            a.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
     axes[-1].set_xlabel("time [s]")
     axes[-1].set_xlim(log.time[0], log.time[-1])
     # (e) CoPs in the sole frames, the feet drawn at their sole-frame offsets
