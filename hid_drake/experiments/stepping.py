@@ -295,10 +295,10 @@ def plot_fig3(run: SteppingRun, path, dpi: int = 130) -> Path:
     red = run.summary["timing"].get("reduction")
     title = "Time per control cycle, stepping task of Table I (cf. Fig. 3)"
     if red:
-        title += (f"\nthe decomposed formulation takes: worst case "
+        title += (f"\nthe decomposed formulation takes, against the full one: worst case "
                   f"{format_reduction(red['worst_case_cpu'])}, p99 {format_reduction(red['p99_cpu'])}, "
-                  f"median {format_reduction(red['median_cpu'])} than the full one (paper, worst "
-                  f"case: ~{format_reduction(PAPER_WORST_CASE_REDUCTION)})")
+                  f"median {format_reduction(red['median_cpu'])}\n(the paper, worst case: about "
+                  f"{format_reduction(PAPER_WORST_CASE_REDUCTION)})")
     ax.set_title(title, fontsize=9)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("thread CPU time per tick [ms]")
