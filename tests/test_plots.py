@@ -118,7 +118,8 @@ def test_titles_say_fall_and_push_only_when_the_record_shows_them():
     log.sole_position["right_foot"][1060:] += [0.0, 0.0, 0.02]
     title = _cops_title(log)
     assert "traces end at t = 1.06 s" in title
-    assert "fall" not in title and "fell" not in title and fall_time(log) is None
+    assert "fell" not in title and fall_time(log) is None
+    assert "(no fall: the pelvis stayed above 70 % of its height)" in title
     # the pelvis drops below 70 % of its height at t = 2.5 s: a fall, said so
     log.pelvis_height[2500:] = 0.5
     assert fall_time(log) == 2.5

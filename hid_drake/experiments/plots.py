@@ -274,11 +274,11 @@ def _plot_cops(ax, log: BalanceLog):
         title += "; the CoP left a sole"
     if left_place:
         title += (f"\ntraces end at t = {min(left_place):.2f} s, when a foot moved > "
-                  f"{1e3 * IN_PLACE_DISTANCE_M:.0f} mm or tilted > {IN_PLACE_TILT_DEG:.0f} deg "
+                  f"{1e3 * IN_PLACE_DISTANCE_M:.0f} mm or tilted > {IN_PLACE_TILT_DEG:.0f} deg\n"
                   f"from its first pose in the world")
         fell = fall_time(log)
-        if fell is not None:
-            title += f" (the robot fell at t = {fell:.2f} s)"
+        title += (f" (the robot fell at t = {fell:.2f} s)" if fell is not None else
+                  " (no fall: the pelvis stayed above 70 % of its height)")
     ax.set_title(title, fontsize=9, loc="left")
     ax.grid(True, lw=0.4, alpha=0.6)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0)
