@@ -13,7 +13,8 @@ A run of a ``hid-drake`` command writes into a folder of its own under ``--outpu
 ``options``               every option's value after parsing
 ``hid_drake_version``     the package version
 ``git_commit``            the commit of the source checkout that ran, or null
-                          (an installed copy); ``git_dirty`` whether it had changes
+                          (an installed copy); ``git_dirty`` whether it had changes;
+                          ``installed_from`` the URL pip installed it from, or null
 ``scenario_yaml``         the scenario as run (``BalanceScenario`` as YAML), or null
                           for commands that build their scenarios themselves
 ``started_utc``           ISO 8601; ``ended_utc`` and ``wall_time_s`` once it ended
@@ -144,11 +145,21 @@ def new_run_folder(root, experiment: str, variant: str = "", now=None) -> Path:
 
 
 def source_version() -> dict:
-    """``hid_drake_version``, and ``git_commit`` / ``git_dirty`` of the git checkout the
-    running package lives in (null when it is an installed copy, or git is missing)."""
+    """``hid_drake_version``, ``git_commit`` / ``git_dirty`` of the git checkout the
+    running package lives in (null when it is an installed copy, or git is missing), and
+    ``installed_from``: the URL pip installed the package from (its ``direct_url.json``;
+    that checkout may have changed since), or null."""
+    import importlib.metadata
+
     import hid_drake
     package = Path(hid_drake.__file__).resolve().parent
-    info = {"hid_drake_version": hid_drake.__version__, "git_commit": None, "git_dirty": None}
+    info = {"hid_drake_version": hid_drake.__version__, "git_commit": None, "git_dirty": None,
+            "installed_from": None}
+    try:
+        direct = importlib.metadata.distribution("hid_drake").read_text("direct_url.json")
+        info["installed_from"] = json.loads(direct).get("url") if direct else None
+    except (importlib.metadata.PackageNotFoundError, ValueError, AttributeError):
+        pass
     try:
         commit = subprocess.run(["git", "-C", str(package), "rev-parse", "HEAD"],
                                 capture_output=True, text=True, timeout=10)
