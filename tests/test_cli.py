@@ -335,6 +335,10 @@ def test_each_run_writes_into_its_own_folder_with_a_manifest(tmp_path, capsys, f
                                         "2.5", "--output-dir", str(root)]
     assert manifest["exit_status"] == 0 and manifest["files"] == ["fig4.png", "summary.json"]
     assert manifest["options"]["duration"] == 2.5
+    assert set(manifest) == {   # the keys the README documents
+        "manifest_version", "experiment", "variant", "run", "command_line", "options",
+        "hid_drake_version", "git_commit", "git_dirty", "installed_from", "scenario_yaml",
+        "started_utc", "ended_utc", "wall_time_s", "exit_status", "exit_meaning", "files"}
     import hid_drake
     assert manifest["hid_drake_version"] == hid_drake.__version__
     started = datetime.datetime.fromisoformat(manifest["started_utc"])
