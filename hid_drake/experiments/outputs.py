@@ -9,6 +9,7 @@ A run of a ``hid-drake`` command writes into a folder of its own under ``--outpu
 ``manifest_version``      1
 ``experiment``            the command (``balance``, ``track``, ``step``, ...)
 ``variant``               what distinguishes the run (scene, motion, robot, ...)
+``run``                   the folder's name
 ``command_line``          the arguments, as a list (``argv[0]`` is ``hid-drake``)
 ``options``               every option's value after parsing
 ``hid_drake_version``     the package version
