@@ -110,6 +110,15 @@ def test_a_run_that_was_not_judged_says_so_and_has_no_recovery_time(tmp_path):
     assert "20 mm / n/a" in text
 
 
+def test_a_run_without_a_push_has_no_recovery_time(tmp_path):
+    summary = _balance(recovery_time_s=0.0)
+    summary["scenario"]["pushes"] = []
+    _run(tmp_path, "balance", "block", summary, 0)
+    (folder,) = [r.folder for r in collect_runs(tmp_path)]
+    assert json.loads((folder / "summary.json").read_text())["recovery_time_s"] is None
+    assert "| max CoM deviation / recovery time | 20 mm / n/a |" in report_markdown(tmp_path)
+
+
 def test_a_run_without_summary_and_a_failed_run(tmp_path):
     _run(tmp_path, "step", "humanoid25", None, 0, exit_status=None)
     text = report_markdown(tmp_path)

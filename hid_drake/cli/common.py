@@ -325,7 +325,7 @@ def run_experiment(args, run):
     return result, meshcat
 
 
-EXIT_MEANINGS = {EXIT_SURVIVED: "completed (the robot stood)",
+EXIT_MEANINGS = {EXIT_SURVIVED: "completed",
                  EXIT_FELL: "the robot fell, or the simulation failed",
                  EXIT_USAGE: "user error", EXIT_INTERRUPTED: "interrupted"}
 

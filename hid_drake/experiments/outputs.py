@@ -69,10 +69,12 @@ def null_unjudged(summary: dict) -> dict:
 
     A balance run whose record ends too soon after the last push
     (``survival_judged: false``) cannot tell a recovery time: its ``recovery_time_s``
-    is null, not the 0.0 of "recovered at once". Nested summaries (e.g. the runs
-    of a model-error summary) are treated the same way.
+    is null, not the 0.0 of "recovered at once"; so is that of a run without a push
+    (``scenario.pushes`` empty: nothing to recover from). Nested summaries (e.g. the
+    runs of a model-error summary) are treated the same way.
     """
-    if summary.get("survival_judged") is False and "recovery_time_s" in summary:
+    no_push = isinstance(summary.get("scenario"), dict) and summary["scenario"].get("pushes") == []
+    if "recovery_time_s" in summary and (summary.get("survival_judged") is False or no_push):
         summary["recovery_time_s"] = None
     for value in summary.values():
         if isinstance(value, dict):
