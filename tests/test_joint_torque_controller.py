@@ -154,10 +154,15 @@ def test_saturation_holds_and_the_force_reaches_the_stall_force(config):
     params = joint_parameters(config, ["l_knee_flexion"], [0.0], [2.4])
     stall = params.stall_torque()[0][0]
     demand = (np.array([0.0, 1.0]), np.array([[3.0 * stall, 3.0 * stall]]))
-    t, command, torque, _ = _blocked_single_joint(params, demand, True, 0.2)
+    t, command, torque, _ = _blocked_single_joint(params, demand, True, 0.3)
     assert np.all(np.abs(command) <= 10.0)
+    # below saturation the error is at least (3 - 1) x the stall force (F <= stall), so
+    # k_p e + k_i ∫e reaches the rated current by (10 - k_p e_min) / (k_i e_min)
+    gains = config.torque_loops["knee_flexion"]
+    e_min = 2.0 * stall / params.lever_arm[0]
+    bound = (10.0 - gains.kp * e_min) / (gains.ki * e_min)
     first = np.argmax(command == 10.0)                  # reaches the rated current ...
-    assert command[first] == 10.0 and t[first] < 0.1
+    assert command[first] == 10.0 and t[first] <= bound + 2e-3
     assert np.all(command[first:] == 10.0)              # ... and stays there
     assert torque[-1] == pytest.approx(stall, rel=0.01)  # one chamber at supply, the other at tank
 
@@ -199,39 +204,41 @@ def test_integral_is_bounded_by_the_rated_current_with_anti_windup(config):
 
 # ------------------------------------------------------------------ stability of the discrete loop
 
-def _loop_map(params, inertia, dt=1e-3, joint_damping=0.2):
+def _loop_map(params, inertia, dt=1e-3, joint_damping=0.2, velocity_filter_time_constant=0.004):
     """One 1 ms tick of plant (semi-implicit Euler, implicit joint damping: Drake's
     discrete step), then actuator and controller (which see the plant's new state,
-    as with Drake's sampled-output plant): z = [spool, rate, p_a, p_b, q, v, I, D, e, v_cmd]."""
+    as with Drake's sampled-output plant), with the joint velocity the robot's sensors
+    give the Eq. 15 loop: the encoder's difference quotient (q_{k+1} - q_k) / dt = v_{k+1}
+    through the first-order low-pass of `JointEncoders` (time constant
+    ``velocity_filter_time_constant``; 0 = the raw quotient, the true velocity here):
+    z = [spool, rate, p_a, p_b, q, v, I, D, e, v_cmd, v_filtered]."""
     actuator = HydraulicActuator(params, period=dt)
     controller = JointTorqueController(params, period=dt)
+    alpha = math.exp(-dt / velocity_filter_time_constant) if velocity_filter_time_constant > 0 else 0.0
 
     def step(z):
         xa, q, v = z[:4], z[4], z[5]
         torque = actuator.outputs(xa, [q], [v])[0]
         v1 = (v + dt / inertia * torque) / (1 + dt * joint_damping / inertia)
         q1 = q + dt * v1
+        v_filtered = alpha * z[10] + (1 - alpha) * v1
         xa1 = actuator.advance(xa, [z[9]], [q1], [v1])
         force = actuator.outputs(xa, [q1], [v1])[1]
-        i1, d1, e1, c1 = controller.step(z[6:7], z[7:8], z[8:9], [0.0], [force], [v1])
-        return np.concatenate([xa1, [q1, v1], i1, d1, e1, c1])
+        i1, d1, e1, c1 = controller.step(z[6:7], z[7:8], z[8:9], [0.0], [force], [v_filtered])
+        return np.concatenate([xa1, [q1, v1], i1, d1, e1, c1, [v_filtered]])
 
     return step, actuator.CreateDefaultContext().get_discrete_state_vector().get_value().copy()
 
 
 def _spectral_radius(step, z0):
-    scale = np.array([1e-3, 1, 1e4, 1e4, 1e-4, 1e-3, 1e-3, 1e1, 1e1, 1e-3]) * 1e-3
+    scale = np.array([1e-3, 1, 1e4, 1e4, 1e-4, 1e-3, 1e-3, 1e1, 1e1, 1e-3, 1e-3]) * 1e-3
     jac = np.column_stack([(step(z0 + dz) - step(z0 - dz)) / (2 * dz.sum()) for dz in np.diag(scale)])
     eig = np.linalg.eigvals(jac)
     eig = eig[np.abs(eig - 1) > 1e-7]   # the joint position's own integrator
     return np.max(np.abs(eig))
 
 
-@pytest.mark.parametrize("robot", ["sarcos_lower_body", "humanoid25"])
-def test_linearised_torque_loop_is_stable_for_every_joint(robot):
-    """Eigenvalues of the linearised 1 ms loop (plant + actuator + Eq. 15 at zero
-    torque command) inside the unit circle for every joint, at both stroke ends and
-    mid-stroke, for 1-100 x its free-floating inertia 1 / (M⁻¹)_jj."""
+def _robot_inverse_inertia(robot):
     description = load_robot_description(robot)
     plant = MultibodyPlant(1e-3)
     add_robot(plant, description)
@@ -239,7 +246,21 @@ def test_linearised_torque_loop_is_stable_for_every_joint(robot):
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, standing_positions(plant, description))
     actuation = plant.MakeActuationMatrix()
-    inverse_inertia = np.diag(actuation.T @ np.linalg.inv(plant.CalcMassMatrix(context)) @ actuation)
+    return plant, np.diag(actuation.T @ np.linalg.inv(plant.CalcMassMatrix(context)) @ actuation)
+
+
+#: Where along its range each joint's loop is checked: the position limits (the piston
+#: end_clearance from its end stops, the stiffest oil column), near them and mid-stroke.
+STROKE_FRACTIONS = (0.0, 0.02, 0.5, 0.98, 1.0)
+
+
+@pytest.mark.parametrize("robot", ["sarcos_lower_body", "humanoid25"])
+def test_linearised_torque_loop_is_stable_for_every_joint(robot):
+    """Eigenvalues of the linearised 1 ms loop (plant + actuator + Eq. 15 at zero
+    torque command, fed the 4 ms filtered encoder velocity the station gives it)
+    inside the unit circle for every joint, at its position limits, near them and
+    mid-stroke, for 1-100 x its free-floating inertia 1 / (M⁻¹)_jj."""
+    plant, inverse_inertia = _robot_inverse_inertia(robot)
     names, lower, upper = actuated_joints(plant)
     cfg = load_hydraulics_config(robot)
     worst = 0.0
@@ -247,13 +268,32 @@ def test_linearised_torque_loop_is_stable_for_every_joint(robot):
         if name.startswith("r_"):      # mirror of l_
             continue
         params = joint_parameters(cfg, [name], [lower[j]], [upper[j]])
-        for scale, fraction in itertools.product((1.0, 5.0, 100.0), (0.02, 0.5, 0.98)):
+        for scale, fraction in itertools.product((1.0, 5.0, 100.0), STROKE_FRACTIONS):
             step, x0 = _loop_map(params, scale / inverse_inertia[j])
             q0 = lower[j] + fraction * (upper[j] - lower[j])
-            radius = _spectral_radius(step, np.concatenate([x0, [q0, 0, 0, 0, 0, 0]]))
+            radius = _spectral_radius(step, np.concatenate([x0, [q0, 0, 0, 0, 0, 0, 0]]))
             assert radius < 1.0, (name, scale, fraction, radius)
             worst = max(worst, radius)
     print(f"{robot}: largest spectral radius {worst:.6f}")
+
+
+def test_standing_pose_force_gain_is_unstable_at_the_knee_stroke_end(config):
+    """The check above can fail, and failed for the gains designed from the force gain
+    K_F at the standing pose (knee kp 1.1e-4 mA/N, a 30 Hz force loop there): with the
+    4 ms filtered velocity, at the knee's straight-leg limit (the oil column on one side
+    2 mm long) the loop grows at ~150 Hz. That is the limit cycle a 210 N push left on
+    the full chain, once the knee had straightened onto its limit."""
+    cfg = copy.deepcopy(config)
+    cfg.torque_loops["knee_flexion"].kp = 1.1e-4
+    cfg.torque_loops["knee_flexion"].ki = 80 * 1.1e-4
+    params = joint_parameters(cfg, ["l_knee_flexion"], [0.0], [2.4])
+    _, inverse_inertia = _robot_inverse_inertia("sarcos_lower_body")
+    step, x0 = _loop_map(params, 1.0 / inverse_inertia[3])
+    assert _spectral_radius(step, np.concatenate([x0, [0.0, 0, 0, 0, 0, 0, 0]])) > 1.0
+    # the same gains with the true velocity (no filter) pass near the stroke end (2 %)
+    # where the earlier check looked: the filter's lag is what it missed
+    step, x0 = _loop_map(params, 1.0 / inverse_inertia[3], velocity_filter_time_constant=0.0)
+    assert _spectral_radius(step, np.concatenate([x0, [0.048, 0, 0, 0, 0, 0, 0]])) < 1.0
 
 
 def test_velocity_gain_beyond_the_stable_window_is_detected(config, robot_plant):
@@ -262,7 +302,7 @@ def test_velocity_gain_beyond_the_stable_window_is_detected(config, robot_plant)
     cfg.torque_loops["knee_flexion"].velocity_gain *= 2.0
     params = joint_parameters(cfg, ["l_knee_flexion"], [0.0], [2.4])
     step, x0 = _loop_map(params, 0.0823)
-    assert _spectral_radius(step, np.concatenate([x0, [0.05, 0, 0, 0, 0, 0]])) > 1.0
+    assert _spectral_radius(step, np.concatenate([x0, [0.05, 0, 0, 0, 0, 0, 0]])) > 1.0
 
 
 # ------------------------------------------------------------------ errors, determinism, cost
