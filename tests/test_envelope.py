@@ -57,15 +57,15 @@ def test_bisection_brackets_every_threshold():
 
 
 def test_survival_criteria():
+    """standing = the balance summary's survived (upright, settled, feet in place: the
+    metrics decide, see test_metrics); recovered = that and the CoM back within 1 cm."""
     from hid_drake.experiments.envelope import trial_passed
-    clean = {"survived": True, "recovery_time_s": 0.6, "max_sole_slip_m": 0.002, "max_sole_tilt_deg": 1.0}
-    slid = dict(clean, recovery_time_s=None, max_sole_slip_m=0.072, max_sole_tilt_deg=12.5)
-    fell = dict(clean, survived=False)
-    assert trial_passed(clean) and trial_passed(slid) and not trial_passed(fell)
-    assert trial_passed(clean, "recovered")
-    assert not trial_passed(slid, "recovered") and not trial_passed(fell, "recovered")
-    assert not trial_passed(dict(clean, max_sole_tilt_deg=6.0), "recovered")
+    clean = {"survived": True, "recovery_time_s": 0.6}
+    unsettled = dict(clean, survived=False)       # e.g. a limit cycle, a slid foot
+    assert trial_passed(clean) and not trial_passed(unsettled)
+    assert trial_passed(clean, "recovered") and not trial_passed(unsettled, "recovered")
     assert not trial_passed(dict(clean, recovery_time_s=None), "recovered")
+    assert trial_passed(dict(clean, recovery_time_s=None), "standing")
     with pytest.raises(ValueError, match="criterion"):
         trial_passed(clean, "upright")
     with pytest.raises(ValueError, match="criterion"):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from hid_drake.experiments.log import BalanceLog
-from hid_drake.experiments.metrics import (compute_balance_metrics, recovery_time,
+from hid_drake.experiments.metrics import (SETTLED_CRITERIA, compute_balance_metrics,
+                                           longest_run_at_limit, recovery_time, settling,
                                            signed_distance_to_convex_polygon)
 
 POLY = np.array([[0.125, 0.045], [-0.125, 0.045], [-0.125, -0.045], [0.125, -0.045]])
@@ -21,7 +22,8 @@ def _rot_x(deg):
     return np.array([[1, 0, 0], [0, math.cos(a), -math.sin(a)], [0, math.sin(a), math.cos(a)]])
 
 
-def make_log(pushes=True, pelvis_drop=None, tilt_deg=10.0, com_offset_xy=0.0):
+def make_log(pushes=True, pelvis_drop=None, tilt_deg=4.0, com_offset_xy=0.0, slip=0.005,
+             torque_error=None):
     t = np.arange(0.0, 3.0 + DT / 2, DT)
     T = t.size
     t_end = PUSH_START + PUSH_DURATION
@@ -49,7 +51,7 @@ def make_log(pushes=True, pelvis_drop=None, tilt_deg=10.0, com_offset_xy=0.0):
 
     sole_l = np.tile([0.0, 0.12, 0.0], (T, 1))
     sole_r = np.tile([0.0, -0.12, 0.0], (T, 1))
-    sole_r[2000:] += [0.003, 0.004, 0.001]  # 5 mm horizontal slip
+    sole_r[2000:] += [0.6 * slip, 0.8 * slip, 0.001]  # horizontal slip
     rot_l = np.tile(np.eye(3), (T, 1, 1))
     rot_l[1200:1300] = _rot_x(tilt_deg)
     rot_r = np.tile(np.eye(3), (T, 1, 1))
@@ -70,19 +72,21 @@ def make_log(pushes=True, pelvis_drop=None, tilt_deg=10.0, com_offset_xy=0.0):
         sole_rotation={"left_foot": rot_l, "right_foot": rot_r},
         support_polygon={"left_foot": POLY, "right_foot": POLY},
         pelvis_height=pelvis, joint_torque=tau, torque_limit=limit,
-        controller_tick_s=ticks,
+        controller_tick_s=ticks, joint_names=("a", "b", "c"),
+        joint_torque_command=tau - (0.0 if torque_error is None else torque_error(t)),
         pushes=[(PUSH_START, PUSH_DURATION, [-80.0, 0.0, 0.0])] if pushes else [])
 
 
 def test_metrics_known_by_construction():
     m = compute_balance_metrics(make_log(), recovery_tolerance=0.01)
     json.dumps(m)  # JSON-ready
-    assert m["survived"] is True
+    assert m["survived"] is True and m["upright"] is True and m["settled"] is True
+    assert m["failures"] == []
     assert m["max_com_deviation_m"] == pytest.approx(E0, abs=1e-12)
     assert m["recovery_time_s"] == pytest.approx(TAU * math.log(E0 / 0.01), abs=1e-6)
     assert m["min_cop_margin_m"] == pytest.approx(-0.01, abs=1e-12)
     assert m["max_sole_slip_m"] == pytest.approx(0.005, abs=1e-12)
-    assert m["max_sole_tilt_deg"] == pytest.approx(10.0, abs=1e-9)
+    assert m["max_sole_tilt_deg"] == pytest.approx(4.0, abs=1e-9)
     assert m["max_abs_torque_ratio"] == pytest.approx(0.9, abs=1e-12)
     assert m["controller_tick_ms"]["median"] == pytest.approx(50.5)
     assert m["controller_tick_ms"]["p99"] == pytest.approx(99.01)
@@ -117,15 +121,97 @@ def test_recovery_time_function():
     assert recovery_time(t, np.ones(11), 0.1, 0.0) is None
 
 
-@pytest.mark.parametrize("kwargs, failed", [
-    (dict(pelvis_drop=0.5), "pelvis_height"),
-    (dict(tilt_deg=40.0), "sole_tilt"),
-    (dict(com_offset_xy=0.3), "com_horizontal_deviation"),
+@pytest.mark.parametrize("kwargs, failed, upright", [
+    (dict(pelvis_drop=0.5), ["pelvis_height"], False),
+    (dict(tilt_deg=40.0), ["sole_tilt", "sole_tilt_5deg"], False),
+    (dict(com_offset_xy=0.3), ["com_horizontal_deviation"], False),
+    (dict(tilt_deg=6.0), ["sole_tilt_5deg"], True),
+    (dict(slip=0.012), ["sole_slip_1cm"], True),
 ])
-def test_survival_criteria(kwargs, failed):
+def test_survival_criteria(kwargs, failed, upright):
     m = compute_balance_metrics(make_log(**kwargs))
-    assert m["survived"] is False
-    assert [k for k, ok in m["survival_checks"].items() if not ok] == [failed]
+    assert m["survived"] is False and m["upright"] is upright
+    assert [k for k, ok in m["survival_checks"].items() if ok is False] == failed
+    assert len(m["failures"]) == len(failed)
+
+
+def limit_cycle(start=1.6, amplitude=60.0, frequency=144.0):
+    """The knee limit cycle the 210 N push once left: applied − commanded torque a
+    144 Hz sine of 60 N m from t = 1.6 s on (second joint only)."""
+    def error(t):
+        e = np.zeros((t.size, 3))
+        e[:, 1] = np.where(t >= start, amplitude * np.sin(2 * np.pi * frequency * t), 0.0)
+        return e
+    return error
+
+
+def test_a_torque_limit_cycle_is_not_settled():
+    m = compute_balance_metrics(make_log(torque_error=limit_cycle()))
+    assert m["upright"] is True and m["settled"] is False and m["survived"] is False
+    event, = m["settling"]["events"]
+    assert event["judged_from_s"] == pytest.approx(PUSH_START + PUSH_DURATION + SETTLED_CRITERIA["window_s"])
+    # a sine's RMS and std: amplitude / sqrt(2) (whole periods: 144 Hz over 0.1 s blocks)
+    assert event["max_torque_error_rms_nm"]["value"] == pytest.approx(60 / math.sqrt(2), rel=0.02)
+    assert event["max_torque_error_rms_nm"]["joint"] == "b"
+    assert event["torque_error_std_nm"]["value"] == pytest.approx(60 / math.sqrt(2), rel=0.02)
+    assert set(event["failed"]) == {"torque_error", "torque_oscillation"}
+    assert m["failures"] and m["failures"][0].startswith("not settled")
+
+
+def test_a_transient_that_dies_within_the_window_is_settled():
+    """The same sine, decaying with a 0.1 s time constant from the push's end: below
+    5 N m RMS well before the window closes (60 e^-10 at 1.1 + 1.0 s)."""
+    def error(t):
+        e = np.zeros((t.size, 3))
+        after = t >= PUSH_START + PUSH_DURATION
+        e[after, 1] = 60.0 * np.exp(-(t[after] - 1.1) / 0.1) * np.sin(2 * np.pi * 144 * t[after])
+        return e
+    m = compute_balance_metrics(make_log(torque_error=error))
+    assert m["settled"] is True and m["survived"] is True
+
+
+def test_joint_speed_and_vibration_checks():
+    t = np.arange(0.0, 3.0 + DT / 2, DT)
+    zeros = np.zeros((t.size, 2))
+    slow = np.column_stack([np.full(t.size, 0.2), np.zeros(t.size)])   # posture returning
+    s = settling(t, zeros, slow, ("a", "b"), [(1.0, 0.1)])
+    assert s["settled"] is True
+    assert s["events"][0]["max_joint_speed_rms_radps"]["value"] == pytest.approx(0.2)
+    assert s["events"][0]["joint_vibration_radps"]["value"] == pytest.approx(0.0, abs=1e-12)
+    vibrating = slow.copy()
+    vibrating[:, 1] = 0.5 * np.sin(2 * np.pi * 144 * t)      # 144 Hz: 7.2 periods per 50 ms
+    s = settling(t, zeros, vibrating, ("a", "b"), [(1.0, 0.1)])
+    event = s["events"][0]
+    assert s["settled"] is False and event["failed"] == ["joint_vibration"]
+    # about 50 ms means a non-integer number of periods leaves a small mean: RMS ~ 0.5/sqrt(2)
+    assert event["joint_vibration_radps"]["value"] == pytest.approx(0.5 / math.sqrt(2), rel=0.05)
+    fast = slow * 4.0                                        # 0.8 rad/s: still moving
+    assert settling(t, zeros, fast, ("a", "b"), [(1.0, 0.1)])["events"][0]["failed"] == ["joint_speed"]
+
+
+def test_settled_is_not_judged_on_a_record_that_ends_within_the_window():
+    t = np.arange(0.0, 1.9, DT)
+    s = settling(t, np.zeros((t.size, 1)), None, ("a",), [(1.0, 0.1)])
+    assert s["settled"] is None and s["events"][0]["settled"] is None
+    with pytest.raises(ValueError, match="torque_error"):
+        settling(t, np.zeros((3, 1)), None, ("a",), [(1.0, 0.1)])
+
+
+def test_torque_pinned_at_its_limit():
+    t = np.arange(0.0, 2.0, 1e-3)
+    limit = np.array([10.0, 20.0])
+    torque = np.zeros((t.size, 2))
+    torque[500:800, 1] = -20.0            # 0.3 s at the limit
+    torque[1000:1150, 0] = 9.95           # 0.15 s within 1 %
+    seconds, joint = longest_run_at_limit(t, torque, limit)
+    assert seconds == pytest.approx(0.3) and joint == 1
+    torque[500:800, 1] = 0.0
+    assert longest_run_at_limit(t, torque, limit) == (pytest.approx(0.15), 0)
+    log = make_log()
+    log.joint_torque[1000:1300, 0] = log.torque_limit[0]
+    m = compute_balance_metrics(log)
+    assert m["survival_checks"]["torque_not_pinned"] is False and m["survived"] is False
+    assert m["max_torque_at_limit_s"] == pytest.approx(0.3) and m["torque_at_limit_joint"] == "a"
 
 
 def _brute_force_signed_distance(p, poly, n=4000):

@@ -22,7 +22,7 @@ from pydrake.systems.framework import EventStatus
 from hid_drake.diagrams.scenario import BalanceScenario
 from hid_drake.diagrams.simulation import Simulation, build_simulation
 from hid_drake.experiments.log import BalanceLog
-from hid_drake.experiments.metrics import compute_balance_metrics
+from hid_drake.experiments.metrics import compute_balance_metrics, update_survival
 from hid_drake.model import WholeBodyModel
 from hid_drake.systems.push_disturbance import push_from_direction
 from hid_drake.experiments.outputs import output_folder, write_summary
@@ -211,6 +211,17 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
         joint_torque_command=tau_command, joint_names=joint_names, **estimate)
 
 
+def true_joint_velocity(sim: Simulation, context, samples: int) -> np.ndarray:
+    """The true joint velocities (actuator order) of the first ``samples`` samples of the
+    ``robot_state`` log (the `BalanceLog`'s time base): (samples, n) [rad/s]."""
+    plant = robot_state_plant(sim)
+    robot = plant.GetBodyByName(sim.description.floating_base_body).model_instance()
+    rows = plant.num_positions() + np.array(
+        [plant.get_joint_actuator(i).joint().velocity_start() for i in plant.GetJointActuatorIndices(robot)],
+        dtype=int)
+    return sim.loggers["robot_state"].FindLog(context).data().T[:samples, rows]
+
+
 def robot_state_plant(sim: Simulation):
     """A plant in the layout of the ``robot_state`` log (the station's ``true_state``, the
     robot's model instance): the simulated plant when nothing else in it has states (flat
@@ -281,10 +292,12 @@ def run_balance(scenario: BalanceScenario, meshcat=None, realtime_rate: float | 
                        stop_condition=fall_detector(sim) if stop_when_fallen else None)
     wall = time.perf_counter() - start
     log = extract_log(sim, context)
-    summary = compute_balance_metrics(log)
+    summary = compute_balance_metrics(log, joint_velocity=true_joint_velocity(sim, context, log.time.size))
     summary["stopped"] = stop or None
     if stop.get("reason") in ("simulation_failed", "fallen"):
-        summary["survived"] = False
+        summary["failure_details"]["run_completed"] = f"stopped at {stop['time_s']:.2f} s: {stop['message']}"
+        update_survival(summary, run_completed=False)
+        summary["upright"] = False
     summary["controller_status_counts"] = controller_status_counts(sim, context)
     cpu_ms = sim.controller.profiler.cpu_times() * 1e3
     if cpu_ms.size:  # thread CPU time: what the code controls on a shared machine

@@ -7,23 +7,23 @@ forward, +x; 90 = to the left), the largest force of a `EnvelopeSettings.push_du
 force; the impulse is force x duration. What counts as surviving is
 ``EnvelopeSettings.criterion`` (`trial_passed`):
 
-- "standing" (default): ``summary["survived"]`` of `compute_balance_metrics` (pelvis
-  above 0.7 of its height, no sole tilted past 30 deg, CoM within 0.25 m horizontally,
-  over a record that goes on ``settle_time`` after the push; a simulation failure is a
-  fall): the robot did not fall, however it stayed up;
-- "recovered": standing, and the CoM back within the recovery tolerance by the end,
-  no sole slid more than `RECOVERED_MAX_SLIP_M` nor tilted more than
-  `RECOVERED_MAX_TILT_DEG`: the push was absorbed with the feet in place (near the
-  "standing" limit the robot can stay up by sliding a foot several cm or rolling it
-  onto an edge).
+- "standing" (default): ``summary["survived"]`` of `compute_balance_metrics`: upright
+  (pelvis above 0.7 of its height, no sole tilted past 30 deg, CoM within 0.25 m
+  horizontally), settled (torque errors and joint speeds back under
+  `SETTLED_CRITERIA` within 1 s of the push's end, no sustained oscillation), no sole
+  slid more than 1 cm nor tilted more than 5 deg, no torque pinned at its limit for
+  more than 0.2 s (`FAILURE_LIMITS`), over a record that goes on ``settle_time`` after
+  the push (a simulation failure is a fall): the push was absorbed with the feet in
+  place and the robot came to rest;
+- "recovered": standing, and the CoM back within the recovery tolerance (1 cm) by the
+  end.
 
 Falls are cut short by `fall_detector`.
 
-The loop: the envelope compares two controllers, so every trial runs on
-`IDEAL_LOOP` (ideal torques, the true state, ideal sensors) unless the sweep's
-scenario fields say otherwise (e.g. ``actuation="hydraulic",
-estimator="leg_kinematics", sensors="realistic"``: the full chain, where the
-hydraulics and the estimator lower every threshold).
+The loop: every trial runs the full chain (hydraulics, the Eq. 15 loop, realistic
+sensors, the estimator: `BalanceScenario`'s defaults) unless the sweep's scenario fields
+say otherwise (``**IDEAL_LOOP``: the controller alone, ideal torques, the true state,
+ideal sensors).
 
 Parallel and distributed runs
 -----------------------------
@@ -55,7 +55,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
+from hid_drake.diagrams.scenario import BalanceScenario, PushScenario
 from hid_drake.experiments.outputs import output_folder, save_figure, write_summary
 
 __all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "CRITERIA", "EnvelopeSettings", "Bracket",
@@ -65,9 +65,6 @@ __all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "CRITERIA", "EnvelopeSet
 
 DIRECTIONS_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
 CRITERIA = ("standing", "recovered")
-#: "recovered": the largest sole slip [m] and tilt [deg] of a push absorbed in place.
-RECOVERED_MAX_SLIP_M = 0.01
-RECOVERED_MAX_TILT_DEG = 5.0
 SAGITTAL_DIRECTIONS_DEG = (0.0, 180.0)
 
 
@@ -77,14 +74,15 @@ class EnvelopeSettings:
     ``check_force_max``; a direction that survives it is reported as ">=").
     iterations: bisection steps after that (resolution force_max / 2^iterations).
     push_start, push_duration [s]; settle_time [s]: how long the record goes on
-    after the push (>= 1.5 s for survival to be judged by the balance metrics).
+    after the push (>= 1.5 s for survival to be judged by the balance metrics; the
+    default 2 s leaves the settled verdict's window, 1 s, and a full second after it).
     criterion: "standing" or "recovered" (module docstring, `trial_passed`)."""
     force_max: float = 400.0
     iterations: int = 6
     check_force_max: bool = True
     push_start: float = 0.5
     push_duration: float = 0.1
-    settle_time: float = 1.5
+    settle_time: float = 2.0
     body: str = "pelvis"
     criterion: str = "standing"
 
@@ -133,19 +131,15 @@ def trial_passed(summary: dict, criterion: str = "standing") -> bool:
         return False
     if criterion == "standing":
         return True
-    return (summary.get("recovery_time_s") is not None
-            and (summary.get("max_sole_slip_m") or 0.0) <= RECOVERED_MAX_SLIP_M
-            and (summary.get("max_sole_tilt_deg") or 0.0) <= RECOVERED_MAX_TILT_DEG)
+    return summary.get("recovery_time_s") is not None
 
 
 def push_scenario(controller: str, direction_deg: float, force: float,
                   settings: EnvelopeSettings = EnvelopeSettings(), **fields) -> BalanceScenario:
     """The scenario of one trial: one push of ``force`` N in ``direction_deg`` (headless
-    unless ``meshcat=True`` is given; `IDEAL_LOOP` unless ``fields`` set actuation,
-    estimator or sensors)."""
+    unless ``meshcat=True`` is given; the full chain unless ``fields`` set actuation,
+    estimator or sensors, e.g. ``**IDEAL_LOOP``)."""
     fields.setdefault("meshcat", False)
-    for key, value in IDEAL_LOOP.items():
-        fields.setdefault(key, value)
     return BalanceScenario(
         controller=controller,
         duration=settings.push_start + settings.push_duration + settings.settle_time,
@@ -156,7 +150,8 @@ def push_scenario(controller: str, direction_deg: float, force: float,
 
 
 #: The summary keys a trial returns.
-TRIAL_KEYS = ("survived", "survival_judged", "stopped", "max_com_deviation_m",
+TRIAL_KEYS = ("survived", "upright", "settled", "failures", "survival_judged", "stopped",
+              "max_com_deviation_m",
               "recovery_time_s", "max_sole_slip_m", "min_cop_margin_m", "max_sole_tilt_deg",
               "controller_tick_ms", "wall_time_s", "simulated_time_s")
 
