@@ -15,9 +15,10 @@ CoPs to about 2 cm. `ModelErrorConfig` reproduces that in simulation:
   smoothed over ``coulomb_velocity_scale`` v_s [rad/s]. The controller knows nothing of it.
 
 The dataclass defaults are a perfect model (no error); `ModelErrorConfig.documented()`
-is the error of the model-error experiment (`hid_drake.experiments.model_error`):
-masses +10 %, inertias +15 % on top (+26.5 % in all), the pelvis and torso CoMs 1 cm
-forward, friction 2 N m s/rad + 1 N m.
+is the error of the model-error experiment (`hid_drake.experiments.model_error`), as
+on the paper's robot the model is LIGHTER than the robot (its CAD model lacked the
+hoses and the electronics): masses −10 %, inertias −13 % on top (−22 % in all), the
+pelvis and torso CoMs 1 cm forward, friction 2 N m s/rad + 1 N m.
 """
 
 # No "from __future__ import annotations": yaml_load_typed reads the field types.
@@ -55,9 +56,11 @@ class ModelErrorConfig:
 
     @classmethod
     def documented(cls) -> "ModelErrorConfig":
-        """The experiment's error: masses +10 %, inertias +15 %, pelvis and torso CoM 1 cm
-        forward, 2 N m s/rad viscous + 1 N m Coulomb joint friction."""
-        return cls(mass_scale=1.10, inertia_scale=1.15,
+        """The experiment's error, a model lighter than the robot (the paper's CAD model
+        without the hoses and electronics): masses −10 % (× 0.90), inertias × 0.87 on
+        top, pelvis and torso CoM 1 cm forward, 2 N m s/rad viscous + 1 N m Coulomb
+        joint friction in the simulated robot."""
+        return cls(mass_scale=0.90, inertia_scale=0.87,
                    com_offsets={"pelvis": [0.01, 0.0, 0.0], "torso": [0.01, 0.0, 0.0]},
                    viscous_friction=2.0, coulomb_friction=1.0)
 

@@ -123,6 +123,28 @@ def test_no_sole_slides_under_a_100_n_push_from_any_side(loop, direction_deg):
 
 
 @pytest.mark.slow
+def test_full_chain_210_n_push_settles_without_a_knee_limit_cycle():
+    """210 N for 0.1 s at t = 1 s from behind on the full chain (hydraulics, the Eq. 15
+    loop, realistic sensors, the estimator): the push straightens both knees onto their
+    limit (the piston 2 mm from its end stop). With the Eq. 15 gains designed at the
+    standing pose the knee loops then went into a 144 Hz limit cycle that lasted to the
+    end of the run (applied torque std 49 N m against 8 N m commanded over the last
+    second) while the old checks called it survived. Checked against the truth: the
+    applied torque and the true joint velocities of the log, not the metrics alone."""
+    push = [PushScenario(start_time=1.0, duration=0.1, force=210.0, direction_deg=0.0)]
+    result = run(duration=3.5, pushes=push, **FULL_CHAIN)
+    s, log = result.summary, result.log
+    assert s["upright"] and s["survival_judged"]
+    assert s["settled"] is True and s["survived"], s["failures"]
+    last = log.time >= log.time[-1] - 1.0
+    error = log.joint_torque[last] - log.joint_torque_command[last]
+    knees = [log.joint_names.index(n) for n in ("l_knee_flexion", "r_knee_flexion")]
+    assert np.max(np.std(error[:, knees], axis=0)) < 2.0
+    assert np.max(np.std(log.joint_torque[last][:, knees], axis=0)) < 5.0
+    assert s["max_sole_slip_m"] < 2e-3
+
+
+@pytest.mark.slow
 def test_constant_push_gives_way_and_stands():
     push = PushScenario(start_time=0.5, duration=3.0, force=30.0, direction_deg=90.0)
     result = run(duration=5.0, pushes=[push])

@@ -187,6 +187,9 @@ def test_joint_speed_and_vibration_checks():
     assert event["joint_vibration_radps"]["value"] == pytest.approx(0.5 / math.sqrt(2), rel=0.05)
     fast = slow * 4.0                                        # 0.8 rad/s: still moving
     assert settling(t, zeros, fast, ("a", "b"), [(1.0, 0.1)])["events"][0]["failed"] == ["joint_speed"]
+    # a commanded motion (a moving CoM reference): speed not judged, vibration still is
+    assert settling(t, zeros, fast, ("a", "b"), [(1.0, 0.1)], check_joint_speed=False)["settled"] is True
+    assert settling(t, zeros, vibrating, ("a", "b"), [(1.0, 0.1)], check_joint_speed=False)["settled"] is False
 
 
 def test_settled_is_not_judged_on_a_record_that_ends_within_the_window():

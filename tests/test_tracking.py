@@ -59,21 +59,21 @@ def test_scenario_is_table3_with_the_papers_sine():
         assert s.duration == pytest.approx(s.com_trajectory.start_time + 3 / motion.frequency_hz)
     with pytest.raises(ValueError):
         tracking_scenario("sideways")
-    # a study of the controller: the ideal loop unless the full chain is asked for
-    ideal = tracking_scenario("vertical")
-    assert (ideal.actuation, ideal.estimator, ideal.sensors) == ("ideal", "ground_truth", "ideal")
-    full = tracking_scenario("vertical", full_chain=True)
+    # the full chain unless the ideal loop is asked for
+    full = tracking_scenario("vertical")
     assert (full.actuation, full.estimator, full.sensors) == ("hydraulic", "leg_kinematics",
                                                               "realistic")
-    assert tracking_scenario("vertical", estimator="paper").actuation == "ideal"
+    ideal = tracking_scenario("vertical", ideal_loop=True)
+    assert (ideal.actuation, ideal.estimator, ideal.sensors) == ("ideal", "ground_truth", "ideal")
+    assert tracking_scenario("vertical", ideal_loop=True, estimator="paper").actuation == "ideal"
 
 
 def test_short_tracking_run_through_the_cli(tmp_path):
-    """forward_vertical, 2 s: the CoM (from the simulated plant) stays within 1 mm RMS
-    of the sine (the paper: 5.8 mm on the robot), and the reference the controller
-    got is the paper's sine (0.02 m forward, 0.03 m vertical, 0.3 Hz)."""
+    """forward_vertical, 2 s, the ideal loop (the controller alone, fast): the CoM (from
+    the simulated plant) stays within 1 mm RMS of the sine, and the reference the
+    controller got is the paper's sine (0.02 m forward, 0.03 m vertical, 0.3 Hz)."""
     code = cli_main(["track", "--motion", "forward_vertical", "--duration", "2.0",
-                     "--ramp-periods", "0.3", "--no-meshcat", "--quiet",
+                     "--ramp-periods", "0.3", "--ideal-loop", "--no-meshcat", "--quiet",
                      "--output-dir", str(tmp_path)])
     assert code == 0
     s = json.loads((tmp_path / "summary.json").read_text())
@@ -106,26 +106,41 @@ def test_cli_rejects_bad_tracking_options(tmp_path, capsys):
 @pytest.mark.slow
 @pytest.mark.parametrize("motion", ["vertical", "forward_vertical"])
 def test_full_tracking_runs_beat_the_papers_rmse(motion):
-    """The paper's runs (one period of fade-in, two periods measured) with ideal
-    actuators and a perfect model track better than the robot did."""
-    run = run_tracking(motion, periods=2.0, ramp_periods=1.0)
-    s = run.summary
-    assert s["survived"]
-    assert s["com_vertical_rmse_m"] < TRACKING_MOTIONS[motion].paper_rmse_m
-    assert s["controller_status_counts"]["DAMPING"] == 0
+    """The paper's runs (one period of fade-in, two periods measured) on the full chain
+    (hydraulics, the Eq. 15 loop, realistic sensors, the estimator) track within the
+    robot's RMSE, settled (no oscillation) with the torques tracked; the ideal loop (the
+    controller alone) tracks better still: the chain's own share of the error is
+    measured, not assumed."""
+    full = run_tracking(motion, periods=2.0, ramp_periods=1.0).summary
+    ideal = run_tracking(motion, periods=2.0, ramp_periods=1.0, ideal_loop=True).summary
+    paper = TRACKING_MOTIONS[motion].paper_rmse_m
+    assert (full["actuation"], full["estimator"], full["sensors"]) == ("hydraulic", "leg_kinematics",
+                                                                      "realistic")
+    assert full["survived"] and full["settled"], full["failures"]
+    assert full["com_vertical_rmse_m"] < paper
+    assert full["torque_tracking_rmse_nm"]["max"] < 2.0
+    assert full["controller_status_counts"]["DAMPING"] == 0
+    assert ideal["survived"] and ideal["com_vertical_rmse_m"] < full["com_vertical_rmse_m"]
+    print(f"{motion}: vertical RMSE full chain {full['com_vertical_rmse_m'] * 1e3:.2f} mm, "
+          f"ideal loop {ideal['com_vertical_rmse_m'] * 1e3:.3f} mm, paper {paper * 1e3:.1f} mm")
 
 
+@pytest.mark.slow
 def test_tracking_with_the_full_chain(tmp_path):
-    """--full-chain: the hydraulic robot with its sensors and estimator still follows the
-    sine within the paper's RMSE (forward_vertical, 1.5 s); the torque loop's tracking
-    and the estimator's error are in the summary."""
-    code = cli_main(["track", "--motion", "forward_vertical", "--duration", "1.5",
-                     "--ramp-periods", "0.2", "--full-chain", "--no-meshcat", "--quiet",
+    """The CLI's default, the full chain, on forward_vertical with a whole measured
+    period (half a period of fade-in): the hydraulic robot with its sensors and estimator
+    follows the sine within the paper's RMSE; the torque loop's tracking and the
+    estimator's error are in the summary and small."""
+    code = cli_main(["track", "--motion", "forward_vertical", "--periods", "1",
+                     "--ramp-periods", "0.5", "--no-meshcat", "--quiet",
                      "--output-dir", str(tmp_path)])
     assert code == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     assert (s["actuation"], s["estimator"], s["sensors"]) == ("hydraulic", "leg_kinematics",
                                                              "realistic")
-    assert s["survived"] and s["controller_status_counts"]["OK"] == 1500
+    window = s["evaluation_window_s"]
+    assert window[1] - window[0] == pytest.approx(1 / 0.3, abs=0.01)
+    assert s["survived"] and s["settled"]
     assert s["com_rmse_m"] < TRACKING_MOTIONS["forward_vertical"].paper_rmse_m
-    assert s["torque_tracking_rmse_nm"]["max"] > 0 and s["estimator_velocity_rmse_mps"] > 0
+    assert 0 < s["torque_tracking_rmse_nm"]["max"] < 2.0
+    assert 0 < s["estimator_velocity_rmse_mps"] < 0.01

@@ -77,15 +77,16 @@ def run_balance(args, through_lcm: bool = False) -> int:
         from hid_drake.experiments.lcm_loopback import lcm_statistics
         run.summary["lcm"] = lcm_statistics(loopback, run.context, monitor)
     if scenario.scene:
-        from hid_drake.experiments.scene_balance import scene_metrics, write_scene_outputs
-        run.summary.update(scene_metrics(run))
+        from hid_drake.experiments.scene_balance import (judge_soles_on_the_support, scene_metrics,
+                                                         write_scene_outputs)
+        judge_soles_on_the_support(run.summary, scene_metrics(run))
         paths = write_scene_outputs(run, output_dir)
     else:
         paths = balance.write_outputs(run, output_dir)
     s = run.summary
     tick = s["controller_tick_ms"]
     print(json.dumps({k: s[k] for k in (
-        "survived", "survival_judged", "max_com_deviation_m", "recovery_time_s",
+        "survived", "upright", "settled", "failures", "survival_judged", "max_com_deviation_m", "recovery_time_s",
         "min_cop_margin_m", "max_sole_slip_m", "max_sole_tilt_deg", "max_abs_torque_ratio",
         "stopped", "max_sole_slip_on_support_m", "max_sole_tilt_on_support_deg",
         "feet_stationary") if k in s}, indent=2))

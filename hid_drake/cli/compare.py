@@ -2,6 +2,7 @@
 
 import sys
 
+from hid_drake.cli.scenario_options import add_ideal_loop_option
 from hid_drake.cli.common import (
     HelpFormatter,
     Progress,
@@ -20,7 +21,8 @@ encode the priorities (--priority-ratio per priority; the physical constraints
 stay hard unless --soft-constraints), on a 60 N push and on forward_vertical
 CoM tracking. Reports the controller time per tick (wall and CPU) and, at the
 cascade's states, how much each task is violated by either formulation.
-Writes compare.png and summary.json into --output-dir.
+Both run the full chain unless --ideal-loop. Writes compare.png and
+summary.json into --output-dir.
 """
 
 
@@ -36,6 +38,7 @@ def register(sub) -> None:
     p.add_argument("--replay-stride", type=positive_int, default=20, metavar="K",
                    help="evaluate the task violations at every K-th logged state")
     p.add_argument("--short", action="store_true", help="brief runs (a quick look)")
+    add_ideal_loop_option(p)
     p.add_argument("--output-dir", default="hid_drake_output/compare", metavar="DIR",
                    help="where compare.png, summary.json and the weighted hierarchy go")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -52,7 +55,7 @@ def run(args) -> int:
     summary = compare_formulations(args.hierarchy, args.priority_ratio,
                                    hard_constraints=not args.soft_constraints, short=args.short,
                                    replay_stride=args.replay_stride, progress=None if bar is None else bar.trials,
-                                   work_dir=output_dir)
+                                   work_dir=output_dir, ideal_loop=args.ideal_loop)
     if bar is not None:
         bar.done()
     paths = write_comparison_outputs(summary, output_dir)

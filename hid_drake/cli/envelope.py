@@ -4,6 +4,7 @@ import argparse
 import math
 import sys
 
+from hid_drake.cli.scenario_options import add_ideal_loop_option
 from hid_drake.cli.common import (
     HelpFormatter,
     Progress,
@@ -17,7 +18,8 @@ from hid_drake.cli.common import (
 ENVELOPE_DESCRIPTION = """\
 The push-survival envelope: for the HID (Table II) and the baseline of
 Righetti & Schaal 2012 [8], the largest impulse (a 0.1 s push at the pelvis)
-survived in each of 8 directions, found by bisection on the force in
+survived in each of 8 directions (the full chain unless --ideal-loop), found by
+bisection on the force in
 [0, --force-max] N (--force-max itself tried first). The trials of a round run
 in parallel (--workers processes); the unit of work is the pure function
 hid_drake.experiments.envelope.push_trial (scenario -> summary), so the same
@@ -51,14 +53,15 @@ def register(sub) -> None:
                    default=[0, 45, 90, 135, 180, 225, 270, 315],
                    help="push directions (0 forward, 90 left)")
     p.add_argument("--controllers", choices=["both", "hid", "baseline"], default="both")
-    p.add_argument("--full-chain", action="store_true",
-                   help="every trial with the full chain (hydraulics, realistic sensors, the "
-                        "leg-kinematics estimator) instead of the ideal loop")
+    add_ideal_loop_option(p)
     p.add_argument("--criterion", choices=["standing", "recovered"], default="standing",
-                   help="standing: the robot did not fall; recovered: also the CoM back within "
-                        "1 cm by the end and no sole slid > 1 cm or tilted > 5 deg")
-    p.add_argument("--settle-time", type=positive, default=1.5, metavar="S",
-                   help="simulated time after the push (>= 1.5 s for judged survival)")
+                   help="standing: the balance summary's survived (did not fall, settled "
+                        "within 1 s of the push with no oscillation, no sole slid > 1 cm or "
+                        "tilted > 5 deg, no torque pinned at its limit > 0.2 s); recovered: "
+                        "also the CoM back within 1 cm by the end")
+    p.add_argument("--settle-time", type=positive, default=2.0, metavar="S",
+                   help="simulated time after the push (>= 1.5 s for judged survival; the "
+                        "settled verdict judges from 1 s after the push)")
     p.add_argument("--output-dir", default="hid_drake_output/envelope", metavar="DIR",
                    help="where envelope.png and summary.json go")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -73,8 +76,8 @@ def run(args) -> int:
                                 settle_time=args.settle_time, criterion=args.criterion)
     controllers = ("hid", "baseline") if args.controllers == "both" else (args.controllers,)
     bar = None if args.quiet else Progress(sys.stderr)
-    chain = {"actuation": "hydraulic", "estimator": "leg_kinematics",
-             "sensors": "realistic"} if args.full_chain else {}
+    from hid_drake.diagrams.scenario import IDEAL_LOOP
+    chain = dict(IDEAL_LOOP) if args.ideal_loop else {}
     summary = survival_envelope(controllers, args.directions, settings, workers=args.workers,
                                 progress=None if bar is None else bar.trials, **chain)
     if bar is not None:

@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+from hid_drake.cli.scenario_options import add_ideal_loop_option
 from hid_drake.cli.common import (
     EXIT_CODES,
     EXIT_FELL,
@@ -16,20 +17,23 @@ from hid_drake.cli.common import (
 def register(sub) -> None:
     p = sub.add_parser(
         "model-error", help="the push with a wrong controller model (issue 10, item 2)",
-        description="A 100 N push from behind at the pelvis, controller alone (ideal torques, "
-                    "true state), once with a perfect model and once with the documented model "
-                    "error (hid_drake.model_error.ModelErrorConfig.documented: controller model "
-                    "masses +10 %, inertias +15 %, pelvis/torso CoM 1 cm forward; simulated "
+        description="A 100 N push from behind at the pelvis on the full chain (hydraulics, "
+                    "the Eq. 15 loop, realistic sensors, the estimator; --ideal-loop: the "
+                    "controller alone), once with a perfect model and once with the documented "
+                    "model error, a model lighter than the robot as the paper's CAD model was "
+                    "(hid_drake.model_error.ModelErrorConfig.documented: controller model "
+                    "masses -10 %%, inertias -13 %% more, pelvis/torso CoM 1 cm forward; simulated "
                     "joints with 2 N m s/rad + 1 N m unmodelled friction). Reports the predicted "
                     "vs measured CoP where a foot carries > 20 %% of the weight (the paper: about "
                     "2 cm) and whether the balance holds. Writes summary.json and "
                     "model_error_cop.png.",
         epilog=EXIT_CODES, formatter_class=HelpFormatter)
     p.add_argument("--output-dir", default="hid_drake_output/model_error", metavar="DIR")
-    p.add_argument("--short", action="store_true", help="1.5 s runs, push at 0.5 s (the tests)")
+    p.add_argument("--short", action="store_true", help="2.1 s runs, push at 0.5 s (the tests)")
     p.add_argument("--push-force", type=nonnegative, default=100.0, metavar="N")
     p.add_argument("--push-direction", type=finite, default=0.0, metavar="DEG")
     p.add_argument("--controller", choices=["hid", "baseline"], default="hid")
+    add_ideal_loop_option(p)
     p.set_defaults(run=run)
 
 
@@ -40,7 +44,8 @@ def run(args) -> int:
         raise UserError(f"--output-dir {output_dir} exists and is not a folder")
     push = default_push(args.short)
     push.force, push.direction_deg = args.push_force, args.push_direction
-    result = run_model_error(pushes=[push], short=args.short, controller=args.controller)
+    result = run_model_error(pushes=[push], short=args.short, controller=args.controller,
+                             ideal_loop=args.ideal_loop)
     write_outputs(result, output_dir)
     print(f"{'model':<14}{'survived':>9}{'max CoM dev [mm]':>18}{'loaded CoP err mean/p95/max [mm]':>34}")
     for label, entry in result.summary["runs"].items():

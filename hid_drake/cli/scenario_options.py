@@ -39,6 +39,16 @@ simulation and still writes what was logged.
 """
 
 
+IDEAL_LOOP_HELP = ("the controller alone: ideal actuation (its torques straight into the "
+                   "joints), the ground-truth state, ideal sensors (default: the full chain: "
+                   "hydraulics behind the Eq. 15 loop, realistic sensors, the estimator)")
+
+
+def add_ideal_loop_option(parser) -> None:
+    """``--ideal-loop``: every command's one switch from the full chain to `IDEAL_LOOP`."""
+    parser.add_argument("--ideal-loop", action="store_true", help=IDEAL_LOOP_HELP)
+
+
 def add_balance_parser(sub, name="balance", help="simulated balance experiment under pushes "
                                                 "(Sect. IV-B)", description=BALANCE_DESCRIPTION):
     p = sub.add_parser(name, help=help, description=description, epilog=EXIT_CODES,
@@ -53,11 +63,8 @@ def add_balance_parser(sub, name="balance", help="simulated balance experiment u
                                        "balance_board_lateral", "balance_board_sagittal"],
                    help="what the robot stands on (diagrams/scenes.py): one foot on a block, a "
                         "rolling platform, a balance board tilting +-9.5 deg in the lateral or "
-                        "sagittal plane (Fig. 5); without --scenario no push, the scene's "
-                        "duration and the ideal loop (ideal actuation, ground_truth "
-                        "estimator, ideal sensors: a study of the controller) unless given "
-                        "(--actuation, --estimator, --sensors); writes fig5.png too "
-                        "(default: flat)")
+                        "sagittal plane (Fig. 5); without --scenario no push and the "
+                        "scene's duration; writes fig5.png too (default: flat)")
     p.add_argument("--package", action="append", type=package_option, default=[], metavar="NAME=DIR",
                    help="folder of the URDF package NAME (package://NAME/...); repeatable")
     p.add_argument("--controller", choices=["hid", "baseline"],
@@ -94,6 +101,10 @@ def add_balance_parser(sub, name="balance", help="simulated balance experiment u
     p.add_argument("--sensors", choices=["realistic", "ideal"],
                    help="realistic: noise, bias and quantisation of the scenario's sensor_config; "
                         "ideal: exact readings (default: the scenario's, realistic)")
+    if name == "balance":   # (over LCM the link carries valve currents: the full chain)
+        p.add_argument("--ideal-loop", action="store_true",
+                       help=IDEAL_LOOP_HELP + "; --actuation, --estimator and --sensors "
+                            "given as well win")
     add_run_options(p, "hid_drake_output",
                     "plots, summary.json and log.npz (created; checked before the run)",
                     realtime_help="0 = as fast as possible (default: the scenario's "
@@ -158,13 +169,11 @@ def scenario_from_args(args):
             scenario.pushes = []
         if not args.scenario and args.duration is None:
             scenario.duration = default_scene_duration(scene)
-        if not args.scenario and scenario.scene and args.command == "balance":
-            # the scene experiment studies the controller: IDEAL_LOOP unless asked otherwise
-            # (not lcm-loopback: the LCM link carries valve commands, the full chain)
-            from hid_drake.diagrams.scenario import IDEAL_LOOP
-            for attr, value in IDEAL_LOOP.items():
-                if getattr(args, attr) is None:
-                    setattr(scenario, attr, value)
+    if getattr(args, "ideal_loop", False):   # (balance only: see add_balance_parser)
+        from hid_drake.diagrams.scenario import IDEAL_LOOP
+        for attr, value in IDEAL_LOOP.items():
+            if getattr(args, attr) is None:
+                setattr(scenario, attr, value)
     for i, push in enumerate(scenario.pushes):
         if push.start_time >= scenario.duration:
             flag = "--push-time" if (args.push_time is not None and i == 0) else \

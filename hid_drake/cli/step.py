@@ -1,6 +1,7 @@
 """``hid-drake step``: stepping with the 25-DoF humanoid, full vs decomposed timing (Table I, Fig. 3)."""
 
 
+from hid_drake.cli.scenario_options import add_ideal_loop_option
 from hid_drake.cli.common import (
     EXIT_CODES,
     EXIT_FELL,
@@ -28,8 +29,9 @@ the same problem on the same inputs every tick, its torques unused, so both
 are timed on the same run (thread CPU time and wall clock per tick). Reports
 the worst-case, p99 and median reduction of the decomposition (paper: about
 40 % in the worst case), the landing errors, the stance-foot slip and the
-torque steps at the contact switches. The ideal loop (ideal torques, the true
-state) unless --full-chain. Writes fig3.png, stepping.png, summary.json,
+torque steps at the contact switches. The full chain (hydraulics, realistic
+sensors, the estimator) unless --ideal-loop (ideal torques, the true state).
+Writes fig3.png, stepping.png, summary.json,
 log.npz and timing.npz into --output-dir.
 """
 
@@ -51,9 +53,7 @@ def register(sub) -> None:
     p.add_argument("--step-length", type=finite, default=0.1, metavar="M",
                    help="half-step length in m (the steps between are twice as long); "
                         "in [-0.3, 0.3]")
-    p.add_argument("--full-chain", action="store_true",
-                   help="hydraulics, realistic sensors and the state estimator instead of the "
-                        "ideal loop")
+    add_ideal_loop_option(p)
     p.add_argument("--no-compare", action="store_true",
                    help="run the decomposed controller alone (no full-formulation twin)")
     add_run_options(p, "hid_drake_output/step", "the figures, summary.json, log.npz and timing.npz")
@@ -69,7 +69,7 @@ def run(args) -> int:
     output_dir = check_output_dir(args.output_dir)
     run, meshcat = run_experiment(args, lambda meshcat, progress: run_stepping(
         args.steps, args.step_length, meshcat=meshcat, progress=progress,
-        realtime_rate=args.realtime_rate, full_chain=args.full_chain,
+        realtime_rate=args.realtime_rate, ideal_loop=args.ideal_loop,
         compare_formulations=not args.no_compare, robot=args.robot, crouch=args.crouch))
     paths = write_stepping_outputs(run, output_dir)
     s = run.summary

@@ -1,6 +1,7 @@
 """``hid-drake track``: the CoM tracking experiment of Sect. IV-C (Table III, Fig. 6)."""
 
 
+from hid_drake.cli.scenario_options import add_ideal_loop_option
 from hid_drake.cli.common import (
     EXIT_CODES,
     EXIT_FELL,
@@ -27,9 +28,9 @@ initial position, faded in from rest over --ramp-periods periods, then
   vertical          0.25 Hz, 0.06 m vertical (paper RMSE 0.0094 m)
 The robot starts crouched (forward_vertical 0.05 m, vertical 0.08 m lower CoM
 than the standing pose) so that the crest does not need a stretched knee.
-The run studies the controller: ideal torques, the true state and ideal sensors
-(the ideal loop) unless --full-chain (hydraulic actuators behind the Eq. 15
-torque loop, realistic sensors, the leg-kinematics estimator).
+The full chain of the paper's robot runs (hydraulic actuators behind the Eq. 15
+torque loop, realistic sensors, the leg-kinematics estimator) unless --ideal-loop
+(the controller alone: ideal torques, the true state, ideal sensors).
 Writes fig6.png (desired vs actual position and velocity), summary.json
 (com_rmse_m, com_velocity_rmse_mps, controller_tick_ms, survived, ...) and
 log.npz into --output-dir, and prints our numbers next to the paper's.
@@ -55,9 +56,7 @@ def register(sub) -> None:
                    help="full: y = [qdd, lambda, tau]; decomposed: tau eliminated by Eq. 14")
     p.add_argument("--hierarchy", metavar="NAME|YAML", default="table3_tracking",
                    help="a hierarchy preset or YAML file")
-    p.add_argument("--full-chain", action="store_true",
-                   help="run the full chain of the paper's robot (hydraulics, realistic "
-                        "sensors, state estimator) instead of the ideal loop")
+    add_ideal_loop_option(p)
     add_run_options(p, "hid_drake_output/track", "fig6.png, summary.json and log.npz")
     p.set_defaults(run=run)
 
@@ -69,7 +68,7 @@ def run(args) -> int:
     output_dir = check_output_dir(args.output_dir)
     motion = TRACKING_MOTIONS[args.motion]
     fields = {"formulation": args.formulation, "hierarchy": args.hierarchy,
-              "full_chain": args.full_chain}
+              "ideal_loop": args.ideal_loop}
     if args.crouch is not None:
         fields["crouch"] = args.crouch
     # a ValueError: e.g. no crouched pose, a hierarchy that does not fit

@@ -26,9 +26,10 @@ y: equality tasks ||B y + b||, inequality tasks ||max(A y + a, 0)|| (in the task
 own units: N, N m, m/s^2, rad/s^2). The tasks are listed by priority, so the
 violation of each higher-priority task by the weighted QP is read off directly.
 
-The loop: the comparison is between two controllers, so both run on `IDEAL_LOOP`
-(ideal torques, the true state, ideal sensors): the replayed states are then exactly
-the states each controller saw.
+The loop: both formulations run on the full chain by default (hydraulics, realistic
+sensors, the estimator); ``ideal_loop=True`` runs both on `IDEAL_LOOP` (ideal torques,
+the true state, ideal sensors). The replayed states are the true states of the run (on
+the full chain the controller saw the estimate of them).
 """
 
 from __future__ import annotations
@@ -163,15 +164,16 @@ class ComparisonCase:
 COMPARISON_PUSH_N = 60.0
 
 
-def _cases(short: bool, hierarchy: str):
+def _cases(short: bool, hierarchy: str, ideal_loop: bool = False):
     from hid_drake.diagrams.scenario import IDEAL_LOOP, BalanceScenario, PushScenario
     from hid_drake.experiments.tracking import tracking_scenario
-    # (tracking_scenario is on IDEAL_LOOP by default)
-    push = BalanceScenario(**IDEAL_LOOP, hierarchy=hierarchy, meshcat=False,
+    loop = dict(IDEAL_LOOP) if ideal_loop else {}
+    push = BalanceScenario(**loop, hierarchy=hierarchy, meshcat=False,
                            duration=1.0 if short else 3.0,
                            pushes=[PushScenario(start_time=0.3 if short else 0.5, duration=0.1,
                                                 force=COMPARISON_PUSH_N, direction_deg=0.0)])
     track = tracking_scenario("forward_vertical", hierarchy=hierarchy, meshcat=False,
+                              ideal_loop=ideal_loop,
                               **({"duration": 1.5, "ramp_periods": 0.2} if short else
                                  {"periods": 1.0, "ramp_periods": 1.0}))
     return [ComparisonCase("push", push), ComparisonCase("tracking", track)]
@@ -187,9 +189,11 @@ def _stats(values) -> dict:
 
 def compare_formulations(hierarchy: str = "table3_tracking", priority_ratio: float = 1e3,
                          hard_constraints: bool = True, short: bool = False,
-                         replay_stride: int = 20, progress=None, work_dir=None) -> dict:
+                         replay_stride: int = 20, progress=None, work_dir=None,
+                         ideal_loop: bool = False) -> dict:
     """Run the push and the tracking case with the cascade and the weighted QP and
-    compare them (see the module docstring). ``short``: brief runs (tests).
+    compare them (see the module docstring). ``short``: brief runs (tests);
+    ``ideal_loop``: both on `IDEAL_LOOP` (default: the full chain).
     ``progress(done, total, text)`` after every run. Returns the JSON-able summary
     (with the time series under "series" for the figure). The weighted hierarchy is
     written as YAML to ``work_dir`` (default: a temporary folder) and run from there.
@@ -202,11 +206,12 @@ def compare_formulations(hierarchy: str = "table3_tracking", priority_ratio: flo
     weighted = weighted_hierarchy(strict, priority_ratio, hard_constraints)
     if int(replay_stride) < 1:
         raise ValueError(f"replay_stride must be >= 1, got {replay_stride}")
-    cases = _cases(short, hierarchy)
+    cases = _cases(short, hierarchy, ideal_loop)
     total, done = 2 * len(cases), 0
     summary = {"experiment": "compare", "hierarchy": strict.name,
                "weighted_hierarchy": weighted.to_dict(), "priority_ratio": priority_ratio,
                "hard_constraints": hard_constraints, "task_order": strict.task_names(),
+               "loop": "ideal_loop" if ideal_loop else "full_chain",
                "task_levels": {e.name: i + 1 for i, level in enumerate(strict.levels)
                                for e in level.tasks},
                "cases": {}, "series": {}}

@@ -139,7 +139,8 @@ def _block_rms(x: np.ndarray, samples: int) -> np.ndarray:
     return np.sqrt(np.mean(x[:blocks * samples].reshape(blocks, samples, -1) ** 2, axis=1))
 
 
-def settling(time, torque_error, joint_velocity, joint_names, pushes, criteria=None) -> dict:
+def settling(time, torque_error, joint_velocity, joint_names, pushes, criteria=None,
+             check_joint_speed: bool = True) -> dict:
     """The `settled` verdict: after each push the robot is back at rest and stays there.
 
     ``time`` (T,) [s]; ``torque_error`` (T, n) applied − commanded torque [N m] (zeros
@@ -154,7 +155,8 @@ def settling(time, torque_error, joint_velocity, joint_names, pushes, criteria=N
     std(torque error) ≤ max_torque_error_std_nm and the RMS of q̇ about its 50 ms
     block means ≤ max_joint_vibration_radps. Without a push the record from its first
     sample is judged the same way. An interval shorter than one block is not judged
-    (``settled`` None).
+    (``settled`` None). ``check_joint_speed`` False: no joint-speed check (a commanded
+    motion, e.g. a moving CoM reference; the vibration check stays).
 
     Returns {"settled": bool or None (all judged events settled / one not / none
     judged), "events": [{"push_end_s", "judged_from_s", "judged_to_s", "settled",
@@ -206,7 +208,8 @@ def settling(time, torque_error, joint_velocity, joint_names, pushes, criteria=N
         if velocity is not None:
             speed = _block_rms(velocity[mask], block).max(axis=0)
             event["max_joint_speed_rms_radps"] = worst(speed)
-            checks["joint_speed"] = speed.max() <= c["max_joint_speed_rms_radps"]
+            if check_joint_speed:
+                checks["joint_speed"] = speed.max() <= c["max_joint_speed_rms_radps"]
             short = max(1, int(round(0.05 / dt)))
             v = velocity[last]
             blocks = v.shape[0] // short
@@ -288,7 +291,8 @@ def compute_balance_metrics(log: BalanceLog, recovery_tolerance: float = 0.01,
         max_sole_tilt_deg (30°), and the horizontal CoM error ‖(com − com_reference)_xy‖ <
         max_com_horizontal_deviation_m (0.25 m): the robot did not fall.
       - ``settled`` (bool or None) and ``settling`` (`settling`: per push, the numbers
-        against `SETTLED_CRITERIA`): back at rest after every push, no oscillation.
+        against `SETTLED_CRITERIA`): back at rest after every push, no oscillation (with a
+        moving CoM reference the joint speeds are not checked: the motion is commanded).
       - ``survived`` (bool): upright, settled (unless not judged), no sole slid more than
         1 cm nor tilted more than 5° (`FAILURE_LIMITS`), no torque pinned at its limit
         for more than 0.2 s (``max_torque_at_limit_s``, ``torque_at_limit_joint``).
@@ -376,7 +380,10 @@ def compute_balance_metrics(log: BalanceLog, recovery_tolerance: float = 0.01,
         torque_error = np.zeros((t.size, max(1, len(log.joint_names or ()))))
     names = tuple(log.joint_names) if log.joint_names else tuple(
         f"joint_{i}" for i in range(torque_error.shape[1]))
-    settle = settling(t, torque_error, joint_velocity, names, log.pushes)
+    # a CoM reference that moves (tracking, steps) commands motion: no joint-speed check
+    reference_moves = bool(np.max(np.ptp(log.com_reference, axis=0)) > 1e-6)
+    settle = settling(t, torque_error, joint_velocity, names, log.pushes,
+                      check_joint_speed=not reference_moves)
     at_limit_s, at_limit_joint = (longest_run_at_limit(t, log.joint_torque, limit)
                                   if log.joint_torque.size else (0.0, None))
     limits = FAILURE_LIMITS

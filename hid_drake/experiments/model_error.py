@@ -2,10 +2,13 @@
 
 The paper's controller ran on a CAD model without the hoses, the electronics and the
 joint friction, and its predicted CoPs matched the ones the foot F/T sensors measured to
-"about 2 cm". Here the same push is simulated twice with the controller alone
-(`IDEAL_LOOP`: ideal torques, true state): once with a perfect model, once with
-`ModelErrorConfig.documented()` (controller model: masses +10 %, inertias +15 % more,
-pelvis and torso CoM 1 cm forward; simulated robot: 2 N m s/rad + 1 N m joint friction).
+"about 2 cm". Here the same push is simulated twice on the full chain (hydraulics
+behind the Eq. 15 loop, realistic sensors, the estimator; ``ideal_loop=True``: the
+controller alone, `IDEAL_LOOP`): once with a perfect model, once with
+`ModelErrorConfig.documented()`, a model lighter than the robot as the paper's was
+(controller model: masses −10 %, inertias −13 % more, pelvis and torso CoM 1 cm
+forward; simulated robot: 2 N m s/rad + 1 N m joint friction). The summary gives the
+mean, p95 and max of the loaded-foot CoP prediction error beside the paper's ~2 cm.
 
 The CoP comparison counts only the samples where the foot carries load: its true normal
 force above ``load_fraction`` × the robot's weight (default 20 %), where a CoP is well
@@ -101,19 +104,21 @@ def default_push(short: bool = False) -> PushScenario:
 def run_model_error(error: ModelErrorConfig | None = None, pushes: list[PushScenario] | None = None,
                     duration: float | None = None, short: bool = False,
                     load_fraction: float = DEFAULT_LOAD_FRACTION, progress=None, meshcat=None,
-                    **scenario_fields) -> ModelErrorResult:
+                    ideal_loop: bool = False, **scenario_fields) -> ModelErrorResult:
     """The push with a perfect model and with ``error`` (default `ModelErrorConfig.documented`),
-    controller alone (`IDEAL_LOOP`). ``short``: 1.5 s, push at 0.5 s (the tests); else 3 s.
+    on the full chain (``ideal_loop``: `IDEAL_LOOP`, the controller alone). ``short``:
+    2.1 s, push at 0.5 s (the tests; long enough to judge survival); else 3 s.
     ``meshcat``: the run with the model error is shown and recorded there.
     ``scenario_fields`` go to `BalanceScenario` (e.g. ``controller``)."""
     error = ModelErrorConfig.documented() if error is None else error
     error.validate()
     pushes = [default_push(short)] if pushes is None else pushes
-    duration = (1.5 if short else 3.0) if duration is None else duration
+    duration = (2.1 if short else 3.0) if duration is None else duration
     scenario_fields.setdefault("meshcat", False)
+    loop = dict(IDEAL_LOOP) if ideal_loop else {}
     runs, cop = {}, {}
     for label, model_error in (("perfect_model", ModelErrorConfig()), ("model_error", error)):
-        scenario = BalanceScenario(**{**IDEAL_LOOP, **scenario_fields}, duration=duration,
+        scenario = BalanceScenario(**{**loop, **scenario_fields}, duration=duration,
                                    pushes=list(pushes), model_error=model_error)
         shown = meshcat if label == "model_error" else None
         runs[label] = run_balance(scenario, progress=progress, meshcat=shown)
@@ -124,8 +129,13 @@ def run_model_error(error: ModelErrorConfig | None = None, pushes: list[PushScen
 
 
 def _summary(result: ModelErrorResult, error: ModelErrorConfig, load_fraction: float) -> dict:
-    keys = ("survived", "max_com_deviation_m", "recovery_time_s", "min_cop_margin_m", "max_sole_slip_m")
+    keys = ("survived", "upright", "settled", "failures", "max_com_deviation_m", "recovery_time_s",
+            "min_cop_margin_m", "max_sole_slip_m", "torque_tracking_rmse_nm",
+            "estimator_velocity_rmse_mps")
+    scenario = next(iter(result.runs.values())).scenario
     out = {"paper_cop_prediction_error_m": PAPER_COP_PREDICTION_ERROR_M,
+           "loop": {"actuation": scenario.actuation, "estimator": scenario.estimator,
+                    "sensors": scenario.sensors},
            "load_fraction_of_weight": load_fraction,
            "model_error": {k: v for k, v in vars(error).items()},
            "runs": {}}
@@ -140,6 +150,7 @@ def _summary(result: ModelErrorResult, error: ModelErrorConfig, load_fraction: f
     out["balance_holds_with_model_error"] = bool(err["survived"])
     out["loaded_cop_error_mean_m"] = err["loaded_cop_prediction_error"]["mean_m"]
     out["loaded_cop_error_p95_m"] = err["loaded_cop_prediction_error"]["p95_m"]
+    out["loaded_cop_error_max_m"] = err["loaded_cop_prediction_error"]["max_m"]
     return out
 
 

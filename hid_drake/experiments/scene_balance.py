@@ -19,11 +19,14 @@ momentum change was damped out and the robot kept standing ... The stationary
 feet indicated that forces were applied that were consistent with our CoP
 boundaries"; one foot on a block: the robot balanced with non-coplanar feet.
 
-The loop: these runs study the controller on moving and non-coplanar supports, so
-they use `IDEAL_LOOP` by default (ideal torques, the true robot state, ideal
-sensors); ``full_chain=True`` runs the scenario's full chain instead (hydraulics,
-realistic sensors, the leg-kinematics estimator, which then assumes stationary
-feet on a support that moves).
+The loop: the full chain by default (hydraulics, realistic sensors, the
+leg-kinematics estimator, which assumes stationary feet, also on a support that
+moves); ``ideal_loop=True`` runs `IDEAL_LOOP` (ideal torques, the true robot state,
+ideal sensors: the controller alone on moving and non-coplanar supports).
+
+The soles move with the support by design, so the summary's sole checks
+(``sole_slip_1cm``, ``sole_tilt_5deg``) are those on the support (`scene_metrics`)
+rather than in the world.
 """
 
 from __future__ import annotations
@@ -61,15 +64,15 @@ def default_scene_duration(name: str) -> float:
     return 3.0 if motion is None else float(motion.times[-1]) + 1.0
 
 
-def scene_scenario(name: str, duration: float | None = None, full_chain: bool = False,
+def scene_scenario(name: str, duration: float | None = None, ideal_loop: bool = False,
                    **fields) -> BalanceScenario:
-    """A `BalanceScenario` on scene ``name`` (no push unless given), on `IDEAL_LOOP`
-    unless ``full_chain`` (then the scenario's defaults: hydraulics, realistic sensors,
-    estimator); other fields by keyword (they win over both)."""
+    """A `BalanceScenario` on scene ``name`` (no push unless given), on the full chain
+    (the scenario's defaults: hydraulics, realistic sensors, estimator), or `IDEAL_LOOP`
+    with ``ideal_loop``; other fields by keyword (they win over both)."""
     if name not in SCENE_NAMES:
         raise ValueError(f"scene must be one of {SCENE_NAMES}, got {name!r}")
     fields.setdefault("pushes", [])
-    if not full_chain:
+    if ideal_loop:
         for key, value in IDEAL_LOOP.items():
             fields.setdefault(key, value)
     return BalanceScenario(scene=name, duration=duration or default_scene_duration(name),
@@ -130,15 +133,31 @@ def scene_metrics(run: BalanceRun) -> dict:
 
 
 def run_scene(name: str, duration: float | None = None, meshcat=None, progress=None,
-              realtime_rate: float | None = None, full_chain: bool = False,
+              realtime_rate: float | None = None, ideal_loop: bool = False,
               **fields) -> BalanceRun:
-    """Balance on scene ``name`` (`scene_scenario`: `IDEAL_LOOP` unless ``full_chain``);
-    the summary has `compute_balance_metrics`' and `scene_metrics`' keys."""
+    """Balance on scene ``name`` (`scene_scenario`: the full chain, or `IDEAL_LOOP` with
+    ``ideal_loop``); the summary has `compute_balance_metrics`' and `scene_metrics`' keys,
+    its sole checks judged on the support."""
     fields.setdefault("meshcat", meshcat is not None)
-    run = run_balance(scene_scenario(name, duration, full_chain, **fields), meshcat=meshcat,
+    run = run_balance(scene_scenario(name, duration, ideal_loop, **fields), meshcat=meshcat,
                       progress=progress, realtime_rate=realtime_rate)
-    run.summary.update(scene_metrics(run))
+    judge_soles_on_the_support(run.summary, scene_metrics(run))
     return run
+
+
+def judge_soles_on_the_support(summary: dict, metrics: dict) -> dict:
+    """Add `scene_metrics`' ``metrics`` to a balance ``summary`` and judge its sole slip and
+    tilt checks on the support (the soles move with it in the world)."""
+    from hid_drake.experiments.metrics import FAILURE_LIMITS, update_survival
+    summary.update(metrics)
+    slip, tilt = metrics["max_sole_slip_on_support_m"], metrics["max_sole_tilt_on_support_deg"]
+    summary["failure_details"].update(
+        sole_slip_1cm=f"a sole slid {slip * 1e3:.1f} mm on its support > "
+                      f"{FAILURE_LIMITS['max_sole_slip_m'] * 1e3:g} mm",
+        sole_tilt_5deg=f"a sole tilted {tilt:.1f} deg on its support > "
+                       f"{FAILURE_LIMITS['max_sole_tilt_deg']:g} deg")
+    return update_survival(summary, sole_slip_1cm=bool(slip <= FAILURE_LIMITS["max_sole_slip_m"]),
+                           sole_tilt_5deg=bool(tilt <= FAILURE_LIMITS["max_sole_tilt_deg"]))
 
 
 def plot_scene(run: BalanceRun, path, dpi: int = 130) -> Path:

@@ -24,9 +24,9 @@ per formulation and support phase the median, p99 and max time per tick and the
 reductions (worst case = 1 − max decomposed / max full; also at the p99 and the
 median, which a shared machine measures more reliably than a single maximum).
 
-The loop: the timing study is of the controller, so the default is `IDEAL_LOOP` (the
-HID's torques straight into the joints, the true state); ``full_chain=True`` runs the
-robot's hydraulics, sensors and estimator.
+The loop: the full chain by default (the robot's hydraulics behind the Eq. 15 loop,
+realistic sensors, the estimator); ``ideal_loop=True`` runs `IDEAL_LOOP` (the HID's
+torques straight into the joints, the true state, ideal sensors: the controller alone).
 """
 
 from __future__ import annotations
@@ -69,13 +69,13 @@ def default_steps(num_steps: int = 4, step_length: float = 0.1,
             for i in range(num_steps)]
 
 
-def stepping_scenario(num_steps: int = 4, step_length: float = 0.1, full_chain: bool = False,
+def stepping_scenario(num_steps: int = 4, step_length: float = 0.1, ideal_loop: bool = False,
                       stepping: SteppingScenario | None = None, **scenario_fields) -> BalanceScenario:
     """The `BalanceScenario` of the stepping run: humanoid25 (or ``robot``: its two
     contacts alternate, the right one, at the lower y in the standing pose, first),
     ``table1_stepping``, the plan of `default_steps` (or ``stepping``), no push, logged
-    every control tick (the torque-jump metric needs every command); `IDEAL_LOOP` unless
-    ``full_chain``. Other scenario fields by keyword win."""
+    every control tick (the torque-jump metric needs every command); the full chain, or
+    `IDEAL_LOOP` with ``ideal_loop``. Other scenario fields by keyword win."""
     scenario_fields.setdefault("robot", "humanoid25")
     if stepping is None:
         feet = _feet_right_first(scenario_fields["robot"], scenario_fields.get("packages", {}))
@@ -83,7 +83,7 @@ def stepping_scenario(num_steps: int = 4, step_length: float = 0.1, full_chain: 
     scenario_fields.setdefault("hierarchy", "table1_stepping")
     scenario_fields.setdefault("duration", stepping.end_time() + FINAL_STAND_S)
     scenario_fields.setdefault("log_period", scenario_fields.get("control_period", 1e-3))
-    if not full_chain:
+    if ideal_loop:
         for key, value in IDEAL_LOOP.items():
             scenario_fields.setdefault(key, value)
     return BalanceScenario(pushes=[], stepping=stepping, **scenario_fields)

@@ -19,13 +19,12 @@ CPU time of every tick (`TickProfiler`).
 `write_tracking_outputs` writes ``fig6.png`` (desired vs actual position and
 velocity of every moving axis, vertical first), ``summary.json`` and ``log.npz``.
 
-The loop: this experiment studies the controller, so it runs on `IDEAL_LOOP` by
-default (the HID's torques straight into the joints, the true state as its
-feedback, ideal sensors: what the RMSEs measure is the hierarchy's tracking).
-``full_chain=True`` runs the scenario's full chain instead (hydraulic actuators
-behind the Eq. 15 torque loop, realistic sensors, the leg-kinematics estimator),
-as on the paper's robot; ``actuation``, ``estimator`` and ``sensors`` can also be
-given one by one.
+The loop: the full chain by default (hydraulic actuators behind the Eq. 15 torque
+loop, realistic sensors, the leg-kinematics estimator), as on the paper's robot;
+``ideal_loop=True`` runs `IDEAL_LOOP` instead (the HID's torques straight into the
+joints, the true state as its feedback, ideal sensors: the controller alone, what
+the hierarchy itself tracks); ``actuation``, ``estimator`` and ``sensors`` can also
+be given one by one.
 """
 
 from __future__ import annotations
@@ -88,14 +87,14 @@ class TrackingRun:
 
 
 def tracking_scenario(motion: str = "vertical", periods: float = 2.0, ramp_periods: float = 1.0,
-                      duration: float | None = None, full_chain: bool = False,
+                      duration: float | None = None, ideal_loop: bool = False,
                       **scenario_fields) -> BalanceScenario:
     """The `BalanceScenario` of one tracking motion: Table III, no push, the robot
     crouched by the motion's ``crouch_m`` (unless ``crouch`` is given), the sine from
     `START_TIME_S`, faded in over ``ramp_periods`` periods, then ``periods`` periods
-    (or ``duration`` s in all); `IDEAL_LOOP` unless ``full_chain`` (the scenario's
-    defaults: hydraulics, realistic sensors, estimator). Other scenario fields by
-    keyword (they win over both)."""
+    (or ``duration`` s in all); the full chain (the scenario's defaults: hydraulics,
+    realistic sensors, estimator), or `IDEAL_LOOP` with ``ideal_loop``. Other scenario
+    fields by keyword (they win over both)."""
     if motion not in TRACKING_MOTIONS:
         raise ValueError(f"motion must be one of {sorted(TRACKING_MOTIONS)}, got {motion!r}")
     for name, value in (("periods", periods), ("ramp_periods", ramp_periods)):
@@ -108,7 +107,7 @@ def tracking_scenario(motion: str = "vertical", periods: float = 2.0, ramp_perio
         duration = START_TIME_S + ramp + periods * period
     scenario_fields.setdefault("hierarchy", "table3_tracking")
     scenario_fields.setdefault("crouch", m.crouch_m)
-    if not full_chain:
+    if ideal_loop:
         for key, value in IDEAL_LOOP.items():
             scenario_fields.setdefault(key, value)
     return BalanceScenario(
@@ -173,7 +172,7 @@ def run_tracking(motion: str = "vertical", periods: float = 2.0, ramp_periods: f
 
     ``duration`` overrides ``periods`` (short runs: the window is then whatever
     follows the ramp, or, if nothing does, everything after the start).
-    ``full_chain`` and other scenario fields: `tracking_scenario`.
+    ``ideal_loop`` and other scenario fields: `tracking_scenario`.
     """
     scenario_fields.setdefault("meshcat", meshcat is not None)
     scenario = tracking_scenario(motion, periods, ramp_periods, duration, **scenario_fields)
