@@ -89,7 +89,10 @@ def test_newton_euler_violation_against_drake():
 
 @pytest.mark.slow  # four closed-loop runs and their replays: ~100 s
 def test_short_comparison_cascade_is_strict_weighted_is_soft():
-    summary = compare_formulations(short=True, replay_stride=25)
+    """The ideal loop, explicitly: the two formulations alone (the CLI's default is
+    the full chain)."""
+    summary = compare_formulations(short=True, replay_stride=25, ideal_loop=True)
+    assert summary["loop"] == "ideal_loop"
     for case in ("push", "tracking"):
         c = summary["cases"][case]
         for label in ("cascade", "weighted"):

@@ -9,6 +9,7 @@ import pickle
 import pytest
 
 from hid_drake.cli import main as cli_main
+from hid_drake.diagrams.scenario import IDEAL_LOOP
 from hid_drake.experiments.envelope import (
     SAGITTAL_DIRECTIONS_DEG,
     EnvelopeSettings,
@@ -81,7 +82,8 @@ def test_trial_is_a_pure_function_of_a_picklable_scenario():
     odd.plant_config.time_step = 1.0 / 3000   # Drake's configs travel as YAML, exactly
     assert pickle.loads(pickle.dumps(odd)).plant_config.time_step == 1.0 / 3000
     assert (scenario.actuation, scenario.estimator, scenario.sensors) == \
-        ("ideal", "ground_truth", "ideal")   # a study of the controllers: IDEAL_LOOP
+        ("hydraulic", "leg_kinematics", "realistic")   # the full chain by default
+    assert push_scenario("hid", 0.0, 1.0, settings, **IDEAL_LOOP).actuation == "ideal"
     first, second = push_trial(scenario), push_trial(copy)
     assert first["survived"] == second["survived"]
     assert first["max_com_deviation_m"] == second["max_com_deviation_m"]
@@ -92,12 +94,13 @@ def test_trial_is_a_pure_function_of_a_picklable_scenario():
 def test_hid_ranks_above_the_baseline_in_the_sagittal_directions(tmp_path):
     """The coarsest bisection (one step in [0, 420] N: a 210 N push) in two processes:
     forward and backward, the HID survives a larger push than the baseline (the
-    baseline of [8], with its outer CoM loop, survives 200 N but not 210 N)."""
+    baseline of [8], with its outer CoM loop, survives 200 N but not 210 N). The ideal
+    loop, explicitly: a comparison of the two controllers alone."""
     settings = EnvelopeSettings(force_max=420.0, iterations=1, check_force_max=False)
     progress = []
     summary = survival_envelope(("hid", "baseline"), SAGITTAL_DIRECTIONS_DEG, settings,
                                 workers=2, progress=lambda done, total, text:
-                                progress.append((done, total)))
+                                progress.append((done, total)), **IDEAL_LOOP)
     assert progress[-1] == (4, 4)
     for direction in ("0", "180"):
         hid = summary["results"]["hid"][direction]["max_survived_force_n"]
@@ -114,8 +117,9 @@ def test_cli_rejects_bad_envelope_options(tmp_path, capsys):
 
 
 def test_cli_passes_the_loop_and_the_criterion_to_the_sweep(tmp_path, monkeypatch):
-    """--full-chain makes every trial run the full chain, --criterion reaches the
-    settings (the sweep itself replaced by a recorder: the flags, not the physics)."""
+    """--ideal-loop makes every trial run the ideal loop (the default: the full chain),
+    --criterion reaches the settings (the sweep itself replaced by a recorder: the
+    flags, not the physics)."""
     import hid_drake.experiments.envelope as envelope
     seen = {}
 
@@ -125,7 +129,10 @@ def test_cli_passes_the_loop_and_the_criterion_to_the_sweep(tmp_path, monkeypatc
                                  trial=threshold_trial)
 
     monkeypatch.setattr(envelope, "survival_envelope", recorder)
-    assert cli_main(["envelope", "--full-chain", "--criterion", "recovered", "--directions", "0",
+    assert cli_main(["envelope", "--ideal-loop", "--criterion", "recovered", "--directions", "0",
                      "--iterations", "1", "--quiet", "--output-dir", str(tmp_path)]) == 0
-    assert seen == {"actuation": "hydraulic", "estimator": "leg_kinematics", "sensors": "realistic",
-                    "criterion": "recovered"}
+    assert seen == {**IDEAL_LOOP, "criterion": "recovered"}
+    seen.clear()
+    assert cli_main(["envelope", "--directions", "0", "--iterations", "1", "--quiet",
+                     "--output-dir", str(tmp_path)]) == 0
+    assert seen == {"criterion": "standing"}

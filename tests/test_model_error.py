@@ -112,8 +112,10 @@ LOADED_COP_ERROR_P95_BOUND_M = 0.02
 
 
 def test_short_model_error_experiment_balances_and_predicts_loaded_cops(tmp_path):
+    """The ideal loop, explicitly (fast; a perfect model then predicts the contact CoPs
+    exactly); the full chain, the experiment's default, is the slow test below."""
     from hid_drake.experiments.model_error import run_model_error, write_outputs
-    result = run_model_error(short=True)
+    result = run_model_error(short=True, ideal_loop=True)
     for label, run in result.runs.items():
         assert run.summary["survived"], (label, run.summary)
         assert run.summary["max_sole_slip_m"] < 1e-3, label
@@ -133,7 +135,13 @@ def test_short_model_error_experiment_balances_and_predicts_loaded_cops(tmp_path
         np.testing.assert_allclose(perfect.log.cop_predicted[name][before],
                                    perfect.log.cop_measured[name][before], atol=1e-5)
     errors = result.summary["runs"]
-    assert errors["model_error"]["loaded_cop_prediction_error"]["p95_m"] < LOADED_COP_ERROR_P95_BOUND_M
+    stats = errors["model_error"]["loaded_cop_prediction_error"]
+    all_errors = cop.all_errors()                     # recomputed from the loaded samples
+    assert stats["mean_m"] == pytest.approx(np.mean(all_errors))
+    assert stats["max_m"] == pytest.approx(np.max(all_errors))
+    assert stats["mean_m"] < stats["p95_m"] < stats["max_m"] < 0.05
+    assert stats["p95_m"] < LOADED_COP_ERROR_P95_BOUND_M
+    assert result.summary["loaded_cop_error_max_m"] == stats["max_m"]
     # ...and the model error is visible: larger errors than with the perfect model.
     assert (errors["model_error"]["loaded_cop_prediction_error"]["median_m"]
             > 10 * errors["perfect_model"]["loaded_cop_prediction_error"]["median_m"])
@@ -146,9 +154,34 @@ def test_cli_model_error_writes_summary_and_figure(tmp_path, capsys):
     import json
 
     from hid_drake.cli import main
-    assert main(["model-error", "--short", "--output-dir", str(tmp_path)]) == 0
+    assert main(["model-error", "--short", "--ideal-loop", "--output-dir", str(tmp_path)]) == 0
     summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["loop"] == {"actuation": "ideal", "estimator": "ground_truth", "sensors": "ideal"}
     assert set(summary["runs"]) == {"perfect_model", "model_error"}
     assert summary["paper_cop_prediction_error_m"] == 0.02
     assert (tmp_path / "model_error_cop.png").stat().st_size > 0
     assert "model_error" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_model_error_on_the_full_chain_is_lighter_and_within_the_papers_2_cm():
+    """The experiment as the paper ran it: the full chain (hydraulics, the Eq. 15 loop,
+    realistic sensors, the estimator), a controller model LIGHTER than the robot (its
+    CAD model lacked hoses and electronics). Both runs balance and settle; the loaded
+    foot's CoP prediction error, mean, p95 and max, is within the paper's ~2 cm."""
+    from hid_drake.experiments.model_error import run_model_error
+    result = run_model_error()
+    run = result.runs["model_error"]
+    robot = run.simulation.plant
+    model = run.simulation.controller.whole_body_model.plant
+    robot_mass = robot.CalcTotalMass(robot.CreateDefaultContext())
+    model_mass = model.CalcTotalMass(model.CreateDefaultContext())
+    assert model_mass == pytest.approx(0.90 * robot_mass, rel=1e-6)     # 10 % lighter
+    assert result.summary["loop"] == {"actuation": "hydraulic", "estimator": "leg_kinematics",
+                                      "sensors": "realistic"}
+    for label, r in result.runs.items():
+        assert r.summary["survived"] and r.summary["settled"], (label, r.summary["failures"])
+    stats = result.summary["runs"]["model_error"]["loaded_cop_prediction_error"]
+    assert stats["mean_m"] < 0.01 and stats["p95_m"] < 0.02 and stats["max_m"] < 0.03, stats
+    print("loaded-foot CoP error, model error, mean/p95/max [mm]: "
+          f"{1e3 * stats['mean_m']:.1f}/{1e3 * stats['p95_m']:.1f}/{1e3 * stats['max_m']:.1f}")

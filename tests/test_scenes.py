@@ -117,7 +117,7 @@ def test_moving_supports_against_analytic_poses():
 
 
 def test_one_foot_on_the_block_stands():
-    run = run_scene("block", duration=1.0)
+    run = run_scene("block", duration=1.0, ideal_loop=True)
     s = run.summary
     assert s["survived"] and s["controller_status_counts"]["OK"] == 1000
     assert s["min_cop_margin_m"] > 0.0 and s["feet_stationary"]
@@ -126,7 +126,7 @@ def test_one_foot_on_the_block_stands():
 
 def test_balance_board_tilts_to_9_5_deg_with_flat_feet():
     """Up to +9.5 deg in the lateral plane (the first 2 s of the Fig. 5 motion)."""
-    run = run_scene("balance_board_lateral", duration=2.0)
+    run = run_scene("balance_board_lateral", duration=2.0, ideal_loop=True)
     s = run.summary
     assert s["survived"]
     assert s["support_motion_range"]["board_tilt"][1] == pytest.approx(9.5, abs=0.05)
@@ -138,7 +138,7 @@ def test_balance_board_tilts_to_9_5_deg_with_flat_feet():
 def test_rolling_platform_carries_stationary_feet():
     """The forward/backward reversals (first 1.7 s): the feet move 3 cm in the world
     and stay put on the platform, CoPs inside the soles."""
-    run = run_scene("rolling_platform", duration=1.7)
+    run = run_scene("rolling_platform", duration=1.7, ideal_loop=True)
     s = run.summary
     assert s["survived"]
     assert s["max_sole_slip_m"] > 0.025                     # the world sees them move
@@ -148,7 +148,7 @@ def test_rolling_platform_carries_stationary_feet():
 
 def test_cli_balance_on_a_scene(tmp_path):
     code = cli_main(["balance", "--scene", "balance_board_sagittal", "--duration", "1.0",
-                     "--no-meshcat", "--quiet", "--output-dir", str(tmp_path)])
+                     "--ideal-loop", "--no-meshcat", "--quiet", "--output-dir", str(tmp_path)])
     assert code == 0
     s = json.loads((tmp_path / "summary.json").read_text())
     assert s["scene"] == "balance_board_sagittal" and s["scenario"]["pushes"] == []
@@ -162,9 +162,11 @@ def test_cli_balance_on_a_scene(tmp_path):
 @pytest.mark.parametrize("name", ["rolling_platform", "balance_board_lateral",
                                   "balance_board_sagittal"])
 def test_whole_scene_motion(name):
+    """The whole Fig. 5 motion on the full chain (the default)."""
     run = run_scene(name)
     s = run.summary
-    assert s["survived"] and s["feet_stationary"]
+    assert s["actuation"] == "hydraulic" and s["estimator"] == "leg_kinematics"
+    assert s["survived"] and s["settled"] and s["feet_stationary"], s["failures"]
     assert s["min_cop_margin_m"] > 0.0 and s["max_sole_tilt_on_support_deg"] < 0.5
     assert s["final_com_error_m"] < 0.005
 
@@ -187,23 +189,28 @@ def test_the_station_exports_a_moving_scenes_state_on_true_scene_state():
             scene = plant.GetModelInstanceByName(
                 {"rolling_platform": "rolling_platform"}.get(name, "balance_board"))
             assert plant.num_multibody_states(scene) == size
-    block = scene_scenario("block")
+    block = scene_scenario("block", ideal_loop=True)
     assert {k: getattr(block, k) for k in IDEAL_LOOP} == IDEAL_LOOP
+    full = scene_scenario("block")
+    assert (full.actuation, full.estimator, full.sensors) == ("hydraulic", "leg_kinematics", "realistic")
 
 
+@pytest.mark.slow
 def test_the_full_chain_balances_on_the_tilting_board():
-    """full_chain: hydraulics behind the Eq. 15 loop, realistic sensors and the
-    leg-kinematics estimator, on the board tilting up (0.5-1.2 s); the board follows
-    its set-point spline (the TrajectorySource's, evaluated here by Drake)."""
-    run = run_scene("balance_board_lateral", duration=1.2, full_chain=True)
+    """The full chain (the default: hydraulics behind the Eq. 15 loop, realistic sensors
+    and the leg-kinematics estimator), on the board tilting all the way up to 9.5 deg
+    (0.5-2.0 s) and held there for 1 s; the board follows its set-point spline (the
+    TrajectorySource's, evaluated here by Drake)."""
+    run = run_scene("balance_board_lateral", duration=3.0)
     s = run.summary
     assert (s["actuation"], s["estimator"], s["sensors"]) == ("hydraulic", "leg_kinematics",
                                                              "realistic")
-    assert s["survived"] and s["controller_status_counts"]["OK"] == 1200
+    assert s["survived"] and s["controller_status_counts"]["OK"] == 3000, s["failures"]
+    assert s["support_motion_range"]["board_tilt"][1] == pytest.approx(9.5, abs=0.05)
     assert s["max_sole_tilt_on_support_deg"] < 0.1 and s["feet_stationary"]
     assert s["estimator_velocity_rmse_mps"] < 0.01
     log = run.simulation.loggers["scene_state"].FindLog(run.context)
     spline = motion_trajectory(BOARD["balance_board_lateral"])
     expected = np.array([spline.value(t)[0, 0] for t in log.sample_times()])
-    assert np.max(expected) > np.radians(3.0)                  # it did tilt
+    assert np.max(expected) > np.radians(9.4)                  # it did tilt, all the way
     np.testing.assert_allclose(log.data()[0], expected, atol=np.radians(0.05))

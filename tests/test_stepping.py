@@ -16,7 +16,10 @@ from hid_drake.experiments.stepping import default_steps, stepping_scenario
 @pytest.fixture(scope="module")
 def one_step(tmp_path_factory):
     out = tmp_path_factory.mktemp("step")
-    code = main(["step", "--steps", "1", "--no-meshcat", "--quiet", "--output-dir", str(out)])
+    # the ideal loop, explicitly: these tests hold the controller's own landing, slip
+    # and timing (the CLI's default, the full chain, lands harder: README)
+    code = main(["step", "--steps", "1", "--ideal-loop", "--no-meshcat", "--quiet",
+                 "--output-dir", str(out)])
     return code, out, json.loads((out / "summary.json").read_text())
 
 
@@ -72,6 +75,8 @@ def test_default_steps_end_side_by_side():
 def test_stepping_scenario_checks():
     scenario = stepping_scenario(2)
     assert scenario.robot == "humanoid25" and scenario.hierarchy == "table1_stepping"
+    assert (scenario.actuation, scenario.estimator) == ("hydraulic", "leg_kinematics")
+    assert stepping_scenario(2, ideal_loop=True).actuation == "ideal"
     assert scenario.duration == pytest.approx(scenario.stepping.end_time() + 0.5)
     scenario.validate()
     bad = stepping_scenario(1, controller_contact_state="estimated", estimator="leg_kinematics")

@@ -140,6 +140,12 @@ def run_stepping(num_steps: int = 4, step_length: float = 0.1, meshcat=None, pro
     wall = {name: p.wall_times() * 1e3 for name, p in profilers.items()}
     summary = dict(balance.summary)
     summary.update(stepping_metrics(balance))
+    # the soles move on purpose: the slip check is the stance soles' (planned in contact)
+    from hid_drake.experiments.metrics import FAILURE_LIMITS, update_survival
+    slip = summary["max_stance_slip_m"]
+    summary["failure_details"]["sole_slip_1cm"] = (
+        f"a stance sole slid {slip * 1e3:.1f} mm > {FAILURE_LIMITS['max_sole_slip_m'] * 1e3:g} mm")
+    update_survival(summary, sole_slip_1cm=bool(slip <= FAILURE_LIMITS["max_sole_slip_m"]))
     summary["timing"] = timing_summary(cpu, wall, contacts)
     summary.update({
         "experiment": "stepping", "robot": scenario.robot, "hierarchy": scenario.hierarchy_name,
