@@ -7,7 +7,7 @@ controller: hid
 formulation: decomposed
 control_period: 0.001
 duration: 4.0
-friction: 1.0
+friction: 0.8   # the ground's; with the soles' 1.0 the contact has 0.89 (the controller assumes 0.5)
 actuation: hydraulic
 estimator: leg_kinematics
 sensors: realistic

@@ -191,6 +191,12 @@ class BalanceScenario:
     control_period: s, the HID controller, the estimator and the torque loop.
     model_mass_scale: the controller's model has every link mass scaled by
         this (1 = perfect model); the simulated robot is unchanged.
+    friction: the simulated ground's Coulomb friction coefficient (static = dynamic),
+        default 0.8 (dry rubber or a steel sole on concrete: ~0.6-0.9). Drake combines
+        it with the sole spheres' 1.0 as 2 μ_g μ_s / (μ_g + μ_s): 0.89 at the default.
+        The controller assumes μ = 0.5 (the hierarchy's friction_cone), below it, so
+        that planned forces leave a margin; a ground whose combined μ is below the
+        controller's lets a sole slip (the summary's ``sole_slip_1cm`` check).
     robot: a shipped robot's name or a robot YAML path (hid_drake/robots.py).
     packages: package name -> folder, for the robot URDF's package:// URIs.
     actuation, estimator, sensors: see the module docstring
@@ -239,7 +245,7 @@ class BalanceScenario:
     formulation: str = "decomposed"
     control_period: float = 1e-3
     duration: float = 4.0
-    friction: float = 1.0
+    friction: float = 0.8
     pushes: list[PushScenario] = field(default_factory=list)
     com_offset: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     model_mass_scale: float = 1.0

@@ -65,6 +65,26 @@ def test_shipped_scenarios_load():
         assert scenario.pushes
 
 
+def test_ground_friction_below_the_controllers_lets_a_sole_slip_and_the_summary_says_so():
+    """The controller plans forces inside μ = 0.5 pyramids; the default ground (0.8, with
+    the soles' 1.0: 0.89 in contact) holds a 150 N forward push without a slip. A ground
+    of 0.1 (0.18 in contact, below the controller's 0.5) cannot: the same push makes the
+    soles slide (measured from the simulated plant's sole poses), and the summary reports
+    it as a failure, not as survived. The ideal loop, explicitly: the contact is the
+    plant's either way, and it keeps the fast tier fast."""
+    assert BalanceScenario().friction == 0.8
+    push = [PushScenario(start_time=0.3, duration=0.1, force=150.0, direction_deg=0.0)]
+    grip = run(duration=1.0, pushes=push).summary
+    slip = run(duration=1.0, pushes=push, friction=0.05)
+    s, log = slip.summary, slip.log
+    assert grip["max_sole_slip_m"] < 1e-3 and grip["survival_checks"]["sole_slip_1cm"]
+    moved = max(np.max(np.linalg.norm(p[:, :2] - p[0, :2], axis=1)) for p in log.sole_position.values())
+    assert moved > 0.01
+    assert s["max_sole_slip_m"] == pytest.approx(moved)
+    assert s["survival_checks"]["sole_slip_1cm"] is False and s["survived"] is False
+    assert any("slid" in failure for failure in s["failures"])
+
+
 @pytest.mark.slow
 def test_stands_still_for_10_s():
     result = run(duration=10.0)
