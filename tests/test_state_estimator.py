@@ -529,17 +529,33 @@ def errors(run, key, window=(0.0, np.inf)):
                 p_max=float(dp.max()), p_end=float(dp[-1]), angle_max=float(angle.max()))
 
 
-def test_closed_loop_report(balance_run, capsys):
-    """Prints the measured errors (for the report) and checks the run was the intended one."""
+def test_estimator_errors_against_the_truth_on_the_pushed_run(balance_run, capsys):
+    """Every estimator beside the same pushed run (open loop: the controller reads the
+    truth), against the simulated truth: the push moved the base (> 0.15 m/s); the
+    leg-kinematics estimator stays within 2 mm/s RMS with ideal sensors and 5 mm/s with
+    noisy ones, its position within 1.5 mm; the paper's estimator (an integrated
+    accelerometer with a decay, Sect. III-C) is what it is: ~10x the velocity error
+    and a drifting position (tens of mm), which is why leg_kinematics is the default;
+    noise adds error to both, and the orientation (the IMU's, passed through) is exact
+    with ideal sensors and within 1 deg with the noisy IMU."""
     p, v, R = balance_run["truth"]
     assert np.max(np.linalg.norm(v, axis=1)) > 0.15          # the push moved the base
+    e = {key: errors(balance_run, key) for key in ESTIMATORS}
     with capsys.disabled():
         print("\nestimator errors vs truth, 2 s balance run, 100 N x 0.1 s push at 0.5 s:")
         for key in ESTIMATORS:
-            e = errors(balance_run, key)
-            print(f"  {key[0]:5s} {key[1]:14s} v rmse {1e3 * e['v_rmse']:6.2f} max {1e3 * e['v_max']:6.2f} mm/s | "
-                  f"p rmse {1e3 * e['p_rmse']:6.2f} max {1e3 * e['p_max']:6.2f} end {1e3 * e['p_end']:6.2f} mm | "
-                  f"orientation max {np.degrees(e['angle_max']):.3f} deg")
+            x = e[key]
+            print(f"  {key[0]:5s} {key[1]:14s} v rmse {1e3 * x['v_rmse']:6.2f} max {1e3 * x['v_max']:6.2f} mm/s | "
+                  f"p rmse {1e3 * x['p_rmse']:6.2f} max {1e3 * x['p_max']:6.2f} end {1e3 * x['p_end']:6.2f} mm | "
+                  f"orientation max {np.degrees(x['angle_max']):.3f} deg")
+    legs_ideal, legs_noisy = e[("ideal", "leg_kinematics")], e[("noisy", "leg_kinematics")]
+    paper_ideal, paper_noisy = e[("ideal", "paper")], e[("noisy", "paper")]
+    assert legs_ideal["v_rmse"] < 2e-3 and legs_noisy["v_rmse"] < 5e-3
+    assert legs_ideal["p_max"] < 1.5e-3 and legs_noisy["p_max"] < 1.5e-3
+    assert legs_noisy["v_rmse"] > legs_ideal["v_rmse"] and paper_noisy["v_rmse"] > paper_ideal["v_rmse"]
+    assert paper_ideal["v_rmse"] > 10 * legs_ideal["v_rmse"] and paper_noisy["v_rmse"] > 5 * legs_noisy["v_rmse"]
+    assert paper_noisy["p_max"] > 10 * legs_noisy["p_max"]
+    assert legs_ideal["angle_max"] < 1e-12 and 0 < legs_noisy["angle_max"] < np.radians(1.0)
 
 
 def test_ideal_sensors_leg_kinematics_velocity_error_is_below_the_bound(balance_run):
