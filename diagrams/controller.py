@@ -110,11 +110,11 @@ def make_controller_stack(scenario: BalanceScenario, description,
         builder.Connect(hid.GetOutputPort("joint_torque_command"),
                         torque_controller.GetInputPort("joint_torque_command"))
         builder.ExportInput(torque_controller.GetInputPort("load_cell_force"), "load_cell_force")
-        velocity = torque_controller.GetInputPort("joint_velocity")
+        position = torque_controller.GetInputPort("joint_position")   # (its own q̇: Eq. 15)
         if estimator is None:
-            builder.ExportInput(velocity, "joint_velocity")
+            builder.ExportInput(position, "joint_position")
         else:
-            builder.ConnectInput("joint_velocity", velocity)
+            builder.ConnectInput("joint_position", position)
         builder.ExportOutput(torque_controller.GetOutputPort("valve_command"), "valve_command")
     builder.ExportOutput(hid.GetOutputPort("joint_torque_command"), "joint_torque_command")
     builder.ExportOutput(hid.GetOutputPort("diagnostics"), "diagnostics")

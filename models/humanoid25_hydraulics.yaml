@@ -6,8 +6,7 @@
 # > 6 rad/s (23-80 rad/s), and at a 1 ms step the oil-column modes against the
 # free-floating inertias stay at omega h <= 1.56 (1.72 with every joint at its
 # stiffest stroke position); the torque-loop gains follow the same formulas
-# (kp = 2 pi 30 Hz / K_F at the standing pose, lowered where the stroke ends need
-# it: see torque_loops; ki = 80 kp, K = 0.8 K_nominal).
+# (kp = 2 pi 30 Hz / K_F at the standing pose, ki = 80 kp, K = 0.8 K_nominal).
 #   joint              A [cm^2] r [m]  stroke  stall [N m]   I [kg m^2]  omega h
 #   torso_rotation      2.639   0.040   68 mm  222 (1.48x)    0.105      0.42
 #   torso_flexion       3.738   0.040   60 mm  314 (1.57x)    0.122      0.54
@@ -127,15 +126,11 @@ cylinders:
     coulomb_velocity: 0.01
     leakage: 1.0e-14
 torque_loops:
-  # Eq. (15) gains, computed as for sarcos_lower_body (see that file), kp and ki
-  # lowered likewise where the loop with the 4 ms filtered velocity is not stable
-  # at the ends of the stroke: 0.35 x the 30 Hz value at hip_flexion, 0.45 x
-  # knee_flexion, 0.75 x hip_rotation, 0.7 x torso_rotation, 0.5 x torso_flexion,
-  # 0.8 x shoulder_flexion (about 0.9 x the largest stable factor: 0.4, 0.5, 0.9,
-  # 0.8, 0.6, 0.9 with this robot's inertias).
+  # Eq. (15) gains, computed as for sarcos_lower_body (see that file; hip_flexion
+  # at 0.8 x the 30 Hz value, as there).
   hip_flexion:       # K_F = 1.278e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
-    kp: 5.18e-05
-    ki: 0.00413
+    kp: 0.000118
+    ki: 0.00944
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 8.63
@@ -148,15 +143,15 @@ torque_loops:
     velocity_gain: 6.96
     bias: 0.0
   hip_rotation:      # K_F = 1.675e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
-    kp: 8.48e-05
-    ki: 0.00675
+    kp: 0.000113
+    ki: 0.009
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
   knee_flexion:      # K_F = 1.716e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
-    kp: 4.95e-05
-    ki: 0.00396
+    kp: 0.00011
+    ki: 0.00879
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 8.63
@@ -183,15 +178,15 @@ torque_loops:
     velocity_gain: 6.09
     bias: 0.0
   torso_rotation:    # K_F = 1.527e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
-    kp: 8.61e-05
-    ki: 0.00691
+    kp: 0.000123
+    ki: 0.00987
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
   torso_flexion:     # K_F = 2.024e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
-    kp: 4.66e-05
-    ki: 0.00373
+    kp: 9.32e-05
+    ki: 0.00745
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 8.63
@@ -204,8 +199,8 @@ torque_loops:
     velocity_gain: 6.09
     bias: 0.0
   shoulder_flexion:  # K_F = 1.251e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
-    kp: 0.000121
-    ki: 0.00968
+    kp: 0.000151
+    ki: 0.0121
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 6.09

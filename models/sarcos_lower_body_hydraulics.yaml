@@ -135,20 +135,14 @@ torque_loops:
   # Eq. (15), v = PID(F_des, F) + K xdot_piston + d. Blocked-piston force dynamics:
   # dF/dt = K_F i with K_F = A beta K_v sqrt(p_s/2) (1/V_a + 1/V_b) / i_rated
   # (an integrator behind the 150 Hz spool and the 1 ms command delay).
-  # kp = 2 pi 30 Hz / K_F (K_F at the standing pose): a 30 Hz force loop, lowered
-  # where the loop is not stable at the ends of the stroke: there the oil column on
-  # one side is only the end clearance long, K_F is several times larger, and the
-  # K xdot_piston term gets the joint velocity the robot measures (the encoders'
-  # difference quotient through a 4 ms low-pass), whose lag at the ~150 Hz
-  # oil-column mode the true velocity does not have. With the standing-pose kp the
-  # linearised loop is unstable there (knee: spectral radius 1.04 at the straight-
-  # knee limit, ~150 Hz), and a 210 N push that straightened the knees onto their
-  # limit left a 144 Hz limit cycle in both knees (applied torque std 49 N m
-  # against 8 N m commanded, to the end of the run). kp (and ki with it) is
-  # therefore 0.45 x the 30 Hz value at hip_flexion, 0.55 x at knee_flexion,
-  # 0.75 x at hip_rotation: about 0.9 x the largest factor stable at every stroke
-  # position (0.5, 0.6, 0.9; tests/test_joint_torque_controller.py checks the
-  # loop with the filtered velocity at the position limits). The others keep it.
+  # kp = 2 pi 30 Hz / K_F (K_F at the standing pose): a 30 Hz force loop, except
+  # hip_flexion: 0.8 x that value (its loop at 30 Hz is unstable at the ends of its
+  # stroke, where K_F is several times larger; the largest stable factor at every
+  # stroke position is 0.9). xdot_piston is the loop's own difference quotient of
+  # the joint encoder (JointTorqueController), not the station's 4 ms low-passed
+  # joint_velocity, whose lag destabilised the knee loop at its straight-leg limit
+  # (a 144 Hz limit cycle after a 210 N push); tests/test_joint_torque_controller.py
+  # checks the linearised loop at the position limits.
   # ki = 80 kp [1/s] (integral zero at 13 Hz: removes the steady error the null
   # leakage causes); kd = 0 (no phase to gain through a filtered derivative
   # between the spool lag and the delay; the filter is configured anyway);
@@ -163,11 +157,10 @@ torque_loops:
   # alike. d = 0: the modelled valve has no null bias and the cylinders
   # equal areas, so no holding current is needed.
   # Measured on a blocked joint (tests/test_joint_torque_controller.py): a 5 Hz
-  # sine of half the effort limit is tracked within 8 % amplitude and 15 deg
-  # (the lowered hip/knee loops; 4 % and 10 deg with the 30 Hz ones).
+  # sine of half the effort limit is tracked within 4 % amplitude and 10 deg.
   hip_flexion:      # K_F = 1.278e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
-    kp: 6.66e-05
-    ki: 0.00531
+    kp: 0.000118
+    ki: 0.00944
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 6.4725
@@ -180,15 +173,15 @@ torque_loops:
     velocity_gain: 5.22
     bias: 0.0
   hip_rotation:     # K_F = 1.675e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
-    kp: 8.48e-05
-    ki: 0.00675
+    kp: 0.000113
+    ki: 0.009
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 4.5675
     bias: 0.0
   knee_flexion:     # K_F = 1.716e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
-    kp: 6.05e-05
-    ki: 0.00483
+    kp: 0.00011
+    ki: 0.00879
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 6.4725

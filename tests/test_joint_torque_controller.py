@@ -60,9 +60,12 @@ def test_one_tick_is_eq15_by_hand(config):
     integral0, derivative0, error0 = np.array([0.4, -0.2]), np.array([1e4, -3e3]), np.array([150.0, -80.0])
     controller.set_state(context, integral=integral0, derivative=derivative0, previous_error=error0)
     tau, force, qdot = np.array([30.0, -12.0]), np.array([500.0, -350.0]), np.array([0.7, -1.1])
+    q_previous = np.array([0.9, -0.2])
+    context.SetDiscreteState(4, q_previous)         # the previous encoder reading
     controller.GetInputPort("joint_torque_command").FixValue(context, tau)
     controller.GetInputPort("load_cell_force").FixValue(context, force)
-    controller.GetInputPort("joint_velocity").FixValue(context, qdot)
+    # the loop's own q̇: the encoder difference over one period
+    controller.GetInputPort("joint_position").FixValue(context, q_previous + 1e-3 * qdot)
     update = controller.EvalUniquePeriodicDiscreteUpdate(context)
     for k, (joint, loop) in enumerate((("knee_flexion", 0.04), ("ankle_flexion", 0.03))):
         g = cfg.torque_loops[joint]
@@ -76,15 +79,16 @@ def test_one_tick_is_eq15_by_hand(config):
         assert update.get_vector(0).GetAtIndex(k) == pytest.approx(i, rel=1e-12)
         assert update.get_vector(1).GetAtIndex(k) == pytest.approx(d, rel=1e-12)
         assert update.get_vector(2).GetAtIndex(k) == pytest.approx(e, rel=1e-12)
-        assert update.get_vector(3).GetAtIndex(k) == pytest.approx(v, rel=1e-12)
+        assert update.get_vector(3).GetAtIndex(k) == pytest.approx(v, rel=1e-9)
+        assert update.get_vector(4).GetAtIndex(k) == pytest.approx(q_previous[k] + 1e-3 * qdot[k])
 
 
 def test_initialization_event_computes_the_first_command(config):
     params, cfg = two_joint_params(config)
     builder = DiagramBuilder()
     controller = builder.AddSystem(JointTorqueController(params))
-    tau, force, qdot = [40.0, 20.0], [200.0, 900.0], [0.5, -0.4]
-    for port, value in (("joint_torque_command", tau), ("load_cell_force", force), ("joint_velocity", qdot)):
+    tau, force, q = [40.0, 20.0], [200.0, 900.0], [0.5, -0.4]
+    for port, value in (("joint_torque_command", tau), ("load_cell_force", force), ("joint_position", q)):
         source = builder.AddSystem(ConstantVectorSource(value))
         builder.Connect(source.get_output_port(), controller.GetInputPort(port))
     simulator = Simulator(builder.Build())
@@ -93,7 +97,7 @@ def test_initialization_event_computes_the_first_command(config):
     command = controller.GetOutputPort("valve_command").Eval(context)
     for k, (joint, r) in enumerate((("knee_flexion", 0.04), ("ankle_flexion", 0.03))):
         g = cfg.torque_loops[joint]
-        expected = g.kp * (tau[k] / r - force[k]) + g.velocity_gain * r * qdot[k] + g.bias
+        expected = g.kp * (tau[k] / r - force[k]) + g.bias      # no position difference yet
         assert command[k] == pytest.approx(np.clip(expected, -10, 10), rel=1e-12)
     np.testing.assert_array_equal(controller.integral(context), 0.0)
 
@@ -138,7 +142,7 @@ def _blocked_single_joint(params, demand, anti_windup, duration, q=1.2):
     velocity = builder.AddSystem(ConstantVectorSource([0.0]))
     builder.Connect(position.get_output_port(), actuator.GetInputPort("joint_position"))
     builder.Connect(velocity.get_output_port(), actuator.GetInputPort("joint_velocity"))
-    builder.Connect(velocity.get_output_port(), controller.GetInputPort("joint_velocity"))
+    builder.Connect(position.get_output_port(), controller.GetInputPort("joint_position"))
     command_log = builder.AddSystem(VectorLogSink(1, 1e-3))
     builder.Connect(controller.GetOutputPort("valve_command"), command_log.get_input_port())
     torque_log = builder.AddSystem(VectorLogSink(1, 1e-3))
@@ -204,14 +208,14 @@ def test_integral_is_bounded_by_the_rated_current_with_anti_windup(config):
 
 # ------------------------------------------------------------------ stability of the discrete loop
 
-def _loop_map(params, inertia, dt=1e-3, joint_damping=0.2, velocity_filter_time_constant=0.004):
+def _loop_map(params, inertia, dt=1e-3, joint_damping=0.2, velocity_filter_time_constant=0.0):
     """One 1 ms tick of plant (semi-implicit Euler, implicit joint damping: Drake's
     discrete step), then actuator and controller (which see the plant's new state,
-    as with Drake's sampled-output plant), with the joint velocity the robot's sensors
-    give the Eq. 15 loop: the encoder's difference quotient (q_{k+1} - q_k) / dt = v_{k+1}
-    through the first-order low-pass of `JointEncoders` (time constant
-    ``velocity_filter_time_constant``; 0 = the raw quotient, the true velocity here):
-    z = [spool, rate, p_a, p_b, q, v, I, D, e, v_cmd, v_filtered]."""
+    as with Drake's sampled-output plant), with the joint velocity the Eq. 15 loop
+    uses: its own difference quotient of the encoder, (q_{k+1} - q_k) / dt = v_{k+1}
+    (``velocity_filter_time_constant`` 0, `JointTorqueController`), or that quotient
+    through a first-order low-pass (the station's 4 ms ``joint_velocity``, which the
+    loop used to take): z = [spool, rate, p_a, p_b, q, v, I, D, e, v_cmd, v_filtered]."""
     actuator = HydraulicActuator(params, period=dt)
     controller = JointTorqueController(params, period=dt)
     alpha = math.exp(-dt / velocity_filter_time_constant) if velocity_filter_time_constant > 0 else 0.0
@@ -257,8 +261,8 @@ STROKE_FRACTIONS = (0.0, 0.02, 0.5, 0.98, 1.0)
 @pytest.mark.parametrize("robot", ["sarcos_lower_body", "humanoid25"])
 def test_linearised_torque_loop_is_stable_for_every_joint(robot):
     """Eigenvalues of the linearised 1 ms loop (plant + actuator + Eq. 15 at zero
-    torque command, fed the 4 ms filtered encoder velocity the station gives it)
-    inside the unit circle for every joint, at its position limits, near them and
+    torque command, with the loop's own encoder difference quotient as q̇) inside the
+    unit circle for every joint, at its position limits, near them and
     mid-stroke, for 1-100 x its free-floating inertia 1 / (M⁻¹)_jj."""
     plant, inverse_inertia = _robot_inverse_inertia(robot)
     names, lower, upper = actuated_joints(plant)
@@ -277,23 +281,34 @@ def test_linearised_torque_loop_is_stable_for_every_joint(robot):
     print(f"{robot}: largest spectral radius {worst:.6f}")
 
 
-def test_standing_pose_force_gain_is_unstable_at_the_knee_stroke_end(config):
-    """The check above can fail, and failed for the gains designed from the force gain
-    K_F at the standing pose (knee kp 1.1e-4 mA/N, a 30 Hz force loop there): with the
-    4 ms filtered velocity, at the knee's straight-leg limit (the oil column on one side
-    2 mm long) the loop grows at ~150 Hz. That is the limit cycle a 210 N push left on
-    the full chain, once the knee had straightened onto its limit."""
-    cfg = copy.deepcopy(config)
-    cfg.torque_loops["knee_flexion"].kp = 1.1e-4
-    cfg.torque_loops["knee_flexion"].ki = 80 * 1.1e-4
-    params = joint_parameters(cfg, ["l_knee_flexion"], [0.0], [2.4])
+def test_the_filtered_station_velocity_destabilises_the_knee_loop_at_its_stroke_end(config):
+    """Why the loop differentiates the encoder itself: fed the station's 4 ms low-passed
+    joint_velocity (as it used to be), the knee's loop, with the same gains, grows at
+    ~150 Hz at the knee's straight-leg limit (the oil column on one side 2 mm long): the
+    limit cycle a 210 N push left on the full chain once the knees had straightened onto
+    their limit. Its own unfiltered quotient keeps it stable there. The earlier check
+    fed the true velocity and looked 2 % from the ends: it could not see either."""
+    params = joint_parameters(config, ["l_knee_flexion"], [0.0], [2.4])
     _, inverse_inertia = _robot_inverse_inertia("sarcos_lower_body")
+    at_limit = [0.0, 0, 0, 0, 0, 0, 0]
+    step, x0 = _loop_map(params, 1.0 / inverse_inertia[3], velocity_filter_time_constant=0.004)
+    assert _spectral_radius(step, np.concatenate([x0, at_limit])) > 1.02
     step, x0 = _loop_map(params, 1.0 / inverse_inertia[3])
-    assert _spectral_radius(step, np.concatenate([x0, [0.0, 0, 0, 0, 0, 0, 0]])) > 1.0
-    # the same gains with the true velocity (no filter) pass near the stroke end (2 %)
-    # where the earlier check looked: the filter's lag is what it missed
-    step, x0 = _loop_map(params, 1.0 / inverse_inertia[3], velocity_filter_time_constant=0.0)
-    assert _spectral_radius(step, np.concatenate([x0, [0.048, 0, 0, 0, 0, 0, 0]])) < 1.0
+    assert _spectral_radius(step, np.concatenate([x0, at_limit])) < 1.0
+
+
+def test_hip_flexion_gain_of_a_30_hz_loop_is_unstable_at_its_stroke_end(config):
+    """hip_flexion's kp is 0.8 x the 30 Hz design value: with the design value the loop
+    (even with the unfiltered velocity) grows at its position limits."""
+    cfg = copy.deepcopy(config)
+    loop = cfg.torque_loops["hip_flexion"]
+    loop.kp, loop.ki = loop.kp / 0.8, loop.ki / 0.8
+    plant, inverse_inertia = _robot_inverse_inertia("sarcos_lower_body")
+    names, lower, upper = actuated_joints(plant)
+    j = names.index("l_hip_flexion")
+    params = joint_parameters(cfg, ["l_hip_flexion"], [lower[j]], [upper[j]])
+    step, x0 = _loop_map(params, 1.0 / inverse_inertia[j])
+    assert _spectral_radius(step, np.concatenate([x0, [upper[j], 0, 0, 0, 0, 0, 0]])) > 1.0
 
 
 def test_velocity_gain_beyond_the_stable_window_is_detected(config, robot_plant):
@@ -343,12 +358,12 @@ def test_same_context_gives_bit_identical_update(params):
                          previous_error=np.linspace(-100, 100, n))
     controller.GetInputPort("joint_torque_command").FixValue(context, np.linspace(-50, 50, n))
     controller.GetInputPort("load_cell_force").FixValue(context, np.linspace(900, -900, n))
-    controller.GetInputPort("joint_velocity").FixValue(context, np.linspace(-1, 1, n))
+    controller.GetInputPort("joint_position").FixValue(context, np.linspace(-1, 1, n))
     first = controller.EvalUniquePeriodicDiscreteUpdate(context)
-    values = [first.get_vector(i).CopyToVector() for i in range(4)]
+    values = [first.get_vector(i).CopyToVector() for i in range(5)]
     clone = context.Clone()
     again = controller.EvalUniquePeriodicDiscreteUpdate(clone)
-    for i in range(4):
+    for i in range(5):
         np.testing.assert_array_equal(values[i], again.get_vector(i).CopyToVector())
 
 

@@ -131,7 +131,7 @@ def blocked_joint_frequency_response(parameters, frequencies=(1.0, 5.0, 10.0),
         velocity = builder.AddSystem(ConstantVectorSource(np.zeros(n)))
         builder.Connect(command.get_output_port(0), controller.GetInputPort("joint_torque_command"))
         builder.Connect(actuator.GetOutputPort("piston_force"), controller.GetInputPort("load_cell_force"))
-        builder.Connect(velocity.get_output_port(), controller.GetInputPort("joint_velocity"))
+        builder.Connect(position.get_output_port(), controller.GetInputPort("joint_position"))
         builder.Connect(controller.GetOutputPort("valve_command"), actuator.GetInputPort("valve_command"))
         builder.Connect(position.get_output_port(), actuator.GetInputPort("joint_position"))
         builder.Connect(velocity.get_output_port(), actuator.GetInputPort("joint_velocity"))

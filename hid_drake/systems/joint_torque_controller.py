@@ -8,11 +8,21 @@ is the piston velocity (computed from the joint velocity) and d is a constant
 bias" (Sect. III-B). Here, per joint and vectorised over the joints, at the
 control period T (1 kHz default):
 
-    F_des = τ_des / r,   e = F_des − F,   ẋ_piston = r q̇        (r: the lever arm)
+    F_des = τ_des / r,   e = F_des − F,   ẋ_piston = r (q_k − q_{k−1}) / T   (r: the lever arm)
     D_k = α D_{k−1} + (1 − α)(e_k − e_{k−1}) / T,   α = exp(−2π f_D T)
           (backward difference through a first-order low-pass at f_D)
     I_k = I_{k−1} + k_i T e_k                       (integral, kept in mA)
     v_k = sat(k_p e_k + I_k + k_d D_k + K ẋ_piston + d),   sat = clip to ± rated current.
+
+The piston velocity comes from the joint's position sensor, differentiated here over
+one period without a filter (the loop's own q̇; q_k the encoder reading at tick k).
+Not from the station's ``joint_velocity``: that is low-passed for the estimator and
+the HID (4 ms), and its lag at the ~150 Hz oil-column mode destabilises the loop
+near the ends of the stroke (the linearised loop with the filtered velocity: knee
+spectral radius 1.04 at its straight-leg limit; a 210 N push that straightened the
+knees onto their limit left a 144 Hz limit cycle in both, to the end of the run).
+The unfiltered quotient's noise is small in the command: the encoder's 16-bit
+resolution is 0.1 rad/s over 1 ms, K r ≈ 0.26 mA per rad/s, a few hundredths of a mA.
 
 Anti-windup (``anti_windup=True``, default) by clamping: the integral moves in
 the direction of the error only as far as the headroom the other terms leave
@@ -44,15 +54,16 @@ class JointTorqueController(LeafSystem):
     Input ports (actuator order, n joints):
       joint_torque_command (n) [N m]: τ_des, e.g. the HID controller's output.
       load_cell_force (n) [N]: F, the measured piston force.
-      joint_velocity (n) [rad/s]: q̇ (ẋ_piston = r q̇).
+      joint_position (n) [rad]: q, the encoder reading (ẋ_piston = r Δq / T).
 
     Output port (sample and hold of discrete state):
       valve_command (n) [mA]: servo-valve currents, within ± rated current.
 
     State (discrete, updated every ``period``): the integral I [mA], the
-    filtered error derivative D [N/s], the previous error [N] and the valve
-    command [mA], each (n). An initialization event computes the first command
-    from the inputs, v_0 = sat(k_p e_0 + K ẋ_piston + d), with I = D = 0.
+    filtered error derivative D [N/s], the previous error [N], the valve
+    command [mA] and the previous joint position [rad], each (n). An
+    initialization event computes the first command from the inputs,
+    v_0 = sat(k_p e_0 + d) (at rest: ẋ_piston = 0), with I = D = 0.
 
     Run-time input errors: a joint with a non-finite entry in any input gets
     0 mA (valve centred: the joint locks hydraulically) and keeps its
@@ -97,9 +108,10 @@ class JointTorqueController(LeafSystem):
         self._derivative_index = self.DeclareDiscreteState(n)
         self._error_index = self.DeclareDiscreteState(n)
         self._command_index = self.DeclareDiscreteState(n)
+        self._position_index = self.DeclareDiscreteState(n)
         self._torque_port = self.DeclareVectorInputPort("joint_torque_command", n)
         self._force_port = self.DeclareVectorInputPort("load_cell_force", n)
-        self._velocity_port = self.DeclareVectorInputPort("joint_velocity", n)
+        self._position_port = self.DeclareVectorInputPort("joint_position", n)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(T, 0.0, self._update)
         self.DeclareStateOutputPort("valve_command", self._command_index)
@@ -184,23 +196,26 @@ class JointTorqueController(LeafSystem):
             command = np.where(ok, command, 0.0)
         return integral_new, derivative_new, error, command
 
-    def initial_command(self, torque_command, load_cell_force, joint_velocity) -> np.ndarray:
-        """v_0 = sat(k_p e_0 + K ẋ_piston + d) [mA] (0 mA for joints with non-finite inputs)."""
+    def initial_command(self, torque_command, load_cell_force) -> np.ndarray:
+        """v_0 = sat(k_p e_0 + d) [mA] (no position difference yet: ẋ_piston = 0; 0 mA for
+        joints with non-finite inputs)."""
         tau = np.asarray(torque_command, dtype=float)
         force = np.asarray(load_cell_force, dtype=float)
-        qdot = np.asarray(joint_velocity, dtype=float)
         error = tau * self._inverse_lever_arm - force
-        command = np.clip(self._kp * error + self._velocity_gain * (self._params.lever_arm * qdot)
-                          + self._bias, -self._limit, self._limit)
+        command = np.clip(self._kp * error + self._bias, -self._limit, self._limit)
         return np.where(np.isfinite(command), command, 0.0)
+
+    def piston_joint_velocity(self, previous_position, joint_position) -> np.ndarray:
+        """The loop's q̇ = (q_k − q_{k−1}) / T [rad/s] (ẋ_piston = r q̇)."""
+        return (np.asarray(joint_position, dtype=float) - np.asarray(previous_position, dtype=float)) / self._period
 
     # --------------------------------------------------------------- internal
     def _inputs(self, context):
         return (self._torque_port.Eval(context), self._force_port.Eval(context),
-                self._velocity_port.Eval(context))
+                self._position_port.Eval(context))
 
     def _initialize(self, context, discrete_state):
-        tau, force, qdot = self._inputs(context)
+        tau, force, position = self._inputs(context)
         error = np.asarray(tau) * self._inverse_lever_arm - np.asarray(force)
         zeros = np.zeros(self._n)
         discrete_state.get_mutable_vector(self._integral_index).SetFromVector(zeros)
@@ -208,13 +223,22 @@ class JointTorqueController(LeafSystem):
         discrete_state.get_mutable_vector(self._error_index).SetFromVector(
             np.where(np.isfinite(error), error, 0.0))
         discrete_state.get_mutable_vector(self._command_index).SetFromVector(
-            self.initial_command(tau, force, qdot))
+            self.initial_command(tau, force))
+        position = np.asarray(position, dtype=float)
+        discrete_state.get_mutable_vector(self._position_index).SetFromVector(
+            np.where(np.isfinite(position), position, 0.0))
 
     def _update(self, context, discrete_state):
         state = context.get_discrete_state()
+        tau, force, position = self._inputs(context)
+        position = np.asarray(position, dtype=float)
+        previous = state.get_value(self._position_index)
         integral, derivative, error, command = self.step(
             state.get_value(self._integral_index), state.get_value(self._derivative_index),
-            state.get_value(self._error_index), *self._inputs(context))
+            state.get_value(self._error_index), tau, force,
+            self.piston_joint_velocity(previous, position))
+        discrete_state.get_mutable_vector(self._position_index).SetFromVector(
+            np.where(np.isfinite(position), position, previous))
         discrete_state.get_mutable_vector(self._integral_index).SetFromVector(integral)
         discrete_state.get_mutable_vector(self._derivative_index).SetFromVector(derivative)
         discrete_state.get_mutable_vector(self._error_index).SetFromVector(error)
