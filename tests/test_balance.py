@@ -146,10 +146,11 @@ def test_no_sole_slides_under_a_100_n_push_from_any_side(loop, direction_deg):
 def test_full_chain_210_n_push_settles_without_a_knee_limit_cycle():
     """210 N for 0.1 s at t = 1 s from behind on the full chain (hydraulics, the Eq. 15
     loop, realistic sensors, the estimator): the push straightens both knees onto their
-    limit (the piston 2 mm from its end stop). With the Eq. 15 gains designed at the
-    standing pose the knee loops then went into a 144 Hz limit cycle that lasted to the
-    end of the run (applied torque std 49 N m against 8 N m commanded over the last
-    second) while the old checks called it survived. Checked against the truth: the
+    limit (the piston 2 mm from its end stop). When the Eq. 15 loop took the station's
+    4 ms low-passed joint velocity for its K ẋ_piston term, the knee loops then went into
+    a 144 Hz limit cycle that lasted to the end of the run (applied torque std 49 N m
+    against 8 N m commanded over the last second) while the old checks called it
+    survived; this test failed then (not settled: torque error RMS 75 N m). Checked against the truth: the
     applied torque and the true joint velocities of the log, not the metrics alone."""
     push = [PushScenario(start_time=1.0, duration=0.1, force=210.0, direction_deg=0.0)]
     result = run(duration=3.5, pushes=push, **FULL_CHAIN)
