@@ -174,30 +174,36 @@ def test_joint_speed_and_vibration_checks():
     t = np.arange(0.0, 3.0 + DT / 2, DT)
     zeros = np.zeros((t.size, 2))
     slow = np.column_stack([np.full(t.size, 0.2), np.zeros(t.size)])   # posture returning
-    s = settling(t, zeros, slow, ("a", "b"), [(1.0, 0.1)])
+    s = settling(t, zeros, slow, ("a", "b"), [(1.0, 0.1)], [100.0, 100.0])
     assert s["settled"] is True
     assert s["events"][0]["max_joint_speed_rms_radps"]["value"] == pytest.approx(0.2)
     assert s["events"][0]["joint_vibration_radps"]["value"] == pytest.approx(0.0, abs=1e-12)
     vibrating = slow.copy()
     vibrating[:, 1] = 0.5 * np.sin(2 * np.pi * 144 * t)      # 144 Hz: 7.2 periods per 50 ms
-    s = settling(t, zeros, vibrating, ("a", "b"), [(1.0, 0.1)])
+    s = settling(t, zeros, vibrating, ("a", "b"), [(1.0, 0.1)], [100.0, 100.0])
     event = s["events"][0]
     assert s["settled"] is False and event["failed"] == ["joint_vibration"]
     # about 50 ms means a non-integer number of periods leaves a small mean: RMS ~ 0.5/sqrt(2)
     assert event["joint_vibration_radps"]["value"] == pytest.approx(0.5 / math.sqrt(2), rel=0.05)
     fast = slow * 4.0                                        # 0.8 rad/s: still moving
-    assert settling(t, zeros, fast, ("a", "b"), [(1.0, 0.1)])["events"][0]["failed"] == ["joint_speed"]
+    assert settling(t, zeros, fast, ("a", "b"), [(1.0, 0.1)], 100.0)["events"][0]["failed"] == ["joint_speed"]
     # a commanded motion (a moving CoM reference): speed not judged, vibration still is
-    assert settling(t, zeros, fast, ("a", "b"), [(1.0, 0.1)], check_joint_speed=False)["settled"] is True
-    assert settling(t, zeros, vibrating, ("a", "b"), [(1.0, 0.1)], check_joint_speed=False)["settled"] is False
+    assert settling(t, zeros, fast, ("a", "b"), [(1.0, 0.1)], 100.0, check_joint_speed=False)["settled"] is True
+    assert settling(t, zeros, vibrating, ("a", "b"), [(1.0, 0.1)], 100.0,
+                    check_joint_speed=False)["settled"] is False
+    # the torque-error bound scales with the effort limit: 4 N m RMS passes a 100 N m
+    # joint (5 N m) and fails a 50 N m one (2.5 N m)
+    steady = np.column_stack([np.full(t.size, 4.0), np.zeros(t.size)])
+    assert settling(t, steady, None, ("a", "b"), [], [100.0, 100.0])["settled"] is True   # std 0
+    assert settling(t, steady, None, ("a", "b"), [], [50.0, 100.0])["events"][0]["failed"] == ["torque_error"]
 
 
 def test_settled_is_not_judged_on_a_record_that_ends_within_the_window():
     t = np.arange(0.0, 1.9, DT)
-    s = settling(t, np.zeros((t.size, 1)), None, ("a",), [(1.0, 0.1)])
+    s = settling(t, np.zeros((t.size, 1)), None, ("a",), [(1.0, 0.1)], 10.0)
     assert s["settled"] is None and s["events"][0]["settled"] is None
     with pytest.raises(ValueError, match="torque_error"):
-        settling(t, np.zeros((3, 1)), None, ("a",), [(1.0, 0.1)])
+        settling(t, np.zeros((3, 1)), None, ("a",), [(1.0, 0.1)], 10.0)
 
 
 def test_torque_pinned_at_its_limit():

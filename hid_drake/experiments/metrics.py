@@ -29,14 +29,16 @@ SURVIVAL_CRITERIA = {
 #: settled ⇔ after every push (without a push: after the first sample) these hold
 #: (see `settling`). Measured on the full chain (hydraulics, Eq. 15 loop, sensors,
 #: estimator; 4 s runs, a 0.1 s push at the pelvis at t = 1 s): a robot at rest after a
-#: 100 or 210 N push has per-joint torque errors of at most 1.2 N m RMS per 0.1 s, joint
+#: 100 or 210 N push has per-joint torque errors of at most 1.2 N m RMS per 0.1 s (the
+#: vertical CoM tracking motion, 6 cm at 0.25 Hz, up to 6.9 N m at a 200 N m hip), joint
 #: speeds of at most 0.25 rad/s (the posture task bringing the legs back, slowly) and a
 #: vibration of q̇ about its 50 ms means of at most 0.007 rad/s; the knee limit cycle
 #: the 210 N push once left (144 Hz) had 85 N m, 1.9 rad/s and 0.96 rad/s.
 SETTLED_CRITERIA = {
     "window_s": 1.0,                  # the push's end + this: everything below holds from then on
     "block_s": 0.1,                   # the RMS below are over consecutive blocks this long
-    "max_torque_error_rms_nm": 5.0,   # each joint: RMS(applied − commanded torque) per block
+    "max_torque_error_rms_fraction": 0.05,  # each joint: RMS(applied − commanded torque) per
+                                      # block ≤ this × its effort limit (5-10 N m here)
     "max_joint_speed_rms_radps": 0.5,  # each joint: RMS(q̇) per block (true joint velocity)
     "oscillation_window_s": 1.0,      # the last second before the next push / the record's end:
     "max_torque_error_std_nm": 2.0,   #   each joint: std(applied − commanded torque)
@@ -139,18 +141,20 @@ def _block_rms(x: np.ndarray, samples: int) -> np.ndarray:
     return np.sqrt(np.mean(x[:blocks * samples].reshape(blocks, samples, -1) ** 2, axis=1))
 
 
-def settling(time, torque_error, joint_velocity, joint_names, pushes, criteria=None,
-             check_joint_speed: bool = True) -> dict:
+def settling(time, torque_error, joint_velocity, joint_names, pushes, torque_limit,
+             criteria=None, check_joint_speed: bool = True) -> dict:
     """The `settled` verdict: after each push the robot is back at rest and stays there.
 
     ``time`` (T,) [s]; ``torque_error`` (T, n) applied − commanded torque [N m] (zeros
     with ideal actuation); ``joint_velocity`` (T, n) true joint velocities [rad/s] or
     None (then the joint-speed and vibration checks are not made: None); ``pushes``
-    [(start, duration, ...)]; ``criteria`` = `SETTLED_CRITERIA` by default.
+    [(start, duration, ...)]; ``torque_limit`` (n) [N m] the effort limits;
+    ``criteria`` = `SETTLED_CRITERIA` by default.
 
     For push p (ending at e_p; the next push starting at s_{p+1}, or the record's end),
     judged on [e_p + window_s, s_{p+1}): every block_s block has, per joint,
-    RMS(torque error) ≤ max_torque_error_rms_nm and RMS(q̇) ≤ max_joint_speed_rms_radps;
+    RMS(torque error) ≤ max_torque_error_rms_fraction × its effort limit and RMS(q̇) ≤
+    max_joint_speed_rms_radps;
     and over the last oscillation_window_s of that interval (no sustained oscillation)
     std(torque error) ≤ max_torque_error_std_nm and the RMS of q̇ about its 50 ms
     block means ≤ max_joint_vibration_radps. Without a push the record from its first
@@ -167,6 +171,7 @@ def settling(time, torque_error, joint_velocity, joint_names, pushes, criteria=N
     c = dict(SETTLED_CRITERIA if criteria is None else criteria)
     t = np.asarray(time, dtype=float)
     error = np.asarray(torque_error, dtype=float)
+    limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), error.shape[1:])
     velocity = None if joint_velocity is None else np.asarray(joint_velocity, dtype=float)
     if error.ndim != 2 or error.shape[0] != t.size:
         raise ValueError(f"settling: torque_error must be (T={t.size}, n), got {error.shape}")
@@ -200,7 +205,7 @@ def settling(time, torque_error, joint_velocity, joint_names, pushes, criteria=N
         checks = {}
         rms = _block_rms(error[mask], block).max(axis=0)
         event["max_torque_error_rms_nm"] = worst(rms)
-        checks["torque_error"] = rms.max() <= c["max_torque_error_rms_nm"]
+        checks["torque_error"] = bool(np.all(rms <= c["max_torque_error_rms_fraction"] * limit))
         last = mask & (t >= min(stop, t[-1] + dt) - c["oscillation_window_s"] - 1e-9)
         std = error[last].std(axis=0)
         event["torque_error_std_nm"] = worst(std)
@@ -383,6 +388,7 @@ def compute_balance_metrics(log: BalanceLog, recovery_tolerance: float = 0.01,
     # a CoM reference that moves (tracking, steps) commands motion: no joint-speed check
     reference_moves = bool(np.max(np.ptp(log.com_reference, axis=0)) > 1e-6)
     settle = settling(t, torque_error, joint_velocity, names, log.pushes,
+                      limit if limit.size == torque_error.shape[1] else np.inf,
                       check_joint_speed=not reference_moves)
     at_limit_s, at_limit_joint = (longest_run_at_limit(t, log.joint_torque, limit)
                                   if log.joint_torque.size else (0.0, None))
@@ -443,8 +449,8 @@ def compute_balance_metrics(log: BalanceLog, recovery_tolerance: float = 0.01,
 
 
 _SETTLE_LABELS = {
-    "torque_error": ("max_torque_error_rms_nm", "torque error RMS {v:.1f} N m ({j}) > {lim:g}",
-                     "max_torque_error_rms_nm"),
+    "torque_error": ("max_torque_error_rms_nm", "torque error RMS {v:.1f} N m ({j}) > {lim:g} "
+                     "x its effort limit", "max_torque_error_rms_fraction"),
     "torque_oscillation": ("torque_error_std_nm", "torque error std {v:.1f} N m over the last "
                            "second ({j}) > {lim:g}", "max_torque_error_std_nm"),
     "joint_speed": ("max_joint_speed_rms_radps", "joint speed RMS {v:.2f} rad/s ({j}) > {lim:g}",
