@@ -127,7 +127,10 @@ cylinders:
     leakage: 1.0e-14
 torque_loops:
   # Eq. (15) gains, computed as for sarcos_lower_body (see that file; hip_flexion
-  # at 0.8 x the 30 Hz value, as there).
+  # 0.8 x and hip_rotation 0.75 x the 30 Hz value, as there), and lowered likewise
+  # where the loop is not stable at the ends of the stroke with this robot's
+  # inertias: torso_rotation 0.7 x, torso_flexion 0.5 x, shoulder_flexion 0.8 x (about
+  # 0.9 x the largest factor stable at every stroke position).
   hip_flexion:       # K_F = 1.278e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
     kp: 0.000118
     ki: 0.00944
@@ -135,6 +138,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 8.63
     bias: 0.0
+    velocity_filter_time_constant: 0.0
   hip_adduction:     # K_F = 2.107e6 N/(s mA), K_nominal = 8.706 mA/(m/s)
     kp: 8.95e-05
     ki: 0.00716
@@ -142,13 +146,15 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 6.96
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   hip_rotation:      # K_F = 1.675e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
-    kp: 0.000113
-    ki: 0.009
+    kp: 8.48e-05
+    ki: 0.00675
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   knee_flexion:      # K_F = 1.716e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
     kp: 0.00011
     ki: 0.00879
@@ -156,6 +162,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 8.63
     bias: 0.0
+    velocity_filter_time_constant: 0.0
   ankle_rotation:    # K_F = 1.155e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000163
     ki: 0.0131
@@ -163,6 +170,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   ankle_flexion:     # K_F = 1.020e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000185
     ki: 0.0148
@@ -170,6 +178,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   ankle_adduction:   # K_F = 1.205e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000156
     ki: 0.0125
@@ -177,20 +186,23 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   torso_rotation:    # K_F = 1.527e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
-    kp: 0.000123
-    ki: 0.00987
+    kp: 8.61e-05
+    ki: 0.00691
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   torso_flexion:     # K_F = 2.024e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
-    kp: 9.32e-05
-    ki: 0.00745
+    kp: 4.66e-05
+    ki: 0.00373
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 8.63
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   torso_adduction:   # K_F = 2.076e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 9.08e-05
     ki: 0.00726
@@ -198,13 +210,15 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   shoulder_flexion:  # K_F = 1.251e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
-    kp: 0.000151
-    ki: 0.0121
+    kp: 0.000121
+    ki: 0.00968
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   shoulder_adduction: # K_F = 1.887e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 9.99e-05
     ki: 0.00799
@@ -212,6 +226,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 6.09
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   shoulder_rotation: # K_F = 1.218e6 N/(s mA), K_nominal = 4.988 mA/(m/s)
     kp: 0.000155
     ki: 0.0124
@@ -219,6 +234,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 3.99
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   elbow_flexion:     # K_F = 1.706e6 N/(s mA), K_nominal = 4.988 mA/(m/s)
     kp: 0.00011
     ki: 0.00884
@@ -226,6 +242,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 3.99
     bias: 0.0
+    velocity_filter_time_constant: 0.004
 joints:
   l_hip_flexion: {lever_arm: 0.04, valve: moog_series_30, cylinder: hip_flexion_knee, torque_loop: hip_flexion}
   l_hip_adduction: {lever_arm: 0.04, valve: moog_series_30, cylinder: hip_adduction, torque_loop: hip_adduction}

@@ -136,13 +136,16 @@ torque_loops:
   # dF/dt = K_F i with K_F = A beta K_v sqrt(p_s/2) (1/V_a + 1/V_b) / i_rated
   # (an integrator behind the 150 Hz spool and the 1 ms command delay).
   # kp = 2 pi 30 Hz / K_F (K_F at the standing pose): a 30 Hz force loop, except
-  # hip_flexion: 0.8 x that value (its loop at 30 Hz is unstable at the ends of its
-  # stroke, where K_F is several times larger; the largest stable factor at every
-  # stroke position is 0.9). xdot_piston is the loop's own difference quotient of
-  # the joint encoder (JointTorqueController), not the station's 4 ms low-passed
-  # joint_velocity, whose lag destabilised the knee loop at its straight-leg limit
-  # (a 144 Hz limit cycle after a 210 N push); tests/test_joint_torque_controller.py
-  # checks the linearised loop at the position limits.
+  # hip_flexion (0.8 x) and hip_rotation (0.75 x): at 30 Hz their loops are unstable
+  # at the ends of the stroke, where K_F is several times larger (the largest factors
+  # stable at every stroke position: 0.9 and 0.9). xdot_piston is the loop's own
+  # difference quotient of the joint encoder through velocity_filter_time_constant
+  # (JointTorqueController): 0 (raw) at hip and knee flexion, whose loops the 4 ms
+  # lag of the station's joint_velocity destabilised at the stroke ends (the knee at
+  # its straight-leg limit: a 144 Hz limit cycle after a 210 N push); 4 ms elsewhere
+  # (the hip rotation loop with the raw quotient grew through LCM, which reads the
+  # robot one period later). tests/test_joint_torque_controller.py checks the
+  # linearised loop at the position limits.
   # ki = 80 kp [1/s] (integral zero at 13 Hz: removes the steady error the null
   # leakage causes); kd = 0 (no phase to gain through a filtered derivative
   # between the spool lag and the delay; the filter is configured anyway);
@@ -165,6 +168,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 6.4725
     bias: 0.0
+    velocity_filter_time_constant: 0.0
   hip_adduction:    # K_F = 2.107e6 N/(s mA), K_nominal = 8.706 mA/(m/s)
     kp: 8.95e-05
     ki: 0.00716
@@ -172,13 +176,15 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 5.22
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   hip_rotation:     # K_F = 1.675e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
-    kp: 0.000113
-    ki: 0.009
+    kp: 8.48e-05
+    ki: 0.00675
     kd: 0.0
     derivative_cutoff: 100.0
     velocity_gain: 4.5675
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   knee_flexion:     # K_F = 1.716e6 N/(s mA), K_nominal = 10.79 mA/(m/s)
     kp: 0.00011
     ki: 0.00879
@@ -186,6 +192,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 6.4725
     bias: 0.0
+    velocity_filter_time_constant: 0.0
   ankle_rotation:   # K_F = 1.155e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000163
     ki: 0.0131
@@ -193,6 +200,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 4.5675
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   ankle_flexion:    # K_F = 1.020e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000185
     ki: 0.0148
@@ -200,6 +208,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 4.5675
     bias: 0.0
+    velocity_filter_time_constant: 0.004
   ankle_adduction:  # K_F = 1.205e6 N/(s mA), K_nominal = 7.618 mA/(m/s)
     kp: 0.000156
     ki: 0.0125
@@ -207,6 +216,7 @@ torque_loops:
     derivative_cutoff: 100.0
     velocity_gain: 4.5675
     bias: 0.0
+    velocity_filter_time_constant: 0.004
 joints:
   # Lever arms: 4 cm at the hips and knee (a 0.74 m leg with 5-8 cm link
   # cross-sections), 3 cm / 2.5 cm at the ankle (small foot, short links).

@@ -60,8 +60,9 @@ def test_one_tick_is_eq15_by_hand(config):
     integral0, derivative0, error0 = np.array([0.4, -0.2]), np.array([1e4, -3e3]), np.array([150.0, -80.0])
     controller.set_state(context, integral=integral0, derivative=derivative0, previous_error=error0)
     tau, force, qdot = np.array([30.0, -12.0]), np.array([500.0, -350.0]), np.array([0.7, -1.1])
-    q_previous = np.array([0.9, -0.2])
+    q_previous, qdot_previous = np.array([0.9, -0.2]), np.array([0.3, 0.6])
     context.SetDiscreteState(4, q_previous)         # the previous encoder reading
+    context.SetDiscreteState(5, qdot_previous)      # the loop's previous joint velocity
     controller.GetInputPort("joint_torque_command").FixValue(context, tau)
     controller.GetInputPort("load_cell_force").FixValue(context, force)
     # the loop's own q̇: the encoder difference over one period
@@ -74,13 +75,19 @@ def test_one_tick_is_eq15_by_hand(config):
         alpha = math.exp(-2 * math.pi * g.derivative_cutoff * 1e-3)
         d = alpha * derivative0[k] + (1 - alpha) * (e - error0[k]) / 1e-3
         i = integral0[k] + g.ki * 1e-3 * e
-        v = g.kp * e + i + g.kd * d + g.velocity_gain * r * qdot[k] + g.bias
+        tau_v = g.velocity_filter_time_constant      # knee 0 (raw), ankle 4 ms
+        beta = math.exp(-1e-3 / tau_v) if tau_v > 0 else 0.0
+        qdot_loop = beta * qdot_previous[k] + (1 - beta) * qdot[k]
+        v = g.kp * e + i + g.kd * d + g.velocity_gain * r * qdot_loop + g.bias
         assert abs(v) < 10.0     # this tick is not saturated
         assert update.get_vector(0).GetAtIndex(k) == pytest.approx(i, rel=1e-12)
         assert update.get_vector(1).GetAtIndex(k) == pytest.approx(d, rel=1e-12)
         assert update.get_vector(2).GetAtIndex(k) == pytest.approx(e, rel=1e-12)
         assert update.get_vector(3).GetAtIndex(k) == pytest.approx(v, rel=1e-9)
         assert update.get_vector(4).GetAtIndex(k) == pytest.approx(q_previous[k] + 1e-3 * qdot[k])
+        assert update.get_vector(5).GetAtIndex(k) == pytest.approx(qdot_loop, rel=1e-9)
+    assert config.torque_loops["knee_flexion"].velocity_filter_time_constant == 0.0
+    assert config.torque_loops["ankle_flexion"].velocity_filter_time_constant == 0.004
 
 
 def test_initialization_event_computes_the_first_command(config):
@@ -208,14 +215,16 @@ def test_integral_is_bounded_by_the_rated_current_with_anti_windup(config):
 
 # ------------------------------------------------------------------ stability of the discrete loop
 
-def _loop_map(params, inertia, dt=1e-3, joint_damping=0.2, velocity_filter_time_constant=0.0):
+def _loop_map(params, inertia, dt=1e-3, joint_damping=0.2, velocity_filter_time_constant=None):
     """One 1 ms tick of plant (semi-implicit Euler, implicit joint damping: Drake's
     discrete step), then actuator and controller (which see the plant's new state,
     as with Drake's sampled-output plant), with the joint velocity the Eq. 15 loop
-    uses: its own difference quotient of the encoder, (q_{k+1} - q_k) / dt = v_{k+1}
-    (``velocity_filter_time_constant`` 0, `JointTorqueController`), or that quotient
-    through a first-order low-pass (the station's 4 ms ``joint_velocity``, which the
-    loop used to take): z = [spool, rate, p_a, p_b, q, v, I, D, e, v_cmd, v_filtered]."""
+    uses: its own difference quotient of the encoder, (q_{k+1} - q_k) / dt = v_{k+1},
+    through its loop's low-pass (``velocity_filter_time_constant``, default the loop's
+    configured one; 0 = the raw quotient; 0.004 = the station's joint_velocity, which
+    every loop used to take): z = [spool, rate, p_a, p_b, q, v, I, D, e, v_cmd, v_filtered]."""
+    if velocity_filter_time_constant is None:
+        velocity_filter_time_constant = params.gains[0].velocity_filter_time_constant
     actuator = HydraulicActuator(params, period=dt)
     controller = JointTorqueController(params, period=dt)
     alpha = math.exp(-dt / velocity_filter_time_constant) if velocity_filter_time_constant > 0 else 0.0
@@ -282,8 +291,8 @@ def test_linearised_torque_loop_is_stable_for_every_joint(robot):
 
 
 def test_the_filtered_station_velocity_destabilises_the_knee_loop_at_its_stroke_end(config):
-    """Why the loop differentiates the encoder itself: fed the station's 4 ms low-passed
-    joint_velocity (as it used to be), the knee's loop, with the same gains, grows at
+    """Why the knee loop differentiates the encoder itself, unfiltered: fed the station's
+    4 ms low-passed joint_velocity (as it used to be), the knee's loop, same gains, grows at
     ~150 Hz at the knee's straight-leg limit (the oil column on one side 2 mm long): the
     limit cycle a 210 N push left on the full chain once the knees had straightened onto
     their limit. Its own unfiltered quotient keeps it stable there. The earlier check
@@ -360,10 +369,10 @@ def test_same_context_gives_bit_identical_update(params):
     controller.GetInputPort("load_cell_force").FixValue(context, np.linspace(900, -900, n))
     controller.GetInputPort("joint_position").FixValue(context, np.linspace(-1, 1, n))
     first = controller.EvalUniquePeriodicDiscreteUpdate(context)
-    values = [first.get_vector(i).CopyToVector() for i in range(5)]
+    values = [first.get_vector(i).CopyToVector() for i in range(6)]
     clone = context.Clone()
     again = controller.EvalUniquePeriodicDiscreteUpdate(clone)
-    for i in range(5):
+    for i in range(6):
         np.testing.assert_array_equal(values[i], again.get_vector(i).CopyToVector())
 
 

@@ -180,7 +180,9 @@ class TorqueLoopGains:
     """Gains of Eq. (15), v = PID(F_des, F) + K ẋ_piston + d (JointTorqueController).
 
     kp [mA/N], ki [mA/(N s)], kd [mA s/N], derivative_cutoff [Hz] (first-order
-    filter of the derivative), velocity_gain K [mA/(m/s)], bias d [mA].
+    filter of the derivative), velocity_gain K [mA/(m/s)], bias d [mA],
+    velocity_filter_time_constant [s]: the first-order low-pass of the loop's own
+    encoder difference quotient that gives ẋ_piston (0: the raw quotient).
     """
     kp: float = math.nan
     ki: float = math.nan
@@ -188,6 +190,7 @@ class TorqueLoopGains:
     derivative_cutoff: float = math.nan
     velocity_gain: float = math.nan
     bias: float = math.nan
+    velocity_filter_time_constant: float = math.nan
 
 
 @dataclass
@@ -236,7 +239,7 @@ class HydraulicsConfig:
                                  f"bore_diameter ({c.bore_diameter})")
         for gname, g in self.torque_loops.items():
             where = f"torque_loops.{gname}"
-            for f in ("kp", "ki", "kd", "velocity_gain"):
+            for f in ("kp", "ki", "kd", "velocity_gain", "velocity_filter_time_constant"):
                 _nonnegative(getattr(g, f), f"{where}.{f}")
             _positive(g.derivative_cutoff, f"{where}.derivative_cutoff")
             _finite(g.bias, f"{where}.bias")

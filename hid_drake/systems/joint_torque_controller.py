@@ -8,21 +8,26 @@ is the piston velocity (computed from the joint velocity) and d is a constant
 bias" (Sect. III-B). Here, per joint and vectorised over the joints, at the
 control period T (1 kHz default):
 
-    F_des = τ_des / r,   e = F_des − F,   ẋ_piston = r (q_k − q_{k−1}) / T   (r: the lever arm)
+    F_des = τ_des / r,   e = F_des − F,   ẋ_piston = r q̇_k   (r: the lever arm)
+    q̇_k = β q̇_{k−1} + (1 − β)(q_k − q_{k−1}) / T,   β = exp(−T / τ_v)
+          (the loop's own difference quotient of the joint encoder q, through a
+          first-order low-pass of time constant τ_v, per loop; τ_v = 0: β = 0, raw)
     D_k = α D_{k−1} + (1 − α)(e_k − e_{k−1}) / T,   α = exp(−2π f_D T)
           (backward difference through a first-order low-pass at f_D)
     I_k = I_{k−1} + k_i T e_k                       (integral, kept in mA)
     v_k = sat(k_p e_k + I_k + k_d D_k + K ẋ_piston + d),   sat = clip to ± rated current.
 
-The piston velocity comes from the joint's position sensor, differentiated here over
-one period without a filter (the loop's own q̇; q_k the encoder reading at tick k).
-Not from the station's ``joint_velocity``: that is low-passed for the estimator and
-the HID (4 ms), and its lag at the ~150 Hz oil-column mode destabilises the loop
-near the ends of the stroke (the linearised loop with the filtered velocity: knee
-spectral radius 1.04 at its straight-leg limit; a 210 N push that straightened the
-knees onto their limit left a 144 Hz limit cycle in both, to the end of the run).
-The unfiltered quotient's noise is small in the command: the encoder's 16-bit
-resolution is 0.1 rad/s over 1 ms, K r ≈ 0.26 mA per rad/s, a few hundredths of a mA.
+The piston velocity comes from the joint's position sensor, differentiated here with
+each loop's own filter (`TorqueLoopGains.velocity_filter_time_constant`), not taken from
+the station's ``joint_velocity`` (low-passed at 4 ms for the estimator and the HID).
+The hip and knee flexion loops use the raw quotient (τ_v = 0): with the 4 ms lag at
+the ~150 Hz oil-column mode their loops are unstable near the ends of the stroke (the
+linearised knee loop: spectral radius 1.04 at its straight-leg limit), and a 210 N
+push that straightened the knees onto their limit left a 144 Hz limit cycle in both,
+to the end of the run. The other loops keep 4 ms: with the raw quotient the hip
+rotation loop grew through LCM (where the controller reads the robot one period
+later). The raw quotient's noise is small in the command: the encoder's 16-bit
+resolution is 0.1 rad/s over 1 ms, K r ≈ 0.26 mA per rad/s.
 
 Anti-windup (``anti_windup=True``, default) by clamping: the integral moves in
 the direction of the error only as far as the headroom the other terms leave
@@ -61,7 +66,8 @@ class JointTorqueController(LeafSystem):
 
     State (discrete, updated every ``period``): the integral I [mA], the
     filtered error derivative D [N/s], the previous error [N], the valve
-    command [mA] and the previous joint position [rad], each (n). An
+    command [mA], the previous joint position [rad] and the loop's joint velocity
+    q̇ [rad/s], each (n). An
     initialization event computes the first command from the inputs,
     v_0 = sat(k_p e_0 + d) (at rest: ẋ_piston = 0), with I = D = 0.
 
@@ -98,6 +104,8 @@ class JointTorqueController(LeafSystem):
         self._kp, self._ki, self._kd = arr("kp"), arr("ki"), arr("kd")
         self._velocity_gain, self._bias = arr("velocity_gain"), arr("bias")
         self._alpha = np.exp(-2.0 * math.pi * arr("derivative_cutoff") * T)
+        tau_v = arr("velocity_filter_time_constant")
+        self._velocity_beta = np.where(tau_v > 0, np.exp(-T / np.where(tau_v > 0, tau_v, 1.0)), 0.0)
         self._derivative_gain = (1.0 - self._alpha) / T          # D filter's input weight
         self._ki_period = self._ki * T
         self._piston_velocity_gain = self._velocity_gain * p.lever_arm   # K r [mA/(rad/s)]
@@ -109,6 +117,7 @@ class JointTorqueController(LeafSystem):
         self._error_index = self.DeclareDiscreteState(n)
         self._command_index = self.DeclareDiscreteState(n)
         self._position_index = self.DeclareDiscreteState(n)
+        self._velocity_index = self.DeclareDiscreteState(n)
         self._torque_port = self.DeclareVectorInputPort("joint_torque_command", n)
         self._force_port = self.DeclareVectorInputPort("load_cell_force", n)
         self._position_port = self.DeclareVectorInputPort("joint_position", n)
@@ -205,9 +214,11 @@ class JointTorqueController(LeafSystem):
         command = np.clip(self._kp * error + self._bias, -self._limit, self._limit)
         return np.where(np.isfinite(command), command, 0.0)
 
-    def piston_joint_velocity(self, previous_position, joint_position) -> np.ndarray:
-        """The loop's q̇ = (q_k − q_{k−1}) / T [rad/s] (ẋ_piston = r q̇)."""
-        return (np.asarray(joint_position, dtype=float) - np.asarray(previous_position, dtype=float)) / self._period
+    def piston_joint_velocity(self, previous_velocity, previous_position, joint_position) -> np.ndarray:
+        """The loop's q̇_k = β q̇_{k−1} + (1 − β)(q_k − q_{k−1}) / T [rad/s] (ẋ_piston = r q̇)."""
+        quotient = (np.asarray(joint_position, dtype=float)
+                    - np.asarray(previous_position, dtype=float)) / self._period
+        return self._velocity_beta * np.asarray(previous_velocity, dtype=float) + (1.0 - self._velocity_beta) * quotient
 
     # --------------------------------------------------------------- internal
     def _inputs(self, context):
@@ -233,12 +244,16 @@ class JointTorqueController(LeafSystem):
         tau, force, position = self._inputs(context)
         position = np.asarray(position, dtype=float)
         previous = state.get_value(self._position_index)
+        previous_velocity = state.get_value(self._velocity_index)
+        velocity = self.piston_joint_velocity(previous_velocity, previous, position)
         integral, derivative, error, command = self.step(
             state.get_value(self._integral_index), state.get_value(self._derivative_index),
-            state.get_value(self._error_index), tau, force,
-            self.piston_joint_velocity(previous, position))
+            state.get_value(self._error_index), tau, force, velocity)
+        finite = np.isfinite(position)
         discrete_state.get_mutable_vector(self._position_index).SetFromVector(
-            np.where(np.isfinite(position), position, previous))
+            np.where(finite, position, previous))
+        discrete_state.get_mutable_vector(self._velocity_index).SetFromVector(
+            np.where(finite, velocity, previous_velocity))
         discrete_state.get_mutable_vector(self._integral_index).SetFromVector(integral)
         discrete_state.get_mutable_vector(self._derivative_index).SetFromVector(derivative)
         discrete_state.get_mutable_vector(self._error_index).SetFromVector(error)
