@@ -54,6 +54,24 @@ def test_cli_writes_summary_and_figures(tmp_path):
         assert (tmp_path / name).stat().st_size > 1000
 
 
+def test_ideal_loop_flag_and_scenes_default_to_the_full_chain():
+    """--ideal-loop is the controller alone; flags given with it win; a scene runs the
+    full chain unless asked (it used to default to the ideal loop)."""
+    from hid_drake import cli
+    from hid_drake.cli.scenario_options import scenario_from_args
+    parser = cli.build_parser()
+    ideal = scenario_from_args(parser.parse_args(["balance", "--no-meshcat", "--ideal-loop"]))
+    assert {k: getattr(ideal, k) for k in IDEAL_LOOP} == IDEAL_LOOP
+    mixed = scenario_from_args(parser.parse_args(["balance", "--no-meshcat", "--ideal-loop",
+                                                  "--actuation", "hydraulic"]))
+    assert (mixed.actuation, mixed.estimator, mixed.sensors) == ("hydraulic", "ground_truth", "ideal")
+    scene = scenario_from_args(parser.parse_args(["balance", "--no-meshcat", "--scene", "block"]))
+    assert (scene.actuation, scene.estimator, scene.sensors) == ("hydraulic", "leg_kinematics", "realistic")
+    for command in (["track"], ["step"], ["envelope"], ["compare"], ["model-error"]):
+        assert parser.parse_args(command + ["--ideal-loop"]).ideal_loop is True
+        assert parser.parse_args(command).ideal_loop is False
+
+
 def test_cli_rejects_bad_options(tmp_path, capsys):
     assert cli_main(["balance", "--no-meshcat", "--duration", "-1", "--output-dir", str(tmp_path)]) == 2
     assert "duration" in capsys.readouterr().err

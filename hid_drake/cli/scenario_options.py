@@ -23,7 +23,8 @@ ground, is pushed horizontally at its floating base, and recovers. By default
 the whole chain of the paper's robot runs: the controller gets what the robot
 measures (encoders, pelvis IMU, foot F/T, load cells) through the state
 estimator, and its torques go through the Eq. 15 torque loop to hydraulic
-actuators (--actuation, --estimator, --sensors change that). The simulation
+actuators (--ideal-loop: the controller alone; --actuation, --estimator,
+--sensors change one part). The simulation
 prints its progress (simulated time, real-time factor) on stderr, then a
 summary on stdout, and writes Fig. 4-style plots, the torque tracking (Fig. 2)
 and estimator error plots, summary.json and log.npz into --output-dir. With
