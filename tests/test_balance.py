@@ -56,6 +56,24 @@ def test_cli_writes_summary_and_figures(tmp_path):
         assert (tmp_path / name).stat().st_size > 1000
 
 
+def test_ideal_loop_flag_and_scenes_default_to_the_full_chain():
+    """--ideal-loop is the controller alone; flags given with it win; a scene runs the
+    full chain unless asked (it used to default to the ideal loop)."""
+    from hid_drake import cli
+    from hid_drake.cli.scenario_options import scenario_from_args
+    parser = cli.build_parser()
+    ideal = scenario_from_args(parser.parse_args(["balance", "--no-meshcat", "--ideal-loop"]))
+    assert {k: getattr(ideal, k) for k in IDEAL_LOOP} == IDEAL_LOOP
+    mixed = scenario_from_args(parser.parse_args(["balance", "--no-meshcat", "--ideal-loop",
+                                                  "--actuation", "hydraulic"]))
+    assert (mixed.actuation, mixed.estimator, mixed.sensors) == ("hydraulic", "ground_truth", "ideal")
+    scene = scenario_from_args(parser.parse_args(["balance", "--no-meshcat", "--scene", "block"]))
+    assert (scene.actuation, scene.estimator, scene.sensors) == ("hydraulic", "leg_kinematics", "realistic")
+    for command in (["track"], ["step"], ["envelope"], ["compare"], ["model-error"]):
+        assert parser.parse_args(command + ["--ideal-loop"]).ideal_loop is True
+        assert parser.parse_args(command).ideal_loop is False
+
+
 def test_cli_rejects_bad_options(tmp_path, capsys):
     assert cli_main(["balance", "--no-meshcat", "--duration", "-1", "--output-dir", str(tmp_path)]) == 2
     assert "duration" in capsys.readouterr().err
@@ -65,6 +83,26 @@ def test_shipped_scenarios_load():
     for name in ("balance_push", "balance_constant_push"):
         scenario = load_scenario(scenario_file(name))
         assert scenario.pushes
+
+
+def test_ground_friction_below_the_controllers_lets_a_sole_slip_and_the_summary_says_so():
+    """The controller plans forces inside μ = 0.5 pyramids; the default ground (0.8, with
+    the soles' 1.0: 0.89 in contact) holds a 150 N forward push without a slip. A ground
+    of 0.1 (0.18 in contact, below the controller's 0.5) cannot: the same push makes the
+    soles slide (measured from the simulated plant's sole poses), and the summary reports
+    it as a failure, not as survived. The ideal loop, explicitly: the contact is the
+    plant's either way, and it keeps the fast tier fast."""
+    assert BalanceScenario().friction == 0.8
+    push = [PushScenario(start_time=0.3, duration=0.1, force=150.0, direction_deg=0.0)]
+    grip = run(duration=1.0, pushes=push).summary
+    slip = run(duration=1.0, pushes=push, friction=0.05)
+    s, log = slip.summary, slip.log
+    assert grip["max_sole_slip_m"] < 1e-3 and grip["survival_checks"]["sole_slip_1cm"]
+    moved = max(np.max(np.linalg.norm(p[:, :2] - p[0, :2], axis=1)) for p in log.sole_position.values())
+    assert moved > 0.01
+    assert s["max_sole_slip_m"] == pytest.approx(moved)
+    assert s["survival_checks"]["sole_slip_1cm"] is False and s["survived"] is False
+    assert any("slid" in failure for failure in s["failures"])
 
 
 @pytest.mark.slow
@@ -122,6 +160,29 @@ def test_no_sole_slides_under_a_100_n_push_from_any_side(loop, direction_deg):
     assert only_ok_ticks(s), s["controller_status_counts"]
     assert s["max_sole_slip_m"] <= 1e-3, s["max_sole_slip_m"]
     assert s["max_sole_tilt_deg"] < 1.0
+
+
+@pytest.mark.slow
+def test_full_chain_210_n_push_settles_without_a_knee_limit_cycle():
+    """210 N for 0.1 s at t = 1 s from behind on the full chain (hydraulics, the Eq. 15
+    loop, realistic sensors, the estimator): the push straightens both knees onto their
+    limit (the piston 2 mm from its end stop). When the Eq. 15 loop took the station's
+    4 ms low-passed joint velocity for its K ẋ_piston term, the knee loops then went into
+    a 144 Hz limit cycle that lasted to the end of the run (applied torque std 49 N m
+    against 8 N m commanded over the last second) while the old checks called it
+    survived; this test failed then (not settled: torque error RMS 75 N m). Checked against the truth: the
+    applied torque and the true joint velocities of the log, not the metrics alone."""
+    push = [PushScenario(start_time=1.0, duration=0.1, force=210.0, direction_deg=0.0)]
+    result = run(duration=3.5, pushes=push, **FULL_CHAIN)
+    s, log = result.summary, result.log
+    assert s["upright"] and s["survival_judged"]
+    assert s["settled"] is True and s["survived"], s["failures"]
+    last = log.time >= log.time[-1] - 1.0
+    error = log.joint_torque[last] - log.joint_torque_command[last]
+    knees = [log.joint_names.index(n) for n in ("l_knee_flexion", "r_knee_flexion")]
+    assert np.max(np.std(error[:, knees], axis=0)) < 2.0
+    assert np.max(np.std(log.joint_torque[last][:, knees], axis=0)) < 5.0
+    assert s["max_sole_slip_m"] < 2e-3
 
 
 @pytest.mark.slow

@@ -9,6 +9,7 @@ import pickle
 import pytest
 
 from hid_drake.cli import main as cli_main
+from hid_drake.diagrams.scenario import IDEAL_LOOP
 from hid_drake.experiments.envelope import (
     SAGITTAL_DIRECTIONS_DEG,
     EnvelopeSettings,
@@ -57,15 +58,15 @@ def test_bisection_brackets_every_threshold():
 
 
 def test_survival_criteria():
+    """standing = the balance summary's survived (upright, settled, feet in place: the
+    metrics decide, see test_metrics); recovered = that and the CoM back within 1 cm."""
     from hid_drake.experiments.envelope import trial_passed
-    clean = {"survived": True, "recovery_time_s": 0.6, "max_sole_slip_m": 0.002, "max_sole_tilt_deg": 1.0}
-    slid = dict(clean, recovery_time_s=None, max_sole_slip_m=0.072, max_sole_tilt_deg=12.5)
-    fell = dict(clean, survived=False)
-    assert trial_passed(clean) and trial_passed(slid) and not trial_passed(fell)
-    assert trial_passed(clean, "recovered")
-    assert not trial_passed(slid, "recovered") and not trial_passed(fell, "recovered")
-    assert not trial_passed(dict(clean, max_sole_tilt_deg=6.0), "recovered")
+    clean = {"survived": True, "recovery_time_s": 0.6}
+    unsettled = dict(clean, survived=False)       # e.g. a limit cycle, a slid foot
+    assert trial_passed(clean) and not trial_passed(unsettled)
+    assert trial_passed(clean, "recovered") and not trial_passed(unsettled, "recovered")
     assert not trial_passed(dict(clean, recovery_time_s=None), "recovered")
+    assert trial_passed(dict(clean, recovery_time_s=None), "standing")
     with pytest.raises(ValueError, match="criterion"):
         trial_passed(clean, "upright")
     with pytest.raises(ValueError, match="criterion"):
@@ -81,7 +82,8 @@ def test_trial_is_a_pure_function_of_a_picklable_scenario():
     odd.plant_config.time_step = 1.0 / 3000   # Drake's configs travel as YAML, exactly
     assert pickle.loads(pickle.dumps(odd)).plant_config.time_step == 1.0 / 3000
     assert (scenario.actuation, scenario.estimator, scenario.sensors) == \
-        ("ideal", "ground_truth", "ideal")   # a study of the controllers: IDEAL_LOOP
+        ("hydraulic", "leg_kinematics", "realistic")   # the full chain by default
+    assert push_scenario("hid", 0.0, 1.0, settings, **IDEAL_LOOP).actuation == "ideal"
     first, second = push_trial(scenario), push_trial(copy)
     assert first["survived"] == second["survived"]
     assert first["max_com_deviation_m"] == second["max_com_deviation_m"]
@@ -92,12 +94,13 @@ def test_trial_is_a_pure_function_of_a_picklable_scenario():
 def test_hid_ranks_above_the_baseline_in_the_sagittal_directions(tmp_path):
     """The coarsest bisection (one step in [0, 420] N: a 210 N push) in two processes:
     forward and backward, the HID survives a larger push than the baseline (the
-    baseline of [8], with its outer CoM loop, survives 200 N but not 210 N)."""
+    baseline of [8], with its outer CoM loop, survives 200 N but not 210 N). The ideal
+    loop, explicitly: a comparison of the two controllers alone."""
     settings = EnvelopeSettings(force_max=420.0, iterations=1, check_force_max=False)
     progress = []
     summary = survival_envelope(("hid", "baseline"), SAGITTAL_DIRECTIONS_DEG, settings,
                                 workers=2, progress=lambda done, total, text:
-                                progress.append((done, total)))
+                                progress.append((done, total)), **IDEAL_LOOP)
     assert progress[-1] == (4, 4)
     for direction in ("0", "180"):
         hid = summary["results"]["hid"][direction]["max_survived_force_n"]
@@ -114,8 +117,9 @@ def test_cli_rejects_bad_envelope_options(tmp_path, capsys):
 
 
 def test_cli_passes_the_loop_and_the_criterion_to_the_sweep(tmp_path, monkeypatch):
-    """--full-chain makes every trial run the full chain, --criterion reaches the
-    settings (the sweep itself replaced by a recorder: the flags, not the physics)."""
+    """--ideal-loop makes every trial run the ideal loop (the default: the full chain),
+    --criterion reaches the settings (the sweep itself replaced by a recorder: the
+    flags, not the physics)."""
     import hid_drake.experiments.envelope as envelope
     seen = {}
 
@@ -125,7 +129,10 @@ def test_cli_passes_the_loop_and_the_criterion_to_the_sweep(tmp_path, monkeypatc
                                  trial=threshold_trial)
 
     monkeypatch.setattr(envelope, "survival_envelope", recorder)
-    assert cli_main(["envelope", "--full-chain", "--criterion", "recovered", "--directions", "0",
+    assert cli_main(["envelope", "--ideal-loop", "--criterion", "recovered", "--directions", "0",
                      "--iterations", "1", "--quiet", "--output-dir", str(tmp_path)]) == 0
-    assert seen == {"actuation": "hydraulic", "estimator": "leg_kinematics", "sensors": "realistic",
-                    "criterion": "recovered"}
+    assert seen == {**IDEAL_LOOP, "criterion": "recovered"}
+    seen.clear()
+    assert cli_main(["envelope", "--directions", "0", "--iterations", "1", "--quiet",
+                     "--output-dir", str(tmp_path)]) == 0
+    assert seen == {"criterion": "standing"}

@@ -60,9 +60,13 @@ def test_one_tick_is_eq15_by_hand(config):
     integral0, derivative0, error0 = np.array([0.4, -0.2]), np.array([1e4, -3e3]), np.array([150.0, -80.0])
     controller.set_state(context, integral=integral0, derivative=derivative0, previous_error=error0)
     tau, force, qdot = np.array([30.0, -12.0]), np.array([500.0, -350.0]), np.array([0.7, -1.1])
+    q_previous, qdot_previous = np.array([0.9, -0.2]), np.array([0.3, 0.6])
+    context.SetDiscreteState(4, q_previous)         # the previous encoder reading
+    context.SetDiscreteState(5, qdot_previous)      # the loop's previous joint velocity
     controller.GetInputPort("joint_torque_command").FixValue(context, tau)
     controller.GetInputPort("load_cell_force").FixValue(context, force)
-    controller.GetInputPort("joint_velocity").FixValue(context, qdot)
+    # the loop's own q̇: the encoder difference over one period
+    controller.GetInputPort("joint_position").FixValue(context, q_previous + 1e-3 * qdot)
     update = controller.EvalUniquePeriodicDiscreteUpdate(context)
     for k, (joint, loop) in enumerate((("knee_flexion", 0.04), ("ankle_flexion", 0.03))):
         g = cfg.torque_loops[joint]
@@ -71,20 +75,27 @@ def test_one_tick_is_eq15_by_hand(config):
         alpha = math.exp(-2 * math.pi * g.derivative_cutoff * 1e-3)
         d = alpha * derivative0[k] + (1 - alpha) * (e - error0[k]) / 1e-3
         i = integral0[k] + g.ki * 1e-3 * e
-        v = g.kp * e + i + g.kd * d + g.velocity_gain * r * qdot[k] + g.bias
+        tau_v = g.velocity_filter_time_constant      # knee 0 (raw), ankle 4 ms
+        beta = math.exp(-1e-3 / tau_v) if tau_v > 0 else 0.0
+        qdot_loop = beta * qdot_previous[k] + (1 - beta) * qdot[k]
+        v = g.kp * e + i + g.kd * d + g.velocity_gain * r * qdot_loop + g.bias
         assert abs(v) < 10.0     # this tick is not saturated
         assert update.get_vector(0).GetAtIndex(k) == pytest.approx(i, rel=1e-12)
         assert update.get_vector(1).GetAtIndex(k) == pytest.approx(d, rel=1e-12)
         assert update.get_vector(2).GetAtIndex(k) == pytest.approx(e, rel=1e-12)
-        assert update.get_vector(3).GetAtIndex(k) == pytest.approx(v, rel=1e-12)
+        assert update.get_vector(3).GetAtIndex(k) == pytest.approx(v, rel=1e-9)
+        assert update.get_vector(4).GetAtIndex(k) == pytest.approx(q_previous[k] + 1e-3 * qdot[k])
+        assert update.get_vector(5).GetAtIndex(k) == pytest.approx(qdot_loop, rel=1e-9)
+    assert config.torque_loops["knee_flexion"].velocity_filter_time_constant == 0.0
+    assert config.torque_loops["ankle_flexion"].velocity_filter_time_constant == 0.004
 
 
 def test_initialization_event_computes_the_first_command(config):
     params, cfg = two_joint_params(config)
     builder = DiagramBuilder()
     controller = builder.AddSystem(JointTorqueController(params))
-    tau, force, qdot = [40.0, 20.0], [200.0, 900.0], [0.5, -0.4]
-    for port, value in (("joint_torque_command", tau), ("load_cell_force", force), ("joint_velocity", qdot)):
+    tau, force, q = [40.0, 20.0], [200.0, 900.0], [0.5, -0.4]
+    for port, value in (("joint_torque_command", tau), ("load_cell_force", force), ("joint_position", q)):
         source = builder.AddSystem(ConstantVectorSource(value))
         builder.Connect(source.get_output_port(), controller.GetInputPort(port))
     simulator = Simulator(builder.Build())
@@ -93,7 +104,7 @@ def test_initialization_event_computes_the_first_command(config):
     command = controller.GetOutputPort("valve_command").Eval(context)
     for k, (joint, r) in enumerate((("knee_flexion", 0.04), ("ankle_flexion", 0.03))):
         g = cfg.torque_loops[joint]
-        expected = g.kp * (tau[k] / r - force[k]) + g.velocity_gain * r * qdot[k] + g.bias
+        expected = g.kp * (tau[k] / r - force[k]) + g.bias      # no position difference yet
         assert command[k] == pytest.approx(np.clip(expected, -10, 10), rel=1e-12)
     np.testing.assert_array_equal(controller.integral(context), 0.0)
 
@@ -138,7 +149,7 @@ def _blocked_single_joint(params, demand, anti_windup, duration, q=1.2):
     velocity = builder.AddSystem(ConstantVectorSource([0.0]))
     builder.Connect(position.get_output_port(), actuator.GetInputPort("joint_position"))
     builder.Connect(velocity.get_output_port(), actuator.GetInputPort("joint_velocity"))
-    builder.Connect(velocity.get_output_port(), controller.GetInputPort("joint_velocity"))
+    builder.Connect(position.get_output_port(), controller.GetInputPort("joint_position"))
     command_log = builder.AddSystem(VectorLogSink(1, 1e-3))
     builder.Connect(controller.GetOutputPort("valve_command"), command_log.get_input_port())
     torque_log = builder.AddSystem(VectorLogSink(1, 1e-3))
@@ -154,10 +165,15 @@ def test_saturation_holds_and_the_force_reaches_the_stall_force(config):
     params = joint_parameters(config, ["l_knee_flexion"], [0.0], [2.4])
     stall = params.stall_torque()[0][0]
     demand = (np.array([0.0, 1.0]), np.array([[3.0 * stall, 3.0 * stall]]))
-    t, command, torque, _ = _blocked_single_joint(params, demand, True, 0.2)
+    t, command, torque, _ = _blocked_single_joint(params, demand, True, 0.3)
     assert np.all(np.abs(command) <= 10.0)
+    # below saturation the error is at least (3 - 1) x the stall force (F <= stall), so
+    # k_p e + k_i ∫e reaches the rated current by (10 - k_p e_min) / (k_i e_min)
+    gains = config.torque_loops["knee_flexion"]
+    e_min = 2.0 * stall / params.lever_arm[0]
+    bound = (10.0 - gains.kp * e_min) / (gains.ki * e_min)
     first = np.argmax(command == 10.0)                  # reaches the rated current ...
-    assert command[first] == 10.0 and t[first] < 0.1
+    assert command[first] == 10.0 and t[first] <= bound + 2e-3
     assert np.all(command[first:] == 10.0)              # ... and stays there
     assert torque[-1] == pytest.approx(stall, rel=0.01)  # one chamber at supply, the other at tank
 
@@ -199,39 +215,43 @@ def test_integral_is_bounded_by_the_rated_current_with_anti_windup(config):
 
 # ------------------------------------------------------------------ stability of the discrete loop
 
-def _loop_map(params, inertia, dt=1e-3, joint_damping=0.2):
+def _loop_map(params, inertia, dt=1e-3, joint_damping=0.2, velocity_filter_time_constant=None):
     """One 1 ms tick of plant (semi-implicit Euler, implicit joint damping: Drake's
     discrete step), then actuator and controller (which see the plant's new state,
-    as with Drake's sampled-output plant): z = [spool, rate, p_a, p_b, q, v, I, D, e, v_cmd]."""
+    as with Drake's sampled-output plant), with the joint velocity the Eq. 15 loop
+    uses: its own difference quotient of the encoder, (q_{k+1} - q_k) / dt = v_{k+1},
+    through its loop's low-pass (``velocity_filter_time_constant``, default the loop's
+    configured one; 0 = the raw quotient; 0.004 = the station's joint_velocity, which
+    every loop used to take): z = [spool, rate, p_a, p_b, q, v, I, D, e, v_cmd, v_filtered]."""
+    if velocity_filter_time_constant is None:
+        velocity_filter_time_constant = params.gains[0].velocity_filter_time_constant
     actuator = HydraulicActuator(params, period=dt)
     controller = JointTorqueController(params, period=dt)
+    alpha = math.exp(-dt / velocity_filter_time_constant) if velocity_filter_time_constant > 0 else 0.0
 
     def step(z):
         xa, q, v = z[:4], z[4], z[5]
         torque = actuator.outputs(xa, [q], [v])[0]
         v1 = (v + dt / inertia * torque) / (1 + dt * joint_damping / inertia)
         q1 = q + dt * v1
+        v_filtered = alpha * z[10] + (1 - alpha) * v1
         xa1 = actuator.advance(xa, [z[9]], [q1], [v1])
         force = actuator.outputs(xa, [q1], [v1])[1]
-        i1, d1, e1, c1 = controller.step(z[6:7], z[7:8], z[8:9], [0.0], [force], [v1])
-        return np.concatenate([xa1, [q1, v1], i1, d1, e1, c1])
+        i1, d1, e1, c1 = controller.step(z[6:7], z[7:8], z[8:9], [0.0], [force], [v_filtered])
+        return np.concatenate([xa1, [q1, v1], i1, d1, e1, c1, [v_filtered]])
 
     return step, actuator.CreateDefaultContext().get_discrete_state_vector().get_value().copy()
 
 
 def _spectral_radius(step, z0):
-    scale = np.array([1e-3, 1, 1e4, 1e4, 1e-4, 1e-3, 1e-3, 1e1, 1e1, 1e-3]) * 1e-3
+    scale = np.array([1e-3, 1, 1e4, 1e4, 1e-4, 1e-3, 1e-3, 1e1, 1e1, 1e-3, 1e-3]) * 1e-3
     jac = np.column_stack([(step(z0 + dz) - step(z0 - dz)) / (2 * dz.sum()) for dz in np.diag(scale)])
     eig = np.linalg.eigvals(jac)
     eig = eig[np.abs(eig - 1) > 1e-7]   # the joint position's own integrator
     return np.max(np.abs(eig))
 
 
-@pytest.mark.parametrize("robot", ["sarcos_lower_body", "humanoid25"])
-def test_linearised_torque_loop_is_stable_for_every_joint(robot):
-    """Eigenvalues of the linearised 1 ms loop (plant + actuator + Eq. 15 at zero
-    torque command) inside the unit circle for every joint, at both stroke ends and
-    mid-stroke, for 1-100 x its free-floating inertia 1 / (M⁻¹)_jj."""
+def _robot_inverse_inertia(robot):
     description = load_robot_description(robot)
     plant = MultibodyPlant(1e-3)
     add_robot(plant, description)
@@ -239,7 +259,21 @@ def test_linearised_torque_loop_is_stable_for_every_joint(robot):
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, standing_positions(plant, description))
     actuation = plant.MakeActuationMatrix()
-    inverse_inertia = np.diag(actuation.T @ np.linalg.inv(plant.CalcMassMatrix(context)) @ actuation)
+    return plant, np.diag(actuation.T @ np.linalg.inv(plant.CalcMassMatrix(context)) @ actuation)
+
+
+#: Where along its range each joint's loop is checked: the position limits (the piston
+#: end_clearance from its end stops, the stiffest oil column), near them and mid-stroke.
+STROKE_FRACTIONS = (0.0, 0.02, 0.5, 0.98, 1.0)
+
+
+@pytest.mark.parametrize("robot", ["sarcos_lower_body", "humanoid25"])
+def test_linearised_torque_loop_is_stable_for_every_joint(robot):
+    """Eigenvalues of the linearised 1 ms loop (plant + actuator + Eq. 15 at zero
+    torque command, with the loop's own encoder difference quotient as q̇) inside the
+    unit circle for every joint, at its position limits, near them and
+    mid-stroke, for 1-100 x its free-floating inertia 1 / (M⁻¹)_jj."""
+    plant, inverse_inertia = _robot_inverse_inertia(robot)
     names, lower, upper = actuated_joints(plant)
     cfg = load_hydraulics_config(robot)
     worst = 0.0
@@ -247,13 +281,43 @@ def test_linearised_torque_loop_is_stable_for_every_joint(robot):
         if name.startswith("r_"):      # mirror of l_
             continue
         params = joint_parameters(cfg, [name], [lower[j]], [upper[j]])
-        for scale, fraction in itertools.product((1.0, 5.0, 100.0), (0.02, 0.5, 0.98)):
+        for scale, fraction in itertools.product((1.0, 5.0, 100.0), STROKE_FRACTIONS):
             step, x0 = _loop_map(params, scale / inverse_inertia[j])
             q0 = lower[j] + fraction * (upper[j] - lower[j])
-            radius = _spectral_radius(step, np.concatenate([x0, [q0, 0, 0, 0, 0, 0]]))
+            radius = _spectral_radius(step, np.concatenate([x0, [q0, 0, 0, 0, 0, 0, 0]]))
             assert radius < 1.0, (name, scale, fraction, radius)
             worst = max(worst, radius)
     print(f"{robot}: largest spectral radius {worst:.6f}")
+
+
+def test_the_filtered_station_velocity_destabilises_the_knee_loop_at_its_stroke_end(config):
+    """Why the knee loop differentiates the encoder itself, unfiltered: fed the station's
+    4 ms low-passed joint_velocity (as it used to be), the knee's loop, same gains, grows at
+    ~150 Hz at the knee's straight-leg limit (the oil column on one side 2 mm long): the
+    limit cycle a 210 N push left on the full chain once the knees had straightened onto
+    their limit. Its own unfiltered quotient keeps it stable there. The earlier check
+    fed the true velocity and looked 2 % from the ends: it could not see either."""
+    params = joint_parameters(config, ["l_knee_flexion"], [0.0], [2.4])
+    _, inverse_inertia = _robot_inverse_inertia("sarcos_lower_body")
+    at_limit = [0.0, 0, 0, 0, 0, 0, 0]
+    step, x0 = _loop_map(params, 1.0 / inverse_inertia[3], velocity_filter_time_constant=0.004)
+    assert _spectral_radius(step, np.concatenate([x0, at_limit])) > 1.02
+    step, x0 = _loop_map(params, 1.0 / inverse_inertia[3])
+    assert _spectral_radius(step, np.concatenate([x0, at_limit])) < 1.0
+
+
+def test_hip_flexion_gain_of_a_30_hz_loop_is_unstable_at_its_stroke_end(config):
+    """hip_flexion's kp is 0.8 x the 30 Hz design value: with the design value the loop
+    (even with the unfiltered velocity) grows at its position limits."""
+    cfg = copy.deepcopy(config)
+    loop = cfg.torque_loops["hip_flexion"]
+    loop.kp, loop.ki = loop.kp / 0.8, loop.ki / 0.8
+    plant, inverse_inertia = _robot_inverse_inertia("sarcos_lower_body")
+    names, lower, upper = actuated_joints(plant)
+    j = names.index("l_hip_flexion")
+    params = joint_parameters(cfg, ["l_hip_flexion"], [lower[j]], [upper[j]])
+    step, x0 = _loop_map(params, 1.0 / inverse_inertia[j])
+    assert _spectral_radius(step, np.concatenate([x0, [upper[j], 0, 0, 0, 0, 0, 0]])) > 1.0
 
 
 def test_velocity_gain_beyond_the_stable_window_is_detected(config, robot_plant):
@@ -262,7 +326,7 @@ def test_velocity_gain_beyond_the_stable_window_is_detected(config, robot_plant)
     cfg.torque_loops["knee_flexion"].velocity_gain *= 2.0
     params = joint_parameters(cfg, ["l_knee_flexion"], [0.0], [2.4])
     step, x0 = _loop_map(params, 0.0823)
-    assert _spectral_radius(step, np.concatenate([x0, [0.05, 0, 0, 0, 0, 0]])) > 1.0
+    assert _spectral_radius(step, np.concatenate([x0, [0.05, 0, 0, 0, 0, 0, 0]])) > 1.0
 
 
 # ------------------------------------------------------------------ errors, determinism, cost
@@ -303,12 +367,12 @@ def test_same_context_gives_bit_identical_update(params):
                          previous_error=np.linspace(-100, 100, n))
     controller.GetInputPort("joint_torque_command").FixValue(context, np.linspace(-50, 50, n))
     controller.GetInputPort("load_cell_force").FixValue(context, np.linspace(900, -900, n))
-    controller.GetInputPort("joint_velocity").FixValue(context, np.linspace(-1, 1, n))
+    controller.GetInputPort("joint_position").FixValue(context, np.linspace(-1, 1, n))
     first = controller.EvalUniquePeriodicDiscreteUpdate(context)
-    values = [first.get_vector(i).CopyToVector() for i in range(4)]
+    values = [first.get_vector(i).CopyToVector() for i in range(6)]
     clone = context.Clone()
     again = controller.EvalUniquePeriodicDiscreteUpdate(clone)
-    for i in range(4):
+    for i in range(6):
         np.testing.assert_array_equal(values[i], again.get_vector(i).CopyToVector())
 
 

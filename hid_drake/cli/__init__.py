@@ -81,7 +81,7 @@ def _balance_variant(args) -> str:
 RUN_VARIANTS = {
     "balance": _balance_variant,
     "lcm-loopback": _balance_variant,
-    "track": lambda args: args.motion + ("-full_chain" if args.full_chain else ""),
+    "track": lambda args: args.motion + ("-ideal_loop" if args.ideal_loop else ""),
     "step": lambda args: _stem(args.robot),
     "envelope": lambda args: args.controllers,
     "compare": lambda args: _stem(args.hierarchy),
