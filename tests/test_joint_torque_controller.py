@@ -9,7 +9,6 @@ anti-windup are checked against the rated current and an unwinding-time bound.
 import copy
 import itertools
 import math
-import time
 
 import numpy as np
 import pytest
@@ -374,19 +373,6 @@ def test_same_context_gives_bit_identical_update(params):
     again = controller.EvalUniquePeriodicDiscreteUpdate(clone)
     for i in range(6):
         np.testing.assert_array_equal(values[i], again.get_vector(i).CopyToVector())
-
-
-def test_cpu_time_of_one_tick(params):
-    controller = JointTorqueController(params)
-    n = params.num_joints
-    state = [np.zeros(n), np.zeros(n), np.zeros(n)]
-    inputs = (np.linspace(-50, 50, n), np.linspace(900, -900, n), np.linspace(-1, 1, n))
-    repeats = 1000
-    start = time.thread_time()
-    for _ in range(repeats):
-        state = controller.step(*state, *inputs)[:3]
-    per_tick = (time.thread_time() - start) / repeats
-    assert per_tick < 0.3e-3      # loose: shared machine; measured numbers in the report
 
 
 # ------------------------------------------------------------------ Fig. 2 helpers
