@@ -50,6 +50,9 @@ def run_balance(args, through_lcm: bool = False) -> int:
             params = MeshcatParams()
             params.host = "localhost"
             meshcat = Meshcat(params)
+        if not args.quiet:   # the diagram takes seconds to build: say so at once
+            print("building the simulation (robot, controller, sensors) ...", file=sys.stderr,
+                  flush=True)
         try:
             if through_lcm:
                 from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation
@@ -99,9 +102,10 @@ def run_balance(args, through_lcm: bool = False) -> int:
         print(f"note: interrupted at t = {s['stopped']['time_s']:.3f} s; wrote what was logged",
               file=sys.stderr)
     if not s["survival_judged"] and not failed:
+        after = "the last push" if scenario.pushes else "its start (no push)"
         print(f"note: survival not judged: the record ends {s['time_after_last_push_s']:.2f} s "
-              f"after the last push (< 1.5 s); a longer --duration tells whether the robot "
-              f"recovers", file=sys.stderr)
+              f"after {after} (< 1.5 s); a longer --duration tells whether the robot "
+              f"stands", file=sys.stderr)
     if s["torque_tracking_rmse_nm"] is not None:
         worst = max(s["torque_tracking_rmse_nm"]["per_joint"].items(), key=lambda item: item[1])
         print(f"torque tracking (hydraulics): RMS error max {worst[1]:.2f} N m ({worst[0]})")

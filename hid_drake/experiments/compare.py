@@ -311,7 +311,8 @@ def plot_comparison(summary: dict, path, dpi: int = 130) -> Path:
         top.set_ylabel("controller tick [ms] (wall)")
         top.set_xlabel("time [s]")
         top.set_title(f"{case}: time per tick", fontsize=9)
-        top.legend(fontsize=7)
+        # below the axes: the tick traces fill the panel
+        top.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=2)
         x = np.arange(len(tasks))
         width = 0.38
         for k, label in enumerate(("cascade", "weighted")):

@@ -176,8 +176,8 @@ def plot_cop_comparison(result: ModelErrorResult, path) -> Path:
                 ax.axvspan(s, s + d, color="0.85", zorder=0)
             ax.set_ylabel(f"{name} CoP {axis} [cm]")
             ax.set_xlabel("t [s]")
-            if r == 0 and c == 0:
-                ax.legend(fontsize=8)
+            if r == 0 and c == 0:   # above the panels, not over the traces
+                ax.legend(fontsize=8, loc="lower left", bbox_to_anchor=(0.0, 1.02), ncol=2)
     ax = axes[-1, 0]
     bins = np.linspace(0, max(0.03, max((e.all_errors().max() if e.all_errors().size else 0)
                                          for e in result.cop_errors.values())) * 100, 40)
@@ -194,11 +194,12 @@ def plot_cop_comparison(result: ModelErrorResult, path) -> Path:
                label="load threshold")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("normal force [N]")
-    ax.legend(fontsize=8)
-    fig.suptitle("Model error: controller model masses/inertias/CoMs off, unmodelled joint friction")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.suptitle("Model error: the controller's model lighter than the robot (masses, inertias, CoMs), "
+                 "unmodelled joint friction")
     fig.tight_layout()
     path = Path(path)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return path
 
