@@ -24,6 +24,7 @@ from hid_drake.cli import (
     robot_sim,
     robots,
     step,
+    sweep,
     track,
 )
 from hid_drake.cli.common import (
@@ -47,7 +48,7 @@ controller over LCM (hardware, robot-sim, lcm-loopback; README: 'Deployment').
 
 
 #: The subcommands, in the order of ``hid-drake --help``.
-COMMANDS = (balance, track, step, envelope, compare, model_error, report, robots, hardware,
+COMMANDS = (balance, track, step, envelope, sweep, compare, model_error, report, robots, hardware,
             robot_sim, lcm_loopback)
 
 

@@ -7,10 +7,10 @@ import sys
 from hid_drake.cli.common import (
     HelpFormatter,
     Progress,
+    UserError,
     check_output_dir,
     nonnegative_int,
     positive,
-    positive_int,
 )
 
 
@@ -18,10 +18,14 @@ ENVELOPE_DESCRIPTION = """\
 The push-survival envelope: for the HID (Table II) and the baseline of
 Righetti & Schaal 2012 [8], the largest impulse (a 0.1 s push at the pelvis)
 survived in each of 8 directions, found by bisection on the force in
-[0, --force-max] N (--force-max itself tried first). The trials of a round run
-in parallel (--workers processes); the unit of work is the pure function
-hid_drake.experiments.envelope.push_trial (scenario -> summary), so the same
-sweep runs on Dask or Ray by passing their map (see that module). Writes
+[0, --force-max] N (--force-max itself tried first). The trials run on Dask
+(--engine dask): a LocalCluster of --workers processes on 127.0.0.1 or your
+cluster's --scheduler; each (controller, direction) submits its next trial when
+its previous one finishes, every trial is appended to trials.jsonl in
+--output-dir as it finishes, and --resume runs only the trials not yet there.
+--engine process-pool: rounds of bisection on a local process pool, nothing
+written until the end. The unit of work is the pure function
+hid_drake.experiments.envelope.push_trial (scenario -> summary). Writes
 envelope.png (polar plot) and summary.json into --output-dir.
 """
 
@@ -38,11 +42,13 @@ def direction_list(text):
 
 
 def register(sub) -> None:
-    import os
+    from hid_drake.cli.sweep import add_engine_options
     p = sub.add_parser("envelope", help="push-survival envelope, HID vs baseline (8 directions)",
                        description=ENVELOPE_DESCRIPTION, formatter_class=HelpFormatter)
-    p.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, metavar="N",
-                   help="parallel simulation processes (1: in this process)")
+    p.add_argument("--engine", choices=["dask", "process-pool"], default="dask",
+                   help="dask: resumable, every trial on file; process-pool: rounds on a local "
+                        "pool (--workers 1: in this process)")
+    add_engine_options(p)
     p.add_argument("--force-max", type=positive, default=400.0, metavar="N",
                    help="top of the bisection bracket (N)")
     p.add_argument("--iterations", type=nonnegative_int, default=6, metavar="K",
@@ -72,18 +78,36 @@ def run(args) -> int:
     settings = EnvelopeSettings(force_max=args.force_max, iterations=args.iterations,
                                 settle_time=args.settle_time, criterion=args.criterion)
     controllers = ("hid", "baseline") if args.controllers == "both" else (args.controllers,)
-    bar = None if args.quiet else Progress(sys.stderr)
     chain = {"actuation": "hydraulic", "estimator": "leg_kinematics",
              "sensors": "realistic"} if args.full_chain else {}
-    summary = survival_envelope(controllers, args.directions, settings, workers=args.workers,
-                                progress=None if bar is None else bar.trials, **chain)
+    if args.engine == "dask":
+        from hid_drake.cli.sweep import open_engine
+        from hid_drake.experiments.envelope import envelope_header, push_trial
+        header = envelope_header(controllers, args.directions, settings, push_trial, **chain)
+        engine, bar = open_engine(args, output_dir, header)
+        try:
+            with engine:
+                summary = survival_envelope(controllers, args.directions, settings,
+                                            engine=engine, **chain)
+        except KeyboardInterrupt:
+            if bar is not None:
+                bar.done()
+            print(f"hid-drake: interrupted; {len(engine.results.records)} trials are in "
+                  f"{engine.results.path} (--resume runs the rest)", file=sys.stderr)
+            return 130
+    else:
+        if args.scheduler or args.resume or args.dashboard is not None:
+            raise UserError("--scheduler, --resume and --dashboard need --engine dask")
+        bar = None if args.quiet else Progress(sys.stderr)
+        summary = survival_envelope(controllers, args.directions, settings, workers=args.workers,
+                                    progress=None if bar is None else bar.trials, **chain)
     if bar is not None:
         bar.done()
     paths = write_envelope_outputs(summary, output_dir)
     duration = settings.push_duration
     print(f"largest survived {duration:g} s push [N] (impulse [N s]); resolution "
           f"{summary['resolution_n']:.1f} N; {summary['num_trials']} trials in "
-          f"{summary['wall_time_s']:.0f} s with {args.workers} worker(s)")
+          f"{summary['wall_time_s']:.0f} s with {args.workers} worker(s) ({args.engine})")
     print(f"{'direction':>10s}" + "".join(f"{c:>20s}" for c in controllers))
     for d in args.directions:
         key = f"{float(d):g}"

@@ -43,8 +43,16 @@ that maps a function over a list and returns the results in order:
   (or ``map_fn=lambda f, xs: ray.get([ray.remote(f).remote(x) for x in xs])``).
 
 Each worker needs ``hid_drake`` installed (the scenarios and summaries are plain
-dataclasses and dicts, so they pickle); nothing else changes, and no scheduler
-is written here.
+dataclasses and dicts, so they pickle).
+
+On Dask with nothing lost (``engine``, a `hid_drake.experiments.sweep.DaskSweep`;
+``hid-drake envelope`` uses it by default): the bisections are not run in rounds
+but each (controller, direction) submits its next trial as soon as its previous
+one finishes (the cells run side by side, none waits for the slowest of a
+round); every trial is appended to the engine's results file as it finishes, a
+resumed sweep reads back the trials already on file, and a worker lost mid-trial
+is replaced by the scheduler. The bisection of a cell depends only on its own
+trials, so the envelope is the same as with ``map_fn``.
 """
 
 from __future__ import annotations
@@ -61,6 +69,7 @@ from hid_drake.experiments.outputs import output_folder, save_figure, write_summ
 __all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "CRITERIA", "EnvelopeSettings", "Bracket",
            "trial_passed",
            "push_scenario", "push_trial", "process_pool_map", "survival_envelope",
+           "envelope_header",
            "plot_envelope", "write_envelope_outputs"]
 
 DIRECTIONS_DEG = (0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0)
@@ -184,7 +193,8 @@ def process_pool_map(workers: int | None):
 
 def survival_envelope(controllers=("hid", "baseline"), directions_deg=DIRECTIONS_DEG,
                       settings: EnvelopeSettings = EnvelopeSettings(), workers: int | None = None,
-                      map_fn=None, progress=None, trial=None, **scenario_fields) -> dict:
+                      map_fn=None, progress=None, trial=None, engine=None,
+                      **scenario_fields) -> dict:
     """Bisect the largest survivable push for every (controller, direction).
 
     ``map_fn(trial, scenarios) -> summaries`` (in order) runs each round; by
@@ -192,7 +202,9 @@ def survival_envelope(controllers=("hid", "baseline"), directions_deg=DIRECTIONS
     Ray). ``progress(done, total, text)`` is called after every trial (``total``
     is the planned number of trials; results arrive in order). Other ``BalanceScenario`` fields (robot,
     formulation, ...) by keyword. ``trial`` replaces `push_trial` (a picklable
-    function scenario -> dict with "survived"). Returns the envelope summary.
+    function scenario -> dict with "survived"). ``engine``: a
+    `hid_drake.experiments.sweep.DaskSweep` instead of ``map_fn`` (module
+    docstring; ``progress`` then goes to the engine). Returns the envelope summary.
     """
     settings.validate()
     if not controllers or not directions_deg:
@@ -201,6 +213,11 @@ def survival_envelope(controllers=("hid", "baseline"), directions_deg=DIRECTIONS
     brackets = [Bracket(c, float(d)) for c in controllers for d in directions_deg]
     rounds = settings.iterations + (1 if settings.check_force_max else 0)
     total, done = rounds * len(brackets), 0
+    if engine is not None:
+        start = time.perf_counter()
+        _bisect_on_engine(engine, brackets, rounds, settings, trial, scenario_fields)
+        return _envelope_summary(brackets, settings, controllers, directions_deg,
+                                 time.perf_counter() - start, scenario_fields)
     close = lambda: None  # noqa: E731
     if map_fn is None:
         map_fn, close = process_pool_map(workers)
@@ -222,6 +239,43 @@ def survival_envelope(controllers=("hid", "baseline"), directions_deg=DIRECTIONS
         close()
     return _envelope_summary(brackets, settings, controllers, directions_deg,
                              time.perf_counter() - start, scenario_fields)
+
+
+def envelope_header(controllers, directions_deg, settings: EnvelopeSettings, trial,
+                    **scenario_fields) -> dict:
+    """The results file's header of an envelope on a `DaskSweep` (what a resumed file
+    must match)."""
+    return {"experiment": "envelope", "controllers": list(controllers),
+            "directions_deg": [float(d) for d in directions_deg], "settings": asdict(settings),
+            "scenario_fields": dict(scenario_fields),
+            "trial": f"{trial.__module__}.{trial.__qualname__}"}
+
+
+def _bisect_on_engine(engine, brackets, rounds, settings, trial, scenario_fields) -> None:
+    """Every bracket's ``rounds`` trials on ``engine``: a bracket's next force when its
+    previous trial is in (`Bracket.next_force`)."""
+    from hid_drake.experiments.sweep import Trial
+    cells = {(b.controller, b.direction_deg): b for b in brackets}
+
+    def trial_of(bracket, force):
+        # the trial's number in its cell too: a cell that survives force_max tries it again
+        key = (f"{bracket.controller} {bracket.direction_deg:g} deg #{len(bracket.trials) + 1} "
+               f"{force:.17g} N")
+        fields = {"controller": bracket.controller, "direction_deg": bracket.direction_deg,
+                  "force_n": force}
+        return Trial(key, fields, push_scenario(bracket.controller, bracket.direction_deg, force,
+                                                settings, **scenario_fields))
+
+    def follow_up(done, record):
+        bracket = cells[(done.fields["controller"], done.fields["direction_deg"])]
+        bracket.record(done.fields["force_n"], record["summary"], settings.criterion)
+        if len(bracket.trials) < rounds:
+            return [trial_of(bracket, bracket.next_force(settings))]
+        return []
+
+    first = [trial_of(b, settings.force_max if settings.check_force_max else b.next_force(settings))
+             for b in brackets if rounds > 0]
+    engine.run(first, trial, follow_up, total=rounds * len(brackets))
 
 
 def _envelope_summary(brackets, settings, controllers, directions, wall, fields) -> dict:
