@@ -119,7 +119,8 @@ def test_cli_passes_the_loop_and_the_criterion_to_the_sweep(tmp_path, monkeypatc
     import hid_drake.experiments.envelope as envelope
     seen = {}
 
-    def recorder(controllers, directions, settings, workers=None, progress=None, **fields):
+    def recorder(controllers, directions, settings, workers=None, progress=None, engine=None,
+                 **fields):
         seen.update(fields, criterion=settings.criterion)
         return survival_envelope(controllers, directions, settings, map_fn=lambda f, xs: map(f, xs),
                                  trial=threshold_trial)

@@ -57,9 +57,16 @@ def check_stepping(folder):
     assert s["max_stance_slip_m"] < 1e-3
 
 
+def check_sweep(folder):
+    s = _summary(folder, "sweep_output/summary.json")
+    assert s["num_trials"] == len(s["trials"]) == 4 and s["num_survived"] == 4
+    assert all(t["simulated_time_s"] > 0.59 for t in s["trials"])
+    assert (folder / "sweep_output" / "sweep.png").stat().st_size > 0
+
+
 CHECKS = {"balance": check_balance, "tracking": check_tracking, "envelope": check_envelope,
           "compare": check_compare, "scenes": check_scenes, "stepping": check_stepping,
-          "model_error": check_model_error}
+          "model_error": check_model_error, "sweep": check_sweep}
 
 
 def test_there_are_notebooks():
@@ -70,7 +77,7 @@ def test_there_are_notebooks():
 #: Notebooks whose short mode takes ~10 s or more each (their experiment functions have
 #: fast tests of their own in test_compare, test_envelope, test_scenes, test_stepping,
 #: test_model_error): slow.
-SLOW_NOTEBOOKS = {"compare", "envelope", "scenes", "stepping", "model_error"}
+SLOW_NOTEBOOKS = {"compare", "envelope", "scenes", "stepping", "model_error", "sweep"}
 
 
 @pytest.mark.parametrize("path", [pytest.param(p, marks=pytest.mark.slow) if p.stem in SLOW_NOTEBOOKS

@@ -98,16 +98,16 @@ def test_results_do_not_depend_on_the_number_of_workers(client, tmp_path):
                                   host="127.0.0.1", dashboard_address=None) as one, \
             distributed.Client(one) as client_one:
         with DaskSweep(tmp_path / "one.jsonl", {"x": "stub"}, client=client_one) as engine:
-            records_one = engine.run(stub_trials(XS, 0.1, tmp_path / "s1"), slow_stub)
+            records_one = engine.run(stub_trials(XS, 0.0, tmp_path / "s1"), slow_stub)
     with DaskSweep(tmp_path / "two.jsonl", {"x": "stub"}, client=client) as engine:
-        records_two = engine.run(stub_trials(XS, 0.3, tmp_path / "s2"), slow_stub)
+        records_two = engine.run(stub_trials(XS, 0.2, tmp_path / "s2"), slow_stub)
     assert by_key(records_one) == by_key(records_two) == expected(XS)
     header, on_file = read_results(tmp_path / "two.jsonl")
     assert header == {"x": "stub"}
     assert sorted(r["key"] for r in on_file) == sorted(expected(XS))
     assert by_key(on_file) == expected(XS)
     assert len({r["worker"] for r in on_file}) == 2
-    assert all(r["wall_time_s"] >= 0.3 for r in on_file)
+    assert all(r["wall_time_s"] >= 0.2 for r in on_file)
 
 
 def test_a_killed_worker_is_replaced_and_the_results_are_the_same(client, tmp_path):

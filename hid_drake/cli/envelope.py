@@ -105,9 +105,12 @@ def run(args) -> int:
         bar.done()
     paths = write_envelope_outputs(summary, output_dir)
     duration = settings.push_duration
+    where = args.scheduler or f"{args.workers} worker(s)"
     print(f"largest survived {duration:g} s push [N] (impulse [N s]); resolution "
           f"{summary['resolution_n']:.1f} N; {summary['num_trials']} trials in "
-          f"{summary['wall_time_s']:.0f} s with {args.workers} worker(s) ({args.engine})")
+          f"{summary['wall_time_s']:.0f} s on {where} ({args.engine})")
+    if args.engine == "dask":
+        print(f"{engine.ran} trials run, {engine.resumed} read from {engine.results.path}")
     print(f"{'direction':>10s}" + "".join(f"{c:>20s}" for c in controllers))
     for d in args.directions:
         key = f"{float(d):g}"

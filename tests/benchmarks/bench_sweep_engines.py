@@ -1,0 +1,89 @@
+"""The push-survival envelope on the Dask engine against the process pool, timed in one
+run on the same number of workers; then the Dask run again with a worker process killed
+(SIGKILL) mid-sweep. Prints the wall times, their ratio and whether the three envelopes
+(every cell's bracket and the forces it tried) are identical. Assert nothing.
+
+    python tests/benchmarks/bench_sweep_engines.py --workers 2 --iterations 2
+
+(the controller alone on the ideal loop, as `hid-drake envelope` without --full-chain;
+``--iterations`` below the CLI's default makes the bisection coarser: rounds =
+iterations + 1 trials per (controller, direction)).
+"""
+
+import argparse
+import os
+import signal
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from hid_drake.experiments.envelope import (DIRECTIONS_DEG, EnvelopeSettings, envelope_header,
+                                            process_pool_map, push_trial, survival_envelope)
+from hid_drake.experiments.sweep import DaskSweep, open_client
+
+
+def cells(summary):
+    return {(c, d): (e["max_survived_force_n"], e["min_fallen_force_n"],
+                     [t["force_n"] for t in e["trials"]])
+            for c, per in summary["results"].items() for d, e in per.items()}
+
+
+def dask_envelope(settings, directions, workers, folder, kill_after=None):
+    start = time.perf_counter()
+    client, cluster = open_client(workers=workers)
+    pids, killed = client.run(os.getpid), []
+
+    def maybe_kill(done, total, text):
+        if kill_after is not None and done == kill_after and not killed:
+            victim = sorted(pids.values())[0]
+            os.kill(victim, signal.SIGKILL)
+            killed.append(victim)
+            print(f"  killed worker pid {victim} after {done}/{total} trials", flush=True)
+
+    header = envelope_header(("hid", "baseline"), directions, settings, push_trial)
+    with DaskSweep(Path(folder) / "trials.jsonl", header, client=client,
+                   progress=maybe_kill) as engine:
+        summary = survival_envelope(("hid", "baseline"), directions, settings, engine=engine)
+    client.close()
+    cluster.close()
+    return summary, time.perf_counter() - start, engine.ran
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--iterations", type=int, default=2)
+    parser.add_argument("--directions", type=int, default=8, help="the first N of the 8")
+    parser.add_argument("--no-kill", action="store_true", help="skip the killed-worker run")
+    args = parser.parse_args()
+    settings = EnvelopeSettings(iterations=args.iterations)
+    directions = DIRECTIONS_DEG[:args.directions]
+    trials = (args.iterations + 1) * 2 * len(directions)
+    print(f"envelope: {len(directions)} directions x 2 controllers x {args.iterations + 1} "
+          f"trials = {trials} trials, {args.workers} workers, ideal loop", flush=True)
+
+    start = time.perf_counter()
+    map_fn, close = process_pool_map(args.workers)
+    try:
+        pool = survival_envelope(("hid", "baseline"), directions, settings, map_fn=map_fn)
+    finally:
+        close()
+    pool_s = time.perf_counter() - start
+    print(f"process pool:        {pool_s:7.1f} s", flush=True)
+
+    with tempfile.TemporaryDirectory() as folder:
+        dask, dask_s, _ = dask_envelope(settings, directions, args.workers, folder)
+    print(f"dask LocalCluster:   {dask_s:7.1f} s   (dask / pool = {dask_s / pool_s:.2f})")
+    print(f"same envelope:       {cells(dask) == cells(pool)}", flush=True)
+    if args.no_kill:
+        return
+    with tempfile.TemporaryDirectory() as folder:
+        killed, killed_s, ran = dask_envelope(settings, directions, args.workers, folder,
+                                              kill_after=trials // 3)
+    print(f"dask, worker killed: {killed_s:7.1f} s   ({ran} trials recorded)")
+    print(f"same envelope:       {cells(killed) == cells(pool)}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
