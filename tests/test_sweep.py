@@ -63,7 +63,8 @@ def slow_stub(scenario) -> dict:
 def starts_of(path: Path) -> list[tuple[float, int]]:
     if not path.exists():
         return []
-    return [(float(x), int(pid)) for x, pid in (line.split() for line in path.read_text().splitlines())]
+    lines = path.read_text().splitlines()
+    return [(float(x), int(pid)) for x, pid in (line.split() for line in lines)]
 
 
 @pytest.fixture(scope="module")
@@ -163,15 +164,16 @@ def test_resume_runs_only_the_missing_trials(client, tmp_path):
     assert len(done_first) == 3
     with open(results, "a") as f:
         f.write('{"key":"x=999","summ')  # the process died while writing a line
-    time.sleep(1.0)  # let the cancelled trials' sleep end before counting starts
-    starts.unlink()
+    # (the resumed trials count their starts in another file: a cancelled trial of the
+    # first run may still start late)
+    starts_resumed = tmp_path / "starts_resumed"
     progress = []
     with DaskSweep(results, {"x": "stub"}, client=client, resume=True,
                    progress=lambda d, n, t: progress.append((d, n))) as engine:
-        records = engine.run(stub_trials(xs, 0.05, starts), slow_stub)
+        records = engine.run(stub_trials(xs, 0.05, starts_resumed), slow_stub)
     assert (engine.ran, engine.resumed) == (len(xs) - 3, 3)
     missing = sorted(x for x in xs if f"x={x:g}" not in done_first)
-    assert sorted(x for x, _ in starts_of(starts)) == missing
+    assert sorted(x for x, _ in starts_of(starts_resumed)) == missing
     assert by_key(records) == expected(xs)
     header, on_file = read_results(results)
     assert by_key(on_file) == expected(xs) and len(on_file) == len(xs)
@@ -228,6 +230,12 @@ def test_the_envelope_on_dask_equals_the_rounds_and_resumes(client, tmp_path):
     assert cells(summary) == cells(reference)
     assert summary["num_trials"] == engine.ran == 4 * 5
     assert len(read_results(results)[1]) == 20
+    # every trial on file: the envelope (and its figure) from the file, no cluster needed
+    with DaskSweep(results, header, scheduler="tcp://127.0.0.1:9", resume=True) as engine:
+        again = survival_envelope(("hid", "baseline"), directions, settings, engine=engine,
+                                  trial=threshold_trial)
+    assert (engine.ran, engine.resumed) == (0, 20)
+    assert cells(again) == cells(reference)
 
     partial = tmp_path / "partial.jsonl"
 
