@@ -55,6 +55,8 @@ def main():
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--iterations", type=int, default=2)
     parser.add_argument("--directions", type=int, default=8, help="the first N of the 8")
+    parser.add_argument("--repeats", type=int, default=1,
+                        help="runs of each engine, alternating which goes first")
     parser.add_argument("--no-kill", action="store_true", help="skip the killed-worker run")
     args = parser.parse_args()
     settings = EnvelopeSettings(iterations=args.iterations)
@@ -63,18 +65,33 @@ def main():
     print(f"envelope: {len(directions)} directions x 2 controllers x {args.iterations + 1} "
           f"trials = {trials} trials, {args.workers} workers, ideal loop", flush=True)
 
-    start = time.perf_counter()
-    map_fn, close = process_pool_map(args.workers)
-    try:
-        pool = survival_envelope(("hid", "baseline"), directions, settings, map_fn=map_fn)
-    finally:
-        close()
-    pool_s = time.perf_counter() - start
-    print(f"process pool:        {pool_s:7.1f} s", flush=True)
+    def run_pool():
+        start = time.perf_counter()
+        map_fn, close = process_pool_map(args.workers)
+        try:
+            summary = survival_envelope(("hid", "baseline"), directions, settings, map_fn=map_fn)
+        finally:
+            close()
+        print(f"process pool:        {time.perf_counter() - start:7.1f} s", flush=True)
+        return summary, time.perf_counter() - start
 
-    with tempfile.TemporaryDirectory() as folder:
-        dask, dask_s, _ = dask_envelope(settings, directions, args.workers, folder)
-    print(f"dask LocalCluster:   {dask_s:7.1f} s   (dask / pool = {dask_s / pool_s:.2f})")
+    def run_dask():
+        with tempfile.TemporaryDirectory() as folder:
+            summary, seconds, _ = dask_envelope(settings, directions, args.workers, folder)
+        print(f"dask LocalCluster:   {seconds:7.1f} s", flush=True)
+        return summary, seconds
+
+    # on a shared machine the load drifts: the engines alternate (pool, dask, dask, pool, ...)
+    pool_s = dask_s = 0.0
+    for repeat in range(args.repeats):
+        order = (run_pool, run_dask) if repeat % 2 == 0 else (run_dask, run_pool)
+        for run in order:
+            summary, seconds = run()
+            if run is run_pool:
+                pool, pool_s = summary, pool_s + seconds
+            else:
+                dask, dask_s = summary, dask_s + seconds
+    print(f"total: pool {pool_s:.1f} s, dask {dask_s:.1f} s (dask / pool = {dask_s / pool_s:.2f})")
     print(f"same envelope:       {cells(dask) == cells(pool)}", flush=True)
     if args.no_kill:
         return
