@@ -379,3 +379,13 @@ def test_sweep_cli_runs_the_full_chain_and_resumes(tmp_path, capsys):
     assert "actuation: hydraulic" in header["base_scenario"]  # the full chain
     assert cli_main(argv + ["--resume"]) == 0
     assert "2 trials (0 run, 2 from the file)" in capsys.readouterr().out
+
+
+def test_envelope_cli_checks_the_engine_options(tmp_path, capsys):
+    def error(*argv):
+        assert cli_main(["envelope", *argv, "--output-dir", str(tmp_path)]) == 2
+        return capsys.readouterr().err
+    assert "need --engine dask" in error("--engine", "process-pool", "--resume")
+    assert "--resume" in error("--resume")  # nothing to resume
+    assert "127.0.0.1 or localhost only" in error("--dashboard", "0.0.0.0:8787")
+    assert not (tmp_path / "trials.jsonl").exists()
