@@ -389,3 +389,21 @@ def test_envelope_cli_checks_the_engine_options(tmp_path, capsys):
     assert "--resume" in error("--resume")  # nothing to resume
     assert "127.0.0.1 or localhost only" in error("--dashboard", "0.0.0.0:8787")
     assert not (tmp_path / "trials.jsonl").exists()
+
+
+def test_the_results_file_keeps_an_old_sweep_and_names_a_broken_line(tmp_path):
+    from hid_drake.experiments.sweep import ResultsFile
+    path = tmp_path / "trials.jsonl"
+    first = ResultsFile(path, {"sweep": 1})
+    first.append({"key": "a", "fields": {}, "summary": {"survived": True}})
+    first.close()
+    old_text = path.read_text()
+    ResultsFile(path, {"sweep": 2}).close()  # a new sweep without resume: the old one kept
+    assert (tmp_path / "trials.jsonl.previous").read_text() == old_text
+    assert read_results(path) == ({"sweep": 2}, [])
+    path.write_text(old_text.replace('"key"', '"kee"') + '{"key":"b"}\n')
+    with pytest.raises(ValueError, match=r"trials.jsonl:2: not a trial record"):
+        read_results(path)
+    path.write_text('{"sweep": 1}\n')
+    with pytest.raises(ValueError, match=r"trials.jsonl:1: not a sweep results file"):
+        read_results(path)
