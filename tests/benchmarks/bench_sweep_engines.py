@@ -7,7 +7,9 @@ run on the same number of workers; then the Dask run again with a worker process
 
 (the controller alone on the ideal loop, as `hid-drake envelope` without --full-chain;
 ``--iterations`` below the CLI's default makes the bisection coarser: rounds =
-iterations + 1 trials per (controller, direction)).
+iterations + 1 trials per (controller, direction)). Dask's workers start with
+OMP_NUM_THREADS=1 (and MKL's and OpenBLAS's), the pool's with the machine's default: set
+them to 1 for both to compare the engines alone.
 """
 
 import argparse
