@@ -33,6 +33,7 @@ from hid_drake.cli import (
     robot_sim,
     robots,
     step,
+    sweep,
     track,
 )
 from hid_drake.cli.common import (
@@ -58,8 +59,8 @@ controller over LCM (hardware, robot-sim, lcm-loopback; README: 'Deployment').
 
 
 #: The subcommands, in the order of ``hid-drake --help``.
-COMMANDS = (balance, track, step, envelope, compare, model_error, report, robots, robot_check,
-            hardware, robot_sim, lcm_loopback)
+COMMANDS = (balance, track, step, envelope, sweep, compare, model_error, report, robots,
+            robot_check, hardware, robot_sim, lcm_loopback)
 
 
 def _stem(value) -> str:
@@ -124,7 +125,9 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = parser.parse_args(argv)
-        if args.command in RUN_VARIANTS:
+        # a resumed envelope continues in the run folder given as --output-dir; hid-drake
+        # sweep writes into --output-dir itself (its trials.jsonl is the record, resumable)
+        if args.command in RUN_VARIANTS and not getattr(args, "resume", False):
             code = run_in_own_folder(args, argv, RUN_VARIANTS[args.command](args),
                                      _scenario_yaml(args))
         else:
