@@ -1234,4 +1234,6 @@ def test_full_chain_a_frozen_knee_encoder_is_detected_before_the_robot_falls():
     damp = [t for t in transitions if t.to_mode == DAMP]
     assert damp and damp[0].reason == R.FROZEN_ENCODER, transitions
     assert 0.25 < damp[0].time < 1.5, damp
-    assert run.summary["survived"], run.summary["survival_checks"]
+    # held by its valves after the damp, the robot stays up (it is not "settled": the
+    # controller's torques no longer reach the joints once damped)
+    assert run.summary["upright"], run.summary["survival_checks"]
