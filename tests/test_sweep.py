@@ -284,7 +284,8 @@ def test_grid_trials_set_typed_fields_on_copies():
         assert t.scenario.friction == t.fields["friction"] and type(t.scenario.friction) is float
         assert t.scenario.sensor_config.seed == 7 and t.scenario.plant_config.time_step == 0.002
         assert t.scenario.meshcat is False
-    assert base.pushes[0].force == 100.0 and base.friction == 1.0 and base.meshcat is True
+    assert (base.pushes[0].force == 100.0 and base.friction == BalanceScenario().friction
+            and base.meshcat is True)   # the base itself is left as it was
 
 
 @pytest.mark.parametrize("setting, message", [
