@@ -75,7 +75,9 @@ def bench_station_tick(ticks: int):
     robot = robot_interface(description)
     n, c = robot.num_joints, robot.num_contacts
     rng = np.random.default_rng(0)
-    messages = [make_status_message(robot.joint_names, rng.normal(size=n), rng.normal(size=n),
+    # joint positions inside every joint's limits (the decoder rejects a status out of range)
+    messages = [make_status_message(robot.joint_names, rng.uniform(0.0, 0.1, size=n),
+                                    rng.normal(size=n),
                                     rng.normal(size=n) * 100, IMU_AT_REST,
                                     rng.normal(size=6 * c), utime=1000 * k, sequence=k + 1
                                     ).encode() for k in range(ticks)]
