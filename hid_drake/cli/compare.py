@@ -52,6 +52,9 @@ def run(args) -> int:
         raise UserError(f"--priority-ratio {args.priority_ratio:g}: must be >= 1")
     output_dir = check_output_dir(args.output_dir)
     bar = None if args.quiet else Progress(sys.stderr)
+    if bar is not None:   # the first progress line comes when a first run is in
+        print(f"compare: the cascade and one weighted QP ({args.hierarchy}), each simulated "
+              f"and then replayed ...", file=sys.stderr, flush=True)
     summary = compare_formulations(args.hierarchy, args.priority_ratio,
                                    hard_constraints=not args.soft_constraints, short=args.short,
                                    replay_stride=args.replay_stride, progress=None if bar is None else bar.trials,

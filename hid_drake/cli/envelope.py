@@ -82,6 +82,12 @@ def run(args) -> int:
     controllers = ("hid", "baseline") if args.controllers == "both" else (args.controllers,)
     from hid_drake.diagrams.scenario import IDEAL_LOOP
     chain = dict(IDEAL_LOOP) if args.ideal_loop else {}
+    if not args.quiet:   # the first progress line comes when a first trial is in
+        cells = len(controllers) * len(args.directions)
+        print(f"envelope: {cells} bisections of up to {args.iterations + 1} trials each on the "
+              f"{'ideal loop' if args.ideal_loop else 'full chain'} ({args.engine}, "
+              f"{args.scheduler or f'{args.workers} worker(s)'}) ...", file=sys.stderr,
+              flush=True)
     if args.engine == "dask":
         from hid_drake.cli.sweep import open_engine
         from hid_drake.experiments.envelope import envelope_header, push_trial
