@@ -73,6 +73,16 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
+def announce(args, controllers) -> None:
+    """What runs, said at once (the first progress line comes when a first trial is in)."""
+    if not args.quiet:
+        cells = len(controllers) * len(args.directions)
+        print(f"envelope: {cells} bisections of up to {args.iterations + 1} trials each on the "
+              f"{'ideal loop' if args.ideal_loop else 'full chain'} ({args.engine}, "
+              f"{args.scheduler or f'{args.workers} worker(s)'}) ...", file=sys.stderr,
+              flush=True)
+
+
 def run(args) -> int:
     from hid_drake.experiments.envelope import EnvelopeSettings, survival_envelope, \
         write_envelope_outputs
@@ -82,17 +92,12 @@ def run(args) -> int:
     controllers = ("hid", "baseline") if args.controllers == "both" else (args.controllers,)
     from hid_drake.diagrams.scenario import IDEAL_LOOP
     chain = dict(IDEAL_LOOP) if args.ideal_loop else {}
-    if not args.quiet:   # the first progress line comes when a first trial is in
-        cells = len(controllers) * len(args.directions)
-        print(f"envelope: {cells} bisections of up to {args.iterations + 1} trials each on the "
-              f"{'ideal loop' if args.ideal_loop else 'full chain'} ({args.engine}, "
-              f"{args.scheduler or f'{args.workers} worker(s)'}) ...", file=sys.stderr,
-              flush=True)
     if args.engine == "dask":
         from hid_drake.cli.sweep import open_engine
         from hid_drake.experiments.envelope import envelope_header, push_trial
         header = envelope_header(controllers, args.directions, settings, push_trial, **chain)
         engine, bar = open_engine(args, output_dir, header)
+        announce(args, controllers)
         try:
             with engine:
                 summary = survival_envelope(controllers, args.directions, settings,
@@ -107,6 +112,7 @@ def run(args) -> int:
     else:
         if args.scheduler or args.resume or args.dashboard is not None:
             raise UserError("--scheduler, --resume and --dashboard need --engine dask")
+        announce(args, controllers)
         bar = None if args.quiet else Progress(sys.stderr)
         summary = survival_envelope(controllers, args.directions, settings, workers=args.workers,
                                     progress=None if bar is None else bar.trials, **chain)
