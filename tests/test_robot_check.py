@@ -55,3 +55,9 @@ def test_a_configuration_error_is_one_line_with_exit_code_2(tmp_path, capsys):
     assert main(["robot-check", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "l_kneee" in err[0], err
+
+
+def test_an_unknown_hierarchy_is_one_line_with_exit_code_2(capsys):
+    assert main(["robot-check", "sarcos_lower_body", "--hierarchy", "table2_balanse"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--hierarchy table2_balanse" in err[0] and "table2_balance" in err[0], err

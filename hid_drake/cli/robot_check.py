@@ -42,10 +42,9 @@ def _world_polygon(plant, context, frame_name, polygon):
 
 def _margin(hull: np.ndarray, point: np.ndarray) -> float:
     """Signed distance of ``point`` inside the CCW polygon ``hull`` (negative: outside)."""
-    edges = np.roll(hull, -1, axis=0) - hull
-    normals = np.column_stack([edges[:, 1], -edges[:, 0]])
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    return float(np.min(np.einsum("ij,ij->i", normals, hull) - normals @ point))
+    from hid_drake.tasks.physics import polygon_halfspaces
+    normals, offsets = polygon_halfspaces(hull)
+    return float(np.min(offsets - normals @ point))
 
 
 def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
@@ -135,6 +134,8 @@ def _figure(facts: dict, path: Path) -> Path:
 
 
 def run(args) -> int:
+    from hid_drake.cli.common import check_hierarchy
+    check_hierarchy(args.hierarchy, "--hierarchy")
     try:
         facts = check_robot(args.robot, args.hierarchy)
     except (ValueError, FileNotFoundError) as e:

@@ -17,6 +17,7 @@ the sequence from 5 ticks after lift-off, in single support). All on the ideal l
 from __future__ import annotations
 
 import argparse
+import contextlib
 
 import numpy as np
 
@@ -27,7 +28,9 @@ from hid_drake.hqp import solver as solver_module
 FIELDS = ("A", "a", "B", "b", "inequality_weights", "equality_weights")
 
 
-def record(hierarchy, duration, force, push_direction=0.0):
+@contextlib.contextmanager
+def recorded_stacks():
+    """The level stacks of every HierarchicalQpSolver.solve while the block runs."""
     stacks = []
     original = solver_module.HierarchicalQpSolver.solve
 
@@ -37,32 +40,26 @@ def record(hierarchy, duration, force, push_direction=0.0):
 
     solver_module.HierarchicalQpSolver.solve = recording
     try:
+        yield stacks
+    finally:
+        solver_module.HierarchicalQpSolver.solve = original
+
+
+def record(hierarchy, duration, force, push_direction=0.0):
+    with recorded_stacks() as stacks:
         scenario = BalanceScenario(**IDEAL_LOOP, hierarchy=hierarchy, duration=duration, meshcat=False,
                                    pushes=[PushScenario(start_time=0.5, duration=0.1, force=force,
                                                         direction_deg=push_direction)])
         run_balance(scenario)
-    finally:
-        solver_module.HierarchicalQpSolver.solve = original
     return stacks
 
 
 def record_step(hierarchy):
     """The stacks of one step of humanoid25 (ideal loop), and the index of the first
     single-support tick (fewer decision variables: one contact's wrench less)."""
-    from hid_drake.diagrams.scenario import IDEAL_LOOP as ideal
     from hid_drake.experiments.stepping import run_stepping
-    stacks = []
-    original = solver_module.HierarchicalQpSolver.solve
-
-    def recording(self, levels, warm_start=None, validate=True, details=True):
-        stacks.append([{f: getattr(lv, f) for f in FIELDS} | {"name": lv.name} for lv in levels])
-        return original(self, levels, warm_start, validate, details)
-
-    solver_module.HierarchicalQpSolver.solve = recording
-    try:
-        run_stepping(num_steps=1, compare_formulations=False, hierarchy=hierarchy, **ideal)
-    finally:
-        solver_module.HierarchicalQpSolver.solve = original
+    with recorded_stacks() as stacks:
+        run_stepping(num_steps=1, compare_formulations=False, hierarchy=hierarchy, **IDEAL_LOOP)
     sizes = [next(np.shape(lv[m])[1] for lv in levels for m in ("A", "B") if lv[m] is not None)
              for levels in stacks]
     lift_off = next(k for k, n in enumerate(sizes) if n < sizes[0])
