@@ -7,13 +7,14 @@ import pytest
 from pydrake.geometry import (AddCompliantHydroelasticProperties, AddContactMaterial,
                               AddRigidHydroelasticProperties, Box, HalfSpace,
                               ProximityProperties, Sphere)
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.plant import (AddMultibodyPlantSceneGraph, ContactModel,
                                      CoulombFriction, MultibodyPlant)
 from pydrake.multibody.tree import FixedOffsetFrame, SpatialInertia, UnitInertia
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from hid_drake import _core
 from hid_drake.systems.foot_wrench_sensor import FootWrenchSensor, center_of_pressure
 
 G = 9.81
@@ -176,3 +177,27 @@ def test_validation():
         assert s.HasOutputPort(name)
     for name in ("contact_results", "plant_state"):
         assert s.HasInputPort(name)
+
+
+def test_sole_wrench_sums_against_numpy_on_rotated_soles():
+    """The core's sums and change of frame against numpy: random forces, points, moments,
+    three soles with random rotations; the wrench is about each sole origin, in its frame."""
+    rng = np.random.default_rng(4)
+    k, c = 9, 3
+    owner = rng.integers(0, c, k).astype(np.int32)
+    forces, points, moments = rng.normal(size=(k, 3)), rng.normal(size=(k, 3)), rng.normal(size=(k, 3))
+    rotations = np.array([RotationMatrix(RollPitchYaw(rng.uniform(-3, 3, 3))).matrix() for _ in range(c)])
+    origins = rng.normal(size=(c, 3))
+    out = np.empty(6 * c)
+    _core.sole_wrenches(owner, forces, points, moments, rotations, origins, out)
+    for s in range(c):
+        mine = owner == s
+        f = forces[mine].sum(axis=0)
+        m = (np.cross(points[mine] - origins[s], forces[mine]) + moments[mine]).sum(axis=0)
+        np.testing.assert_allclose(out[6 * s:6 * s + 6], np.r_[rotations[s].T @ f, rotations[s].T @ m],
+                                   rtol=1e-13, atol=1e-13)
+    owner[0] = c
+    with pytest.raises(ValueError, match="owner"):
+        _core.sole_wrenches(owner, forces, points, moments, rotations, origins, out)
+    with pytest.raises(ValueError, match="out"):
+        _core.sole_wrenches(owner[:0], forces[:0], points[:0], moments[:0], rotations, origins, np.empty(5))

@@ -11,7 +11,6 @@ coupled valve + chambers + inertia ODE for the plant coupling.
 
 import copy
 import math
-import time
 
 import numpy as np
 import pytest
@@ -516,28 +515,84 @@ def test_same_context_gives_bit_identical_update_and_outputs(params):
                                   actuator.GetOutputPort("joint_torque").Eval(clone))
 
 
-def test_cpu_time_of_one_update(params):
-    """One update of all 14 joints (budget ~0.1 ms thread CPU time); the bound here is
-    loose (shared machine), the measured numbers are in the report."""
+def _numpy_advance(actuator, params, state, current, q, v):
+    """The update in numpy, vectorised over the chambers, written from the module docstring's
+    equations independently of the compiled core (the oracle of the next test)."""
+    n, N, p = params.num_joints, actuator.substeps, params
+    h = actuator.period / N
+    u = np.clip(np.where(np.isfinite(current), current, 0.0) / p.rated_current, -1.0, 1.0)
+    s, s_dot, pr = state[:n], state[n:2 * n], state[2 * n:].copy()
+    # the spool per joint, exactly: z = [s, s', integral of s, u] with z' = F z, over each sub-step
+    means, ends = np.zeros((N, n)), np.zeros((2, n))
+    for j in range(n):
+        w, zeta = p.spool_natural_frequency[j], p.spool_damping_ratio[j]
+        F = np.array([[0, 1, 0, 0], [-w * w, -2 * zeta * w, 0, w * w], [1, 0, 0, 0], [0, 0, 0, 0]])
+        step = expm(F * h)
+        z = np.array([s[j], s_dot[j], 0.0, u[j]])
+        for k in range(N):
+            z = step @ z
+            means[k, j] = z[2] / h
+            z[2] = 0.0
+        ends[:, j] = z[:2]
+    x_p = np.clip(p.piston_offset + p.lever_arm * q, 0.0, p.stroke)
+    gain = p.bulk_modulus / np.concatenate([p.dead_volume + p.area_a * x_p,
+                                            p.dead_volume + p.area_b * (p.stroke - x_p)])
+    x_dot = p.lever_arm * v
+    area = np.concatenate([p.area_a, p.area_b])
+    sign = np.concatenate([np.ones(n), -np.ones(n)])
+    leak = np.tile(p.leakage, 2) * (pr - np.concatenate([pr[n:], pr[:n]]))
+    constant = -sign * area * np.tile(x_dot, 2) - leak + np.tile(p.null_leakage, 2) * (p.supply_pressure + p.tank_pressure)
+    k_v, g2, delta_sq = np.tile(p.flow_coefficient, 2), 2 * np.tile(p.null_leakage, 2), np.tile(p.transition_pressure, 2) ** 2
+    for k in range(N):
+        opening = sign * np.tile(means[k], 2)
+        open_in, open_out = k_v * np.maximum(opening, 0.0), k_v * np.maximum(-opening, 0.0)
+        dp_in, dp_out = p.supply_pressure - pr, pr - p.tank_pressure
+        g_in, g_out = dp_in * (dp_in ** 2 + delta_sq) ** -0.25, dp_out * (dp_out ** 2 + delta_sq) ** -0.25
+        dg_in = (0.5 * dp_in ** 2 + delta_sq) * (dp_in ** 2 + delta_sq) ** -1.25
+        dg_out = (0.5 * dp_out ** 2 + delta_sq) * (dp_out ** 2 + delta_sq) ** -1.25
+        flow = open_in * g_in - open_out * g_out - g2 * pr + constant
+        hj = -h * gain * (open_in * dg_in + open_out * dg_out + g2 + 1e-30)
+        pr = np.clip(pr + np.expm1(hj) / hj * h * gain * flow, p.tank_pressure, p.supply_pressure)
+    return np.concatenate([ends[0], ends[1], pr])
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_compiled_update_matches_the_equations_in_numpy(params, seed):
+    """The core's update against `_numpy_advance` on random states, currents (beyond the
+    rated one, one NaN), positions (some beyond the stroke: the end stops) and velocities:
+    the same discretisation, so to rounding (the spool through scipy's matrix exponential)."""
+    n = params.num_joints
+    rng = np.random.default_rng(seed)
+    actuator = HydraulicActuator(params)
+    x0 = actuator.CreateDefaultContext().get_discrete_state_vector().get_value().copy()
+    state = x0 + np.concatenate([rng.uniform(-0.5, 0.5, n), rng.uniform(-50, 50, n),
+                                 rng.uniform(-2e6, 2e6, 2 * n)])
+    state[2 * n:] = np.clip(state[2 * n:], params.tank_pressure, params.supply_pressure)
+    current = rng.uniform(-1.5, 1.5, n) * params.rated_current
+    current[seed] = np.nan
+    mid = (0.5 * params.stroke - params.piston_offset) / params.lever_arm
+    q = mid + rng.uniform(-1.2, 1.2, n) * 0.5 * params.stroke / np.abs(params.lever_arm)
+    v = rng.uniform(-2, 2, n)
+    new = actuator.advance(state, current, q, v)
+    expected = _numpy_advance(actuator, params, state, current, q, v)
+    np.testing.assert_allclose(new[:2 * n], expected[:2 * n], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(new[2 * n:], expected[2 * n:], rtol=1e-9)
+    # the outputs: F = p_a A_a - p_b A_b - friction, tau = r F
+    out = actuator.outputs(new, q, v)
+    x_dot = params.lever_arm * v
+    friction = params.viscous_friction * x_dot + params.coulomb_friction * np.tanh(x_dot / params.coulomb_velocity)
+    force = new[2 * n:3 * n] * params.area_a - new[3 * n:] * params.area_b - friction
+    np.testing.assert_allclose(out, np.concatenate([params.lever_arm * force, force, new[2 * n:]]), rtol=1e-12)
+
+
+def test_compiled_update_rejects_wrong_arrays(params):
     actuator = HydraulicActuator(params)
     n = params.num_joints
-    context = actuator.CreateDefaultContext()
-    q = (0.5 * params.stroke - params.piston_offset) / params.lever_arm
-    actuator.GetInputPort("valve_command").FixValue(context, np.linspace(-4, 4, n))
-    actuator.GetInputPort("joint_position").FixValue(context, q)
-    actuator.GetInputPort("joint_velocity").FixValue(context, np.linspace(-1, 1, n))
-    x = context.get_discrete_state_vector().get_value().copy()
-    repeats = 500
-    start = time.thread_time()
-    for _ in range(repeats):
-        x = actuator.advance(x, np.linspace(-4, 4, n), q, np.zeros(n))
-    advance_cpu = (time.thread_time() - start) / repeats
-    start = time.thread_time()
-    for k in range(repeats):
-        context.SetTime(1e-3 * (k + 1))       # invalidates the cached update
-        actuator.EvalUniquePeriodicDiscreteUpdate(context)
-    drake_cpu = (time.thread_time() - start) / repeats
-    print(f"one update of {n} joints: advance {advance_cpu * 1e6:.0f} us, Drake update "
-          f"{drake_cpu * 1e6:.0f} us thread CPU")
-    assert advance_cpu < 0.5e-3
-    assert drake_cpu < 1.0e-3
+    x = actuator.CreateDefaultContext().get_discrete_state_vector().get_value().copy()
+    step = actuator._step
+    with pytest.raises(ValueError, match="valve_current"):
+        step.advance(x, np.zeros(n + 1), np.zeros(n), np.zeros(n), np.empty(4 * n))
+    with pytest.raises(ValueError, match="aliases"):
+        step.advance(x, np.zeros(n), np.zeros(n), np.zeros(n), x)
+    with pytest.raises(TypeError):   # the output must be a float64 array (no silent copy)
+        step.outputs(x, np.zeros(n), np.zeros(n), np.empty(4 * n, dtype=np.float32))

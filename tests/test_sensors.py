@@ -20,6 +20,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 from pydrake.systems.sensors import Accelerometer, Gyroscope
 
+from hid_drake import _core
 from hid_drake.robots import add_ground, add_robot, load_robot_description, standing_state
 from hid_drake.systems.sensors import (
     FootForceTorqueConfig,
@@ -484,6 +485,42 @@ def test_counter_based_generator_is_a_pure_function():
     assert not np.allclose(a, standard_normal_samples(7, 2, 124, 10))
     # a longer draw starts with the shorter one (no overlap between samples k and k + 1)
     np.testing.assert_array_equal(standard_normal_samples(7, 2, 123, 30)[:10], a)
+
+
+def test_generator_is_numpys_philox_stream_through_box_muller():
+    """The compiled generator against an independent computation: numpy's own Philox4x64-10
+    (its raw words for key = seed, counter = (0, k, stream, 0)), turned into normals by
+    Box-Muller in numpy."""
+    seed, stream, k, size = 2 ** 40 + 17, 3, 987654, 11
+    words = np.random.Philox(key=seed, counter=[0, k, stream, 0]).random_raw(12)
+    u = ((words >> np.uint64(11)).astype(float) + 1.0) * 2.0 ** -53    # (0, 1]
+    radius, angle = np.sqrt(-2.0 * np.log(u[0::2])), 2.0 * np.pi * u[1::2]
+    expected = np.column_stack([radius * np.cos(angle), radius * np.sin(angle)]).ravel()[:size]
+    np.testing.assert_allclose(standard_normal_samples(seed, stream, k, size), expected, rtol=1e-14, atol=1e-15)
+    assert tuple(int(w) for w in words[:4]) == _core.philox4x64(1, k, stream, 0, seed, 0)
+
+
+def test_generator_draws_standard_normal_numbers():
+    """Across 40,000 samples of 4 numbers: mean 0, variance 1, the normal's tail fractions
+    and no correlation between the numbers of a draw or successive samples."""
+    draws = np.array([standard_normal_samples(11, 1, k, 4) for k in range(40000)])
+    x = draws.ravel()
+    n = x.size
+    assert abs(x.mean()) < 4 / math.sqrt(n)
+    assert abs(x.var() - 1.0) < 4 * math.sqrt(2 / n)
+    for threshold, tail in ((1.0, 0.3173), (2.0, 0.0455), (3.0, 0.0027)):
+        fraction = np.mean(np.abs(x) > threshold)
+        assert abs(fraction - tail) < 4 * math.sqrt(tail * (1 - tail) / n), (threshold, fraction)
+    correlation = np.corrcoef(np.column_stack([draws, np.roll(draws[:, 0], 1)]).T)
+    off_diagonal = correlation[~np.eye(5, dtype=bool)]
+    assert np.all(np.abs(off_diagonal) < 4 / math.sqrt(draws.shape[0]))
+
+
+def test_generator_needs_a_float_output_array():
+    with pytest.raises(TypeError):
+        _core.standard_normals(1, 1, 0, np.zeros(4, dtype=np.float32))
+    with pytest.raises(TypeError):
+        _core.standard_normals(-1, 1, 0, np.zeros(4))
 
 
 def test_readings_are_reproducible_by_seed():

@@ -15,6 +15,7 @@ namespace nb = nanobind;
 using namespace nb::literals;
 
 namespace hid_drake {
+void BindSimulation(nb::module_& m);  // bindings_simulation.cpp
 namespace {
 
 using Matrix2 = nb::ndarray<const double, nb::ndim<2>, nb::c_contig, nb::device::cpu>;
@@ -167,7 +168,9 @@ int SolveFromPython(Cascade& cascade, nb::list levels, nb::list seeds, nb::objec
 
 NB_MODULE(_core, m) {
   using namespace hid_drake;
-  m.doc() = "The compiled core of hid_drake: the hierarchical QP cascade (Eqs. 5-11).";
+  m.doc() = "The compiled core of hid_drake: the hierarchical QP cascade (Eqs. 5-11), the built-in "
+            "tasks' rows, and the simulated hardware's arithmetic (sensor noise, hydraulics).";
+  BindSimulation(m);
   // Cascades live inside Drake Contexts (pybind11-owned cache entries) that the interpreter
   // may not destroy before nanobind's shutdown check: its "leaked instances" warning would
   // then be printed at the exit of every script that still holds a diagram. The process is

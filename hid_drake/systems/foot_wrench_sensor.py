@@ -15,9 +15,12 @@ from pydrake.common.value import AbstractValue, Value
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from hid_drake import _core
+
 __all__ = ["FootWrenchSensor", "center_of_pressure", "DEFAULT_MIN_NORMAL_FORCE"]
 
 DEFAULT_MIN_NORMAL_FORCE = 1.0  # [N]; below this the CoP is reported as NaN
+_NO_MOMENT = np.zeros(3)        # a point contact's moment about its point
 
 
 def center_of_pressure(wrench_S: np.ndarray, min_normal_force: float = DEFAULT_MIN_NORMAL_FORCE
@@ -43,7 +46,9 @@ class FootWrenchSensor(LeafSystem):
     the sole centre on the sole plane, z up) the wrench is the sum of all contact forces
     acting on the bodies rigidly welded to S's body (the foot link and the sole link, so
     collision geometry on either counts), shifted to S's origin and expressed in S, in the
-    paper's order [f; m] (Drake's SpatialForce is [m; f]).
+    paper's order [f; m] (Drake's SpatialForce is [m; f]).  The contact forces are read
+    from the results in Python; their sums and the change of frame are the compiled
+    core's (`_core.sole_wrenches`).
 
     Handles both contact-result flavours: point pairs (``point_pair_contact_info``; this is
     what a discrete SAP plant with point contact, e.g. spheres on a half-space, reports in
@@ -140,7 +145,9 @@ class FootWrenchSensor(LeafSystem):
     # -- computation ----------------------------------------------------------------
 
     def _world_forces(self, results: ContactResults):
-        """Yields (contact index, force on that foot f_W, application point p_W[, moment])."""
+        """(owners, forces f_W, application points p_W, moments about the points) of every
+        contact force on a foot: lists, one entry per (contact, foot) pair."""
+        owners, forces, points, moments = [], [], [], []
         b2c = self._body_to_contact
         for k in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(k)
@@ -150,10 +157,12 @@ class FootWrenchSensor(LeafSystem):
                 continue  # unrelated contact, or internal to one foot
             f_B = info.contact_force()  # force on body B, world frame
             p = info.contact_point()
-            if ib is not None:
-                yield ib, f_B, p
-            if ia is not None:
-                yield ia, -f_B, p
+            for owner, f in ((ib, f_B), (ia, -f_B)):
+                if owner is not None:
+                    owners.append(owner)
+                    forces.append(f)
+                    points.append(p)
+                    moments.append(_NO_MOMENT)
         g2c = self._geometry_to_contact
         for k in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(k)
@@ -165,37 +174,26 @@ class FootWrenchSensor(LeafSystem):
             F_Ac_W = info.F_Ac_W()
             p = np.asarray(surface.centroid())
             tau, f = np.asarray(F_Ac_W.rotational()), np.asarray(F_Ac_W.translational())
-            if ia is not None:
-                yield ia, f, p, tau
-            if ib is not None:
-                yield ib, -f, p, -tau
+            for owner, sign in ((ia, 1.0), (ib, -1.0)):
+                if owner is not None:
+                    owners.append(owner)
+                    forces.append(sign * f)
+                    points.append(p)
+                    moments.append(sign * tau)
+        return owners, forces, points, moments
 
     def _calc_wrench_cache(self, context, value):
         plant = self._plant
         scratch = self._scratch_entry.get_mutable_cache_entry_value(context) \
             .GetMutableValueOrThrow()
         plant.SetPositionsAndVelocities(scratch, self._state_port.Eval(context))
-        results = self._results_port.Eval(context)
-        c = len(self._contacts)
-        f_W = np.zeros((c, 3))
-        m_W = np.zeros((c, 3))  # about each sole origin
         poses = [fr.CalcPoseInWorld(scratch) for fr in self._frames]
-        p_WS = np.array([X.translation() for X in poses])
-        items = list(self._world_forces(results))
-        if items:
-            index = np.array([item[0] for item in items])
-            forces = np.array([item[1] for item in items])
-            points = np.array([item[2] for item in items])
-            np.add.at(f_W, index, forces)
-            np.add.at(m_W, index, np.cross(points - p_WS[index], forces))
-            for item in items:
-                if len(item) == 4:  # hydroelastic: the moment about the centroid
-                    m_W[item[0]] += item[3]
-        out = np.zeros(6 * c)
-        for i, X in enumerate(poses):
-            R_SW = X.rotation().matrix().T
-            out[6 * i:6 * i + 3] = R_SW @ f_W[i]
-            out[6 * i + 3:6 * i + 6] = R_SW @ m_W[i]
+        owners, forces, points, moments = self._world_forces(self._results_port.Eval(context))
+        out = np.zeros(6 * len(self._contacts))
+        if owners:
+            _core.sole_wrenches(np.array(owners, dtype=np.int32), np.array(forces), np.array(points),
+                                np.array(moments), np.array([X.rotation().matrix() for X in poses]),
+                                np.array([X.translation() for X in poses]), out)
         value.set_value(out)
 
     def _wrenches(self, context) -> np.ndarray:

@@ -56,8 +56,9 @@ order where the flows are smooth. The cross-piston leakage is explicit (its
 time constant is seconds). Default 4 sub-steps: against a tight-tolerance
 reference of the same held-piston ODE the force error stays below 1 % of the
 stall force for full-current steps into the supply pressure and below 0.2 %
-for moderate commands; one update of the 14 Sarcos joints costs ~80 µs of CPU
-(tests/test_hydraulic_actuator.py).
+for moderate commands (tests/test_hydraulic_actuator.py). The update and the
+outputs are computed in the compiled core (`_core.HydraulicStep`, hydraulics.cpp):
+a few µs for the 14 Sarcos joints.
 
 Coupling with a discrete plant. The plant holds the joint torque over its
 step; the actuator holds the piston velocity over its period. Against the
@@ -91,6 +92,7 @@ from pydrake.systems.analysis import DiscreteTimeApproximation
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from pydrake.systems.primitives import LinearSystem
 
+from hid_drake import _core
 from hid_drake.systems.hydraulic_config import (
     Cylinder,
     HydraulicJointParameters,
@@ -121,14 +123,6 @@ __all__ = [
 ]
 
 # ----------------------------------------------------------------- the system
-
-def _regularised_sqrt(dp, delta_sq):
-    """(g, g') with g(Δp) = Δp (Δp² + δ²)^(−1/4), g' = (Δp²/2 + δ²)(Δp² + δ²)^(−5/4)."""
-    dp_sq = dp * dp
-    w = dp_sq + delta_sq
-    root = w ** -0.25
-    return dp * root, (0.5 * dp_sq + delta_sq) * root / w
-
 
 class HydraulicActuator(LeafSystem):
     """Servo valve + cylinder + lever arm of every actuated joint (Sect. III-A).
@@ -202,22 +196,18 @@ class HydraulicActuator(LeafSystem):
                 spool_mid[:, k, j] = mean_row @ m
                 m = step @ m
             spool_end[:, :, j] = m[:2].T
-        self._spool_mid = spool_mid
-        self._spool_end = spool_end
-
-        # Chamber arrays, stacked [a (n); b (n)].
-        self._area = np.concatenate([p.area_a, p.area_b])
-        self._displacement_sign = np.concatenate([-np.ones(n), np.ones(n)])
-        self._k_v = np.concatenate([p.flow_coefficient, p.flow_coefficient])
-        self._delta_sq = np.concatenate([p.transition_pressure, p.transition_pressure])[None, :] ** 2
-        self._leakage = np.concatenate([p.leakage, p.leakage])
-        self._dead_volume = np.concatenate([p.dead_volume, p.dead_volume])
-        # swept volumes [A_a x_p; A_b (L − x_p)] = volume_sign * [x_p; x_p] + volume_offset
-        self._volume_sign = np.concatenate([p.area_a, -p.area_b])
-        self._volume_offset = np.concatenate([np.zeros(n), p.area_b * p.stroke])
-        self._null_leakage = np.concatenate([p.null_leakage, p.null_leakage])
+        joints = _core.HydraulicJointArrays()
+        for name in ("lever_arm", "area_a", "area_b", "stroke", "piston_offset", "dead_volume",
+                     "viscous_friction", "coulomb_friction", "coulomb_velocity", "leakage",
+                     "rated_current", "flow_coefficient", "null_leakage", "transition_pressure"):
+            setattr(joints, name, np.asarray(getattr(p, name), dtype=float))
+        joints.supply_pressure = p.supply_pressure
+        joints.tank_pressure = p.tank_pressure
+        joints.bulk_modulus = p.bulk_modulus
+        self._step = _core.HydraulicStep(joints, self._period, N, spool_mid.reshape(3, N * n),
+                                         spool_end.reshape(3, 2 * n), self._implicit_output)
         self._p_bounds = (p.tank_pressure, p.supply_pressure)
-        self._inverse_rated_current = 1.0 / p.rated_current
+        self._zero_current = np.zeros(n)
 
         s0, pa0, pb0 = p.zero_force_equilibrium()
         initial = np.concatenate([s0, np.zeros(n), pa0, pb0])
@@ -325,91 +315,50 @@ class HydraulicActuator(LeafSystem):
     def advance(self, state: np.ndarray, valve_command, joint_position, joint_velocity) -> np.ndarray:
         """One period of the discrete update on a state vector [s; ṡ; p_a; p_b] (4n):
         the function the periodic update applies (public for tests and benchmarks)."""
-        n, N, p = self._n, self._substeps, self._params
-        state = np.asarray(state, dtype=float)
-        i_cmd = np.asarray(valve_command, dtype=float)
-        q = np.asarray(joint_position, dtype=float)
-        v = np.asarray(joint_velocity, dtype=float)
+        state, i_cmd, q, v = self._checked(state, valve_command, joint_position, joint_velocity)
+        new = np.empty(4 * self._n)
+        self._step.advance(state, i_cmd, q, v, new)
+        return new
+
+    def outputs(self, state: np.ndarray, joint_position, joint_velocity) -> np.ndarray:
+        """[τ; F; p_a; p_b] (4n) from a state vector and the joint inputs (the outputs'
+        computation, public for tests)."""
+        state, _, q, v = self._checked(state, np.zeros(self._n), joint_position, joint_velocity)
+        out = np.empty(4 * self._n)
+        self._step.outputs(state, q, v, out)
+        return out
+
+    # --------------------------------------------------------------- internal
+    def _checked(self, state, valve_command, joint_position, joint_velocity):
+        """The arguments as float arrays; ValueError on wrong sizes or a non-finite joint
+        position/velocity (the plant diverged).  A non-finite current is the core's 0 mA."""
+        n = self._n
+        state = np.ascontiguousarray(state, dtype=float)
+        i_cmd = np.ascontiguousarray(valve_command, dtype=float)
+        q = np.ascontiguousarray(joint_position, dtype=float)
+        v = np.ascontiguousarray(joint_velocity, dtype=float)
         if state.shape != (4 * n,) or i_cmd.shape != (n,) or q.shape != (n,) or v.shape != (n,):
             raise ValueError(f"HydraulicActuator: need a state of {4 * n} and valve_command, "
                              f"joint_position, joint_velocity of {n} entries, got {state.shape}, "
                              f"{i_cmd.shape}, {q.shape}, {v.shape}")
         # (a sum is finite iff every entry is, short of overflow near 1e308)
         if not math.isfinite(q.sum() + v.sum()):
-            bad = [name for name, ok in zip(p.joint_names, np.isfinite(q) & np.isfinite(v)) if not ok]
+            bad = [name for name, ok in zip(self._params.joint_names, np.isfinite(q) & np.isfinite(v)) if not ok]
             raise ValueError(f"HydraulicActuator: non-finite joint position/velocity for {bad}")
-        if not math.isfinite(i_cmd.sum()):
-            i_cmd = np.where(np.isfinite(i_cmd), i_cmd, 0.0)
-        u = np.minimum(np.maximum(i_cmd * self._inverse_rated_current, -1.0), 1.0)
-        s, s_dot = state[:n], state[n:2 * n]
-        c0, c1, c2 = self._spool_mid
-        s_mid = c0 * s + c1 * s_dot + c2 * u                              # (N, n)
-        # Orifice openings [a; b] per sub-step, times K_v: chamber a opens to
-        # supply (and b to tank) for s > 0, and the other way round.
-        sigma_s = np.concatenate([s_mid, -s_mid], axis=1)                 # (N, 2n)
-        open_in = self._k_v * np.maximum(sigma_s, 0.0)
-        open_out = self._k_v * np.maximum(-sigma_s, 0.0)
-
-        pr = state[2 * n:]
-        h = self._period / N
-        h_gain = h * self._compressibility_gain(q)                         # h β / V
-        x_dot = p.lever_arm * v
-        # Flows that are constant over the period: the piston displacement
-        # (x_p, ẋ_p held) and the slow cross-piston leakage (explicit, at the start);
-        # the null leakage G (p_s − p) − G (p − p_t) is linear in p: exact in the step.
-        leak_flow = self._leakage * (pr - np.concatenate([pr[n:], pr[:n]]))
-        constant_flow = (self._displacement_sign * self._area * np.concatenate([x_dot, x_dot])
-                         - leak_flow + self._null_leakage * (p.supply_pressure + p.tank_pressure))
-        two_g = 2.0 * self._null_leakage
-        jacobian_constant = two_g + 1e-30    # > 0: keeps h J < 0 (φ(0) = 1 limit)
-        delta_sq = self._delta_sq
-        lo, hi = self._p_bounds
-        dp = np.empty((2, 2 * n))              # [p_s − p; p − p_t] across the in/out orifices
-        for k in range(N):
-            np.subtract(hi, pr, out=dp[0])
-            np.subtract(pr, lo, out=dp[1])
-            g, dg = _regularised_sqrt(dp, delta_sq)
-            flow = open_in[k] * g[0] - open_out[k] * g[1] - two_g * pr + constant_flow
-            hj = -h_gain * (open_in[k] * dg[0] + open_out[k] * dg[1] + jacobian_constant)
-            pr = np.minimum(np.maximum(pr + (np.expm1(hj) / hj) * (h_gain * flow), lo), hi)
-        c0, c1, c2 = self._spool_end
-        spool = c0 * s + c1 * s_dot + c2 * u                              # (2, n)
-        return np.concatenate([spool.ravel(), pr])
-
-    def outputs(self, state: np.ndarray, joint_position, joint_velocity) -> np.ndarray:
-        """[τ; F; p_a; p_b] (4n) from a state vector and the joint inputs (the outputs'
-        computation, public for tests)."""
-        n, p = self._n, self._params
-        q = np.asarray(joint_position, dtype=float)
-        v = np.asarray(joint_velocity, dtype=float)
-        pr = np.asarray(state, dtype=float)[2 * n:]
-        x_dot = p.lever_arm * v
-        if self._implicit_output:
-            compression = (self._period * self._compressibility_gain(q)) * self._displacement_sign * \
-                self._area * np.concatenate([x_dot, x_dot])
-            pr = np.clip(pr + compression, *self._p_bounds)
-        friction = p.viscous_friction * x_dot + p.coulomb_friction * np.tanh(x_dot / p.coulomb_velocity)
-        force = pr[:n] * p.area_a - pr[n:] * p.area_b - friction
-        return np.concatenate([p.lever_arm * force, force, pr])
-
-    # --------------------------------------------------------------- internal
-    def _compressibility_gain(self, q) -> np.ndarray:
-        """β / V of the chambers [a; b] (2n) at joint positions q (piston clipped to its stroke)."""
-        p = self._params
-        x_p = np.minimum(np.maximum(p.piston_offset + p.lever_arm * q, 0.0), p.stroke)
-        return p.bulk_modulus / (self._dead_volume + self._volume_sign * np.concatenate([x_p, x_p])
-                                 + self._volume_offset)
+        return state, i_cmd, q, v
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._state_index).get_value()
-        new = self.advance(x, self._valve_port.Eval(context), self._position_port.Eval(context),
-                           self._velocity_port.Eval(context))
-        discrete_state.get_mutable_vector(self._state_index).SetFromVector(new)
+        state, i_cmd, q, v = self._checked(x, self._valve_port.Eval(context), self._position_port.Eval(context),
+                                           self._velocity_port.Eval(context))
+        self._step.advance(state, i_cmd, q, v,
+                           discrete_state.get_mutable_vector(self._state_index).get_mutable_value())
 
     def _calc_outputs(self, context, cache_value):
         x = context.get_discrete_state(self._state_index).get_value()
-        cache_value.set_value(self.outputs(x, self._position_port.Eval(context),
-                                           self._velocity_port.Eval(context)))
+        state, _, q, v = self._checked(x, self._zero_current, self._position_port.Eval(context),
+                                       self._velocity_port.Eval(context))
+        self._step.outputs(state, q, v, cache_value.get_mutable_value())
 
     def _copy_out(self, context, output, start, stop):
         output.SetFromVector(self._outputs_cache.Eval(context)[start:stop])

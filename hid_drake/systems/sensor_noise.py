@@ -2,8 +2,9 @@
 
 Every noisy sensor is a `SampledNoiseSystem`: a ``noise seed`` numeric parameter and a
 sample counter k in its discrete state; the noise of sample k is drawn from a
-counter-based generator (`standard_normal_samples`: numpy's Philox keyed by the seed,
-counter = (0, k, stream, 0)), so a reading is a pure function of (seed, k, input, stored
+counter-based generator (`standard_normal_samples`: the Philox4x64-10 blocks of counters
+(j + 1, k, stream, 0) under the seed, numpy's `Philox(key=seed, counter=[0, k, stream, 0])`
+stream, turned into normal numbers by Box-Muller in the compiled core), so a reading is a pure function of (seed, k, input, stored
 sample).  `quantize` / `Quantizer` round to a resolution; the ``check_*`` helpers validate
 config values with errors that name the field.
 """
@@ -12,6 +13,8 @@ import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from hid_drake import _core
 
 __all__ = [
     "MAX_SEED",
@@ -57,12 +60,17 @@ def check_seed(seed) -> int:
 def standard_normal_samples(seed: int, stream: int, sample_index: int, size: int) -> np.ndarray:
     """``size`` standard normal numbers for sample ``sample_index`` of noise ``stream``.
 
-    Counter-based: numpy's Philox generator keyed by ``seed`` with counter
-    (0, sample_index, stream, 0); drawing advances only the lowest counter word, so
-    samples and streams never overlap and each draw is a pure function of its arguments.
+    Counter-based: block j of the Philox4x64-10 cipher keyed by ``seed`` encrypts the
+    counter (j + 1, sample_index, stream, 0) (the raw words of numpy's
+    ``Philox(key=seed, counter=[0, sample_index, stream, 0])``); each block's four words
+    give four normal numbers by the Box-Muller transform.  Only the lowest counter word
+    advances within a draw, so samples and streams never overlap and each draw is a pure
+    function of its arguments.  Computed in the compiled core (numpy's generator costs
+    about 45 us to construct per draw; this, under 1 us).
     """
-    generator = np.random.Generator(np.random.Philox(key=int(seed), counter=[0, int(sample_index), int(stream), 0]))
-    return generator.standard_normal(size)
+    out = np.empty(int(size))
+    _core.standard_normals(int(seed), int(stream), int(sample_index), out)
+    return out
 
 
 def quantize(x: np.ndarray, resolution: np.ndarray) -> np.ndarray:
