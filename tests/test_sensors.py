@@ -607,3 +607,24 @@ def test_add_robot_sensors_checks_the_signal_sizes():
         add_robot_sensors(builder, plant, description, piston_force=wrong, name_prefix="b_")
     with pytest.raises(ValueError, match="sample_period"):
         add_robot_sensors(builder, plant, description, RobotSensorsConfig(sample_period=0.0), name_prefix="c_")
+
+
+def test_perturbed_orientation_against_drakes_rotations():
+    """The core's exp([theta]x) R_bias R(q) against pydrake's AngleAxis / RotationMatrix, on
+    random quaternions (not normalised), bias rotations and noise; w >= 0 always."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    rng = np.random.default_rng(9)
+    out = np.empty(4)
+    for _ in range(50):
+        wxyz = rng.normal(size=4) * rng.uniform(0.5, 2.0)
+        bias = RollPitchYaw(rng.uniform(-0.2, 0.2, 3)).ToRotationMatrix()
+        theta = rng.normal(scale=0.01, size=3)
+        _core.perturbed_orientation(wxyz, np.ascontiguousarray(bias.matrix()), theta, out)
+        expected = RotationMatrix(AngleAxis(np.linalg.norm(theta), theta / np.linalg.norm(theta))).multiply(
+            bias.multiply(RotationMatrix(Quaternion(wxyz / np.linalg.norm(wxyz)))))
+        assert out[0] >= 0
+        np.testing.assert_allclose(RotationMatrix(Quaternion(out)).matrix(), expected.matrix(), atol=1e-14)
+    _core.perturbed_orientation(np.array([0.0, 1.0, 0.0, 0.0]), np.eye(3), np.zeros(3), out)
+    np.testing.assert_allclose(np.abs(out), [0.0, 1.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="nonzero"):
+        _core.perturbed_orientation(np.zeros(4), np.eye(3), np.zeros(3), out)

@@ -28,7 +28,7 @@ find_package(nanobind CONFIG REQUIRED)
 option(HID_DRAKE_SANITIZE "build with AddressSanitizer and UBSan" OFF)
 
 nanobind_add_module(_core NB_STATIC cascade.cpp task_rows.cpp noise.cpp hydraulics.cpp
-                    contact_wrench.cpp
+                    contact_wrench.cpp imu_reading.cpp
                     bindings.cpp bindings_simulation.cpp)
 target_link_libraries(_core PRIVATE Eigen3::Eigen)
 target_compile_options(_core PRIVATE -Wall -Wextra)

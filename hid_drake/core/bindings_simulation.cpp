@@ -4,11 +4,13 @@
 #include <nanobind/ndarray.h>
 #include <nanobind/eigen/dense.h>
 
+#include <cmath>
 #include <stdexcept>
 #include <string>
 
 #include "contact_wrench.hpp"
 #include "hydraulics.hpp"
+#include "imu_reading.hpp"
 #include "noise.hpp"
 
 namespace nb = nanobind;
@@ -69,6 +71,21 @@ void BindSimulation(nb::module_& m) {
         "owner"_a, "forces"_a, "points"_a, "moments"_a, "rotations"_a, "origins"_a,
         "out"_a.noconvert(),
         "Per sole [R_SW sum f; R_SW sum ((p - p_WS) x f + m)] (6 per sole) into out.");
+
+  m.def("perturbed_orientation",
+        [](InVector wxyz, nb::ndarray<const double, nb::shape<3, 3>, nb::c_contig, nb::device::cpu> bias_rotation,
+           InVector rotation_noise, OutVector out) {
+          RequireLength(wxyz.shape(0), 4, "perturbed_orientation", "wxyz");
+          RequireLength(rotation_noise.shape(0), 3, "perturbed_orientation", "rotation_noise");
+          RequireLength(out.shape(0), 4, "perturbed_orientation", "out");
+          const double norm_sq = wxyz(0) * wxyz(0) + wxyz(1) * wxyz(1) + wxyz(2) * wxyz(2) + wxyz(3) * wxyz(3);
+          if (!(norm_sq > 0) || !std::isfinite(norm_sq)) {
+            throw nb::value_error("perturbed_orientation: the quaternion must be finite and nonzero");
+          }
+          PerturbedOrientation(wxyz.data(), bias_rotation.data(), rotation_noise.data(), out.data());
+        },
+        "wxyz"_a, "bias_rotation"_a, "rotation_noise"_a, "out"_a.noconvert(),
+        "exp([theta]x) R_bias R(q) as a quaternion [w, x, y, z], w >= 0, into out.");
 
   nb::class_<HydraulicJointArrays>(m, "HydraulicJointArrays",
                                    "Per-joint hydraulic parameters, actuator order (hydraulics.hpp).")

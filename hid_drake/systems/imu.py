@@ -34,10 +34,10 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.common.eigen_geometry import AngleAxis, Quaternion
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from hid_drake import _core
 from hid_drake.systems.sensor_noise import (
     NOISE_STREAMS,
     Quantizer,
@@ -48,6 +48,8 @@ from hid_drake.systems.sensor_noise import (
 )
 
 __all__ = ["ImuConfig", "ImuOrientationSensor", "ImuMeasurement"]
+
+_NO_ROTATION = np.zeros(3)   # the orientation noise of an IMU without it
 
 
 def _values(*v: float):
@@ -149,7 +151,7 @@ class ImuMeasurement(SampledNoiseSystem):
         super().__init__(sample_period, seed, stream, update_kind)
         config.validate()
         self._config = config
-        self._R_bias = RollPitchYaw(config.orientation_bias_rpy).ToRotationMatrix()
+        self._R_bias_matrix = np.ascontiguousarray(RollPitchYaw(config.orientation_bias_rpy).ToRotationMatrix().matrix())
         self._has_bias_rotation = bool(np.any(np.asarray(config.orientation_bias_rpy) != 0))
         self._std = np.concatenate([np.full(3, config.orientation_noise_std),
                                     np.full(3, config.angular_velocity_noise_std),
@@ -180,25 +182,16 @@ class ImuMeasurement(SampledNoiseSystem):
     def _calc_imu(self, context, output):
         wxyz = self._orientation.Eval(context)
         noise = self._normals(context, 9) * self._std if self._noisy else None
+        reading = np.empty(10)
         if self._has_bias_rotation or (noise is not None and np.any(noise[0:3])):
-            R = RotationMatrix(Quaternion(wxyz / np.linalg.norm(wxyz)))
-            if self._has_bias_rotation:
-                R = self._R_bias.multiply(R)
-            if noise is not None:
-                R = _exp_rotation(noise[0:3]).multiply(R)
-            wxyz = R.ToQuaternion().wxyz()
-        wxyz = wxyz if wxyz[0] >= 0 else -wxyz
+            _core.perturbed_orientation(wxyz, self._R_bias_matrix,
+                                        noise[0:3] if noise is not None else _NO_ROTATION, reading[0:4])
+        else:
+            reading[0:4] = wxyz if wxyz[0] >= 0 else -wxyz
         gyro_bias = context.get_discrete_state(self._gyro_bias_index).get_value()
         rates = np.concatenate([self._angular_velocity.Eval(context) + gyro_bias,
                                 self._linear_acceleration.Eval(context) + self._f_bias])
         if noise is not None:
             rates = rates + noise[3:9]
-        output.SetFromVector(np.concatenate([wxyz, self._quantize_rates(rates)]))
-
-
-def _exp_rotation(rotation_vector: np.ndarray) -> RotationMatrix:
-    """exp([θ]x) as a RotationMatrix (axis-angle θ/|θ|, |θ|)."""
-    angle = float(np.linalg.norm(rotation_vector))
-    if angle == 0.0:
-        return RotationMatrix()
-    return RotationMatrix(AngleAxis(angle, rotation_vector / angle))
+        reading[4:10] = self._quantize_rates(rates)
+        output.SetFromVector(reading)

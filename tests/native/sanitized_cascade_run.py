@@ -134,4 +134,46 @@ for bad_levels in ([("l", [(99, "x", 1, np.ones(1), np.zeros(0), [], [])], [])],
         pass
     else:
         raise AssertionError(f"writer with bad levels {bad_levels}: no ValueError")
+
+# the simulated hardware's kernels: noise, hydraulics, sole wrenches, and their bad input
+rng = np.random.default_rng(0)
+for size in (0, 1, 3, 4, 5, 9, 64):
+    out = np.empty(size)
+    _core.standard_normals(123, 4, 77, out)
+    assert np.isfinite(out).all()
+n, N = 5, 4
+joints = _core.HydraulicJointArrays()
+for name, value in (("lever_arm", 0.05), ("area_a", 1e-3), ("area_b", 8e-4), ("stroke", 0.1),
+                    ("piston_offset", 0.05), ("dead_volume", 1e-5), ("viscous_friction", 100.0),
+                    ("coulomb_friction", 10.0), ("coulomb_velocity", 1e-3), ("leakage", 1e-13),
+                    ("rated_current", 10.0), ("flow_coefficient", 1e-7), ("null_leakage", 1e-13),
+                    ("transition_pressure", 1e4)):
+    setattr(joints, name, np.full(n, value))
+joints.supply_pressure, joints.tank_pressure, joints.bulk_modulus = 2e7, 1e5, 1e9
+step = _core.HydraulicStep(joints, 1e-3, N, rng.normal(size=(3, N * n)), rng.normal(size=(3, 2 * n)), True)
+state = np.concatenate([np.zeros(2 * n), np.full(2 * n, 1e7)])
+for current in (np.zeros(n), np.full(n, np.nan), np.full(n, 1e9)):
+    nxt = np.empty(4 * n)
+    step.advance(state, current, rng.normal(size=n), rng.normal(size=n), nxt)
+    step.outputs(nxt, rng.normal(size=n), rng.normal(size=n), np.empty(4 * n))
+for bad in ((state[:-1], np.zeros(n)), (state, np.zeros(n + 1))):
+    try:
+        step.advance(bad[0], bad[1], np.zeros(n), np.zeros(n), np.empty(4 * n))
+    except ValueError:
+        pass
+    else:
+        raise AssertionError("hydraulic advance with a bad size: no ValueError")
+try:
+    _core.HydraulicStep(joints, 1e-3, N, np.zeros((3, 1)), np.zeros((3, 2 * n)), False)
+except ValueError:
+    pass
+else:
+    raise AssertionError("hydraulic step with bad spool maps: no ValueError")
+k, c = 7, 2
+for owner in (rng.integers(0, c, k).astype(np.int32), np.full(k, 5, dtype=np.int32)):
+    try:
+        _core.sole_wrenches(owner, rng.normal(size=(k, 3)), rng.normal(size=(k, 3)), np.zeros((k, 3)),
+                            np.tile(np.eye(3), (c, 1, 1)), np.zeros((c, 3)), np.empty(6 * c))
+    except ValueError:
+        assert owner[0] == 5
 print(f"sanitized run: {solved} cascades solved")
