@@ -176,4 +176,13 @@ for owner in (rng.integers(0, c, k).astype(np.int32), np.full(k, 5, dtype=np.int
                             np.tile(np.eye(3), (c, 1, 1)), np.zeros((c, 3)), np.empty(6 * c))
     except ValueError:
         assert owner[0] == 5
+out = np.empty(4)
+for wxyz in (np.array([1.0, 0.0, 0.0, 0.0]), rng.normal(size=4)):
+    _core.perturbed_orientation(wxyz, np.eye(3), rng.normal(scale=0.01, size=3), out)
+try:
+    _core.perturbed_orientation(np.zeros(4), np.eye(3), np.zeros(3), out)
+except ValueError:
+    pass
+else:
+    raise AssertionError("a zero quaternion: no ValueError")
 print(f"sanitized run: {solved} cascades solved")
