@@ -183,6 +183,7 @@ def orchestrate(out_path):
 
 
 @pytest.mark.slow
+@pytest.mark.serial
 def test_two_processes_over_udp_multicast_in_a_network_namespace(tmp_path):
     why_not = _namespaces_allowed()
     if why_not:
