@@ -241,15 +241,10 @@ class HierarchicalQpSolver:
         check = validate_level if validate else trusted_level
         vls = [check(lv, i, n) for i, lv in enumerate(levels)]
         structure = (n,) + tuple((L.m, L.k) for L in vls)
-        if warm_start is not None and not isinstance(warm_start, HqpWarmStart):
-            raise ValueError(f"warm_start must be an HqpWarmStart or None, got "
-                             f"{type(warm_start).__name__}")
-        seeds = warm_start.working_sets if (warm_start is not None
-                                            and warm_start.structure == structure) else {}
         failed = self._cascade.solve(
             [(L.name, _c_array(L.VA), _c_array(L.Va), _c_array(L.WB), _c_array(L.Wb))
              for L in vls],
-            [seeds.get(r) for r in range(len(vls))], self._solve_program)
+            _seeds(warm_start, structure, len(vls)), self._solve_program)
         return self._result(failed, [L.name for L in vls], structure, t_start, details)
 
     def solve_written(self, writer, level_names: Sequence[str], structure: tuple,
@@ -261,13 +256,8 @@ class HierarchicalQpSolver:
         ``structure``: (num_variables, (rows of A, rows of B) per level), as in
         `HqpWarmStart`."""
         t_start = _perf()
-        if warm_start is not None and not isinstance(warm_start, HqpWarmStart):
-            raise ValueError(f"warm_start must be an HqpWarmStart or None, got "
-                             f"{type(warm_start).__name__}")
-        seeds = warm_start.working_sets if (warm_start is not None
-                                            and warm_start.structure == structure) else {}
         failed = self._cascade.solve_written(
-            writer, [seeds.get(r) for r in range(len(level_names))], self._solve_program)
+            writer, _seeds(warm_start, structure, len(level_names)), self._solve_program)
         return self._result(failed, level_names, structure, t_start, details)
 
     def _result(self, failed: int, level_names: Sequence[str], structure: tuple,
@@ -309,6 +299,17 @@ class HierarchicalQpSolver:
                     iterations=rep.iterations, message=rep.message, qp=qp))
                 result.level_solutions.append(rep.x if solved else None)
         return result
+
+
+def _seeds(warm_start: Optional[HqpWarmStart], structure: tuple, num_levels: int) -> list:
+    """The working set of each level that seeds its solve (None: cold): ``warm_start``'s
+    when it was made for this ``structure``, else none."""
+    if warm_start is not None and not isinstance(warm_start, HqpWarmStart):
+        raise ValueError(f"warm_start must be an HqpWarmStart or None, got "
+                         f"{type(warm_start).__name__}")
+    seeds = warm_start.working_sets if (warm_start is not None
+                                        and warm_start.structure == structure) else {}
+    return [seeds.get(r) for r in range(num_levels)]
 
 
 def _read_only(a: np.ndarray) -> np.ndarray:
