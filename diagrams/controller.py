@@ -35,7 +35,7 @@ from hid_drake.systems.state_estimator import StateEstimator
 __all__ = ["STEP_PLAN_INPUTS", "ControllerStack", "make_hid_controller", "make_controller_stack",
            "standing_com_reference", "standing_torque", "build_hardware_diagram"]
 
-#: The controller's inputs from a stepping plan (`StepSequencer`), with ``scenario.stepping``.
+#: The controller's inputs from a stepping plan (`StepSequencer`), with ``scenario.references.stepping``.
 STEP_PLAN_INPUTS = ("contact_state", "swing_foot_reference", "normal_force_limit")
 
 
@@ -59,8 +59,8 @@ def make_hid_controller(scenario: Scenario, description, solver_options: dict | 
     names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
     nominal = np.array([description.standing_joint_positions.get(n, 0.0) for n in names])
     controller = HierarchicalInverseDynamicsController(
-        plant, description.contacts, load_hierarchy(scenario.hierarchy_name),
-        formulation=scenario.formulation, control_period=scenario.control_period,
+        plant, description.contacts, load_hierarchy(scenario.controller.hierarchy_name),
+        formulation=scenario.controller.formulation, control_period=scenario.controller.period,
         nominal_joint_positions=nominal, nominal_base_rpy=description.standing_base_rpy,
         nominal_base_position=description.standing_base_position, solver_options=solver_options)
     controller.set_name("hid_controller")
@@ -88,15 +88,15 @@ def make_controller_stack(scenario: Scenario, description,
         for name in ("joint_position", "joint_velocity", "imu", "foot_wrenches"):
             builder.ExportInput(estimator.GetInputPort(name), name)
         builder.Connect(estimator.GetOutputPort("estimated_state"), hid.GetInputPort("estimated_state"))
-        if scenario.controller_contact_state == "estimated":
+        if scenario.controller.contact_state == "estimated":
             builder.Connect(estimator.GetOutputPort("contact_state"), hid.GetInputPort("contact_state"))
         for name in ("estimated_state", "contact_state", "estimator_status"):
             builder.ExportOutput(estimator.GetOutputPort(name), name)
 
-    if scenario.stepping is not None:   # the plan's contacts, swing feet and load ramps
+    if scenario.references.stepping is not None:   # the plan's contacts, swing feet and load ramps
         for name in STEP_PLAN_INPUTS:
             builder.ExportInput(hid.GetInputPort(name), name)
-    elif scenario.controller_contact_state == "planned":
+    elif scenario.controller.contact_state == "planned":
         planned = builder.AddSystem(ConstantVectorSource(np.ones(len(description.contacts))))
         planned.set_name("planned_contact_state")
         builder.Connect(planned.get_output_port(), hid.GetInputPort("contact_state"))
@@ -104,7 +104,7 @@ def make_controller_stack(scenario: Scenario, description,
     torque_controller = None
     if scenario.actuation.kind == "hydraulic":
         torque_controller = builder.AddSystem(JointTorqueController.for_plant(
-            model, hydraulics_config_for(scenario, description), period=scenario.control_period,
+            model, hydraulics_config_for(scenario, description), period=scenario.controller.period,
             anti_windup=scenario.actuation.anti_windup))
         torque_controller.set_name("joint_torque_controller")
         builder.Connect(hid.GetOutputPort("joint_torque_command"),
@@ -151,13 +151,13 @@ def standing_torque(controller: HierarchicalInverseDynamicsController, descripti
 def build_hardware_diagram(scenario: Scenario, *, lcm=None):
     """(diagram, station, controller): the controller Diagram of ``scenario`` against the
     robot over LCM (``make_station(scenario, hardware=True, lcm=lcm)``, settings
-    ``scenario.hardware_station``), with a constant ``com_reference`` at the standing CoM
-    (+ ``scenario.com_offset``).
+    ``scenario.hardware.station``), with a constant ``com_reference`` at the standing CoM
+    (+ ``scenario.references.com_offset``).
 
     ValueError when the controller does not command valves (actuation ideal) or has
     inputs the station does not provide.
     """
-    description = load_robot_description(scenario.robot, packages=scenario.packages)
+    description = load_robot_description(scenario.robot.name, packages=scenario.robot.packages)
     controller = make_controller_stack(scenario, description).diagram
     if not controller.HasOutputPort("valve_command"):
         raise ValueError("the controller diagram has no valve_command output: the robot "
@@ -167,7 +167,7 @@ def build_hardware_diagram(scenario: Scenario, *, lcm=None):
     builder.AddSystem(station)
     builder.AddSystem(controller)
     com_source = builder.AddNamedSystem("com_reference", ConstantVectorSource(
-        standing_com_reference(description, scenario.com_offset)))
+        standing_com_reference(description, scenario.references.com_offset)))
     unconnected = connect_station_and_controller(
         builder, station, controller, {"com_reference": com_source.get_output_port()})
     if unconnected:

@@ -1,10 +1,11 @@
 """Overriding a scenario's fields from text: the one way the command line and the
 sweeps change a `Scenario`.
 
-`set_field` sets one dotted field (``pushes.0.force``, ``actuation.substeps``,
-``packages.NAME``; a choice by its variant's kind, ``actuation=ideal``), converting the
-text to the field's type; `apply_overrides` sets a list of them. ``hid-drake``'s flags
-(``--duration 2`` is ``duration=2``) and ``--set FIELD=VALUE``
+`set_field` sets one dotted field of a scenario's sections
+(``disturbances.pushes.0.force``, ``plant.time_step``, ``actuation.substeps``,
+``robot.packages.NAME``; a choice by its variant's kind, ``actuation=ideal``), converting
+the text to the field's type; `apply_overrides` sets a list of them. ``hid-drake``'s flags
+(``--duration 2`` is ``experiment.duration=2``) and ``--set FIELD=VALUE``
 (`hid_drake.cli.scenario_options`), and ``hid-drake sweep``'s grid
 (`hid_drake.experiments.sweep`), all go through `set_field`.
 """
@@ -64,17 +65,21 @@ def _dict_value(text: str):
 
 
 def set_field(scenario: Scenario, path: str, text: str):
-    """Set the dotted field ``path`` of ``scenario`` (``duration``, ``pushes.0.force``,
-    ``model_error.mass_scale``, ``actuation.substeps``, ``packages.NAME``) to ``text``
-    converted to the field's type (a new entry of a mapping: a number or the text); a choice (``actuation``, ``estimator``, ``sensors``) takes a variant's
-    kind (``actuation=ideal``: a default `IdealActuation`). Returns the value set.
+    """Set the dotted field ``path`` of ``scenario`` (``experiment.duration``,
+    ``disturbances.pushes.0.force``, ``model_error.mass_scale``, ``actuation.substeps``,
+    ``robot.packages.NAME``) to ``text`` converted to the field's type (a new entry of a
+    mapping: a number or the text); a choice (``actuation``, ``estimator``, ``sensors``)
+    takes a variant's kind (``actuation=ideal``: a default `IdealActuation`). Returns the
+    value set. A key of the older flat scenario (``duration``, ``pushes.0.force``) is an
+    error naming its new key (`REMOVED_SCENARIO_KEYS`).
 
     The one way a scenario is overridden from text: the command line's flags and
     ``--set``, and the sweeps. An unknown field (with the closest name), an index out
     of range or a value of the wrong type is a ValueError naming the field."""
     parts = path.split(".")
     if not path or not all(parts):
-        raise ValueError(f"{path!r}: not a field path (e.g. pushes.0.force, friction)")
+        raise ValueError(f"{path!r}: not a field path (e.g. disturbances.pushes.0.force, "
+                         f"environment.friction)")
     obj, where = scenario, "scenario"
     for i, part in enumerate(parts):
         last = i == len(parts) - 1
@@ -101,6 +106,9 @@ def set_field(scenario: Scenario, path: str, text: str):
                              (f" ({hint})" if hint else closest(part, names)))
         if last:
             variants = CHOICES.get(part) if obj is scenario else None
+            if obj is scenario and variants is None and part in REMOVED_SCENARIO_KEYS:
+                raise ValueError(f"{path}: scenario.{part} is a section "   # robot=..., hardware=...
+                                 f"({REMOVED_SCENARIO_KEYS[part]})")
             value = _convert(path, getattr(obj, part), text, variants)
             setattr(obj, part, value)
             return value

@@ -407,7 +407,7 @@ def make_simulated_robot_stand_in(scenario, *, lcm=None,
     make_robot_stand_in), starting as the balance experiment does: standing, with the
     hydraulic chambers holding the torques the controller's first tick asks for.
     """
-    description = load_robot_description(scenario.robot, packages=scenario.packages)
+    description = load_robot_description(scenario.robot.name, packages=scenario.robot.packages)
     robot = robot_interface(description)
     station = make_station(scenario, hardware=False, description=description)
     stand_in = make_robot_stand_in(station, robot.joint_names, config, lcm=lcm,
@@ -416,5 +416,5 @@ def make_simulated_robot_stand_in(scenario, *, lcm=None,
     torque = None
     if station.actuator is not None and scenario.actuation.start_with_standing_torques:
         torque = standing_torque(make_hid_controller(scenario, description), description,
-                                 standing_com_reference(description, scenario.com_offset))
+                                 standing_com_reference(description, scenario.references.com_offset))
     return SimulatedRobotStandIn(stand_in, station, initial_state, torque)

@@ -78,7 +78,7 @@ class Simulation:
     station: SimulatedStation | None = None
     controller_stack: ControllerStack | None = None
     standing_torque: np.ndarray | None = None   # the controller's first τ (actuator order)
-    step_sequencer: StepSequencer | None = None  # with scenario.stepping
+    step_sequencer: StepSequencer | None = None  # with scenario.references.stepping
     shadow_controller: HierarchicalInverseDynamicsController | None = None  # build_simulation
 
     @property
@@ -130,17 +130,17 @@ def build_simulation(scenario: Scenario, meshcat=None,
     scratch = plant.CreateDefaultContext()
     plant.SetPositionsAndVelocities(scratch, initial_state)  # the whole plant (scene too)
     com0 = plant.CalcCenterOfMassPositionInWorld(scratch, [instance])
-    com_reference = np.concatenate([com0 + np.asarray(scenario.com_offset), np.zeros(6)])
+    com_reference = np.concatenate([com0 + np.asarray(scenario.references.com_offset), np.zeros(6)])
     step_sequencer = None
-    if scenario.stepping is not None:
+    if scenario.references.stepping is not None:
         com_source = step_sequencer = builder.AddSystem(
-            make_step_sequencer(scenario.stepping, plant, scratch, instance, description))
+            make_step_sequencer(scenario.references.stepping, plant, scratch, instance, description))
         first_com_reference = step_sequencer.evaluate(0.0)["com_reference"]
-    elif scenario.com_trajectory is None:
+    elif scenario.references.com_trajectory is None:
         com_source = builder.AddSystem(ConstantVectorSource(com_reference))
         first_com_reference = com_reference
     else:
-        traj = scenario.com_trajectory
+        traj = scenario.references.com_trajectory
         com_source = builder.AddSystem(SinusoidalComTrajectory(
             com_reference[:3], traj.amplitude, traj.frequency_hz, traj.start_time,
             traj.ramp_duration))
@@ -160,7 +160,7 @@ def build_simulation(scenario: Scenario, meshcat=None,
 
     loggers = {}
 
-    def log(name, port, period=scenario.log_period):
+    def log(name, port, period=scenario.experiment.log_period):
         sink = builder.AddSystem(VectorLogSink(port.size(), period))
         sink.set_name(f"log_{name}")
         builder.Connect(port, sink.get_input_port())
@@ -184,12 +184,13 @@ def build_simulation(scenario: Scenario, meshcat=None,
         log("estimated_state", control_out("estimated_state"))
         log("contact_state", control_out("contact_state"))
     # Every tick's diagnostics (its wall-clock time is one of them).
-    log("diagnostics", control_out("diagnostics"), scenario.control_period)
+    log("diagnostics", control_out("diagnostics"), scenario.controller.period)
 
     shadow = None
     if shadow_formulation is not None:
         shadow = builder.AddSystem(make_hid_controller(
-            dataclasses.replace(scenario, formulation=shadow_formulation), description, solver_options))
+            dataclasses.replace(scenario, controller=dataclasses.replace(
+                scenario.controller, formulation=shadow_formulation)), description, solver_options))
         shadow.set_name(f"shadow_hid_controller_{shadow_formulation}")
         estimate = station_out("true_state") if stack.estimator is None else control_out("estimated_state")
         builder.Connect(estimate, shadow.GetInputPort("estimated_state"))
@@ -197,7 +198,7 @@ def build_simulation(scenario: Scenario, meshcat=None,
         if step_sequencer is not None:
             for name in STEP_PLAN_INPUTS:
                 builder.Connect(step_sequencer.GetOutputPort(name), shadow.GetInputPort(name))
-        elif scenario.controller_contact_state == "estimated":
+        elif scenario.controller.contact_state == "estimated":
             builder.Connect(control_out("contact_state"), shadow.GetInputPort("contact_state"))
         log("shadow_joint_torque_command", shadow.GetOutputPort("joint_torque_command"))
 
@@ -207,7 +208,7 @@ def build_simulation(scenario: Scenario, meshcat=None,
         # (a moving scene adds states to the simulated plant) and its CoM the robot's
         visualizer = builder.AddSystem(BalanceVisualizer(
             meshcat, make_robot_plant(description)[0], description.contacts,
-            publish_period=scenario.visualization.publish_period))
+            publish_period=scenario.experiment.visualization.publish_period))
         visualizer.set_name("balance_visualizer")
         builder.Connect(station_out("true_state"), visualizer.GetInputPort("plant_state"))
         builder.Connect(station_out("true_centers_of_pressure"), visualizer.GetInputPort("centers_of_pressure"))
@@ -216,14 +217,14 @@ def build_simulation(scenario: Scenario, meshcat=None,
         builder.Connect(com_port, visualizer.GetInputPort("com_reference"))
 
     diagram = builder.Build()
-    diagram.set_name(f"balance_{scenario.controller}")
+    diagram.set_name(f"balance_{scenario.controller.name}")
     return Simulation(diagram, scenario, description, plant, controller, initial_state,
                       com_reference, loggers, visualizer, meshcat, station, stack, standing,
                       step_sequencer, shadow)
 
 
 def make_step_sequencer(stepping, plant, plant_context, instance, description) -> StepSequencer:
-    """The `StepSequencer` of ``scenario.stepping`` from the robot's pose in
+    """The `StepSequencer` of ``scenario.references.stepping`` from the robot's pose in
     ``plant_context`` (its soles, CoM and weight)."""
     poses = {}
     for contact in description.contacts:

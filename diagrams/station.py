@@ -29,7 +29,7 @@ The simulated station's ports:
                                                 instance; scene rolling_platform or
                                                 balance_board_*, `hid_drake.diagrams.scenes`)
 
-Inside: MultibodyPlant (``plant_config``) + SceneGraph + ground + the scenario's scene
+Inside: MultibodyPlant (``scenario.plant``) + SceneGraph + ground + the scenario's scene
 (`add_scene` before ``Finalize``; a moving scene's set-point source drives its joints
 through the plant's desired-state input), PushDisturbance, FootWrenchSensor (true contact
 wrenches), HydraulicActuator (valve -> torque, on the true joint positions and
@@ -79,8 +79,8 @@ __all__ = ["SimulatedStation", "make_station", "add_simulated_robot", "hydraulic
 def scenario_robot_description(scenario: Scenario):
     """The scenario's `RobotDescription`: ``robot`` (with ``packages``), its standing pose
     on the scenario's scene (e.g. one foot raised onto the block), crouched by ``crouch``."""
-    description = load_robot_description(scenario.robot, packages=scenario.packages)
-    return scene_robot_description(description, scenario.scene, scenario.crouch)
+    description = load_robot_description(scenario.robot.name, packages=scenario.robot.packages)
+    return scene_robot_description(description, scenario.environment.scene, scenario.robot.crouch)
 
 
 def hydraulics_config_for(scenario: Scenario, description) -> HydraulicsConfig:
@@ -102,7 +102,7 @@ def hydraulics_config_for(scenario: Scenario, description) -> HydraulicsConfig:
 # ------------------------------------------------------------------------- station
 
 def add_simulated_robot(builder: DiagramBuilder, scenario: Scenario, description):
-    """Add the physics of the simulated robot to ``builder``: the plant (``plant_config``)
+    """Add the physics of the simulated robot to ``builder``: the plant (``scenario.plant``)
     with the robot, the ground and the scenario's scene (`add_scene`), the push and the
     true foot wrenches.
 
@@ -112,17 +112,17 @@ def add_simulated_robot(builder: DiagramBuilder, scenario: Scenario, description
     ``centers_of_pressure``, ``foot_normal_forces`` (true, from the contact results),
     ``push_force``, and for a moving scene ``true_scene_state`` (the scene's [q; v]).
     """
-    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     plant.set_name("plant")
     instance = add_robot(plant, description)
-    add_ground(plant, static_friction=scenario.friction, dynamic_friction=scenario.friction)
-    scene = add_scene(plant, scenario.scene, description)  # before Finalize
+    add_ground(plant, static_friction=scenario.environment.friction, dynamic_friction=scenario.environment.friction)
+    scene = add_scene(plant, scenario.environment.scene, description)  # before Finalize
     plant.Finalize()
 
     pushes = [push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height,
                                   heading_deg=description.standing_heading_deg)
-              for p in scenario.pushes]
-    bodies = {p.body or description.floating_base_body for p in scenario.pushes}
+              for p in scenario.disturbances.pushes]
+    bodies = {p.body or description.floating_base_body for p in scenario.disturbances.pushes}
     if len(bodies) > 1:
         raise ValueError(f"all pushes of a scenario must act on the same body, got {sorted(bodies)}")
     body = bodies.pop() if bodies else description.floating_base_body
@@ -222,7 +222,7 @@ class SimulatedStation(Diagram, StationPorts):
 
         if meshcat is not None:
             add_station_visualization(builder, plant, scene_graph, meshcat,  # arrows to scale
-                                      scenario.visualization, DrakeLcm("memq://null"), [instance])
+                                      scenario.experiment.visualization, DrakeLcm("memq://null"), [instance])
         builder.BuildInto(self)
         self.set_name("station")
         self.plant, self.scene_graph, self.instance = plant, scene_graph, instance
@@ -238,17 +238,17 @@ def make_station(scenario: Scenario, meshcat=None, hardware: bool | None = None,
     ``hardware``: None = the scenario's ``hardware``.  ``meshcat``: the simulated
     station's visualization (the hardware one draws nothing).  ``description``: the
     robot (default `scenario_robot_description`).  ``lcm``: the hardware station's bus
-    (None: ``scenario.hardware_station.lcm_buses``; a URL, a DrakeLcm or LcmBuses: see
-    `make_hardware_station`); its settings are ``scenario.hardware_station`` and its
-    command rate ``scenario.control_period``.
+    (None: ``scenario.hardware.station.lcm_buses``; a URL, a DrakeLcm or LcmBuses: see
+    `make_hardware_station`); its settings are ``scenario.hardware.station`` and its
+    command rate ``scenario.controller.period``.
     """
-    hardware = scenario.hardware if hardware is None else hardware
+    hardware = scenario.hardware.enabled if hardware is None else hardware
     if hardware:
         if description is None:
-            description = load_robot_description(scenario.robot, packages=scenario.packages)
-        config = scenario.hardware_station or HardwareStationConfig()
+            description = load_robot_description(scenario.robot.name, packages=scenario.robot.packages)
+        config = scenario.hardware.station or HardwareStationConfig()
         return make_hardware_station(description, config, lcm=lcm,
-                                     control_period=scenario.control_period)
+                                     control_period=scenario.controller.period)
     if description is None:
         description = scenario_robot_description(scenario)
     return SimulatedStation(scenario, description, meshcat)

@@ -180,8 +180,9 @@ def check_node(node, schema, key: str, file, removed: dict | None = None) -> Non
     Optional[T], numpy array of floats, float, int, bool, str); raise `ConfigError` at
     the first problem.
 
-    ``key`` is the dotted path of ``node`` (for messages); ``removed`` maps keys
-    that used to exist to an explanation.
+    ``key`` is the dotted path of ``node`` (for messages); ``removed`` maps the dotted
+    paths of keys that used to exist (or of a value that is a section now) to an
+    explanation.
     """
     origin = typing.get_origin(schema)
     args = typing.get_args(schema)
@@ -206,7 +207,9 @@ def check_node(node, schema, key: str, file, removed: dict | None = None) -> Non
         return
     if dataclasses.is_dataclass(schema):
         if not isinstance(node, yaml.MappingNode):
-            raise ConfigError(f"{key or 'top level'}: expected a mapping of keys, got {_kind(node)}", file, _line(node))
+            hint = (removed or {}).get(key)   # a value that is a section now
+            raise ConfigError(f"{key or 'top level'}: expected a mapping of keys, got {_kind(node)}"
+                              + (f" ({hint})" if hint else ""), file, _line(node))
         hints = typing.get_type_hints(schema)
         names = [f.name for f in dataclasses.fields(schema)]
         seen = set()
@@ -217,7 +220,7 @@ def check_node(node, schema, key: str, file, removed: dict | None = None) -> Non
                 raise ConfigError(f"duplicate key '{where}'", file, _line(key_node))
             seen.add(name)
             if name not in names:
-                hint = (removed or {}).get(name)
+                hint = (removed or {}).get(where)
                 message = f"unknown key '{name}'" + (f" in {key}" if key else "")
                 message += f" ({hint})" if hint else closest(name, names)
                 raise ConfigError(message, file, _line(key_node))

@@ -13,18 +13,23 @@ import numpy as np
 import pytest
 
 from hid_drake.cli import main as cli_main
-from hid_drake.diagrams.scenario import (IDEAL_LOOP, HydraulicActuation, LegKinematicsEstimator,
-                                         PushScenario, RealisticSensors, Scenario, load_scenario,
-                                         scenario_file)
+from hid_drake.diagrams.scenario import (IDEAL_LOOP, ControllerScenario, DisturbancesScenario,
+                                         EnvironmentScenario, ExperimentScenario, HydraulicActuation,
+                                         LegKinematicsEstimator, PushScenario, RealisticSensors,
+                                         Scenario, load_scenario, scenario_file)
 from hid_drake.experiments.balance import run_balance
 from hid_drake.experiments.outputs import latest_run_folder
 
 
-def run(**kwargs):
-    """The controller alone: ideal torques, true state (IDEAL_LOOP); the full chain of
-    the robot (hydraulics, sensors, estimator) is tested in test_station.py."""
-    kwargs.setdefault("meshcat", False)
-    return run_balance(Scenario(**{**IDEAL_LOOP, **kwargs}))
+def run(duration, pushes=(), controller=None, environment=None, **choices):
+    """The controller alone: ideal torques, true state (IDEAL_LOOP; ``choices`` replace
+    them); the full chain of the robot (hydraulics, sensors, estimator) is tested in
+    test_station.py. Headless, ``duration`` s, ``pushes``."""
+    return run_balance(Scenario(
+        **{**IDEAL_LOOP, **choices}, controller=controller or ControllerScenario(),
+        environment=environment or EnvironmentScenario(),
+        disturbances=DisturbancesScenario(pushes=list(pushes)),
+        experiment=ExperimentScenario(duration=duration, meshcat=False)))
 
 
 def only_ok_ticks(summary) -> bool:
@@ -83,7 +88,7 @@ def test_cli_rejects_bad_options(tmp_path, capsys):
 def test_shipped_scenarios_load():
     for name in ("balance_push", "balance_constant_push"):
         scenario = load_scenario(scenario_file(name))
-        assert scenario.pushes
+        assert scenario.disturbances.pushes
 
 
 def test_ground_friction_below_the_controllers_lets_a_sole_slip_and_the_summary_says_so():
@@ -93,10 +98,10 @@ def test_ground_friction_below_the_controllers_lets_a_sole_slip_and_the_summary_
     soles slide (measured from the simulated plant's sole poses), and the summary reports
     it as a failure, not as survived. The ideal loop, explicitly: the contact is the
     plant's either way, and it keeps the fast tier fast."""
-    assert Scenario().friction == 0.8
+    assert Scenario().environment.friction == 0.8
     push = [PushScenario(start_time=0.3, duration=0.1, force=150.0, direction_deg=0.0)]
     grip = run(duration=1.0, pushes=push).summary
-    slip = run(duration=1.0, pushes=push, friction=0.05)
+    slip = run(duration=1.0, pushes=push, environment=EnvironmentScenario(friction=0.05))
     s, log = slip.summary, slip.log
     assert grip["max_sole_slip_m"] < 1e-3 and grip["survival_checks"]["sole_slip_1cm"]
     moved = max(np.max(np.linalg.norm(p[:, :2] - p[0, :2], axis=1)) for p in log.sole_position.values())
@@ -210,7 +215,7 @@ def test_hid_survives_a_push_that_the_baseline_does_not():
     the pelvis from behind. The HID recovers; the baseline falls."""
     push = [PushScenario(start_time=0.5, duration=0.1, force=210.0, direction_deg=0.0)]
     hid = run(duration=3.0, pushes=push).summary
-    baseline = run(duration=3.0, pushes=push, controller="baseline").summary
+    baseline = run(duration=3.0, pushes=push, controller=ControllerScenario(name="baseline")).summary
     assert hid["survived"], hid
     assert hid["recovery_time_s"] is not None and hid["recovery_time_s"] < 2.0
     assert hid["max_sole_tilt_deg"] < 1.0 and hid["max_sole_slip_m"] < 0.002
@@ -224,8 +229,9 @@ def test_lateral_push_outcome_does_not_depend_on_solver_options():
     the same trajectory, and solving every level by the Clarabel fallback (one
     active-set iteration allowed) gives the same outcome within Clarabel's accuracy."""
     from hid_drake.diagrams.simulation import build_simulation
-    scenario = Scenario(**{**IDEAL_LOOP, "duration": 2.5, "meshcat": False, "pushes": [
-        PushScenario(start_time=0.5, duration=0.1, force=150.0, direction_deg=90.0)]})
+    scenario = Scenario(**IDEAL_LOOP, experiment=ExperimentScenario(duration=2.5, meshcat=False),
+                        disturbances=DisturbancesScenario(pushes=[PushScenario(
+                            start_time=0.5, duration=0.1, force=150.0, direction_deg=90.0)]))
     runs = {name: run_balance(scenario, sim=build_simulation(scenario, solver_options=options))
             for name, options in (("default", {}), ("tight", {"kkt_tolerance": 1e-11}),
                                   ("fallback", {"max_iterations": 1}))}
@@ -243,7 +249,7 @@ def test_table3_preset_recovers_from_a_100_n_push(direction):
     """The Table III (tracking, five priorities) preset stands and recovers from a 100 N
     x 0.1 s push, every tick solved. (It fell with kd = 12 1/s, and again when the
     cascade met near-flat working-row combinations with 1e8x flat moves.)"""
-    r = run(hierarchy="table3_tracking", duration=2.0, pushes=[
+    r = run(controller=ControllerScenario(hierarchy="table3_tracking"), duration=2.0, pushes=[
         PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=direction)])
     s = r.summary
     assert s["survived"] and only_ok_ticks(s), (s["max_com_deviation_m"], s["controller_status_counts"])

@@ -90,26 +90,26 @@ def test_hierarchy_yaml_syntax_error(tmp_path, capsys, no_simulation):
 
 
 def test_scenario_yaml_syntax_error_names_file_and_line(tmp_path, capsys, no_simulation):
-    path = write(tmp_path, "s.yaml", "robot: sarcos_lower_body\nduration: [4.0\n")
-    user_error(capsys, balance_args(tmp_path, "--scenario", path), f"{path}:3:", "syntax")
+    path = write(tmp_path, "s.yaml", "robot: {name: sarcos_lower_body}\nexperiment:\n  duration: [4.0\n")
+    user_error(capsys, balance_args(tmp_path, "--scenario", path), f"{path}:4:", "syntax")
 
 
 def test_unknown_scenario_key_suggests_closest(tmp_path, capsys, no_simulation):
-    path = write(tmp_path, "s.yaml", "robot: sarcos_lower_body\ndurration: 3.0\n")
+    path = write(tmp_path, "s.yaml", "robot: {name: sarcos_lower_body}\nexperiment:\n  durration: 3.0\n")
     user_error(capsys, balance_args(tmp_path, "--scenario", path),
-               f"{path}:2:", "'durration'", "did you mean 'duration'")
+               f"{path}:3:", "'durration'", "did you mean 'duration'")
 
 
 def test_unknown_push_key_suggests_closest(tmp_path, capsys, no_simulation):
-    path = write(tmp_path, "s.yaml", "pushes:\n  - {start_time: 1.0, forse: 50.0}\n")
+    path = write(tmp_path, "s.yaml", "disturbances:\n  pushes:\n  - {start_time: 1.0, forse: 50.0}\n")
     user_error(capsys, balance_args(tmp_path, "--scenario", path),
-               f"{path}:2:", "'forse'", "did you mean 'force'")
+               f"{path}:3:", "'forse'", "did you mean 'force'")
 
 
 def test_non_numeric_value_in_file_names_key(tmp_path, capsys, no_simulation):
-    path = write(tmp_path, "s.yaml", "pushes:\n  - {start_time: 1.0, force: lots}\n")
+    path = write(tmp_path, "s.yaml", "disturbances:\n  pushes:\n  - {start_time: 1.0, force: lots}\n")
     user_error(capsys, balance_args(tmp_path, "--scenario", path),
-               f"{path}:2:", "pushes[0].force", "'lots'")
+               f"{path}:3:", "disturbances.pushes[0].force", "'lots'")
 
 
 def test_non_numeric_flag_names_flag(tmp_path, capsys, no_simulation):
@@ -121,8 +121,8 @@ def test_negative_push_force_flag(tmp_path, capsys, no_simulation):
 
 
 def test_negative_push_force_in_file(tmp_path, capsys, no_simulation):
-    path = write(tmp_path, "s.yaml", "pushes:\n  - {start_time: 1.0, force: -50.0}\n")
-    user_error(capsys, balance_args(tmp_path, "--scenario", path), path, "pushes[0].force")
+    path = write(tmp_path, "s.yaml", "disturbances:\n  pushes:\n  - {start_time: 1.0, force: -50.0}\n")
+    user_error(capsys, balance_args(tmp_path, "--scenario", path), path, "disturbances.pushes[0].force")
 
 
 def test_negative_realtime_rate(tmp_path, capsys, no_simulation):
@@ -135,9 +135,10 @@ def test_push_after_the_end_of_the_run(tmp_path, capsys, no_simulation):
 
 
 def test_push_in_file_after_the_end_of_the_run(tmp_path, capsys, no_simulation):
-    path = write(tmp_path, "s.yaml", "duration: 2.0\npushes:\n  - {start_time: 2.5}\n")
+    path = write(tmp_path, "s.yaml", "experiment: {duration: 2.0}\ndisturbances:\n  pushes:\n"
+                                     "  - {start_time: 2.5}\n")
     user_error(capsys, balance_args(tmp_path, "--scenario", path),
-               "pushes[0].start_time", "after the run ends")
+               "disturbances.pushes[0].start_time", "after the run ends")
 
 
 def test_output_dir_that_is_a_file(tmp_path, capsys, no_simulation):
@@ -181,7 +182,7 @@ def test_package_flag_maps_the_package(tmp_path, capsys, monkeypatch):
         pass
 
     def build(scenario, meshcat=None):
-        assert scenario.packages == {"mini_biped": str(models_dir() / "mini_biped")}
+        assert scenario.robot.packages == {"mini_biped": str(models_dir() / "mini_biped")}
         raise Reached
 
     monkeypatch.setattr("hid_drake.diagrams.simulation.build_simulation", build)
@@ -197,7 +198,7 @@ def test_shipped_scenario_by_name():
                                           "--no-meshcat"])
     scenario = scenario_from_args(args)
     shipped = load_scenario(scenario_file("balance_constant_push"))
-    shipped.meshcat = False
+    shipped.experiment.meshcat = False
     assert scenario == shipped
 
 
@@ -306,7 +307,7 @@ def fake_balance(monkeypatch):
             out = Path(args.output_dir)
             self.folders.append(out)
             (out / "summary.json").write_text(json.dumps({"experiment": "balance",
-                                                          "duration": scenario.duration}))
+                                                          "duration": scenario.experiment.duration}))
             (out / "fig4.png").write_bytes(b"png")
             return self.code
     fake = Fake()
@@ -348,7 +349,7 @@ def test_each_run_writes_into_its_own_folder_with_a_manifest(tmp_path, capsys, f
     assert before <= started <= ended
     # the scenario as run: loads back, with the flag's duration
     scenario = yaml_load_typed(schema=Scenario, data=manifest["scenario_yaml"])
-    assert scenario.duration == 2.5 and scenario.pushes[0].force == 100.0
+    assert scenario.experiment.duration == 2.5 and scenario.disturbances.pushes[0].force == 100.0
     assert [m["variant"] for _, m in run_folders(root)] == ["flat", "block"]
 
 

@@ -10,7 +10,7 @@ import yaml
 
 from hid_drake.cli import main as cli_main
 from hid_drake.diagrams.controller import make_hid_controller
-from hid_drake.diagrams.scenario import Scenario
+from hid_drake.diagrams.scenario import ControllerScenario, ExperimentScenario, Scenario
 from hid_drake.experiments.compare import (
     compare_formulations,
     save_hierarchy,
@@ -56,8 +56,10 @@ def test_weighted_hierarchy_encodes_the_priorities_in_the_weights(tmp_path):
 def test_newton_euler_violation_against_drake():
     """At a perturbed solution y the Newton-Euler violation equals the base rows of
     M qdd + C v - tau_g - sum J_i^T lambda_i computed with Drake's own functions."""
-    scenario = Scenario(hierarchy="table3_tracking", meshcat=False)
-    description = load_robot_description(scenario.robot)
+    scenario = Scenario(
+                   controller=ControllerScenario(hierarchy="table3_tracking"),
+                   experiment=ExperimentScenario(meshcat=False))
+    description = load_robot_description(scenario.robot.name)
     controller = make_hid_controller(scenario, description)
     plant, _ = make_robot_plant(description)
     context = plant.CreateDefaultContext()

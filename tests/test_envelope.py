@@ -26,8 +26,8 @@ THRESHOLDS = {("hid", 0.0): 237.0, ("hid", 90.0): 151.0, ("baseline", 0.0): 180.
 
 
 def threshold_trial(scenario) -> dict:
-    push = scenario.pushes[0]
-    return {"survived": push.force < THRESHOLDS[(scenario.controller, push.direction_deg)]}
+    push = scenario.disturbances.pushes[0]
+    return {"survived": push.force < THRESHOLDS[(scenario.controller.name, push.direction_deg)]}
 
 
 def test_bisection_brackets_every_threshold():
@@ -79,7 +79,7 @@ def test_trial_is_a_pure_function_of_a_picklable_scenario():
     copy = pickle.loads(pickle.dumps(scenario))
     assert copy == scenario
     odd = push_scenario("hid", 45.0, 80.0, settings)
-    odd.plant_config.time_step = 1.0 / 3000   # Drake's configs travel as YAML, exactly
+    odd.plant.time_step = 1.0 / 3000   # Drake's configs travel as YAML, exactly
     assert pickle.loads(pickle.dumps(odd)).plant_config.time_step == 1.0 / 3000
     assert (scenario.actuation.kind, scenario.estimator.kind, scenario.sensors.kind) == \
         ("hydraulic", "leg_kinematics", "realistic")   # the full chain by default

@@ -70,6 +70,7 @@ from hid_drake.systems.safety_supervisor import (
     SupervisorReason,
     SupervisorStatus,
 )
+from hid_drake.diagrams.scenario import DisturbancesScenario, ExperimentScenario
 
 OFF, DAMP, RUN = CommandMode.OFF, CommandMode.DAMP, CommandMode.RUN
 R = SupervisorReason
@@ -192,7 +193,7 @@ def test_make_station_builds_the_hardware_station_for_hardware_true():
 
 def test_make_station_builds_the_simulated_station_otherwise():
     from hid_drake.diagrams.scenario import Scenario
-    station = make_station(Scenario(meshcat=False))
+    station = make_station(Scenario(experiment=ExperimentScenario(meshcat=False)))
     assert not isinstance(station, HardwareStation) and station.get_name() == "station"
     assert station_interface_sizes(station) == (14, 2)
     assert station.HasOutputPort("true_state")
@@ -201,19 +202,20 @@ def test_make_station_builds_the_simulated_station_otherwise():
 def test_the_scenario_selects_the_hardware_station_from_yaml(tmp_path):
     from hid_drake.diagrams.scenario import Scenario, load_scenario
     path = tmp_path / "robot.yaml"
-    path.write_text("""hardware: true
-hardware_station:
-  lcm_buses: {default: {lcm_url: "memq://scenario_yaml"}}
-  supervisor: {status_timeout: 0.01}
+    path.write_text("""hardware:
+  enabled: true
+  station:
+    lcm_buses: {default: {lcm_url: "memq://scenario_yaml"}}
+    supervisor: {status_timeout: 0.01}
 """)
     scenario = load_scenario(path)
-    assert scenario.hardware and scenario.hardware_station.supervisor.status_timeout == 0.01
+    assert scenario.hardware.enabled and scenario.hardware.station.supervisor.status_timeout == 0.01
     station = make_station(scenario)
     assert isinstance(station, HardwareStation)
     assert station.lcm.get_lcm_url() == "memq://scenario_yaml"
     assert station.supervisor.status_timeout == 0.01
-    assert Scenario().hardware is False and Scenario() == Scenario()
-    path.write_text("hardware_station: {lcm_bus: robot}\n")
+    assert Scenario().hardware.enabled is False and Scenario() == Scenario()
+    path.write_text("hardware: {station: {lcm_bus: robot}}\n")
     with pytest.raises(ValueError, match="lcm_bus 'robot'"):
         load_scenario(path)
 
@@ -913,7 +915,7 @@ def test_cli_robot_sim_runs_the_simulated_station_on_lcm(capsys):
 def test_simulated_robot_stand_in_starts_standing_and_publishes_its_readings():
     from hid_drake.diagrams.robot_stand_in import make_simulated_robot_stand_in
     from hid_drake.diagrams.scenario import Scenario
-    robot = make_simulated_robot_stand_in(Scenario(meshcat=False), lcm="memq://sim_robot")
+    robot = make_simulated_robot_stand_in(Scenario(experiment=ExperimentScenario(meshcat=False)), lcm="memq://sim_robot")
     simulator = Simulator(robot.stand_in)
     context = simulator.get_mutable_context()
     robot.set_initial_conditions(context)
@@ -987,8 +989,9 @@ def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
     from hid_drake.experiments.balance import run_balance
     from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation, lcm_statistics
     from hid_drake.systems.hid_controller import ControllerStatus
-    scenario = Scenario(duration=2.0, meshcat=False,
-                               pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)])
+    scenario = Scenario(
+                   experiment=ExperimentScenario(duration=2.0, meshcat=False),
+                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)]))
     sim, loopback, monitor = build_lcm_loopback_simulation(scenario, lcm_url="memq://full_chain")
     run = run_balance(scenario, sim=sim)
     s, log = run.summary, run.log
@@ -1010,7 +1013,7 @@ def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
     # the fault detector's residuals stay well below their thresholds (measured: valve 0.016
     # of its threshold, orientation 0.09 deg of 1 deg, angular velocity 0.002 of 0.05 rad/s)
     info = loopback.GetOutputPort("fault_info").Eval(loopback.GetMyContextFromRoot(run.context))
-    config = scenario.hardware_station.fault_detector
+    config = scenario.hardware.station.fault_detector
     assert info[FaultInfo.FAULT] == 0
     assert info[FaultInfo.PEAK_VALVE_RESIDUAL] < 0.5
     assert info[FaultInfo.PEAK_ORIENTATION_RESIDUAL] < 0.5 * config.imu_orientation_threshold
@@ -1223,17 +1226,18 @@ def test_full_chain_a_frozen_knee_encoder_is_detected_before_the_robot_falls():
     from hid_drake.diagrams import simulation
     from hid_drake.diagrams.scenario import Scenario, PushScenario
     from hid_drake.experiments.balance import run_balance
-    scenario = Scenario(duration=3.0, meshcat=False,
-                               pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)])
-    description = load_robot_description(scenario.robot)
+    scenario = Scenario(
+                   experiment=ExperimentScenario(duration=3.0, meshcat=False),
+                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)]))
+    description = load_robot_description(scenario.robot.name)
     robot = robot_interface(description)
     knee = robot.joint_names.index("l_knee_flexion")
     made = {}
 
     def wrap(station):
         made["loopback"] = make_lcm_loopback_station(
-            _with_frozen_encoder(station, knee, 0.25), robot, scenario.hardware_station,
-            lcm_url="memq://frozen_knee", control_period=scenario.control_period,
+            _with_frozen_encoder(station, knee, 0.25), robot, scenario.hardware.station,
+            lcm_url="memq://frozen_knee", control_period=scenario.controller.period,
             expose_reset=False)
         return made["loopback"]
 
@@ -1325,9 +1329,10 @@ def _run_full_chain_with_fault(name, port_name, start_time, fault, duration=2.0)
     from hid_drake.diagrams import simulation
     from hid_drake.diagrams.scenario import PushScenario, Scenario
     from hid_drake.experiments.balance import run_balance
-    scenario = Scenario(duration=duration, meshcat=False,
-                               pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)])
-    robot = robot_interface(load_robot_description(scenario.robot))
+    scenario = Scenario(
+                   experiment=ExperimentScenario(duration=duration, meshcat=False),
+                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)]))
+    robot = robot_interface(load_robot_description(scenario.robot.name))
     made = {}
 
     def wrap(station):
@@ -1335,8 +1340,8 @@ def _run_full_chain_with_fault(name, port_name, start_time, fault, duration=2.0)
                 else station.GetOutputPort(port_name)).size()
         made["loopback"] = make_lcm_loopback_station(
             _with_injector(station, port_name, _FaultInjector(size, start_time, fault)), robot,
-            scenario.hardware_station, lcm_url=f"memq://{name}",
-            control_period=scenario.control_period, expose_reset=False)
+            scenario.hardware.station, lcm_url=f"memq://{name}",
+            control_period=scenario.controller.period, expose_reset=False)
         return made["loopback"]
 
     run = run_balance(scenario, sim=simulation.build_simulation(scenario, wrap_station=wrap))
@@ -1400,8 +1405,10 @@ def test_full_chain_statuses_two_ticks_late_rock_the_robot_until_the_supervisor_
     from hid_drake.experiments.balance import run_balance
 
     def run(delay):
-        scenario = Scenario(duration=1.0, meshcat=False, pushes=[])
-        robot = robot_interface(load_robot_description(scenario.robot))
+        scenario = Scenario(
+                       experiment=ExperimentScenario(duration=1.0, meshcat=False),
+                       disturbances=DisturbancesScenario(pushes=[]))
+        robot = robot_interface(load_robot_description(scenario.robot.name))
         held = collections.deque()
         made = {}
 
@@ -1411,9 +1418,9 @@ def test_full_chain_statuses_two_ticks_late_rock_the_robot_until_the_supervisor_
 
         def wrap(station):
             made["loopback"] = make_lcm_loopback_station(
-                station, robot, scenario.hardware_station,
+                station, robot, scenario.hardware.station,
                 RobotStandInConfig(status_channel=WIRE_STATUS, command_channel=WIRE_COMMAND),
-                lcm_url=f"memq://late_{delay}", control_period=scenario.control_period,
+                lcm_url=f"memq://late_{delay}", control_period=scenario.controller.period,
                 expose_reset=False)
             made["network"] = _Network(made["loopback"].lcm, status_policy=late)
             return made["loopback"]

@@ -18,7 +18,14 @@ import yaml
 
 from pydrake.math import RigidTransform, RollPitchYaw
 
-from hid_drake.diagrams.scenario import IdealActuation, PushScenario, Scenario
+from hid_drake.diagrams.scenario import (
+    DisturbancesScenario,
+    ExperimentScenario,
+    IdealActuation,
+    PushScenario,
+    RobotScenario,
+    Scenario,
+)
 from hid_drake.experiments.balance import run_balance
 from hid_drake.resources import models_dir
 from hid_drake.robots import installed_package_folder, load_robot_description, make_robot_plant
@@ -120,9 +127,11 @@ def test_a_published_robot_balances_a_60_N_push(name, direction_deg):
     hydraulics data for these robots): stood and settled (so no sole tilted 5 deg and no
     torque stayed at its limit 0.2 s), and no sole slid 1 mm."""
     result = run_balance(Scenario(
-        robot=name, meshcat=False, actuation=IdealActuation(), duration=2.5,
-        pushes=[PushScenario(start_time=0.5, duration=0.1, force=60.0,
-                             direction_deg=direction_deg)]))
+                             robot=RobotScenario(name=name),
+                             experiment=ExperimentScenario(meshcat=False, duration=2.5),
+                             actuation=IdealActuation(),
+                             disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=60.0,
+                             direction_deg=direction_deg)])))
     s = result.summary
     assert s["survived"] and s["settled"] and s["survival_judged"], s["failures"]
     assert s["max_com_deviation_m"] > 0.003          # the push did move it

@@ -40,6 +40,7 @@ from hid_drake.systems.lcm_codec import (
     RobotCommandReceiver,
     RobotStatusEncoder,
 )
+from hid_drake.diagrams.scenario import ExperimentScenario
 
 OFF, DAMP, RUN = CommandMode.OFF, CommandMode.DAMP, CommandMode.RUN
 SPEED_PER_MA = 0.2
@@ -423,7 +424,7 @@ def _time_standing(hold_stiffness, hold_damping, duration):
     from hid_drake.diagrams.robot_stand_in import make_simulated_robot_stand_in
     from hid_drake.diagrams.scenario import Scenario
     config = RobotStandInConfig(hold_stiffness=[hold_stiffness], hold_damping=[hold_damping])
-    robot = make_simulated_robot_stand_in(Scenario(meshcat=False),
+    robot = make_simulated_robot_stand_in(Scenario(experiment=ExperimentScenario(meshcat=False)),
                                           lcm="memq://standing", config=config)
     simulator = Simulator(robot.stand_in)
     context = simulator.get_mutable_context()

@@ -6,6 +6,7 @@ each run folder's manifest records."""
 import copy
 import json
 import pickle
+import re
 
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
@@ -17,6 +18,10 @@ from hid_drake.cli.lcm_options import scenario_for_lcm_command
 from hid_drake.diagrams.overrides import set_field
 from hid_drake.diagrams.scenario import (
     IDEAL_LOOP,
+    ControllerScenario,
+    DisturbancesScenario,
+    EnvironmentScenario,
+    ExperimentScenario,
     GroundTruthEstimator,
     HydraulicActuation,
     IdealActuation,
@@ -25,6 +30,7 @@ from hid_drake.diagrams.scenario import (
     PaperEstimator,
     PushScenario,
     RealisticSensors,
+    RobotScenario,
     Scenario,
     load_scenario,
     scenario_file,
@@ -72,14 +78,15 @@ def test_an_untagged_mapping_is_the_default_variant_with_those_parameters():
 
 
 def test_loading_on_top_of_defaults_keeps_what_the_yaml_leaves_out():
-    defaults = Scenario(duration=2.5, friction=0.6, actuation=IdealActuation(),
-                        pushes=[PushScenario(force=40.0)])
+    defaults = Scenario(experiment=ExperimentScenario(duration=2.5),
+                        environment=EnvironmentScenario(friction=0.6), actuation=IdealActuation(),
+                        disturbances=DisturbancesScenario(pushes=[PushScenario(force=40.0)]))
     before = copy.deepcopy(defaults)
-    scenario = load_scenario(data="friction: 0.9\nestimator: !GroundTruthEstimator {}\n",
+    scenario = load_scenario(data="environment: {friction: 0.9}\nestimator: !GroundTruthEstimator {}\n",
                              defaults=defaults)
-    assert (scenario.duration, scenario.friction) == (2.5, 0.9)
+    assert (scenario.experiment.duration, scenario.environment.friction) == (2.5, 0.9)
     assert scenario.actuation == IdealActuation() and scenario.estimator == GroundTruthEstimator()
-    assert scenario.pushes == [PushScenario(force=40.0)]
+    assert scenario.disturbances.pushes == [PushScenario(force=40.0)]
     assert defaults == before   # not changed
     # a tag of another variant starts from that variant's defaults
     hydraulic = load_scenario(data="actuation: !HydraulicActuation {}\n", defaults=defaults)
@@ -96,7 +103,7 @@ def test_each_scenario_owns_its_variants():
 @pytest.mark.parametrize("text,expected", [
     ("actuation: hydraulic\n", ":1: actuation: a choice is a tagged mapping now, e.g. "
                                "'actuation: !HydraulicActuation {}'"),
-    ("duration: 1.0\nestimator: paper\n", ":2: estimator: a choice is a tagged mapping now, e.g. "
+    ("experiment: {duration: 1.0}\nestimator: paper\n", ":2: estimator: a choice is a tagged mapping now, e.g. "
                                           "'estimator: !PaperEstimator {}'"),
     ("sensors: !IdealSensor {}\n", ":1: sensors: unknown tag '!IdealSensor'; did you mean "
                                    "'!IdealSensors'?"),
@@ -114,12 +121,25 @@ def test_each_scenario_owns_its_variants():
     ("sensors: !IdealSensors {imu_position_in_body: [1, 2]}\n", "imu.position_in_body must be 3"),
     ("sensors: !IdealSensors {sample_perod: 0.1}\n", ":1: unknown key 'sample_perod' in sensors; "
                                                      "did you mean 'sample_period'?"),
-    ("duration: 1\nactuation: !HydraulicActuation {substeps: 0}\n", "substeps must be a positive integer"),
-    ("plant_config: {penetration_alowance: 0.002}\n", ":1: unknown key 'penetration_alowance' in "
-                                                      "plant_config; did you mean 'penetration_allowance'?"),
-    ("simulator_config:\n  accuracy: abc\n", ":2: simulator_config.accuracy: expected a number"),
+    ("experiment: {duration: 1}\nactuation: !HydraulicActuation {substeps: 0}\n",
+     "substeps must be a positive integer"),
+    ("plant: {penetration_alowance: 0.002}\n", ":1: unknown key 'penetration_alowance' in "
+                                               "plant; did you mean 'penetration_allowance'?"),
+    ("experiment:\n  simulator:\n    accuracy: abc\n", ":3: experiment.simulator.accuracy: expected "
+                                                      "a number"),
     ("time_step: 0.001\n", ":1: unknown key 'time_step' (the plant's time step is now "
-                           "plant_config.time_step)"),
+                           "plant.time_step)"),
+    # the flat keys of the scenario before its sections
+    ("duration: 2.0\n", ":1: unknown key 'duration' (now experiment.duration)"),
+    ("actuation: !IdealActuation {}\npushes: []\n", ":2: unknown key 'pushes' (now disturbances.pushes)"),
+    ("plant_config: {time_step: 0.002}\n", ":1: unknown key 'plant_config' (now plant)"),
+    ("control_period: 0.002\n", ":1: unknown key 'control_period' (now controller.period)"),
+    ("robot: mini_biped\n", ":1: robot: expected a mapping of keys, got 'mini_biped' (now robot.name)"),
+    ("controller: baseline\n", ":1: controller: expected a mapping of keys, got 'baseline' "
+                               "(now controller.name)"),
+    ("hardware: true\n", ":1: hardware: expected a mapping of keys, got 'true' (now hardware.enabled)"),
+    ("environment: {frition: 0.5}\n", ":1: unknown key 'frition' in environment; did you mean "
+                                      "'friction'?"),
 ])
 def test_scenario_errors_are_one_line_naming_the_file_line_and_the_new_key(tmp_path, text, expected):
     path = tmp_path / "old.yaml"
@@ -143,9 +163,11 @@ def test_set_field_takes_a_choice_by_its_kind_and_keeps_a_variant_already_chosen
     set_field(scenario, "estimator", "paper")
     set_field(scenario, "estimator.contact_force_on", "55")
     assert scenario.estimator == PaperEstimator(contact_force_on=55.0)
-    set_field(scenario, "packages.my_robot", "/tmp/my_robot")
+    set_field(scenario, "robot.packages.my_robot", "/tmp/my_robot")
     set_field(scenario, "model_error.link_mass_scales.l_thigh", "1.2")
-    assert scenario.packages == {"my_robot": "/tmp/my_robot"}
+    set_field(scenario, "plant.time_step", "0.0005")
+    assert scenario.robot.packages == {"my_robot": "/tmp/my_robot"}
+    assert scenario.plant.time_step == 0.0005
     assert scenario.model_error.link_mass_scales == {"l_thigh": 1.2}
     scenario.validate()
 
@@ -156,9 +178,16 @@ def test_set_field_takes_a_choice_by_its_kind_and_keeps_a_variant_already_chosen
     ("sensor_config.seed", "3", "now those of sensors: !RealisticSensors"),
     ("model_mass_scale", "0.9", "now model_error.mass_scale"),
     ("actuation.substep", "2", "did you mean 'substeps'?"),
+    # the flat keys of the scenario before its sections name their new key
+    ("duration", "2", "duration: scenario has no field 'duration' (now experiment.duration)"),
+    ("pushes.0.force", "80", "now disturbances.pushes"),
+    ("plant_config.time_step", "0.002", "now plant"),
+    ("robot", "mini_biped", "robot: scenario.robot is a section (now robot.name)"),
+    ("hardware", "true", "hardware: scenario.hardware is a section (now hardware.enabled)"),
+    ("experiment.durration", "2", "did you mean 'duration'?"),
 ])
 def test_set_field_errors_name_the_field(path, text, expected):
-    with pytest.raises(ValueError, match=expected.replace("(", r"\(").replace("?", r"\?")):
+    with pytest.raises(ValueError, match=re.escape(expected)):
         set_field(Scenario(), path, text)
 
 
@@ -166,17 +195,18 @@ def test_the_flags_are_overrides_through_set_field():
     """balance's flags and --set end in the same fields as set_field on the default."""
     parser = build_parser()
     args = parser.parse_args(["balance", "--no-meshcat", "--duration", "2.5", "--push-force", "80",
-                              "--actuation", "ideal", "--set", "friction=0.6",
-                              "--set", "sensors=ideal", "--set", "pushes.0.direction_deg=90"])
+                              "--actuation", "ideal", "--set", "environment.friction=0.6",
+                              "--set", "sensors=ideal", "--set", "disturbances.pushes.0.direction_deg=90"])
     scenario = args.scenario_of(args)
-    expected = Scenario(pushes=[PushScenario(start_time=1.0, duration=0.1, force=100.0)])
-    for path, text in (("duration", "2.5"), ("pushes.0.force", "80"), ("actuation", "ideal"),
-                       ("friction", "0.6"), ("sensors", "ideal"), ("pushes.0.direction_deg", "90"),
-                       ("meshcat", "false")):
+    expected = Scenario(disturbances=DisturbancesScenario(
+        pushes=[PushScenario(start_time=1.0, duration=0.1, force=100.0)]))
+    for path, text in (("experiment.duration", "2.5"), ("disturbances.pushes.0.force", "80"),
+                       ("actuation", "ideal"), ("environment.friction", "0.6"), ("sensors", "ideal"),
+                       ("disturbances.pushes.0.direction_deg", "90"), ("experiment.meshcat", "false")):
         set_field(expected, path, text)
     assert scenario == expected
-    args = parser.parse_args(["balance", "--set", "frction=0.6"])
-    with pytest.raises(UserError, match=r"--set frction=0.6: .*did you mean 'friction'\?"):
+    args = parser.parse_args(["balance", "--set", "environment.frction=0.6"])
+    with pytest.raises(UserError, match=r"--set environment.frction=0.6: .*did you mean 'friction'\?"):
         args.scenario_of(args)
 
 
@@ -199,7 +229,7 @@ ROBOT_COMMANDS = [
 def test_robot_on_every_command_that_builds_a_robot(argv):
     parser = build_parser()
     args = parser.parse_args(argv + ["--robot", "mini_biped"])
-    assert args.scenario_of(args).robot == "mini_biped"
+    assert args.scenario_of(args).robot.name == "mini_biped"
     args = parser.parse_args(argv + ["--robot", "mini_bipd"])
     with pytest.raises(UserError, match="--robot mini_bipd: .*did you mean 'mini_biped'"):
         args.scenario_of(args)
@@ -208,7 +238,7 @@ def test_robot_on_every_command_that_builds_a_robot(argv):
 @pytest.mark.parametrize("command", ["hardware", "robot-sim"])
 def test_robot_on_the_lcm_commands(command):
     args = build_parser().parse_args([command, "--robot", "mini_biped", "--lcm-url", "memq://robot"])
-    assert scenario_for_lcm_command(args).robot == "mini_biped"
+    assert scenario_for_lcm_command(args).robot.name == "mini_biped"
 
 
 def test_robot_on_sweep(tmp_path, monkeypatch):
@@ -218,10 +248,10 @@ def test_robot_on_sweep(tmp_path, monkeypatch):
     seen = {}
 
     def grid_trials(base, assignments):
-        seen["robot"] = base.robot
+        seen["robot"] = base.robot.name
         raise ValueError("stop here")
     monkeypatch.setattr(sweep, "grid_trials", grid_trials)
-    code = main(["sweep", "--robot", "mini_biped", "--set", "friction=0.5,0.9",
+    code = main(["sweep", "--robot", "mini_biped", "--set", "environment.friction=0.5,0.9",
                  "--output-dir", str(tmp_path)])
     assert code == 2 and seen == {"robot": "mini_biped"}
 
@@ -236,18 +266,19 @@ def _independent_scenarios():
     from hid_drake.experiments.model_error import model_error_scenarios
     from hid_drake.experiments.stepping import stepping_scenario
     from hid_drake.experiments.tracking import tracking_scenario
-    mini = {"robot": "mini_biped", **IDEAL_LOOP}
+    mini = {"robot": RobotScenario(name="mini_biped"), **IDEAL_LOOP}
     return {
         "track": (["--no-meshcat", "--motion", "forward_vertical"],
-                  tracking_scenario("forward_vertical", meshcat=False, hierarchy="table3_tracking",
-                                    **mini)),
+                  tracking_scenario("forward_vertical", ideal_loop=True,
+                                    controller=ControllerScenario(hierarchy="table3_tracking"),
+                                    overrides=[("robot.name", "mini_biped")])),
         "step": (["--no-meshcat", "--steps", "2"],
-                 stepping_scenario(2, meshcat=False, crouch=0.0, **mini)),
+                 stepping_scenario(2, robot=RobotScenario(name="mini_biped", crouch=0.0), **IDEAL_LOOP)),
         "envelope": ([], push_scenario("hid", 0.0, 400.0, EnvelopeSettings(), **mini)),
         "compare": ([], comparison_cases(False, "table3_tracking", True,
-                                         [("robot", "mini_biped")])[0].scenario),
-        "model-error": ([], model_error_scenarios(controller="hid", ideal_loop=True,
-                                                  robot="mini_biped")["model_error"]),
+                                         [("robot.name", "mini_biped")])[0].scenario),
+        "model-error": ([], model_error_scenarios(controller=ControllerScenario(name="hid"),
+                                                  ideal_loop=True, **mini)["model_error"]),
     }
 
 
@@ -310,12 +341,12 @@ def test_the_overrides_reach_the_scenario_that_is_simulated(command, target, fla
         simulated.append(scenario)
         raise _Reached
     monkeypatch.setattr(importlib.import_module(module), name, capture)
-    argv = [command, "--ideal-loop", "--robot", "mini_biped", "--set", "friction=0.55",
+    argv = [command, "--ideal-loop", "--robot", "mini_biped", "--set", "environment.friction=0.55",
             "--set", "sensors.sample_period=0.002", "--output-dir", str(tmp_path), *flags]
     with pytest.raises(_Reached):
         main(argv)
     scenario, = simulated
-    assert scenario.robot == "mini_biped" and scenario.friction == 0.55
+    assert scenario.robot.name == "mini_biped" and scenario.environment.friction == 0.55
     assert scenario.sensors == IdealSensors(sample_period=0.002)
     manifest = read_manifest(latest_run_folder(tmp_path, command))
     recorded = load_scenario(data=manifest["scenario_yaml"])

@@ -30,7 +30,7 @@ from hid_drake.diagrams.scenes import (
     support_poses,
 )
 from hid_drake.diagrams.interface import STATION_SENSOR_OUTPUTS
-from hid_drake.diagrams.scenario import IDEAL_LOOP, Scenario
+from hid_drake.diagrams.scenario import IDEAL_LOOP, EnvironmentScenario, Scenario
 from hid_drake.diagrams.station import make_station
 from hid_drake.experiments.scene_balance import run_scene, scene_scenario
 from hid_drake.robots import load_robot_description, make_robot_plant, standing_positions
@@ -157,7 +157,7 @@ def test_cli_balance_on_a_scene(tmp_path):
     assert (s["actuation"], s["estimator"], s["sensors"]) == ("ideal", "ground_truth", "ideal")
     assert (tmp_path / "fig5.png").stat().st_size > 1000
     with pytest.raises(ValueError):
-        Scenario(scene="trampoline").validate()
+        Scenario(environment=EnvironmentScenario(scene="trampoline")).validate()
 
 
 @pytest.mark.slow
@@ -186,7 +186,7 @@ def test_the_station_exports_a_moving_scenes_state_on_true_scene_state():
     interface is the same on every scene."""
     for name, size in (("", None), ("block", None), ("rolling_platform", 6),
                        ("balance_board_sagittal", 2)):
-        station = make_station(Scenario(**IDEAL_LOOP, scene=name), description=ROBOT)
+        station = make_station(Scenario(**IDEAL_LOOP, environment=EnvironmentScenario(scene=name)), description=ROBOT)
         diagram = station
         for port in STATION_SENSOR_OUTPUTS[:2] + ("imu", "foot_wrenches", "true_state"):
             assert diagram.HasOutputPort(port)

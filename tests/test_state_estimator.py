@@ -37,7 +37,12 @@ from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource, V
 from pydrake.trajectories import PiecewisePolynomial
 
 from hid_drake.diagrams.controller import make_hid_controller
-from hid_drake.diagrams.scenario import Scenario, PushScenario
+from hid_drake.diagrams.scenario import (
+    DisturbancesScenario,
+    ExperimentScenario,
+    PushScenario,
+    Scenario,
+)
 from hid_drake.diagrams.simulation import Simulation
 from hid_drake.diagrams.station import add_simulated_robot
 from hid_drake.experiments.balance import simulate
@@ -494,8 +499,9 @@ ESTIMATORS = [("ideal", "leg_kinematics"), ("ideal", "paper"), ("noisy", "leg_ki
 def balance_run(description):
     """2 s of the balance loop (ground-truth feedback), 100 N for 0.1 s at 0.5 s, with ideal and
     noisy sensors and both estimators beside it; returns truth and estimates."""
-    scenario = Scenario(duration=2.0, meshcat=False,
-                               pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=0.0)])
+    scenario = Scenario(
+                   experiment=ExperimentScenario(duration=2.0, meshcat=False),
+                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=0.0)]))
     builder = DiagramBuilder()
     sim_plant, _, instance, station = add_simulated_robot(builder, scenario, description)
     controller = builder.AddSystem(make_hid_controller(scenario, description))
@@ -748,9 +754,11 @@ def full_chain_run(duration: float, push_time: float, **scenario_fields):
     """The default scenario (hydraulics, Eq. 15 loop, realistic sensors, leg_kinematics)
     with a 100 N, 0.1 s forward push at ``push_time``; fields override it."""
     from hid_drake.experiments.balance import run_balance
-    scenario = Scenario(duration=duration, meshcat=False,
-                        pushes=[PushScenario(start_time=push_time, duration=0.1, force=100.0,
-                                             direction_deg=0.0)], **scenario_fields)
+    scenario = Scenario(
+                   experiment=ExperimentScenario(duration=duration, meshcat=False),
+                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=push_time, duration=0.1, force=100.0,
+                                             direction_deg=0.0)]),
+                   **scenario_fields)
     return run_balance(scenario, stop_when_fallen=True)
 
 

@@ -23,8 +23,19 @@ from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from hid_drake.diagrams.controller import make_controller_stack, make_hid_controller
 from hid_drake.diagrams.interface import STATION_INPUTS, STATION_SENSOR_OUTPUTS
-from hid_drake.diagrams.scenario import (ACTUATIONS, ESTIMATORS, IDEAL_LOOP, SENSOR_KINDS, IdealSensors,
-                                        PushScenario, Scenario, load_scenario)
+from hid_drake.diagrams.scenario import (
+    ACTUATIONS,
+    ESTIMATORS,
+    IDEAL_LOOP,
+    SENSOR_KINDS,
+    DisturbancesScenario,
+    ExperimentScenario,
+    IdealSensors,
+    PushScenario,
+    RobotScenario,
+    Scenario,
+    load_scenario,
+)
 from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.diagrams.station import make_station
 from hid_drake.experiments.balance import make_simulator, run_balance, simulate, write_outputs
@@ -52,7 +63,9 @@ def input_sizes(system) -> dict:
 
 @pytest.mark.parametrize("actuation", ["hydraulic", "ideal"])
 def test_station_exports_exactly_the_robot_interface_and_true_ports(description, actuation):
-    scenario = Scenario(actuation=ACTUATIONS[actuation](), meshcat=False)
+    scenario = Scenario(
+                   actuation=ACTUATIONS[actuation](),
+                   experiment=ExperimentScenario(meshcat=False))
     station = make_station(scenario, description=description)
     plant = station.plant
     n = plant.num_actuators()
@@ -77,8 +90,11 @@ def test_station_exports_exactly_the_robot_interface_and_true_ports(description,
 @pytest.mark.parametrize("actuation,estimator,sensors", list(itertools.product(
     ["hydraulic", "ideal"], ["leg_kinematics", "paper", "ground_truth"], ["realistic", "ideal"])))
 def test_controller_inputs_are_station_outputs_of_the_same_name(description, actuation, estimator, sensors):
-    scenario = Scenario(actuation=ACTUATIONS[actuation](), estimator=ESTIMATORS[estimator](),
-                        sensors=SENSOR_KINDS[sensors](), meshcat=False)
+    scenario = Scenario(
+                   actuation=ACTUATIONS[actuation](),
+                   estimator=ESTIMATORS[estimator](),
+                   sensors=SENSOR_KINDS[sensors](),
+                   experiment=ExperimentScenario(meshcat=False))
     station = make_station(scenario, description=description)
     stack = make_controller_stack(scenario, description)
     assert stack.diagram.get_name() == "controller"
@@ -104,7 +120,7 @@ def test_station_readings_are_the_plants(description):
     """Ideal sensors, the robot standing, the chambers holding given torques: encoders,
     IMU orientation and specific force, load cells and the actuator's torque read what the
     plant's own kinematics and the set torques say."""
-    scenario = Scenario(sensors=IdealSensors(), meshcat=False)
+    scenario = Scenario(sensors=IdealSensors(), experiment=ExperimentScenario(meshcat=False))
     station = make_station(scenario, description=description)
     plant, diagram = station.plant, station
     context = diagram.CreateDefaultContext()
@@ -131,7 +147,9 @@ def test_station_readings_are_the_plants(description):
 
 
 def test_hydraulic_actuation_needs_the_robots_hydraulics_file():
-    scenario = Scenario(robot="mini_biped", meshcat=False)
+    scenario = Scenario(
+                   robot=RobotScenario(name="mini_biped"),
+                   experiment=ExperimentScenario(meshcat=False))
     with pytest.raises(ValueError, match=r"mini_biped_hydraulics\.yaml does not exist.*--actuation ideal"):
         build_simulation(scenario)
 
@@ -148,11 +166,11 @@ def test_scenario_yaml_applies_drakes_configs(tmp_path, description):
         "visualization: {publish_period: 0.05}\n"
         "duration: 0.01\nmeshcat: false\n")
     scenario = load_scenario(path)
-    assert scenario.plant_config.penetration_allowance == 0.002
+    assert scenario.plant.penetration_allowance == 0.002
     default = MultibodyPlantConfig()
-    assert scenario.plant_config.stiction_tolerance == default.stiction_tolerance   # left out: Drake's
-    assert scenario.plant_config.discrete_contact_approximation == "sap"            # left out: ours
-    assert scenario.visualization.publish_period == 0.05
+    assert scenario.plant.stiction_tolerance == default.stiction_tolerance   # left out: Drake's
+    assert scenario.plant.discrete_contact_approximation == "sap"            # left out: ours
+    assert scenario.experiment.visualization.publish_period == 0.05
     sensors = scenario.effective_sensor_config()
     assert sensors.sample_period == 0.002 and sensors.imu.angular_velocity_noise_std == 0.0  # ideal
     config = scenario.effective_estimator_config()
@@ -169,7 +187,7 @@ def test_meshcat_visualization_is_applied_inside_the_station(description):
     params = MeshcatParams()
     params.host = "localhost"
     meshcat = Meshcat(params)
-    scenario = Scenario(**IDEAL_LOOP, duration=0.01)
+    scenario = Scenario(**IDEAL_LOOP, experiment=ExperimentScenario(duration=0.01))
     sim = build_simulation(scenario, meshcat=meshcat)
     inside = [s for s in sim.station.GetSystems() if isinstance(s, MeshcatVisualizer)]
     assert inside, "ApplyVisualizationConfig added no MeshcatVisualizer"
@@ -188,10 +206,10 @@ def old_wiring_states(scenario: Scenario, description) -> tuple[np.ndarray, np.n
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"),
                                  builder)
     instance = add_robot(plant, description)
-    add_ground(plant, static_friction=scenario.friction, dynamic_friction=scenario.friction)
+    add_ground(plant, static_friction=scenario.environment.friction, dynamic_friction=scenario.environment.friction)
     plant.Finalize()
     pushes = [push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)
-              for p in scenario.pushes]
+              for p in scenario.disturbances.pushes]
     push = builder.AddSystem(PushDisturbance(plant, "pelvis", pushes))
     builder.Connect(push.GetOutputPort("applied_spatial_force"), plant.get_applied_spatial_force_input_port())
     controller = builder.AddSystem(make_hid_controller(scenario, description))
@@ -203,11 +221,11 @@ def old_wiring_states(scenario: Scenario, description) -> tuple[np.ndarray, np.n
     com = np.concatenate([plant.CalcCenterOfMassPositionInWorld(scratch, [instance]), np.zeros(6)])
     source = builder.AddSystem(ConstantVectorSource(com))
     builder.Connect(source.get_output_port(), controller.GetInputPort("com_reference"))
-    log = builder.AddSystem(VectorLogSink(plant.num_multibody_states(), scenario.log_period))
+    log = builder.AddSystem(VectorLogSink(plant.num_multibody_states(), scenario.experiment.log_period))
     builder.Connect(plant.get_state_output_port(instance), log.get_input_port())
     simulator = Simulator(builder.Build())
     plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), x0)
-    simulator.AdvanceTo(scenario.duration)
+    simulator.AdvanceTo(scenario.experiment.duration)
     data = log.FindLog(simulator.get_context())
     return data.sample_times(), data.data().T
 
@@ -216,8 +234,10 @@ def test_ideal_loop_equals_the_old_wiring(description):
     """actuation ideal, estimator ground_truth: the station and controller Diagrams give the
     trajectory of the old direct wiring (the sensors, the pass-through and the loggers beside
     it change nothing)."""
-    scenario = Scenario(**IDEAL_LOOP, duration=0.3, meshcat=False,
-                               pushes=[PushScenario(start_time=0.1, duration=0.1, force=100.0, direction_deg=30.0)])
+    scenario = Scenario(
+                   **IDEAL_LOOP,
+                   experiment=ExperimentScenario(duration=0.3, meshcat=False),
+                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.1, duration=0.1, force=100.0, direction_deg=30.0)]))
     t_old, x_old = old_wiring_states(scenario, description)
     sim = build_simulation(scenario)
     context = simulate(sim)
@@ -232,9 +252,10 @@ def test_ideal_loop_equals_the_old_wiring(description):
 def full_chain_push(direction_deg: float):
     """The default scenario (hydraulics, realistic sensors, leg-kinematics estimator):
     100 N for 0.1 s at 0.3 s, judged 1.6 s after the push."""
-    scenario = Scenario(duration=2.0, meshcat=False,
-                               pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0,
-                                                    direction_deg=direction_deg)])
+    scenario = Scenario(
+                   experiment=ExperimentScenario(duration=2.0, meshcat=False),
+                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0,
+                                                    direction_deg=direction_deg)]))
     assert (scenario.actuation.kind, scenario.estimator.kind, scenario.sensors.kind) == ("hydraulic", "leg_kinematics", "realistic")
     return run_balance(scenario)
 

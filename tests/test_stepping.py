@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from hid_drake.cli import main
-from hid_drake.diagrams.scenario import LegKinematicsEstimator, SteppingScenario, StepTiming
+from hid_drake.diagrams.scenario import (ControllerScenario, LegKinematicsEstimator, RobotScenario,
+                                         SteppingScenario, StepTiming)
 from hid_drake.experiments.stepping import default_steps, stepping_scenario
 from hid_drake.experiments.outputs import latest_run_folder
 
@@ -82,12 +83,13 @@ def test_default_steps_end_side_by_side():
 
 def test_stepping_scenario_checks():
     scenario = stepping_scenario(2)
-    assert scenario.robot == "humanoid25" and scenario.hierarchy == "table1_stepping"
+    assert scenario.robot.name == "humanoid25" and scenario.controller.hierarchy == "table1_stepping"
     assert (scenario.actuation.kind, scenario.estimator.kind) == ("hydraulic", "leg_kinematics")
     assert stepping_scenario(2, ideal_loop=True).actuation.kind == "ideal"
-    assert scenario.duration == pytest.approx(scenario.stepping.end_time() + 0.5)
+    assert scenario.experiment.duration == pytest.approx(scenario.references.stepping.end_time() + 0.5)
     scenario.validate()
-    bad = stepping_scenario(1, controller_contact_state="estimated", estimator=LegKinematicsEstimator())
+    bad = stepping_scenario(1, controller=ControllerScenario(contact_state="estimated"),
+                            estimator=LegKinematicsEstimator())
     with pytest.raises(ValueError, match="planned"):
         bad.validate()
     with pytest.raises(ValueError, match="swing_duration"):
@@ -105,14 +107,15 @@ def test_cli_rejects_bad_step_options(capsys, tmp_path):
 def test_stepping_plan_loads_from_a_scenario_yaml(tmp_path):
     from hid_drake.diagrams.scenario import load_scenario
     path = tmp_path / "walk.yaml"
-    path.write_text("robot: humanoid25\nhierarchy: table1_stepping\nduration: 8.0\n"
-                    "stepping:\n  steps:\n    - {foot: left_foot, dx: 0.05, dy: 0.01}\n"
-                    "  timing: {swing_duration: 0.6, step_height: 0.03}\n")
-    scenario = load_scenario(path)
-    assert scenario.stepping.steps[0].foot == "left_foot" and scenario.stepping.steps[0].dy == 0.01
-    assert scenario.stepping.timing.swing_duration == 0.6
-    assert scenario.stepping.timing.settle_duration == 1.2          # a default kept
-    path.write_text("stepping:\n  timing: {swing_duration: -1.0}\n")
+    path.write_text("robot: {name: humanoid25}\ncontroller: {hierarchy: table1_stepping}\n"
+                    "experiment: {duration: 8.0}\nreferences:\n  stepping:\n    steps:\n"
+                    "      - {foot: left_foot, dx: 0.05, dy: 0.01}\n"
+                    "    timing: {swing_duration: 0.6, step_height: 0.03}\n")
+    stepping = load_scenario(path).references.stepping
+    assert stepping.steps[0].foot == "left_foot" and stepping.steps[0].dy == 0.01
+    assert stepping.timing.swing_duration == 0.6
+    assert stepping.timing.settle_duration == 1.2          # a default kept
+    path.write_text("references:\n  stepping:\n    timing: {swing_duration: -1.0}\n")
     with pytest.raises(ValueError, match="swing_duration"):
         load_scenario(path)
 
@@ -120,8 +123,8 @@ def test_stepping_plan_loads_from_a_scenario_yaml(tmp_path):
 def test_feet_of_another_robot_alternate_right_first():
     from hid_drake.experiments.stepping import _feet_right_first
     assert _feet_right_first("mini_biped", {}) == ("right_foot", "left_foot")
-    scenario = stepping_scenario(3, robot="sarcos_lower_body", crouch=0.03)
-    assert [s.foot for s in scenario.stepping.steps] == ["right_foot", "left_foot", "right_foot"]
-    assert [s.dx for s in scenario.stepping.steps] == [0.1, 0.2, 0.1]
+    scenario = stepping_scenario(3, robot=RobotScenario(name="sarcos_lower_body", crouch=0.03))
+    assert [s.foot for s in scenario.references.stepping.steps] == ["right_foot", "left_foot", "right_foot"]
+    assert [s.dx for s in scenario.references.stepping.steps] == [0.1, 0.2, 0.1]
     with pytest.raises(ValueError, match="unknown robot"):
-        stepping_scenario(1, robot="no_such_robot")
+        stepping_scenario(1, robot=RobotScenario(name="no_such_robot"))

@@ -22,7 +22,14 @@ import pytest
 distributed = pytest.importorskip("distributed")
 
 from hid_drake.cli import main as cli_main  # noqa: E402
-from hid_drake.diagrams.scenario import IDEAL_LOOP, PushScenario, Scenario, load_scenario  # noqa: E402
+from hid_drake.diagrams.scenario import (
+    IDEAL_LOOP,
+    DisturbancesScenario,
+    ExperimentScenario,
+    PushScenario,
+    Scenario,
+    load_scenario,
+)
 from hid_drake.experiments.envelope import (  # noqa: E402
     EnvelopeSettings,
     envelope_header,
@@ -204,8 +211,8 @@ THRESHOLDS = {("hid", 0.0): 237.0, ("hid", 90.0): 151.0, ("baseline", 0.0): 180.
 
 
 def threshold_trial(scenario) -> dict:
-    push = scenario.pushes[0]
-    return {"survived": push.force < THRESHOLDS[(scenario.controller, push.direction_deg)]}
+    push = scenario.disturbances.pushes[0]
+    return {"survived": push.force < THRESHOLDS[(scenario.controller.name, push.direction_deg)]}
 
 
 def cells(summary):
@@ -257,8 +264,9 @@ def test_the_envelope_on_dask_equals_the_rounds_and_resumes(client, tmp_path):
 def test_a_real_balance_trial_runs_the_same_on_a_worker(client, tmp_path):
     """One real (short, ideal-loop) balance trial on a worker gives the summary of the
     same trial run in this process."""
-    scenario = Scenario(duration=0.3, meshcat=False, **IDEAL_LOOP,
-                               pushes=[PushScenario(start_time=0.1, duration=0.1, force=40.0)])
+    scenario = Scenario(experiment=ExperimentScenario(duration=0.3, meshcat=False), **IDEAL_LOOP,
+                        disturbances=DisturbancesScenario(
+                            pushes=[PushScenario(start_time=0.1, duration=0.1, force=40.0)]))
     with DaskSweep(tmp_path / "r.jsonl", {"real": 1}, client=client) as engine:
         record, = engine.run([Trial("real", {}, scenario)], push_trial)
     here = json.loads(json.dumps(push_trial(scenario)))
@@ -270,34 +278,41 @@ def test_a_real_balance_trial_runs_the_same_on_a_worker(client, tmp_path):
 # -- the grid: fields, errors, plots ----------------------------------------------------
 
 def test_grid_trials_set_typed_fields_on_copies():
-    base = Scenario(meshcat=True, pushes=[PushScenario(force=100.0)])
-    trials = grid_trials(base, [parse_assignment("pushes.0.force=60,90"),
-                                parse_assignment("friction=0.5, 1"),
+    base = Scenario(experiment=ExperimentScenario(meshcat=True),
+                    disturbances=DisturbancesScenario(pushes=[PushScenario(force=100.0)]))
+    trials = grid_trials(base, [parse_assignment("disturbances.pushes.0.force=60,90"),
+                                parse_assignment("environment.friction=0.5, 1"),
                                 parse_assignment("sensors.seed=7"),
-                                parse_assignment("plant_config.time_step=0.002")])
+                                parse_assignment("plant.time_step=0.002")])
     assert [t.fields for t in trials] == [
-        {"pushes.0.force": f, "friction": mu, "sensors.seed": 7,
-         "plant_config.time_step": 0.002} for f in (60.0, 90.0) for mu in (0.5, 1.0)]
+        {"disturbances.pushes.0.force": f, "environment.friction": mu, "sensors.seed": 7,
+         "plant.time_step": 0.002} for f in (60.0, 90.0) for mu in (0.5, 1.0)]
     assert len({t.key for t in trials}) == 4
     for t in trials:
-        assert t.scenario.pushes[0].force == t.fields["pushes.0.force"]
-        assert t.scenario.friction == t.fields["friction"] and type(t.scenario.friction) is float
-        assert t.scenario.sensors.seed == 7 and t.scenario.plant_config.time_step == 0.002
-        assert t.scenario.meshcat is False
-    assert (base.pushes[0].force == 100.0 and base.friction == Scenario().friction
-            and base.meshcat is True)   # the base itself is left as it was
+        assert t.scenario.disturbances.pushes[0].force == t.fields["disturbances.pushes.0.force"]
+        friction = t.scenario.environment.friction
+        assert friction == t.fields["environment.friction"] and type(friction) is float
+        assert t.scenario.sensors.seed == 7 and t.scenario.plant.time_step == 0.002
+        assert t.scenario.experiment.meshcat is False
+    assert (base.disturbances.pushes[0].force == 100.0
+            and base.environment.friction == Scenario().environment.friction
+            and base.experiment.meshcat is True)   # the base itself is left as it was
 
 
 @pytest.mark.parametrize("setting, message", [
-    ("pushes.0.forse=1,2", "pushes.0.forse: scenario.pushes.0 has no field 'forse'; did you "
-                           "mean 'force'?"),
-    ("frction=0.5", "frction: scenario has no field 'frction'; did you mean 'friction'?"),
-    ("pushes.1.force=10", "pushes.1.force: scenario.pushes is a list of 1; no entry '1'"),
-    ("friction=slippery", "friction: expected a number, got 'slippery'"),
-    ("friction=-1", "friction=-1: scenario.friction must be a positive number, got -1.0"),
+    ("disturbances.pushes.0.forse=1,2", "disturbances.pushes.0.forse: scenario.disturbances.pushes.0 "
+                                        "has no field 'forse'; did you mean 'force'?"),
+    ("environment.frction=0.5", "environment.frction: scenario.environment has no field 'frction'; "
+                                "did you mean 'friction'?"),
+    ("friction=0.5", "friction: scenario has no field 'friction' (now environment.friction)"),
+    ("disturbances.pushes.1.force=10", "disturbances.pushes.1.force: scenario.disturbances.pushes is a "
+                                       "list of 1; no entry '1'"),
+    ("environment.friction=slippery", "environment.friction: expected a number, got 'slippery'"),
+    ("environment.friction=-1", "environment.friction=-1: scenario.environment.friction must be a "
+                                "positive number, got -1.0"),
     ("sensors.seed=1.5", "sensors.seed: expected an integer, got '1.5'"),
-    ("pushes=3", "pushes: is a list, not one value"),
-    ("friction", "'friction': expected FIELD=VALUE"),
+    ("disturbances.pushes=3", "disturbances.pushes: is a list, not one value"),
+    ("environment.friction", "'environment.friction': expected FIELD=VALUE"),
 ])
 def test_a_bad_set_is_a_one_line_error_naming_the_field(setting, message, tmp_path, capsys):
     code = cli_main(["sweep", "--set", setting, "--output-dir", str(tmp_path)])
@@ -313,18 +328,18 @@ def test_sweep_cli_rejects_other_bad_options(tmp_path, capsys):
         assert cli_main(["sweep", *argv, "--output-dir", str(tmp_path)]) == 2
         return capsys.readouterr().err
     assert "--set FIELD=VALUE" in error()
-    assert "--metric max_com_deviaton_m" in error("--set", "friction=1", "--metric",
+    assert "--metric max_com_deviaton_m" in error("--set", "environment.friction=1", "--metric",
                                                   "max_com_deviaton_m")
-    assert "--resume" in error("--set", "friction=1", "--resume")
+    assert "--resume" in error("--set", "environment.friction=1", "--resume")
     assert "--plot nothing.jsonl: file not found" in error("--plot", "nothing.jsonl")
-    assert "127.0.0.1 or localhost only" in error("--set", "friction=1", "--dashboard",
+    assert "127.0.0.1 or localhost only" in error("--set", "environment.friction=1", "--dashboard",
                                                   "0.0.0.0:8787")
-    assert "--scenario" in error("--scenario", "no_such_scenario", "--set", "friction=1")
+    assert "--scenario" in error("--scenario", "no_such_scenario", "--set", "environment.friction=1")
 
 
 def write_stub_grid(client, path, assignments, starts):
     """A grid of stub trials whose x is the sum of the swept values."""
-    base = Scenario(pushes=[PushScenario()])
+    base = Scenario(disturbances=DisturbancesScenario(pushes=[PushScenario()]))
     trials = grid_trials(base, assignments)
     stubbed = [Trial(t.key, t.fields, (sum(v for v in t.fields.values()), 0.0, str(starts)))
                for t in trials]
@@ -335,20 +350,20 @@ def write_stub_grid(client, path, assignments, starts):
 def test_the_figures_come_from_the_results_file(client, tmp_path):
     """A heat map over two swept fields, a line plot over one, drawn from the file
     alone; a file with three swept fields or another experiment's is refused."""
-    two = [parse_assignment("pushes.0.force=60,90,120"),
-           parse_assignment("pushes.0.direction_deg=0,90")]
+    two = [parse_assignment("disturbances.pushes.0.force=60,90,120"),
+           parse_assignment("disturbances.pushes.0.direction_deg=0,90")]
     records = write_stub_grid(client, tmp_path / "two.jsonl", two, tmp_path / "s")
     assert [r["fields"] for r in records] == [
-        {"pushes.0.force": f, "pushes.0.direction_deg": d} for f in (60.0, 90.0, 120.0)
+        {"disturbances.pushes.0.force": f, "disturbances.pushes.0.direction_deg": d} for f in (60.0, 90.0, 120.0)
         for d in (0.0, 90.0)]
     assert plot_sweep(tmp_path / "two.jsonl", tmp_path / "heat.png", "value").stat().st_size > 0
     assert cli_main(["sweep", "--plot", str(tmp_path / "two.jsonl"), "--metric", "survived",
                      "--output-dir", str(tmp_path / "redrawn")]) == 0
     assert (tmp_path / "redrawn" / "sweep.png").stat().st_size > 0
-    one = [parse_assignment("friction=0.5,1.0"), parse_assignment("duration=2")]
+    one = [parse_assignment("environment.friction=0.5,1.0"), parse_assignment("experiment.duration=2")]
     write_stub_grid(client, tmp_path / "one.jsonl", one, tmp_path / "s")
     assert plot_sweep(tmp_path / "one.jsonl", tmp_path / "line.png", "value").stat().st_size > 0
-    three = two + [parse_assignment("friction=0.5,1.0")]
+    three = two + [parse_assignment("environment.friction=0.5,1.0")]
     write_stub_grid(client, tmp_path / "three.jsonl", three, tmp_path / "s")
     with pytest.raises(ValueError, match="1 or 2 swept fields, got 3"):
         plot_sweep(tmp_path / "three.jsonl", tmp_path / "x.png")
@@ -365,15 +380,15 @@ def test_the_figures_come_from_the_results_file(client, tmp_path):
 def test_sweep_cli_runs_the_full_chain_and_resumes(tmp_path, capsys):
     """hid-drake sweep end to end on its own LocalCluster: two short full-chain trials,
     the file, summary.json and the figure; --resume then runs nothing again."""
-    argv = ["sweep", "--set", "duration=0.4", "--set", "pushes.0.start_time=0.1",
-            "--set", "pushes.0.force=0,60", "--workers", "2", "--quiet",
+    argv = ["sweep", "--set", "experiment.duration=0.4", "--set", "disturbances.pushes.0.start_time=0.1",
+            "--set", "disturbances.pushes.0.force=0,60", "--workers", "2", "--quiet",
             "--output-dir", str(tmp_path)]
     assert cli_main(argv) == 0
     out = capsys.readouterr().out
     assert "2 trials (2 run, 0 from the file)" in out
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert [t["fields"] for t in summary["trials"]] == [
-        {"duration": 0.4, "pushes.0.start_time": 0.1, "pushes.0.force": f} for f in (0.0, 60.0)]
+        {"experiment.duration": 0.4, "disturbances.pushes.0.start_time": 0.1, "disturbances.pushes.0.force": f} for f in (0.0, 60.0)]
     assert all(t["simulated_time_s"] == pytest.approx(0.4) for t in summary["trials"])
     assert (tmp_path / "sweep.png").stat().st_size > 0
     header, records = read_results(tmp_path / "trials.jsonl")

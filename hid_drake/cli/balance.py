@@ -41,7 +41,7 @@ def run_balance(args, through_lcm: bool = False) -> int:
     drake_logger.addFilter(quiet_drake)
     try:
         meshcat = None
-        if scenario.meshcat:
+        if scenario.experiment.meshcat:
             from pydrake.geometry import Meshcat, MeshcatParams
             params = MeshcatParams()
             params.host = "localhost"
@@ -57,7 +57,7 @@ def run_balance(args, through_lcm: bool = False) -> int:
             else:
                 sim = build_simulation(scenario, meshcat=meshcat)
         except ValueError as e:  # the robot does not fit the hierarchy or the actuation
-            raise UserError(f"{scenario.robot} with hierarchy {scenario.hierarchy_name}, actuation "
+            raise UserError(f"{scenario.robot.name} with hierarchy {scenario.controller.hierarchy_name}, actuation "
                             f"{scenario.actuation.kind}: {e}") from None
         if meshcat is not None:
             print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)
@@ -76,7 +76,7 @@ def run_balance(args, through_lcm: bool = False) -> int:
     if through_lcm:
         from hid_drake.experiments.lcm_loopback import lcm_statistics
         run.summary["lcm"] = lcm_statistics(loopback, run.context, monitor)
-    if scenario.scene:
+    if scenario.environment.scene:
         from hid_drake.experiments.scene_balance import (judge_soles_on_the_support, scene_metrics,
                                                          write_scene_outputs)
         judge_soles_on_the_support(run.summary, scene_metrics(run))
@@ -98,7 +98,7 @@ def run_balance(args, through_lcm: bool = False) -> int:
         print(f"note: interrupted at t = {s['stopped']['time_s']:.3f} s; wrote what was logged",
               file=sys.stderr)
     if not s["survival_judged"] and not failed:
-        after = "the last push" if scenario.pushes else "its start (no push)"
+        after = "the last push" if scenario.disturbances.pushes else "its start (no push)"
         print(f"note: survival not judged: the record ends {s['time_after_last_push_s']:.2f} s "
               f"after {after} (< 1.5 s); a longer --duration tells whether the robot "
               f"stands", file=sys.stderr)

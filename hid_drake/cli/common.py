@@ -201,10 +201,10 @@ def check_output_dir(value: str) -> Path:
 def check_robot(scenario, args):
     from hid_drake.robots import load_robot_description
     try:
-        return load_robot_description(scenario.robot, packages=scenario.packages)
+        return load_robot_description(scenario.robot.name, packages=scenario.robot.packages)
     except ValueError as e:
         flag = "--robot" if args.robot else "scenario robot"
-        raise UserError(f"{flag} {scenario.robot}: {e}") from None
+        raise UserError(f"{flag} {scenario.robot.name}: {e}") from None
 
 
 class DropDrakeInfo(logging.Filter):

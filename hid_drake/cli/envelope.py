@@ -6,9 +6,11 @@ import sys
 
 from hid_drake.cli.scenario_options import (
     add_ideal_loop_option,
+    add_push_body_option,
     add_robot_options,
     experiment_scenario,
     override_pairs,
+    push_body_flag,
     scenario_overrides,
 )
 from hid_drake.cli.common import (
@@ -65,6 +67,7 @@ def register(sub) -> None:
                    default=[0, 45, 90, 135, 180, 225, 270, 315],
                    help="push directions (0 forward, 90 left)")
     p.add_argument("--controllers", choices=["both", "hid", "baseline"], default="both")
+    add_push_body_option(p)
     add_ideal_loop_option(p)
     add_robot_options(p)
     p.add_argument("--criterion", choices=["standing", "recovered"], default="standing",
@@ -90,24 +93,29 @@ def _settings(args):
 
 def _scenario_fields(args, with_overrides: bool = True) -> dict:
     """The trials' scenario fields: `IDEAL_LOOP` with --ideal-loop, and the overrides of
-    --robot, --package and --set (`push_scenario` applies them to every trial)."""
+    --robot, --package, --push-body and --set (`push_scenario` applies them to every
+    trial)."""
     from hid_drake.diagrams.scenario import IDEAL_LOOP
     fields = dict(IDEAL_LOOP) if args.ideal_loop else {}
-    overrides = override_pairs(scenario_overrides(args))
+    overrides = override_pairs(_overrides(args))
     if overrides and with_overrides:
         fields["overrides"] = overrides
     return fields
 
 
+def _overrides(args) -> list:
+    return scenario_overrides(args, push_body_flag(args))
+
+
 def scenario_of(args):
     """The first trial's scenario (the run folder's manifest records it; the other trials
-    differ in controller, pushes.0.direction_deg and pushes.0.force)."""
+    differ in controller, disturbances.pushes.0.direction_deg and .force)."""
     from hid_drake.experiments.envelope import push_scenario
     controller = "baseline" if args.controllers == "baseline" else "hid"
     settings = _settings(args)
     return experiment_scenario(lambda: push_scenario(
         controller, args.directions[0], settings.force_max, settings,
-        **_scenario_fields(args, with_overrides=False)), args)
+        **_scenario_fields(args, with_overrides=False)), args, _overrides(args))
 
 
 def announce(args, controllers) -> None:

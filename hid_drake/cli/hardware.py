@@ -60,7 +60,7 @@ def run(args) -> int:
 
     scenario = scenario_for_lcm_command(args)
     check_robot(scenario, args)
-    config = scenario.hardware_station
+    config = scenario.hardware.station
     config.first_status_timeout = args.first_status_timeout
     config.wall_clock_deadline = wall_clock_config(args)
     try:
@@ -130,7 +130,7 @@ def check_standing(scenario, first) -> None:
         base_height_above_soles,
     )
     from hid_drake.robots import load_robot_description
-    description = load_robot_description(scenario.robot, packages=scenario.packages)
+    description = load_robot_description(scenario.robot.name, packages=scenario.robot.packages)
     height = base_height_above_soles(description, first)
     standing = base_height_above_soles(description)
     if not height >= DEFAULT_MIN_START_HEIGHT_FRACTION * standing:

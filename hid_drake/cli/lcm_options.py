@@ -57,7 +57,7 @@ def scenario_for_lcm_command(args):
     scenario = scenario_from_args(args)
     args.duration = run_duration
     if run_duration is not None:
-        scenario.duration = run_duration
+        scenario.experiment.duration = run_duration
     return scenario
 
 

@@ -5,9 +5,11 @@ from pathlib import Path
 
 from hid_drake.cli.scenario_options import (
     add_ideal_loop_option,
+    add_push_body_option,
     add_robot_options,
     experiment_scenario,
     override_pairs,
+    push_body_flag,
     scenario_overrides,
 )
 from hid_drake.cli.common import (
@@ -43,6 +45,7 @@ def register(sub) -> None:
                    help="push magnitude in N")
     p.add_argument("--push-direction", type=finite, default=0.0, metavar="DEG",
                    help="direction of the push: 0 forward, 90 left")
+    add_push_body_option(p)
     p.add_argument("--controller", choices=["hid", "baseline"], default="hid",
                    help="hid: the Table II hierarchy; baseline: Righetti & Schaal 2012 [8]")
     add_ideal_loop_option(p)
@@ -58,13 +61,23 @@ def _push(args):
     return push
 
 
+def _controller(args):
+    from hid_drake.diagrams.scenario import ControllerScenario
+    return ControllerScenario(name=args.controller)
+
+
+def _overrides(args) -> list:
+    """--robot, --package, --push-body and --set (`scenario_overrides`), for both runs."""
+    return scenario_overrides(args, push_body_flag(args))
+
+
 def scenario_of(args):
     """The run with the model error (the run folder's manifest records it; the run with
     the perfect model differs in model_error)."""
     from hid_drake.experiments.model_error import model_error_scenarios
     return experiment_scenario(lambda: model_error_scenarios(
-        pushes=[_push(args)], short=args.short, controller=args.controller,
-        ideal_loop=args.ideal_loop)["model_error"], args)
+        pushes=[_push(args)], short=args.short, controller=_controller(args),
+        ideal_loop=args.ideal_loop)["model_error"], args, _overrides(args))
 
 
 def run(args) -> int:
@@ -74,9 +87,9 @@ def run(args) -> int:
         raise UserError(f"--output-dir {output_dir} exists and is not a folder")
     scenario_of(args)   # (a bad flag or field: one line, before anything runs)
     progress = Progress(sys.stderr)
-    result = run_model_error(pushes=[_push(args)], short=args.short, controller=args.controller,
+    result = run_model_error(pushes=[_push(args)], short=args.short, controller=_controller(args),
                              ideal_loop=args.ideal_loop, progress=progress,
-                             overrides=override_pairs(scenario_overrides(args)))
+                             overrides=override_pairs(_overrides(args)))
     progress.done()
     write_outputs(result, output_dir)
     print(f"{'model':<14}{'survived':>9}{'max CoM dev [mm]':>18}{'loaded CoP err mean/p95/max [mm]':>34}")

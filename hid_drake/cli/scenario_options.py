@@ -2,8 +2,8 @@
 
 Every flag that changes a scenario becomes an override ``(field, text)``
 (`scenario_overrides`), applied by `hid_drake.diagrams.overrides.set_field`:
-``--robot NAME`` is ``robot=NAME``, ``--package N=DIR`` is ``packages.N=DIR``,
-``--duration 2`` is ``duration=2``, ``--actuation ideal`` is ``actuation=ideal``, and
+``--robot NAME`` is ``robot.name=NAME``, ``--package N=DIR`` is ``robot.packages.N=DIR``,
+``--duration 2`` is ``experiment.duration=2``, ``--actuation ideal`` is ``actuation=ideal``, and
 ``--set FIELD=VALUE`` (every command that builds a robot) sets any field. The
 balance experiment's flags and the scenario they describe (`scenario_from_args`) are
 shared by ``balance``, ``lcm-loopback``, ``hardware`` and ``robot-sim``; the
@@ -62,9 +62,10 @@ def add_ideal_loop_option(parser) -> None:
 
 
 SET_HELP = ("set a scenario field (schema: Scenario in hid_drake/diagrams/scenario.py): a "
-            "dotted path, list entries by index, a choice by its kind, e.g. --set "
-            "friction=0.5, --set pushes.0.force=80, --set actuation=ideal, --set "
-            "sensors.seed=3; repeatable, applied after the other flags")
+            "dotted path through its sections, list entries by index, a choice by its kind, e.g. "
+            "--set environment.friction=0.5, --set disturbances.pushes.0.force=80, --set "
+            "plant.time_step=0.0005, --set actuation=ideal, --set sensors.seed=3; repeatable, "
+            "applied after the other flags")
 
 
 def add_robot_options(p, robot_help: str | None = None, robot_default: str | None = None,
@@ -82,25 +83,38 @@ def add_robot_options(p, robot_help: str | None = None, robot_default: str | Non
                        dest="set_fields", metavar="FIELD=VALUE", help=SET_HELP)
 
 
+def add_push_body_option(p) -> None:
+    """``--push-body LINK``: the link the push acts on (`push_body_flag`)."""
+    p.add_argument("--push-body", metavar="LINK",
+                   help="the link the push acts on (default: the scenario's, else the robot's "
+                        "floating-base body)")
+
+
+def push_body_flag(args) -> dict:
+    """``--push-body`` as a flag of `scenario_overrides`: the first push's body (the one
+    push of balance, model-error and every envelope trial)."""
+    return {"disturbances.pushes.0.body": ("--push-body", getattr(args, "push_body", None))}
+
+
 def field_assignment(text: str) -> tuple[str, str]:
     """``--set FIELD=VALUE`` as (FIELD, VALUE)."""
     import argparse
     field, sep, value = text.partition("=")
     if not sep or not field.strip() or not value.strip():
-        raise argparse.ArgumentTypeError(f"{text!r}: expected FIELD=VALUE (e.g. friction=0.5)")
+        raise argparse.ArgumentTypeError(f"{text!r}: expected FIELD=VALUE (e.g. environment.friction=0.5)")
     return field.strip(), value.strip()
 
 
-def scenario_overrides(args, **flags) -> list[tuple[str, str, str]]:
+def scenario_overrides(args, flags: dict | None = None) -> list[tuple[str, str, str]]:
     """The overrides ``(field, text, flag)`` of the flags, in order: ``--robot``,
-    ``--package``, then ``flags`` (field -> (flag, value or None): the command's own
-    flags), then every ``--set``."""
+    ``--package``, then ``flags`` (dotted field -> (flag, value or None): the command's
+    own flags), then every ``--set``."""
     overrides = []
     if getattr(args, "robot", None):
-        overrides.append(("robot", str(args.robot), "--robot"))
+        overrides.append(("robot.name", str(args.robot), "--robot"))
     for name, folder in getattr(args, "package", None) or []:
-        overrides.append((f"packages.{name}", str(Path(folder).expanduser().resolve()), "--package"))
-    for field, (flag, value) in flags.items():
+        overrides.append((f"robot.packages.{name}", str(Path(folder).expanduser().resolve()), "--package"))
+    for field, (flag, value) in (flags or {}).items():
         if value is not None:
             overrides.append((field, value if isinstance(value, str) else repr(value), flag))
     for field, text in getattr(args, "set_fields", None) or []:
@@ -186,9 +200,7 @@ def add_balance_parser(sub, name="balance", help="simulated balance experiment u
                         "(default: the scenario's, 0)")
     p.add_argument("--push-time", type=nonnegative, metavar="S",
                    help="push start time in s, before --duration (default: the scenario's, 1)")
-    p.add_argument("--push-body", metavar="LINK",
-                   help="the link every push acts on (default: the scenario's, else the robot's "
-                        "floating-base body)")
+    add_push_body_option(p)
     p.add_argument("--actuation", choices=["hydraulic", "ideal"],
                    help="hydraulic: servo valves and cylinders driven by the Eq. 15 torque loop "
                         "(the robot's YAML needs its <name>_hydraulics.yaml); ideal: the "
@@ -211,7 +223,7 @@ def add_balance_parser(sub, name="balance", help="simulated balance experiment u
     add_run_options(p, "hid_drake_output",
                     "plots, summary.json and log.npz (created; checked before the run)",
                     realtime_help="0 = as fast as possible (default: the scenario's "
-                                  "simulator_config.target_realtime_rate, 0)",
+                                  "experiment.simulator.target_realtime_rate, 0)",
                     realtime_default=None)
     p.set_defaults(scenario_of=scenario_from_args, run_variant=balance_variant)
     return p
@@ -242,7 +254,8 @@ def scenario_from_args(args):
     """The `Scenario` that the flags describe: ``--scenario`` (or the default, one 100 N
     push), then the flags as overrides (`scenario_overrides`, `apply_flag_overrides`);
     checked (raises UserError)."""
-    from hid_drake.diagrams.scenario import PushScenario, Scenario, load_scenario
+    from hid_drake.diagrams.scenario import (DisturbancesScenario, PushScenario, Scenario,
+                                             load_scenario)
 
     if args.scenario:
         path = scenario_path(args.scenario)
@@ -251,43 +264,44 @@ def scenario_from_args(args):
         except ValueError as e:
             raise UserError(f"--scenario: {e}") from None
     else:
-        scenario = Scenario(pushes=[PushScenario(start_time=1.0, duration=0.1, force=100.0)])
-    push_flags = {"pushes.0.force": ("--push-force", args.push_force),
-                  "pushes.0.duration": ("--push-duration", args.push_duration),
-                  "pushes.0.direction_deg": ("--push-direction", args.push_direction),
-                  "pushes.0.start_time": ("--push-time", args.push_time),
-                  "pushes.0.body": ("--push-body", getattr(args, "push_body", None))}
+        scenario = Scenario(disturbances=DisturbancesScenario(
+            pushes=[PushScenario(start_time=1.0, duration=0.1, force=100.0)]))
+    push_flags = {"disturbances.pushes.0.force": ("--push-force", args.push_force),
+                  "disturbances.pushes.0.duration": ("--push-duration", args.push_duration),
+                  "disturbances.pushes.0.direction_deg": ("--push-direction", args.push_direction),
+                  "disturbances.pushes.0.start_time": ("--push-time", args.push_time),
+                  **push_body_flag(args)}
     pushed = any(value is not None for _, value in push_flags.values())
-    if pushed and not scenario.pushes:
-        scenario.pushes = [PushScenario()]
-    flags = {"controller": ("--controller", args.controller),
-             "hierarchy": ("--hierarchy", args.hierarchy),
-             "formulation": ("--formulation", args.formulation),
-             "duration": ("--duration", args.duration), **push_flags}
+    if pushed and not scenario.disturbances.pushes:
+        scenario.disturbances.pushes = [PushScenario()]
+    flags = {"controller.name": ("--controller", args.controller),
+             "controller.hierarchy": ("--hierarchy", args.hierarchy),
+             "controller.formulation": ("--formulation", args.formulation),
+             "experiment.duration": ("--duration", args.duration), **push_flags}
     scene = getattr(args, "scene", None)   # (hardware and robot-sim have no --scene)
     if scene is not None:
         from hid_drake.experiments.scene_balance import default_scene_duration
-        flags["scene"] = ("--scene", "" if scene == "flat" else scene)
+        flags["environment.scene"] = ("--scene", "" if scene == "flat" else scene)
         if not args.scenario and not pushed:
-            scenario.pushes = []
+            scenario.disturbances.pushes = []
         if not args.scenario and args.duration is None:
-            flags["duration"] = ("--scene", default_scene_duration(scene))
+            flags["experiment.duration"] = ("--scene", default_scene_duration(scene))
     ideal_loop = getattr(args, "ideal_loop", False)   # (balance only: see add_balance_parser)
     for name, ideal in (("actuation", "ideal"), ("estimator", "ground_truth"), ("sensors", "ideal")):
         value = getattr(args, name)
         flags[name] = (f"--{name}", value) if value is not None or not ideal_loop else \
             ("--ideal-loop", ideal)
-    flags["meshcat"] = ("--no-meshcat", "false" if args.no_meshcat else "true")
-    apply_flag_overrides(scenario, scenario_overrides(args, **flags))
+    flags["experiment.meshcat"] = ("--no-meshcat", "false" if args.no_meshcat else "true")
+    apply_flag_overrides(scenario, scenario_overrides(args, flags))
     if pushed and args.push_force == 0.0:   # 0 N: no push
-        scenario.pushes = []
-    for i, push in enumerate(scenario.pushes):
-        if push.start_time >= scenario.duration:
+        scenario.disturbances.pushes = []
+    for i, push in enumerate(scenario.disturbances.pushes):
+        if push.start_time >= scenario.experiment.duration:
             flag = "--push-time" if (args.push_time is not None and i == 0) else \
-                f"pushes[{i}].start_time"
+                f"disturbances.pushes[{i}].start_time"
             raise UserError(f"{flag} {push.start_time:g}: the push starts after the run ends "
-                            f"(--duration {scenario.duration:g})")
+                            f"(--duration {scenario.experiment.duration:g})")
     checked(scenario, args)
-    check_hierarchy(scenario.hierarchy_name, "--hierarchy" if args.hierarchy else
+    check_hierarchy(scenario.controller.hierarchy_name, "--hierarchy" if args.hierarchy else
                      "scenario hierarchy")
     return scenario

@@ -72,18 +72,19 @@ def register(sub) -> None:
 def _settings(args) -> dict:
     """The stepping scenario's settings from the flags (`stepping_scenario`'s keywords;
     the robot is a setting, not an override: the plan alternates its two feet)."""
-    return {"ideal_loop": args.ideal_loop, "robot": args.robot, "crouch": args.crouch}
+    from hid_drake.diagrams.scenario import RobotScenario
+    return {"ideal_loop": args.ideal_loop, "robot": RobotScenario(name=args.robot, crouch=args.crouch)}
 
 
 def _overrides(args) -> list:
-    return [o for o in scenario_overrides(args) if o[0] != "robot"]
+    return [o for o in scenario_overrides(args) if o[0] != "robot.name"]
 
 
 def scenario_of(args):
     """The scenario this command runs (the run folder's manifest records it)."""
     from hid_drake.diagrams.scenario import Scenario
     from hid_drake.experiments.stepping import stepping_scenario
-    robot = [o for o in scenario_overrides(args) if o[0] == "robot" or o[0].startswith("packages.")]
+    robot = [o for o in scenario_overrides(args) if o[0] == "robot.name" or o[0].startswith("robot.packages.")]
     check_robot(apply_flag_overrides(Scenario(), robot), args)   # (the plan needs its feet)
     return experiment_scenario(lambda: stepping_scenario(
         args.steps, args.step_length, meshcat=not args.no_meshcat, **_settings(args)),

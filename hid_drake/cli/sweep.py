@@ -23,10 +23,10 @@ the figure from a results file alone.
 
 FIELD is a dotted path into the scenario (schema: Scenario in
 hid_drake/diagrams/scenario.py; list entries by index), e.g.
-  --set pushes.0.force=60,90,120 --set pushes.0.direction_deg=0,90
-  --set friction=0.5,1.0  --set model_error.mass_scale=0.9,1.1
-  --set hierarchy=table2_balance,my_gains.yaml  --set sensors.seed=1,2,3
-A --set with one value changes the base scenario only (e.g. --set duration=2).
+  --set disturbances.pushes.0.force=60,90,120 --set disturbances.pushes.0.direction_deg=0,90
+  --set environment.friction=0.5,1.0  --set model_error.mass_scale=0.9,1.1
+  --set controller.hierarchy=table2_balance,my_gains.yaml  --set sensors.seed=1,2,3
+A --set with one value changes the base scenario only (e.g. --set experiment.duration=2).
 The base scenario is the full chain (hydraulics, realistic sensors, estimator)
 unless its fields say otherwise. Seeds are scenario fields, so a trial's result
 does not depend on the worker it ran on.
@@ -136,7 +136,7 @@ def run(args) -> int:
     except ValueError as e:
         raise UserError(f"--scenario: {e}") from None
     apply_flag_overrides(base, scenario_overrides(args))
-    base.meshcat = False
+    base.experiment.meshcat = False
     try:
         assignments = [parse_assignment(text) for text in args.assignments]
         trials = grid_trials(base, assignments)

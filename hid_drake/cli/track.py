@@ -79,9 +79,9 @@ def _settings(args) -> dict:
 def _overrides(args) -> list:
     """The scenario fields the flags set (`scenario_overrides`): --formulation,
     --hierarchy, --crouch, and --robot, --package, --set."""
-    return scenario_overrides(args, formulation=("--formulation", args.formulation),
-                              hierarchy=("--hierarchy", args.hierarchy),
-                              crouch=("--crouch", args.crouch))
+    return scenario_overrides(args, {"controller.formulation": ("--formulation", args.formulation),
+                                     "controller.hierarchy": ("--hierarchy", args.hierarchy),
+                                     "robot.crouch": ("--crouch", args.crouch)})
 
 
 def scenario_of(args):

@@ -74,11 +74,11 @@ def fall_detector(sim: Simulation):
 
 
 def make_simulator(sim: Simulation) -> Simulator:
-    """A Simulator of ``sim.diagram`` with the scenario's ``simulator_config``
+    """A Simulator of ``sim.diagram`` with the scenario's ``experiment.simulator``
     (``ApplySimulatorConfig``) and `Simulation.set_initial_conditions` in its context
     (not yet initialized)."""
     simulator = Simulator(sim.diagram)
-    ApplySimulatorConfig(sim.scenario.simulator_config, simulator)
+    ApplySimulatorConfig(sim.scenario.experiment.simulator, simulator)
     sim.set_initial_conditions(simulator.get_mutable_context())
     return simulator
 
@@ -87,7 +87,7 @@ def simulate(sim: Simulation, realtime_rate: float | None = None, record: bool =
              progress=None, stop: dict | None = None, stop_condition=None):
     """Run the diagram from the robot's standing state; returns the root context.
 
-    The Simulator is `make_simulator`'s (the scenario's ``simulator_config``, the initial
+    The Simulator is `make_simulator`'s (the scenario's ``experiment.simulator``, the initial
     conditions of `Simulation.set_initial_conditions`); ``realtime_rate``, if given,
     overrides its target real-time rate.
 
@@ -112,7 +112,7 @@ def simulate(sim: Simulation, realtime_rate: float | None = None, record: bool =
             now = time.perf_counter()
             if progress is not None and now - last[0] >= PROGRESS_PERIOD_S:
                 last[0] = now
-                progress(root_context.get_time(), sim.scenario.duration, now - start)
+                progress(root_context.get_time(), sim.scenario.experiment.duration, now - start)
             if stop_condition is not None:
                 reason = stop_condition(root_context)
                 if reason:
@@ -127,7 +127,7 @@ def simulate(sim: Simulation, realtime_rate: float | None = None, record: bool =
         sim.visualizer.start_recording()
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(sim.scenario.duration)
+        simulator.AdvanceTo(sim.scenario.experiment.duration)
     except KeyboardInterrupt:
         if stop is not None:
             stop.update(reason="interrupted", time_s=context.get_time(), message="Ctrl-C")
@@ -193,7 +193,7 @@ def extract_log(sim: Simulation, context) -> BalanceLog:
         estimate = base_estimate_errors(sim, X[:len(t)], resample("estimated_state"), plant)
     ticks = sim.controller.profiler.wall_times()
     pushes = []
-    for p in sim.scenario.pushes:
+    for p in sim.scenario.disturbances.pushes:
         push = push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height,
                                    heading_deg=sim.description.standing_heading_deg)
         pushes.append((push.start_time, push.duration, push.force_world))
@@ -314,11 +314,11 @@ def run_balance(scenario: Scenario, meshcat=None, realtime_rate: float | None = 
     summary["estimator_orientation_max_deg"] = (None if log.base_orientation_error is None else
                                                 float(np.degrees(np.max(log.base_orientation_error))))
     summary["scenario"] = {
-        "controller": scenario.controller, "hierarchy": scenario.hierarchy_name,
-        "robot": scenario.robot, "formulation": scenario.formulation,
+        "controller": scenario.controller.name, "hierarchy": scenario.controller.hierarchy_name,
+        "robot": scenario.robot.name, "formulation": scenario.controller.formulation,
         "actuation": scenario.actuation.kind, "estimator": scenario.estimator.kind, "sensors": scenario.sensors.kind,
-        "duration_s": scenario.duration,
-        "pushes": [vars(p) for p in scenario.pushes], "scene": scenario.scene or "flat",
+        "duration_s": scenario.experiment.duration,
+        "pushes": [vars(p) for p in scenario.disturbances.pushes], "scene": scenario.environment.scene or "flat",
     }
     summary["wall_time_s"] = wall
     simulated = float(context.get_time())

@@ -166,16 +166,18 @@ def comparison_cases(short: bool, hierarchy: str, ideal_loop: bool = False, over
     """The push and the tracking case (both on the full chain, or `IDEAL_LOOP`), each
     with ``overrides`` ((field, text) pairs, `apply_overrides`)."""
     from hid_drake.diagrams.overrides import apply_overrides
-    from hid_drake.diagrams.scenario import IDEAL_LOOP, PushScenario, Scenario
+    from hid_drake.diagrams.scenario import (IDEAL_LOOP, ControllerScenario, DisturbancesScenario,
+                                             ExperimentScenario, PushScenario, Scenario)
     from hid_drake.experiments.tracking import tracking_scenario
     loop = dict(IDEAL_LOOP) if ideal_loop else {}
-    push = apply_overrides(Scenario(**loop, hierarchy=hierarchy, meshcat=False,
-                                    duration=1.0 if short else 3.0,
-                                    pushes=[PushScenario(start_time=0.3 if short else 0.5,
-                                                         duration=0.1, force=COMPARISON_PUSH_N,
-                                                         direction_deg=0.0)]), overrides)
+    push = PushScenario(start_time=0.3 if short else 0.5, duration=0.1, force=COMPARISON_PUSH_N,
+                        direction_deg=0.0)
+    push = apply_overrides(Scenario(
+        **loop, controller=ControllerScenario(hierarchy=hierarchy),
+        experiment=ExperimentScenario(meshcat=False, duration=1.0 if short else 3.0),
+        disturbances=DisturbancesScenario(pushes=[push])), overrides)
     push.validate()
-    track = tracking_scenario("forward_vertical", hierarchy=hierarchy, meshcat=False,
+    track = tracking_scenario("forward_vertical", controller=ControllerScenario(hierarchy=hierarchy),
                               ideal_loop=ideal_loop, overrides=overrides,
                               **({"duration": 1.5, "ramp_periods": 0.2} if short else
                                  {"periods": 1.0, "ramp_periods": 1.0}))
@@ -224,7 +226,8 @@ def compare_formulations(hierarchy: str = "table3_tracking", priority_ratio: flo
         for case in cases:
             runs = {}
             for label, name in (("cascade", hierarchy), ("weighted", str(weighted_path))):
-                scenario = dataclasses.replace(case.scenario, hierarchy=name)
+                scenario = dataclasses.replace(case.scenario, controller=dataclasses.replace(
+                    case.scenario.controller, hierarchy=name))
                 runs[label] = run_balance(scenario)
                 done += 1
                 if progress is not None:

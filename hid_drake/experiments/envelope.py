@@ -63,7 +63,13 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.scenario import Scenario, PushScenario
+from hid_drake.diagrams.scenario import (
+    ControllerScenario,
+    DisturbancesScenario,
+    ExperimentScenario,
+    PushScenario,
+    Scenario,
+)
 from hid_drake.experiments.outputs import output_folder, save_figure, write_summary
 
 __all__ = ["DIRECTIONS_DEG", "SAGITTAL_DIRECTIONS_DEG", "CRITERIA", "EnvelopeSettings", "Bracket",
@@ -144,21 +150,22 @@ def trial_passed(summary: dict, criterion: str = "standing") -> bool:
 
 
 def push_scenario(controller: str, direction_deg: float, force: float,
-                  settings: EnvelopeSettings = EnvelopeSettings(), **fields) -> Scenario:
+                  settings: EnvelopeSettings = EnvelopeSettings(), meshcat: bool = False,
+                  overrides=(), **sections) -> Scenario:
     """The scenario of one trial: one push of ``force`` N in ``direction_deg`` (headless
-    unless ``meshcat=True`` is given; the full chain unless ``fields`` set actuation,
-    estimator or sensors, e.g. ``**IDEAL_LOOP``), then ``overrides`` in ``fields``
-    ((field, text) pairs, `apply_overrides`: the command line's, e.g. ``robot``)."""
+    unless ``meshcat``; the full chain unless ``sections`` set actuation, estimator or
+    sensors, e.g. ``**IDEAL_LOOP``: the scenario's sections and choices by keyword, each
+    replacing the trial's own), then ``overrides`` ((field, text) pairs,
+    `apply_overrides`: the command line's, e.g. ``robot.name``)."""
     from hid_drake.diagrams.overrides import apply_overrides
-    overrides = fields.pop("overrides", ())
-    fields.setdefault("meshcat", False)
-    return apply_overrides(Scenario(
-        controller=controller,
-        duration=settings.push_start + settings.push_duration + settings.settle_time,
-        pushes=[PushScenario(start_time=settings.push_start, duration=settings.push_duration,
-                             force=float(force), direction_deg=float(direction_deg),
-                             body=settings.body)],
-        **fields), overrides)
+    push = PushScenario(start_time=settings.push_start, duration=settings.push_duration,
+                        force=float(force), direction_deg=float(direction_deg), body=settings.body)
+    own = {"controller": ControllerScenario(name=controller),
+           "experiment": ExperimentScenario(
+               duration=settings.push_start + settings.push_duration + settings.settle_time,
+               meshcat=meshcat),
+           "disturbances": DisturbancesScenario(pushes=[push])}
+    return apply_overrides(Scenario(**{**own, **sections}), overrides)
 
 
 #: The summary keys a trial returns.
@@ -293,9 +300,12 @@ def _envelope_summary(brackets, settings, controllers, directions, wall, fields)
             key = f"{float(d):g}"
             ranking[key] = (results["hid"][key]["max_survived_force_n"]
                             - results["baseline"][key]["max_survived_force_n"])
+    pushed = push_scenario(brackets[0].controller, brackets[0].direction_deg, settings.force_max,
+                           settings, **fields).disturbances.pushes[0]   # (as the overrides left it)
     return {
         "experiment": "envelope",
         "settings": asdict(settings),
+        "push_body": pushed.body or "floating-base body",
         "resolution_n": settings.force_max / 2 ** settings.iterations,
         "scenario_fields": dict(fields),
         "results": results,
@@ -342,7 +352,8 @@ def plot_envelope(summary: dict, path, dpi: int = 130) -> Path:
     ax.set_rlabel_position(112)
     criterion = summary["settings"].get("criterion", "standing")
     ax.set_title(f"Largest impulse [N s] of a {duration:g} s push at the "
-                 f"{summary['settings']['body']} the robot survives ({criterion})\n"
+                 f"{summary.get('push_body') or summary['settings']['body']} the robot survives "
+                 f"({criterion})\n"
                  f"(direction of the force, seen from above; "
                  f"band: bisection bracket, resolution {summary['resolution_n'] * duration:.2g}"
                  f" N s)", fontsize=9)

@@ -193,15 +193,15 @@ def build_lcm_loopback_simulation(scenario, meshcat=None, lcm_url: str | None = 
     simulated station Diagram replaced by the loopback station around it (same ports; no
     ``reset`` input: DAMP stays latched for the run).
     """
-    description = load_robot_description(scenario.robot, packages=scenario.packages)
+    description = load_robot_description(scenario.robot.name, packages=scenario.robot.packages)
     robot = robot_interface(description)
-    config = getattr(scenario, "hardware_station", None) or HardwareStationConfig()
+    config = scenario.hardware.station or HardwareStationConfig()
     made = {}
 
     def wrap_station(station):
         loopback = make_lcm_loopback_station(
             station, robot, config, lcm_url=lcm_url or DEFAULT_LOOPBACK_URL,
-            control_period=scenario.control_period, expose_reset=False)
+            control_period=scenario.controller.period, expose_reset=False)
         made["station"] = loopback
         made["monitor"] = LcmTrafficMonitor(loopback.lcm, config.status_channel,
                                             config.command_channel)

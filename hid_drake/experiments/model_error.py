@@ -28,7 +28,13 @@ from pathlib import Path
 import numpy as np
 
 from hid_drake.diagrams.overrides import apply_overrides
-from hid_drake.diagrams.scenario import IDEAL_LOOP, PushScenario, Scenario
+from hid_drake.diagrams.scenario import (
+    IDEAL_LOOP,
+    DisturbancesScenario,
+    ExperimentScenario,
+    PushScenario,
+    Scenario,
+)
 from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.model_error import ModelErrorConfig
 from hid_drake.experiments.outputs import output_folder, write_summary
@@ -106,20 +112,21 @@ def default_push(short: bool = False) -> PushScenario:
 def model_error_scenarios(error: ModelErrorConfig | None = None,
                           pushes: list[PushScenario] | None = None, duration: float | None = None,
                           short: bool = False, ideal_loop: bool = False, overrides=(),
-                          **scenario_fields) -> dict:
+                          **sections) -> dict:
     """The two scenarios of `run_model_error` by label ("perfect_model", "model_error"),
-    validated."""
+    validated; ``sections``: the scenario's sections and choices by keyword (e.g.
+    ``controller=ControllerScenario(name="baseline")``), each replacing the run's own."""
     error = ModelErrorConfig.documented() if error is None else error
     error.validate()
     pushes = [default_push(short)] if pushes is None else pushes
     duration = (2.1 if short else 3.0) if duration is None else duration
-    scenario_fields.setdefault("meshcat", False)
     loop = dict(IDEAL_LOOP) if ideal_loop else {}
     scenarios = {}
     for label, model_error in (("perfect_model", ModelErrorConfig()), ("model_error", error)):
-        scenario = apply_overrides(Scenario(**{**loop, **scenario_fields}, duration=duration,
-                                            pushes=copy.deepcopy(pushes), model_error=model_error),
-                                   overrides)
+        own = {"experiment": ExperimentScenario(duration=duration, meshcat=False),
+               "disturbances": DisturbancesScenario(pushes=copy.deepcopy(pushes)), **loop}
+        scenario = apply_overrides(Scenario(**{**own, **copy.deepcopy(sections)},
+                                            model_error=model_error), overrides)
         scenario.validate()
         scenarios[label] = scenario
     return scenarios
@@ -128,16 +135,16 @@ def model_error_scenarios(error: ModelErrorConfig | None = None,
 def run_model_error(error: ModelErrorConfig | None = None, pushes: list[PushScenario] | None = None,
                     duration: float | None = None, short: bool = False,
                     load_fraction: float = DEFAULT_LOAD_FRACTION, progress=None, meshcat=None,
-                    ideal_loop: bool = False, overrides=(), **scenario_fields) -> ModelErrorResult:
+                    ideal_loop: bool = False, overrides=(), **sections) -> ModelErrorResult:
     """The push with a perfect model and with ``error`` (default `ModelErrorConfig.documented`),
     on the full chain (``ideal_loop``: `IDEAL_LOOP`, the controller alone). ``short``:
     2.1 s, push at 0.5 s (the tests; long enough to judge survival); else 3 s.
     ``meshcat``: the run with the model error is shown and recorded there.
-    ``scenario_fields`` go to `Scenario` (e.g. ``controller``), then ``overrides``
+    ``sections`` go to `Scenario` (`model_error_scenarios`), then ``overrides``
     ((field, text) pairs, `apply_overrides`: the command line's) to both runs."""
     runs, cop = {}, {}
     scenarios = model_error_scenarios(error, pushes, duration, short, ideal_loop, overrides,
-                                      **scenario_fields)
+                                      **sections)
     error = scenarios["model_error"].model_error   # (as run: an override may change it)
     for label, scenario in scenarios.items():
         shown = meshcat if label == "model_error" else None

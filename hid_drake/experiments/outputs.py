@@ -77,7 +77,7 @@ def null_unjudged(summary: dict) -> dict:
     A balance run whose record ends too soon after the last push
     (``survival_judged: false``) cannot tell a recovery time: its ``recovery_time_s``
     is null, not the 0.0 of "recovered at once"; so is that of a run without a push
-    (``scenario.pushes`` empty: nothing to recover from). Nested summaries (e.g. the
+    (``scenario.disturbances.pushes`` empty: nothing to recover from). Nested summaries (e.g. the
     runs of a model-error summary) are treated the same way.
     """
     no_push = isinstance(summary.get("scenario"), dict) and summary["scenario"].get("pushes") == []

@@ -37,7 +37,13 @@ import numpy as np
 
 from hid_drake.diagrams.scenes import moving_intervals, scene_motion, \
     support_poses
-from hid_drake.diagrams.scenario import IDEAL_LOOP, Scenario
+from hid_drake.diagrams.scenario import (
+    IDEAL_LOOP,
+    DisturbancesScenario,
+    EnvironmentScenario,
+    ExperimentScenario,
+    Scenario,
+)
 from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.experiments.outputs import save_figure
 
@@ -65,18 +71,20 @@ def default_scene_duration(name: str) -> float:
 
 
 def scene_scenario(name: str, duration: float | None = None, ideal_loop: bool = False,
-                   **fields) -> Scenario:
+                   meshcat: bool = False, **sections) -> Scenario:
     """A `Scenario` on scene ``name`` (no push unless given), on the full chain
     (the scenario's defaults: hydraulics, realistic sensors, estimator), or `IDEAL_LOOP`
-    with ``ideal_loop``; other fields by keyword (they win over both)."""
+    with ``ideal_loop``; ``sections``: the scenario's sections and choices by keyword
+    (e.g. ``disturbances=DisturbancesScenario(pushes=[...])``), each replacing the
+    scene's own."""
     if name not in SCENE_NAMES:
         raise ValueError(f"scene must be one of {SCENE_NAMES}, got {name!r}")
-    fields.setdefault("pushes", [])
-    if ideal_loop:
-        for key, value in IDEAL_LOOP.items():
-            fields.setdefault(key, value)
-    return Scenario(scene=name, duration=duration or default_scene_duration(name),
-                           **fields)
+    own = {"environment": EnvironmentScenario(scene=name),
+           "disturbances": DisturbancesScenario(pushes=[]),
+           "experiment": ExperimentScenario(duration=duration or default_scene_duration(name),
+                                            meshcat=meshcat),
+           **(IDEAL_LOOP if ideal_loop else {})}
+    return Scenario(**{**own, **sections})
 
 
 def _scene_states(run: BalanceRun, times: np.ndarray) -> np.ndarray | None:
@@ -97,7 +105,7 @@ def scene_metrics(run: BalanceRun) -> dict:
     support_motion: the range of every scene joint (m or deg) and the moving intervals.
     For static scenes S is the world (the block and the ground are world-fixed).
     """
-    name = run.scenario.scene or "flat"
+    name = run.scenario.environment.scene or "flat"
     log = run.log
     states = _scene_states(run, log.time)
     if states is None:
@@ -134,12 +142,12 @@ def scene_metrics(run: BalanceRun) -> dict:
 
 def run_scene(name: str, duration: float | None = None, meshcat=None, progress=None,
               realtime_rate: float | None = None, ideal_loop: bool = False,
-              **fields) -> BalanceRun:
+              **sections) -> BalanceRun:
     """Balance on scene ``name`` (`scene_scenario`: the full chain, or `IDEAL_LOOP` with
     ``ideal_loop``); the summary has `compute_balance_metrics`' and `scene_metrics`' keys,
     its sole checks judged on the support."""
-    fields.setdefault("meshcat", meshcat is not None)
-    run = run_balance(scene_scenario(name, duration, ideal_loop, **fields), meshcat=meshcat,
+    run = run_balance(scene_scenario(name, duration, ideal_loop, meshcat is not None, **sections),
+                      meshcat=meshcat,
                       progress=progress, realtime_rate=realtime_rate)
     judge_soles_on_the_support(run.summary, scene_metrics(run))
     return run
@@ -170,7 +178,7 @@ def plot_scene(run: BalanceRun, path, dpi: int = 130) -> Path:
     import matplotlib.pyplot as plt
     from hid_drake.experiments.plots import _plot_com, _plot_momentum
 
-    log, name = run.log, run.scenario.scene or "flat"
+    log, name = run.log, run.scenario.environment.scene or "flat"
     intervals = moving_intervals(name)
     states = _scene_states(run, log.time)
     motion = scene_motion(name)

@@ -36,7 +36,17 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.scenario import IDEAL_LOOP, Scenario, Step, SteppingScenario
+from hid_drake.diagrams.scenario import (
+    IDEAL_LOOP,
+    ControllerScenario,
+    DisturbancesScenario,
+    ExperimentScenario,
+    ReferencesScenario,
+    RobotScenario,
+    Scenario,
+    Step,
+    SteppingScenario,
+)
 from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.experiments.tracking import tick_statistics
@@ -70,26 +80,28 @@ def default_steps(num_steps: int = 4, step_length: float = 0.1,
 
 
 def stepping_scenario(num_steps: int = 4, step_length: float = 0.1, ideal_loop: bool = False,
-                      stepping: SteppingScenario | None = None, **scenario_fields) -> Scenario:
-    """The `Scenario` of the stepping run: humanoid25 (or ``robot``: its two
-    contacts alternate, the right one, at the lower y in the standing pose, first),
-    ``table1_stepping``, the plan of `default_steps` (or ``stepping``), no push, logged
-    every control tick (the torque-jump metric needs every command); the full chain, or
-    `IDEAL_LOOP` with ``ideal_loop``. Other scenario fields by keyword win, then
-    ``overrides`` ((field, text) pairs, `apply_overrides`: the command line's)."""
+                      stepping: SteppingScenario | None = None, meshcat: bool = False,
+                      overrides=(), **sections) -> Scenario:
+    """The `Scenario` of the stepping run: humanoid25 (or ``robot=RobotScenario(...)``:
+    its two contacts alternate, the right one, at the lower y in the standing pose,
+    first), ``table1_stepping``, the plan of `default_steps` (or ``stepping``), no push,
+    logged every control tick (the torque-jump metric needs every command); the full
+    chain, or `IDEAL_LOOP` with ``ideal_loop``. ``sections``: the scenario's sections and
+    choices by keyword, each replacing the experiment's own; then ``overrides`` ((field,
+    text) pairs, `apply_overrides`: the command line's)."""
     from hid_drake.diagrams.overrides import apply_overrides
-    overrides = scenario_fields.pop("overrides", ())
-    scenario_fields.setdefault("robot", "humanoid25")
+    robot = sections.get("robot", RobotScenario(name="humanoid25"))
     if stepping is None:
-        feet = _feet_right_first(scenario_fields["robot"], scenario_fields.get("packages", {}))
+        feet = _feet_right_first(robot.name, robot.packages)
         stepping = SteppingScenario(steps=default_steps(num_steps, step_length, feet))
-    scenario_fields.setdefault("hierarchy", "table1_stepping")
-    scenario_fields.setdefault("duration", stepping.end_time() + FINAL_STAND_S)
-    scenario_fields.setdefault("log_period", scenario_fields.get("control_period", 1e-3))
-    if ideal_loop:
-        for key, value in IDEAL_LOOP.items():
-            scenario_fields.setdefault(key, value)
-    return apply_overrides(Scenario(pushes=[], stepping=stepping, **scenario_fields), overrides)
+    controller = sections.get("controller", ControllerScenario(hierarchy="table1_stepping"))
+    own = {"robot": robot, "controller": controller,
+           "references": ReferencesScenario(stepping=stepping),
+           "disturbances": DisturbancesScenario(pushes=[]),
+           "experiment": ExperimentScenario(duration=stepping.end_time() + FINAL_STAND_S,
+                                            log_period=controller.period, meshcat=meshcat),
+           **(IDEAL_LOOP if ideal_loop else {})}
+    return apply_overrides(Scenario(**{**own, **sections}), overrides)
 
 
 def _feet_right_first(robot: str, packages: dict) -> tuple:
@@ -123,17 +135,18 @@ class SteppingRun:
 
 def run_stepping(num_steps: int = 4, step_length: float = 0.1, meshcat=None, progress=None,
                  realtime_rate: float | None = None, compare_formulations: bool = True,
-                 **scenario_fields) -> SteppingRun:
+                 **scenario_options) -> SteppingRun:
     """Simulate the stepping run, time both formulations and evaluate (module docstring).
-    ``compare_formulations=False`` runs the controller in the loop alone."""
-    scenario_fields.setdefault("meshcat", meshcat is not None)
-    scenario = stepping_scenario(num_steps, step_length, **scenario_fields)
-    other = "full" if scenario.formulation == "decomposed" else "decomposed"
+    ``compare_formulations=False`` runs the controller in the loop alone; ``ideal_loop``,
+    ``stepping``, ``overrides`` and the scenario's sections: `stepping_scenario`."""
+    scenario = stepping_scenario(num_steps, step_length, meshcat=meshcat is not None,
+                                 **scenario_options)
+    other = "full" if scenario.controller.formulation == "decomposed" else "decomposed"
     sim = build_simulation(scenario, meshcat=meshcat,
                            shadow_formulation=other if compare_formulations else None)
     balance = run_balance(scenario, meshcat=meshcat, realtime_rate=realtime_rate,
                           progress=progress, sim=sim)
-    profilers = {scenario.formulation: sim.controller.profiler}
+    profilers = {scenario.controller.formulation: sim.controller.profiler}
     if sim.shadow_controller is not None:
         profilers[other] = sim.shadow_controller.profiler
     tick_time = np.asarray(sim.controller.profiler.times)
@@ -151,11 +164,11 @@ def run_stepping(num_steps: int = 4, step_length: float = 0.1, meshcat=None, pro
     update_survival(summary, sole_slip_1cm=bool(slip <= FAILURE_LIMITS["max_sole_slip_m"]))
     summary["timing"] = timing_summary(cpu, wall, contacts)
     summary.update({
-        "experiment": "stepping", "robot": scenario.robot, "hierarchy": scenario.hierarchy_name,
-        "formulation_in_loop": scenario.formulation,
-        "steps": [{"foot": s.foot, "dx": s.dx, "dy": s.dy} for s in scenario.stepping.steps],
-        "controller_tick_ms": tick_statistics(wall[scenario.formulation] / 1e3),
-        "controller_tick_cpu_ms": tick_statistics(cpu[scenario.formulation] / 1e3),
+        "experiment": "stepping", "robot": scenario.robot.name, "hierarchy": scenario.controller.hierarchy_name,
+        "formulation_in_loop": scenario.controller.formulation,
+        "steps": [{"foot": s.foot, "dx": s.dx, "dy": s.dy} for s in scenario.references.stepping.steps],
+        "controller_tick_ms": tick_statistics(wall[scenario.controller.formulation] / 1e3),
+        "controller_tick_cpu_ms": tick_statistics(cpu[scenario.controller.formulation] / 1e3),
         "paper": {"worst_case_reduction": PAPER_WORST_CASE_REDUCTION, "figure": "Fig. 3",
                   "variables_removed": balance.simulation.controller.whole_body_model.num_actuators},
     })
@@ -285,7 +298,7 @@ def stepping_metrics(run: BalanceRun) -> dict:
     step = np.r_[0.0, np.max(np.abs(np.diff(tau, axis=0)), axis=1)] if tau.shape[0] > 1 else np.zeros(1)
     switches = [x for p in targets for x in (p.t_lift, p.t_touch)]
     near = np.zeros(tau_t.shape, bool)
-    period = run.scenario.control_period
+    period = run.scenario.controller.period
     for s in switches:
         near |= np.abs(tau_t - s) <= (SWITCH_WINDOW_TICKS + 0.5) * period
     valid = tau_t > 1.5 * period   # the first command is the initialization's

@@ -32,8 +32,8 @@ ETA).
 
 The grid sweep of ``hid-drake sweep``: `parse_assignment` reads ``FIELD=V1,V2,...``
 (FIELD a dotted path into `Scenario`, list entries by index:
-``pushes.0.force``, ``model_error.mass_scale``, ``friction``), `grid_trials` makes the
-cartesian product of the assignments over a base scenario, `run_grid` runs it and
+``disturbances.pushes.0.force``, ``model_error.mass_scale``, ``environment.friction``),
+`grid_trials` makes the cartesian product of the assignments over a base scenario, `run_grid` runs it and
 `plot_sweep` draws a line plot (one swept field) or a heat map (two) of a summary
 metric from the results file alone.
 """
@@ -311,7 +311,8 @@ def parse_assignment(text: str) -> tuple[str, list[str]]:
     field = field.strip()
     values = [v.strip() for v in values.split(",")]
     if not sep or not field or not all(values):
-        raise ValueError(f"{text!r}: expected FIELD=VALUE[,VALUE...] (e.g. pushes.0.force=60,90)")
+        raise ValueError(f"{text!r}: expected FIELD=VALUE[,VALUE...] "
+                         f"(e.g. disturbances.pushes.0.force=60,90)")
     return field, values
 
 
@@ -320,7 +321,7 @@ def grid_trials(base, assignments) -> list[Trial]:
     copy of the scenario ``base`` (headless), each trial checked
     (`hid_drake.diagrams.overrides.set_field`, then
     ``validate``: a ValueError naming the field and value); the key lists the fields
-    and values, e.g. ``pushes.0.force=60.0 friction=0.8``."""
+    and values, e.g. ``disturbances.pushes.0.force=60.0 environment.friction=0.8``."""
     fields = [f for f, _ in assignments]
     if len(set(fields)) != len(fields):
         raise ValueError(f"a field is set twice: {', '.join(fields)}")
@@ -328,7 +329,7 @@ def grid_trials(base, assignments) -> list[Trial]:
     trials = []
     for combination in itertools.product(*(values for _, values in assignments)):
         scenario = copy.deepcopy(base)
-        scenario.meshcat = False
+        scenario.experiment.meshcat = False
         chosen = {}
         for field, text in zip(fields, combination):
             chosen[field] = set_field(scenario, field, text)

@@ -35,7 +35,16 @@ from pathlib import Path
 import numpy as np
 
 from hid_drake.diagrams.overrides import apply_overrides
-from hid_drake.diagrams.scenario import IDEAL_LOOP, ComTrajectoryScenario, Scenario
+from hid_drake.diagrams.scenario import (
+    IDEAL_LOOP,
+    ComTrajectoryScenario,
+    ControllerScenario,
+    DisturbancesScenario,
+    ExperimentScenario,
+    ReferencesScenario,
+    RobotScenario,
+    Scenario,
+)
 from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.experiments.outputs import format_length, output_folder, save_figure, write_summary
 
@@ -88,14 +97,15 @@ class TrackingRun:
 
 
 def tracking_scenario(motion: str = "vertical", periods: float = 2.0, ramp_periods: float = 1.0,
-                      duration: float | None = None, ideal_loop: bool = False,
-                      overrides=(), **scenario_fields) -> Scenario:
+                      duration: float | None = None, ideal_loop: bool = False, meshcat: bool = False,
+                      overrides=(), **sections) -> Scenario:
     """The `Scenario` of one tracking motion: Table III, no push, the robot
-    crouched by the motion's ``crouch_m`` (unless ``crouch`` is given), the sine from
-    `START_TIME_S`, faded in over ``ramp_periods`` periods, then ``periods`` periods
-    (or ``duration`` s in all); the full chain (the scenario's defaults: hydraulics,
-    realistic sensors, estimator), or `IDEAL_LOOP` with ``ideal_loop``. Other scenario
-    fields by keyword (they win over both), then ``overrides`` ((field, text) pairs,
+    crouched by the motion's ``crouch_m``, the sine from `START_TIME_S`, faded in over
+    ``ramp_periods`` periods, then ``periods`` periods (or ``duration`` s in all); the
+    full chain (the scenario's defaults: hydraulics, realistic sensors, estimator), or
+    `IDEAL_LOOP` with ``ideal_loop``. ``sections``: the scenario's sections and choices
+    by keyword (``robot=RobotScenario(...)``, ``estimator=PaperEstimator()``), each
+    replacing the experiment's own; then ``overrides`` ((field, text) pairs,
     `hid_drake.diagrams.overrides.apply_overrides`: the command line's)."""
     if motion not in TRACKING_MOTIONS:
         raise ValueError(f"motion must be one of {sorted(TRACKING_MOTIONS)}, got {motion!r}")
@@ -107,17 +117,15 @@ def tracking_scenario(motion: str = "vertical", periods: float = 2.0, ramp_perio
     ramp = ramp_periods * period
     if duration is None:
         duration = START_TIME_S + ramp + periods * period
-    scenario_fields.setdefault("hierarchy", "table3_tracking")
-    scenario_fields.setdefault("crouch", m.crouch_m)
-    if ideal_loop:
-        for key, value in IDEAL_LOOP.items():
-            scenario_fields.setdefault(key, value)
-    return apply_overrides(Scenario(
-        duration=duration, pushes=[],
-        com_trajectory=ComTrajectoryScenario(amplitude=list(m.amplitude),
-                                             frequency_hz=m.frequency_hz,
-                                             start_time=START_TIME_S, ramp_duration=ramp),
-        **scenario_fields), overrides)
+    trajectory = ComTrajectoryScenario(amplitude=list(m.amplitude), frequency_hz=m.frequency_hz,
+                                       start_time=START_TIME_S, ramp_duration=ramp)
+    own = {"robot": RobotScenario(crouch=m.crouch_m),
+           "controller": ControllerScenario(hierarchy="table3_tracking"),
+           "references": ReferencesScenario(com_trajectory=trajectory),
+           "disturbances": DisturbancesScenario(pushes=[]),
+           "experiment": ExperimentScenario(duration=duration, meshcat=meshcat),
+           **(IDEAL_LOOP if ideal_loop else {})}
+    return apply_overrides(Scenario(**{**own, **sections}), overrides)
 
 
 def _rms(x: np.ndarray) -> float:
@@ -169,19 +177,19 @@ def _reference_log(sim, context, t: np.ndarray) -> np.ndarray:
 
 def run_tracking(motion: str = "vertical", periods: float = 2.0, ramp_periods: float = 1.0,
                  duration: float | None = None, meshcat=None, progress=None,
-                 realtime_rate: float | None = None, **scenario_fields) -> TrackingRun:
+                 realtime_rate: float | None = None, **scenario_options) -> TrackingRun:
     """Simulate one tracking motion and evaluate it (see the module docstring).
 
     ``duration`` overrides ``periods`` (short runs: the window is then whatever
     follows the ramp, or, if nothing does, everything after the start).
-    ``ideal_loop`` and other scenario fields: `tracking_scenario`.
+    ``ideal_loop``, ``overrides`` and the scenario's sections: `tracking_scenario`.
     """
-    scenario_fields.setdefault("meshcat", meshcat is not None)
-    scenario = tracking_scenario(motion, periods, ramp_periods, duration, **scenario_fields)
+    scenario = tracking_scenario(motion, periods, ramp_periods, duration,
+                                 meshcat=meshcat is not None, **scenario_options)
     balance = run_balance(scenario, meshcat=meshcat, progress=progress,
                           realtime_rate=realtime_rate)
     sim, log = balance.simulation, balance.log
-    traj = scenario.com_trajectory
+    traj = scenario.references.com_trajectory
     com_velocity = log.momentum[:, 0:3] / _robot_mass(sim)   # h_lin = m v_com (Eq. 16)
     # the reference as the controller saw it (logged): position and velocity
     reference = _reference_log(sim, balance.context, log.time)
@@ -201,7 +209,7 @@ def run_tracking(motion: str = "vertical", periods: float = 2.0, ramp_periods: f
     summary.update({
         "experiment": "tracking", "motion": motion, "amplitude_m": list(m.amplitude),
         "frequency_hz": m.frequency_hz, "ramp_duration_s": traj.ramp_duration,
-        "crouch_m": scenario.crouch, "hierarchy": scenario.hierarchy_name,
+        "crouch_m": scenario.robot.crouch, "hierarchy": scenario.controller.hierarchy_name,
         "paper": {"com_rmse_m": m.paper_rmse_m, "figure": m.paper_figure,
                   "controller_tick_ms_mean": PAPER_TICK_MS["mean"],
                   "controller_tick_ms_sd": PAPER_TICK_MS["sd"]},
@@ -229,7 +237,7 @@ def plot_tracking(run: TrackingRun, path, dpi: int = 130) -> Path:
     fig, axes = plt.subplots(2, len(axes_moving), sharex=True, squeeze=False,
                              figsize=(5.5 * len(axes_moving), 5.5), layout="constrained")
     origin = run.com_reference[0]
-    traj = run.balance.scenario.com_trajectory
+    traj = run.balance.scenario.references.com_trajectory
     names = {0: "forward (x)", 1: "lateral (y)", 2: "vertical (z)"}
     for col, k in enumerate(axes_moving):
         top, bottom = axes[0, col], axes[1, col]

@@ -28,7 +28,7 @@ Output ports (contacts in the controller's ``contacts`` order, c of them):
 """
 
 # No "from __future__ import annotations": yaml_load_typed reads the dataclass field
-# types of Step and StepTiming (scenario.stepping), which must then be real types.
+# types of Step and StepTiming (scenario.references.stepping), which must then be real types.
 import dataclasses
 from dataclasses import dataclass
 
@@ -41,7 +41,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 @dataclass
 class Step:
     """One step: ``foot`` (a contact name) moves by (dx, dy) in the world frame (m); its
-    orientation is kept (YAML-loadable: ``scenario.stepping.steps``)."""
+    orientation is kept (YAML-loadable: ``scenario.references.stepping.steps``)."""
     foot: str = "right_foot"
     dx: float = 0.1
     dy: float = 0.0
@@ -56,7 +56,7 @@ class StepTiming:
     sole is pressed flat onto the ground when the contact is switched on (a swing
     that ends exactly at the ground touches it with whatever tracking error is left,
     an edge first, and the unloaded foot then bounces and tilts).
-    YAML-loadable (``scenario.stepping.timing``); a `StepSequencer` keeps its own copy."""
+    YAML-loadable (``scenario.references.stepping.timing``); a `StepSequencer` keeps its own copy."""
     start_time: float = 0.5
     weight_shift_duration: float = 1.2
     swing_duration: float = 0.8

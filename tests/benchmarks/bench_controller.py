@@ -25,7 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.scenario import IDEAL_LOOP, Scenario, PushScenario
+from hid_drake.diagrams.scenario import (
+    IDEAL_LOOP,
+    ControllerScenario,
+    DisturbancesScenario,
+    ExperimentScenario,
+    PushScenario,
+    RobotScenario,
+    Scenario,
+)
 from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import simulate
 from hid_drake.hierarchy import build_levels
@@ -42,9 +50,13 @@ def stats_ms(seconds) -> str:
 
 
 def closed_loop(hierarchy, formulation, duration, robot):
-    scenario = Scenario(**IDEAL_LOOP, robot=robot, hierarchy=hierarchy, formulation=formulation,
-                               duration=duration, meshcat=False, pushes=[PushScenario(start_time=0.5, duration=0.1,
-                                                                   force=100.0)])
+    scenario = Scenario(
+                   **IDEAL_LOOP,
+                   robot=RobotScenario(name=robot),
+                   controller=ControllerScenario(hierarchy=hierarchy, formulation=formulation),
+                   experiment=ExperimentScenario(duration=duration, meshcat=False),
+                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1,
+                                                                   force=100.0)]))
     sim = build_simulation(scenario)
     start = time.perf_counter()
     context = simulate(sim)

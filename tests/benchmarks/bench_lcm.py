@@ -47,6 +47,7 @@ from hid_drake.experiments.lcm_loopback import LcmTrafficMonitor, lcm_statistics
 from hid_drake.lcm import DEFAULT_COMMAND_CHANNEL, DEFAULT_STATUS_CHANNEL  # noqa: E402
 from hid_drake.robots import load_robot_description  # noqa: E402
 from hid_drake.systems.lcm_codec import make_status_message  # noqa: E402
+from hid_drake.diagrams.scenario import DisturbancesScenario, ExperimentScenario
 
 DT = 1e-3
 
@@ -141,8 +142,9 @@ def bench_full_chain(seconds: float):
     from hid_drake.diagrams.simulation import build_simulation
     from hid_drake.experiments.balance import run_balance
     from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation
-    scenario = Scenario(duration=seconds, meshcat=False,
-                               pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)])
+    scenario = Scenario(
+                   experiment=ExperimentScenario(duration=seconds, meshcat=False),
+                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)]))
     print(f"Full chain (hydraulics, realistic sensors, leg-kinematics estimator, HID), "
           f"{seconds:g} s with a 100 N push:")
     for label in ("direct", "through LCM"):

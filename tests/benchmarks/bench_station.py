@@ -34,7 +34,13 @@ import functools
 import time
 from collections import defaultdict
 
-from hid_drake.diagrams.scenario import IDEAL_LOOP, Scenario, PushScenario
+from hid_drake.diagrams.scenario import (
+    IDEAL_LOOP,
+    DisturbancesScenario,
+    ExperimentScenario,
+    PushScenario,
+    Scenario,
+)
 from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import make_simulator
 from hid_drake.systems import sensors as sensors_module
@@ -105,8 +111,10 @@ class ExclusiveProfiler:
 
 
 def scenario(duration, **kwargs):
-    return Scenario(duration=duration, meshcat=False,
-                           pushes=[PushScenario(start_time=1.0, duration=0.1, force=100.0)], **kwargs)
+    return Scenario(
+               experiment=ExperimentScenario(duration=duration, meshcat=False),
+               disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=1.0, duration=0.1, force=100.0)]),
+               **kwargs)
 
 
 def timed_run(sc):
@@ -115,7 +123,7 @@ def timed_run(sc):
     simulator = make_simulator(sim)
     simulator.Initialize()
     wall0, cpu0 = time.perf_counter(), time.thread_time()
-    simulator.AdvanceTo(sc.duration)
+    simulator.AdvanceTo(sc.experiment.duration)
     return time.perf_counter() - wall0, time.thread_time() - cpu0, sim
 
 

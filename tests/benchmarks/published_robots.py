@@ -9,7 +9,14 @@ from 8 directions, one CoM tracking run (Table III, vertical) and one stepping r
 import argparse
 import json
 
-from hid_drake.diagrams.scenario import IdealActuation, PushScenario, Scenario
+from hid_drake.diagrams.scenario import (
+    DisturbancesScenario,
+    ExperimentScenario,
+    IdealActuation,
+    PushScenario,
+    RobotScenario,
+    Scenario,
+)
 from hid_drake.experiments.balance import run_balance
 from hid_drake.experiments.stepping import run_stepping
 from hid_drake.experiments.tracking import run_tracking
@@ -35,9 +42,11 @@ def main() -> None:
     if "pushes" in args.runs:
         for direction in args.directions:
             s = run_balance(Scenario(
-                robot=args.robot, meshcat=False, actuation=IdealActuation(), duration=3.0,
-                pushes=[PushScenario(start_time=1.0, duration=0.1, force=args.force,
-                                     direction_deg=direction)])).summary
+                                robot=RobotScenario(name=args.robot),
+                                experiment=ExperimentScenario(meshcat=False, duration=3.0),
+                                actuation=IdealActuation(),
+                                disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=1.0, duration=0.1, force=args.force,
+                                     direction_deg=direction)]))).summary
             results[f"push {direction:g}"] = s
             print(f"{args.robot} push {args.force:g} N at {direction:g} deg: {verdict(s)}", flush=True)
     if "track" in args.runs:

@@ -21,7 +21,14 @@ import contextlib
 
 import numpy as np
 
-from hid_drake.diagrams.scenario import IDEAL_LOOP, Scenario, PushScenario
+from hid_drake.diagrams.scenario import (
+    IDEAL_LOOP,
+    ControllerScenario,
+    DisturbancesScenario,
+    ExperimentScenario,
+    PushScenario,
+    Scenario,
+)
 from hid_drake.experiments.balance import run_balance
 from hid_drake.hqp import solver as solver_module
 
@@ -47,9 +54,12 @@ def recorded_stacks():
 
 def record(hierarchy, duration, force, push_direction=0.0):
     with recorded_stacks() as stacks:
-        scenario = Scenario(**IDEAL_LOOP, hierarchy=hierarchy, duration=duration, meshcat=False,
-                                   pushes=[PushScenario(start_time=0.5, duration=0.1, force=force,
-                                                        direction_deg=push_direction)])
+        scenario = Scenario(
+                       **IDEAL_LOOP,
+                       controller=ControllerScenario(hierarchy=hierarchy),
+                       experiment=ExperimentScenario(duration=duration, meshcat=False),
+                       disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=force,
+                                                        direction_deg=push_direction)]))
         run_balance(scenario)
     return stacks
 

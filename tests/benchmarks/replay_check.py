@@ -20,7 +20,14 @@ import sys
 
 import numpy as np
 
-from hid_drake.diagrams.scenario import IDEAL_LOOP, Scenario, PushScenario
+from hid_drake.diagrams.scenario import (
+    IDEAL_LOOP,
+    ControllerScenario,
+    DisturbancesScenario,
+    ExperimentScenario,
+    PushScenario,
+    Scenario,
+)
 from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import simulate
 
@@ -29,8 +36,10 @@ FORMULATIONS = ("full", "decomposed")
 
 def _scenario(formulation, duration, hierarchy):
     return Scenario(
-        **IDEAL_LOOP, hierarchy=hierarchy, formulation=formulation, duration=duration, meshcat=False,
-        pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0)])
+               **IDEAL_LOOP,
+               controller=ControllerScenario(hierarchy=hierarchy, formulation=formulation),
+               experiment=ExperimentScenario(duration=duration, meshcat=False),
+               disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0)]))
 
 
 def replay(formulation, states, hierarchy):
