@@ -80,7 +80,7 @@ def test_trial_is_a_pure_function_of_a_picklable_scenario():
     assert copy == scenario
     odd = push_scenario("hid", 45.0, 80.0, settings)
     odd.plant.time_step = 1.0 / 3000   # Drake's configs travel as YAML, exactly
-    assert pickle.loads(pickle.dumps(odd)).plant_config.time_step == 1.0 / 3000
+    assert pickle.loads(pickle.dumps(odd)).plant.time_step == 1.0 / 3000
     assert (scenario.actuation.kind, scenario.estimator.kind, scenario.sensors.kind) == \
         ("hydraulic", "leg_kinematics", "realistic")   # the full chain by default
     assert push_scenario("hid", 0.0, 1.0, settings, **IDEAL_LOOP).actuation.kind == "ideal"

@@ -266,8 +266,8 @@ def test_log_roundtrip_and_validation(tmp_path):
     np.testing.assert_array_equal(back.cop_measured["left_foot"], log.cop_measured["left_foot"])
     np.testing.assert_array_equal(back.sole_rotation["right_foot"],
                                   log.sole_rotation["right_foot"])
-    assert len(back.disturbances.pushes) == 1 and back.disturbances.pushes[0][0] == PUSH_START
-    np.testing.assert_array_equal(back.disturbances.pushes[0][2], [-80.0, 0.0, 0.0])
+    assert len(back.pushes) == 1 and back.pushes[0][0] == PUSH_START
+    np.testing.assert_array_equal(back.pushes[0][2], [-80.0, 0.0, 0.0])
     assert compute_balance_metrics(back) == compute_balance_metrics(log)
     from hid_drake.systems.push_disturbance import Push
     log.pushes = [Push(PUSH_START, PUSH_DURATION, [-80.0, 0.0, 0.0])]

@@ -16,7 +16,7 @@ import pytest
 from hid_drake.hierarchy import PRESETS, Hierarchy, LevelSpec, TaskEntry, build_levels
 from hid_drake.inverse_dynamics import HierarchicalInverseDynamics
 from hid_drake.model import WholeBodyModel
-from hid_drake.robots import load_robot_description, make_robot_plant, standing_state
+from hid_drake.robots import standing_state
 from hid_drake.tasks import (
     CenterOfMass,
     CenterOfPressure,
@@ -76,10 +76,8 @@ class Robot:
 
 
 @pytest.fixture(scope="module", params=["sarcos_lower_body", "humanoid25"])
-def robot(request):
-    description = load_robot_description(request.param)
-    plant, _ = make_robot_plant(description)
-    model = WholeBodyModel(plant, description.contacts)
+def robot(request, make_whole_body_robot):
+    description, plant, model = make_whole_body_robot(request.param)
     names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
     nominal = np.array([description.standing_joint_positions[n] for n in names])
     return Robot(description, plant, model, nominal)
@@ -233,15 +231,21 @@ def test_non_finite_references_name_the_level_and_task(robot):
         solve.solve(q, v, references, active)
 
 
-def test_the_writer_rejects_arrays_of_the_wrong_size(robot):
-    """Sizes are checked at the native boundary: ValueError naming the argument."""
-    solve = HierarchicalInverseDynamics(robot.model, "table2_balance")
-    rng = np.random.default_rng(4)
+def written_tick(robot, formulation: str, seed: int):
+    """A `random_tick` with every contact active, for the Table II hierarchy in
+    ``formulation``: (its problem, its row writer, the tick's arrays as the writer takes
+    them, in a list to change)."""
+    solve = HierarchicalInverseDynamics(robot.model, "table2_balance", formulation)
     active = robot.model.contact_names
-    q, v, references = random_tick(robot, rng, active)
+    q, v, references = random_tick(robot, np.random.default_rng(seed), active)
     problem = solve.problem(q, v, references, active)
     writer, _, _ = solve.row_writer(problem)
-    arrays = list(solve._tick_arrays(problem))
+    return problem, writer, list(solve._tick_arrays(problem))
+
+
+def test_the_writer_rejects_arrays_of_the_wrong_size(robot):
+    """Sizes are checked at the native boundary: ValueError naming the argument."""
+    problem, writer, arrays = written_tick(robot, "decomposed", seed=4)
     arrays[14] = arrays[14][:-1]  # joint_reference one short
     with pytest.raises(ValueError, match="joint_reference has"):
         writer.write(*arrays)
@@ -305,13 +309,7 @@ def test_prepare_builds_the_writer_of_every_contact_situation(robot):
 def test_the_mass_matrix_in_either_memory_order(robot):
     """pydrake hands M over column-major; the writer reads it through its strides, and a
     row-major copy gives the same rows."""
-    solve = HierarchicalInverseDynamics(robot.model, "table2_balance", "full")
-    rng = np.random.default_rng(6)
-    active = robot.model.contact_names
-    q, v, references = random_tick(robot, rng, active)
-    problem = solve.problem(q, v, references, active)
-    writer, _, _ = solve.row_writer(problem)
-    arrays = list(solve._tick_arrays(problem))
+    _, writer, arrays = written_tick(robot, "full", seed=6)
     assert arrays[0].flags.f_contiguous and not arrays[0].flags.c_contiguous
     writer.write(*arrays)
     column_major = [writer.level(r) for r in range(writer.num_levels)]

@@ -354,3 +354,40 @@ def test_the_overrides_reach_the_scenario_that_is_simulated(command, target, fla
         recorded.model_error = scenario.model_error
     assert recorded == scenario
     assert manifest["exit_meaning"].startswith("crashed: _Reached")
+
+
+# ----------------------------------------------------------------- --push-body
+
+
+@pytest.mark.parametrize("command,target,flags", [
+    ("balance", "hid_drake.diagrams.simulation.build_simulation", ["--no-meshcat", "--quiet"]),
+    ("model-error", "hid_drake.experiments.model_error.run_balance", ["--short"]),
+    ("envelope", "hid_drake.experiments.balance.run_balance", ["--engine", "process-pool",
+                                                               "--workers", "1", "--quiet"]),
+])
+def test_push_body_on_every_command_with_a_push(command, target, flags, tmp_path, monkeypatch,
+                                                capsys):
+    """--push-body is the override disturbances.pushes.0.body (set_field) on every command
+    with a push: the scenario handed to the simulation pushes that link, as the manifest
+    records; a link the robot does not have is one line naming the closest, before
+    anything is built."""
+    import importlib
+    module, name = target.rsplit(".", 1)
+    simulated = []
+
+    def capture(scenario, *args, **kwargs):
+        simulated.append(scenario)
+        raise _Reached
+    monkeypatch.setattr(importlib.import_module(module), name, capture)
+    argv = [command, "--ideal-loop", "--output-dir", str(tmp_path), *flags]
+    with pytest.raises(_Reached):
+        main(argv + ["--push-body", "l_thigh"])
+    scenario, = simulated
+    assert [p.body for p in scenario.disturbances.pushes] == ["l_thigh"]
+    manifest = read_manifest(latest_run_folder(tmp_path, command))
+    assert load_scenario(data=manifest["scenario_yaml"]).disturbances.pushes[0].body == "l_thigh"
+    assert main(argv + ["--push-body", "l_thihg"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--push-body l_thihg: not a body of sarcos_lower_body; " \
+                                    "did you mean 'l_thigh'?" in err
+    assert len(simulated) == 1   # (nothing built for the bad link)

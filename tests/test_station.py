@@ -161,10 +161,11 @@ def test_scenario_yaml_applies_drakes_configs(tmp_path, description):
     path.write_text(
         "actuation: !IdealActuation {}\nestimator: !PaperEstimator {contact_force_on: 50.0}\n"
         "sensors: !IdealSensors {sample_period: 0.002}\n"
-        "plant_config: {penetration_allowance: 0.002}\n"
-        "simulator_config: {integration_scheme: runge_kutta2, target_realtime_rate: 0.5}\n"
-        "visualization: {publish_period: 0.05}\n"
-        "duration: 0.01\nmeshcat: false\n")
+        "plant: {penetration_allowance: 0.002}\n"
+        "experiment:\n"
+        "  simulator: {integration_scheme: runge_kutta2, target_realtime_rate: 0.5}\n"
+        "  visualization: {publish_period: 0.05}\n"
+        "  duration: 0.01\n  meshcat: false\n")
     scenario = load_scenario(path)
     assert scenario.plant.penetration_allowance == 0.002
     default = MultibodyPlantConfig()

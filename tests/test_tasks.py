@@ -19,8 +19,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.tree import MultibodyForces
 
-from hid_drake.model import WholeBodyModel
-from hid_drake.robots import load_robot_description, make_robot_plant, standing_positions
+from hid_drake.robots import standing_positions
 from hid_drake.tasks import (
     ActuatedDynamics,
     CenterOfMass,
@@ -41,11 +40,8 @@ from task_problems import CONTACT_NAMES, make_problem  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def robot():
-    description = load_robot_description("sarcos_lower_body")
-    plant, instance = make_robot_plant(description)
-    model = WholeBodyModel(plant, description.contacts)
-    return description, plant, model
+def robot(make_whole_body_robot):
+    return make_whole_body_robot("sarcos_lower_body")
 
 
 def random_state(plant, description, rng, scale=0.2):

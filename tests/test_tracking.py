@@ -55,10 +55,12 @@ def test_tick_statistics():
 def test_scenario_is_table3_with_the_papers_sine():
     for name, motion in TRACKING_MOTIONS.items():
         s = tracking_scenario(name, periods=2, ramp_periods=1)
-        assert s.hierarchy_name == "table3_tracking" and not s.pushes
-        assert s.com_trajectory.amplitude == list(motion.amplitude)
-        assert s.com_trajectory.frequency_hz == motion.frequency_hz
-        assert s.duration == pytest.approx(s.com_trajectory.start_time + 3 / motion.frequency_hz)
+        trajectory = s.references.com_trajectory
+        assert s.controller.hierarchy_name == "table3_tracking" and not s.disturbances.pushes
+        assert trajectory.amplitude == list(motion.amplitude)
+        assert trajectory.frequency_hz == motion.frequency_hz
+        assert s.experiment.duration == pytest.approx(trajectory.start_time + 3 / motion.frequency_hz)
+        assert s.robot.crouch == motion.crouch_m
     with pytest.raises(ValueError):
         tracking_scenario("sideways")
     # the full chain unless the ideal loop is asked for

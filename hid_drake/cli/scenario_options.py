@@ -13,6 +13,8 @@ model-error) take the overrides and apply them to every scenario they build.
 
 from pathlib import Path
 
+from hid_drake.yaml_config import closest
+
 from hid_drake.cli.common import (
     EXIT_CODES,
     HelpFormatter,
@@ -154,14 +156,32 @@ def experiment_scenario(build, args, overrides=None):
 
 
 def checked(scenario, args):
-    """``scenario`` after its ``validate`` and a look at its robot (`check_robot`): a
-    `UserError` naming the flag otherwise."""
+    """``scenario`` after its ``validate`` and a look at its robot (`check_robot`) and the
+    bodies its pushes act on (`check_push_bodies`): a `UserError` naming the flag
+    otherwise."""
     try:
         scenario.validate()
     except ValueError as e:
         raise UserError(str(e)) from None
-    check_robot(scenario, args)
+    check_push_bodies(scenario, check_robot(scenario, args), args)
     return scenario
+
+
+def check_push_bodies(scenario, description, args) -> None:
+    """Every push's body is a body of the robot ("": its floating base): a `UserError`
+    naming ``--push-body`` (or the field) and the closest body otherwise."""
+    from hid_drake.robot_soles import body_names
+    from hid_drake.robots import make_robot_plant
+    named = [(i, p.body) for i, p in enumerate(scenario.disturbances.pushes) if p.body]
+    if not named:
+        return
+    bodies = body_names(*make_robot_plant(description))
+    for i, body in named:
+        if body not in bodies:
+            flag = "--push-body" if getattr(args, "push_body", None) == body else \
+                f"disturbances.pushes[{i}].body"
+            raise UserError(f"{flag} {body}: not a body of {description.name}"
+                            f"{closest(body, bodies)}")
 
 
 def add_balance_parser(sub, name="balance", help="simulated balance experiment under pushes "
