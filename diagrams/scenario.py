@@ -395,8 +395,8 @@ class Scenario(_Section):
     def validate(self) -> None:
         controller, references, experiment = self.controller, self.references, self.experiment
         if controller.name not in CONTROLLER_HIERARCHIES:
-            raise ValueError(f"scenario.controller.name must be one of {sorted(CONTROLLER_HIERARCHIES)}, "
-                             f"got {controller.name!r}")
+            raise ValueError(f"scenario.controller.name must be one of "
+                             f"{sorted(CONTROLLER_HIERARCHIES)}, got {controller.name!r}")
         for name, variants in CHOICES.items():
             if not isinstance(getattr(self, name), tuple(variants.values())):
                 raise ValueError(f"scenario.{name} must be one of "

@@ -115,7 +115,8 @@ def add_simulated_robot(builder: DiagramBuilder, scenario: Scenario, description
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     plant.set_name("plant")
     instance = add_robot(plant, description)
-    add_ground(plant, static_friction=scenario.environment.friction, dynamic_friction=scenario.environment.friction)
+    friction = scenario.environment.friction
+    add_ground(plant, static_friction=friction, dynamic_friction=friction)
     scene = add_scene(plant, scenario.environment.scene, description)  # before Finalize
     plant.Finalize()
 
@@ -222,7 +223,8 @@ class SimulatedStation(Diagram, StationPorts):
 
         if meshcat is not None:
             add_station_visualization(builder, plant, scene_graph, meshcat,  # arrows to scale
-                                      scenario.experiment.visualization, DrakeLcm("memq://null"), [instance])
+                                      scenario.experiment.visualization, DrakeLcm("memq://null"),
+                                      [instance])
         builder.BuildInto(self)
         self.set_name("station")
         self.plant, self.scene_graph, self.instance = plant, scene_graph, instance

@@ -1,6 +1,6 @@
 """Fixtures shared by several test modules (pytest finds them here; no test module imports
 another).  Helper functions that are not fixtures live in plain modules beside the tests
-(lcm_fakes.py, hqp_reference.py, task_problems.py).
+(lcm_fakes.py, hqp_reference.py, task_problems.py, balance_checks.py).
 """
 
 from typing import NamedTuple

@@ -56,9 +56,8 @@ def test_weighted_hierarchy_encodes_the_priorities_in_the_weights(tmp_path):
 def test_newton_euler_violation_against_drake():
     """At a perturbed solution y the Newton-Euler violation equals the base rows of
     M qdd + C v - tau_g - sum J_i^T lambda_i computed with Drake's own functions."""
-    scenario = Scenario(
-                   controller=ControllerScenario(hierarchy="table3_tracking"),
-                   experiment=ExperimentScenario(meshcat=False))
+    scenario = Scenario(controller=ControllerScenario(hierarchy="table3_tracking"),
+                        experiment=ExperimentScenario(meshcat=False))
     description = load_robot_description(scenario.robot.name)
     controller = make_hid_controller(scenario, description)
     plant, _ = make_robot_plant(description)

@@ -17,6 +17,7 @@ import types
 
 import numpy as np
 import pytest
+from balance_checks import check_full_chain_balances
 from lcm_fakes import (
     C,
     DT,
@@ -181,11 +182,9 @@ def test_wrong_lcm_argument_is_a_clear_error():
 
 
 def test_make_station_builds_the_hardware_station_for_hardware_true():
-    scenario = types.SimpleNamespace(hardware=True, robot="sarcos_lower_body", packages={},
-                                     control_period=1e-3,
-                                     hardware_station=HardwareStationConfig(
-                                         lcm_buses={"default": DrakeLcmParams(
-                                             lcm_url="memq://scenario")}))
+    from hid_drake.diagrams.scenario import HardwareScenario, Scenario
+    scenario = Scenario(hardware=HardwareScenario(enabled=True, station=HardwareStationConfig(
+        lcm_buses={"default": DrakeLcmParams(lcm_url="memq://scenario")})))
     station = make_station(scenario)
     assert isinstance(station, HardwareStation) and station.get_name() == "station"
     assert station.lcm.get_lcm_url() == "memq://scenario"
@@ -988,22 +987,13 @@ def test_full_chain_through_lcm_balances_a_100_n_push(tmp_path):
     from hid_drake.diagrams.scenario import Scenario, PushScenario
     from hid_drake.experiments.balance import run_balance
     from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation, lcm_statistics
-    from hid_drake.systems.hid_controller import ControllerStatus
     scenario = Scenario(
-                   experiment=ExperimentScenario(duration=2.0, meshcat=False),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)]))
+        experiment=ExperimentScenario(duration=2.0, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1,
+                                                               force=100.0)]))
     sim, loopback, monitor = build_lcm_loopback_simulation(scenario, lcm_url="memq://full_chain")
     run = run_balance(scenario, sim=sim)
-    s, log = run.summary, run.log
-    assert s["survived"] and s["survival_judged"], s["survival_checks"]
-    assert s["max_com_deviation_m"] > 0.005 and s["recovery_time_s"] is not None
-    assert s["max_sole_slip_m"] < 1e-3 and s["max_sole_tilt_deg"] < 1.0
-    assert s["min_cop_margin_m"] > -1e-4
-    assert np.all(np.abs(log.joint_torque_command) <= log.torque_limit + 1e-9)
-    assert np.all(np.abs(log.joint_torque) <= log.torque_limit)
-    counts = s["controller_status_counts"]
-    assert counts[ControllerStatus.HOLDING.name] == 0 and counts[ControllerStatus.DAMPING.name] == 0
-    assert s["stopped"] is None
+    check_full_chain_balances(run)
     stats = lcm_statistics(loopback, run.context, monitor)
     assert stats["mode"] == "run" and stats["safe_mode_entries"] == 0
     assert stats["statuses"]["rejected"] == 0 and stats["statuses"]["dropped"] == 0
@@ -1227,8 +1217,9 @@ def test_full_chain_a_frozen_knee_encoder_is_detected_before_the_robot_falls():
     from hid_drake.diagrams.scenario import Scenario, PushScenario
     from hid_drake.experiments.balance import run_balance
     scenario = Scenario(
-                   experiment=ExperimentScenario(duration=3.0, meshcat=False),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)]))
+        experiment=ExperimentScenario(duration=3.0, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1,
+                                                               force=100.0)]))
     description = load_robot_description(scenario.robot.name)
     robot = robot_interface(description)
     knee = robot.joint_names.index("l_knee_flexion")
@@ -1330,8 +1321,9 @@ def _run_full_chain_with_fault(name, port_name, start_time, fault, duration=2.0)
     from hid_drake.diagrams.scenario import PushScenario, Scenario
     from hid_drake.experiments.balance import run_balance
     scenario = Scenario(
-                   experiment=ExperimentScenario(duration=duration, meshcat=False),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)]))
+        experiment=ExperimentScenario(duration=duration, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1,
+                                                               force=100.0)]))
     robot = robot_interface(load_robot_description(scenario.robot.name))
     made = {}
 
@@ -1405,9 +1397,8 @@ def test_full_chain_statuses_two_ticks_late_rock_the_robot_until_the_supervisor_
     from hid_drake.experiments.balance import run_balance
 
     def run(delay):
-        scenario = Scenario(
-                       experiment=ExperimentScenario(duration=1.0, meshcat=False),
-                       disturbances=DisturbancesScenario(pushes=[]))
+        scenario = Scenario(experiment=ExperimentScenario(duration=1.0, meshcat=False),
+                            disturbances=DisturbancesScenario(pushes=[]))
         robot = robot_interface(load_robot_description(scenario.robot.name))
         held = collections.deque()
         made = {}

@@ -127,11 +127,10 @@ def test_a_published_robot_balances_a_60_N_push(name, direction_deg):
     hydraulics data for these robots): stood and settled (so no sole tilted 5 deg and no
     torque stayed at its limit 0.2 s), and no sole slid 1 mm."""
     result = run_balance(Scenario(
-                             robot=RobotScenario(name=name),
-                             experiment=ExperimentScenario(meshcat=False, duration=2.5),
-                             actuation=IdealActuation(),
-                             disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=60.0,
-                             direction_deg=direction_deg)])))
+        robot=RobotScenario(name=name), actuation=IdealActuation(),
+        experiment=ExperimentScenario(meshcat=False, duration=2.5),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(
+            start_time=0.5, duration=0.1, force=60.0, direction_deg=direction_deg)])))
     s = result.summary
     assert s["survived"] and s["settled"] and s["survival_judged"], s["failures"]
     assert s["max_com_deviation_m"] > 0.003          # the push did move it

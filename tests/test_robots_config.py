@@ -339,10 +339,10 @@ def test_mini_biped_balances_under_a_100_N_push():
     """Table II, 100 N for 0.1 s at the pelvis from behind: back within 1 cm of the
     CoM target within 2 s; soles neither slip nor tilt; every tick solved."""
     result = run_balance(Scenario(
-                             robot=RobotScenario(name="mini_biped"),
-                             experiment=ExperimentScenario(meshcat=False, duration=2.2),
-                             **IDEAL_LOOP,
-                             disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=0.0)])))
+        robot=RobotScenario(name="mini_biped"), **IDEAL_LOOP,
+        experiment=ExperimentScenario(meshcat=False, duration=2.2),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(
+            start_time=0.5, duration=0.1, force=100.0, direction_deg=0.0)])))
     s = result.summary
     assert s["survived"] and s["survival_judged"]
     assert s["recovery_time_s"] is not None and s["recovery_time_s"] < 1.5
@@ -355,10 +355,10 @@ def test_mini_biped_balances_under_a_100_N_push():
 
 def test_mini_biped_balances_under_a_lateral_100_N_push():
     result = run_balance(Scenario(
-                             robot=RobotScenario(name="mini_biped"),
-                             experiment=ExperimentScenario(meshcat=False, duration=2.5),
-                             **IDEAL_LOOP,
-                             disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=90.0)])))
+        robot=RobotScenario(name="mini_biped"), **IDEAL_LOOP,
+        experiment=ExperimentScenario(meshcat=False, duration=2.5),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(
+            start_time=0.5, duration=0.1, force=100.0, direction_deg=90.0)])))
     s = result.summary
     assert s["survived"] and s["survival_judged"], s
     assert s["recovery_time_s"] is not None and s["recovery_time_s"] < 2.0
@@ -538,10 +538,9 @@ def test_push_direction_is_relative_to_the_robots_forward(tmp_path, direction_de
     d = load_robot_description(path)
     assert abs(abs(d.standing_heading_deg) - 180.0) < 1e-9
     for body, expected_body in (("", "base"), ("l_foot", "l_foot")):
-        scenario = Scenario(
-                       robot=RobotScenario(name=path),
-                       disturbances=DisturbancesScenario(pushes=[PushScenario(
-            start_time=0.0, duration=1.0, force=60.0, direction_deg=direction_deg, body=body)]))
+        scenario = Scenario(robot=RobotScenario(name=path), disturbances=DisturbancesScenario(
+            pushes=[PushScenario(start_time=0.0, duration=1.0, force=60.0,
+                                 direction_deg=direction_deg, body=body)]))
         builder = DiagramBuilder()
         plant, _, _, _ = add_simulated_robot(builder, scenario, d)
         diagram = builder.Build()
@@ -558,9 +557,8 @@ def test_push_direction_is_relative_to_the_robots_forward(tmp_path, direction_de
 def test_an_unknown_push_body_names_the_closest(tmp_path):
     from hid_drake.diagrams.station import add_simulated_robot
     d = load_robot_description("mini_biped")
-    scenario = Scenario(
-                   robot=RobotScenario(name="mini_biped"),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(body="pelvs")]))
+    scenario = Scenario(robot=RobotScenario(name="mini_biped"),
+                        disturbances=DisturbancesScenario(pushes=[PushScenario(body="pelvs")]))
     with pytest.raises(ValueError, match="push body 'pelvs' is not a unique body of the plant; "
                                          "did you mean 'pelvis'"):
         add_simulated_robot(DiagramBuilder(), scenario, d)

@@ -500,8 +500,9 @@ def balance_run(description):
     """2 s of the balance loop (ground-truth feedback), 100 N for 0.1 s at 0.5 s, with ideal and
     noisy sensors and both estimators beside it; returns truth and estimates."""
     scenario = Scenario(
-                   experiment=ExperimentScenario(duration=2.0, meshcat=False),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0, direction_deg=0.0)]))
+        experiment=ExperimentScenario(duration=2.0, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1,
+                                                               force=100.0, direction_deg=0.0)]))
     builder = DiagramBuilder()
     sim_plant, _, instance, station = add_simulated_robot(builder, scenario, description)
     controller = builder.AddSystem(make_hid_controller(scenario, description))
@@ -750,15 +751,16 @@ def leaf_named(diagram, name):
     return None
 
 
-def full_chain_run(duration: float, push_time: float, **scenario_fields):
+def full_chain_run(duration: float, push_time: float, **choices):
     """The default scenario (hydraulics, Eq. 15 loop, realistic sensors, leg_kinematics)
-    with a 100 N, 0.1 s forward push at ``push_time``; fields override it."""
+    with a 100 N, 0.1 s forward push at ``push_time``; ``choices`` (sensors, estimator)
+    replace the default variants."""
     from hid_drake.experiments.balance import run_balance
     scenario = Scenario(
-                   experiment=ExperimentScenario(duration=duration, meshcat=False),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=push_time, duration=0.1, force=100.0,
-                                             direction_deg=0.0)]),
-                   **scenario_fields)
+        experiment=ExperimentScenario(duration=duration, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=push_time, duration=0.1,
+                                                               force=100.0, direction_deg=0.0)]),
+        **choices)
     return run_balance(scenario, stop_when_fallen=True)
 
 

@@ -15,6 +15,7 @@ import itertools
 
 import numpy as np
 import pytest
+from balance_checks import check_full_chain_balances
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import ExtractSimulatorConfig, Simulator
@@ -41,7 +42,6 @@ from hid_drake.diagrams.station import make_station
 from hid_drake.experiments.balance import make_simulator, run_balance, simulate, write_outputs
 from hid_drake.experiments.log import BalanceLog
 from hid_drake.robots import add_ground, add_robot, load_robot_description, standing_state
-from hid_drake.systems.hid_controller import ControllerStatus
 from hid_drake.systems.push_disturbance import PushDisturbance, push_from_direction
 
 @pytest.fixture(scope="module")
@@ -63,9 +63,7 @@ def input_sizes(system) -> dict:
 
 @pytest.mark.parametrize("actuation", ["hydraulic", "ideal"])
 def test_station_exports_exactly_the_robot_interface_and_true_ports(description, actuation):
-    scenario = Scenario(
-                   actuation=ACTUATIONS[actuation](),
-                   experiment=ExperimentScenario(meshcat=False))
+    scenario = Scenario(actuation=ACTUATIONS[actuation](), experiment=ExperimentScenario(meshcat=False))
     station = make_station(scenario, description=description)
     plant = station.plant
     n = plant.num_actuators()
@@ -90,11 +88,8 @@ def test_station_exports_exactly_the_robot_interface_and_true_ports(description,
 @pytest.mark.parametrize("actuation,estimator,sensors", list(itertools.product(
     ["hydraulic", "ideal"], ["leg_kinematics", "paper", "ground_truth"], ["realistic", "ideal"])))
 def test_controller_inputs_are_station_outputs_of_the_same_name(description, actuation, estimator, sensors):
-    scenario = Scenario(
-                   actuation=ACTUATIONS[actuation](),
-                   estimator=ESTIMATORS[estimator](),
-                   sensors=SENSOR_KINDS[sensors](),
-                   experiment=ExperimentScenario(meshcat=False))
+    scenario = Scenario(actuation=ACTUATIONS[actuation](), estimator=ESTIMATORS[estimator](),
+                        sensors=SENSOR_KINDS[sensors](), experiment=ExperimentScenario(meshcat=False))
     station = make_station(scenario, description=description)
     stack = make_controller_stack(scenario, description)
     assert stack.diagram.get_name() == "controller"
@@ -147,9 +142,8 @@ def test_station_readings_are_the_plants(description):
 
 
 def test_hydraulic_actuation_needs_the_robots_hydraulics_file():
-    scenario = Scenario(
-                   robot=RobotScenario(name="mini_biped"),
-                   experiment=ExperimentScenario(meshcat=False))
+    scenario = Scenario(robot=RobotScenario(name="mini_biped"),
+                        experiment=ExperimentScenario(meshcat=False))
     with pytest.raises(ValueError, match=r"mini_biped_hydraulics\.yaml does not exist.*--actuation ideal"):
         build_simulation(scenario)
 
@@ -207,7 +201,8 @@ def old_wiring_states(scenario: Scenario, description) -> tuple[np.ndarray, np.n
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3, discrete_contact_approximation="sap"),
                                  builder)
     instance = add_robot(plant, description)
-    add_ground(plant, static_friction=scenario.environment.friction, dynamic_friction=scenario.environment.friction)
+    friction = scenario.environment.friction
+    add_ground(plant, static_friction=friction, dynamic_friction=friction)
     plant.Finalize()
     pushes = [push_from_direction(p.start_time, p.duration, p.force, p.direction_deg, p.height)
               for p in scenario.disturbances.pushes]
@@ -236,9 +231,9 @@ def test_ideal_loop_equals_the_old_wiring(description):
     trajectory of the old direct wiring (the sensors, the pass-through and the loggers beside
     it change nothing)."""
     scenario = Scenario(
-                   **IDEAL_LOOP,
-                   experiment=ExperimentScenario(duration=0.3, meshcat=False),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.1, duration=0.1, force=100.0, direction_deg=30.0)]))
+        **IDEAL_LOOP, experiment=ExperimentScenario(duration=0.3, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.1, duration=0.1,
+                                                               force=100.0, direction_deg=30.0)]))
     t_old, x_old = old_wiring_states(scenario, description)
     sim = build_simulation(scenario)
     context = simulate(sim)
@@ -254,30 +249,11 @@ def full_chain_push(direction_deg: float):
     """The default scenario (hydraulics, realistic sensors, leg-kinematics estimator):
     100 N for 0.1 s at 0.3 s, judged 1.6 s after the push."""
     scenario = Scenario(
-                   experiment=ExperimentScenario(duration=2.0, meshcat=False),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0,
-                                                    direction_deg=direction_deg)]))
+        experiment=ExperimentScenario(duration=2.0, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1,
+                                                               force=100.0, direction_deg=direction_deg)]))
     assert (scenario.actuation.kind, scenario.estimator.kind, scenario.sensors.kind) == ("hydraulic", "leg_kinematics", "realistic")
     return run_balance(scenario)
-
-
-def check_full_chain_balances(run):
-    s, log = run.summary, run.log
-    assert s["survived"] and s["survival_judged"], s["survival_checks"]
-    assert s["max_com_deviation_m"] > 0.005                   # the push did move it
-    assert s["recovery_time_s"] is not None
-    # soles fixed: neither slip nor tilt
-    assert s["max_sole_slip_m"] < 1e-3 and s["max_sole_tilt_deg"] < 1.0
-    # CoPs inside the soles (a point contact's reported point sits mid-penetration:
-    # a CoP on an edge may read a few micrometres outside)
-    assert s["min_cop_margin_m"] > -1e-4
-    # torques within the limits: the command and what the actuators deliver
-    assert np.all(np.abs(log.joint_torque_command) <= log.torque_limit + 1e-9)
-    assert np.all(np.abs(log.joint_torque) <= log.torque_limit)
-    counts = s["controller_status_counts"]
-    assert counts[ControllerStatus.HOLDING.name] == 0 and counts[ControllerStatus.DAMPING.name] == 0
-    assert counts["OK"] > 0
-    assert s["stopped"] is None
 
 
 @pytest.fixture(scope="module")

@@ -57,7 +57,8 @@ def run_balance(args, through_lcm: bool = False) -> int:
             else:
                 sim = build_simulation(scenario, meshcat=meshcat)
         except ValueError as e:  # the robot does not fit the hierarchy or the actuation
-            raise UserError(f"{scenario.robot.name} with hierarchy {scenario.controller.hierarchy_name}, actuation "
+            raise UserError(f"{scenario.robot.name} with hierarchy "
+                            f"{scenario.controller.hierarchy_name}, actuation "
                             f"{scenario.actuation.kind}: {e}") from None
         if meshcat is not None:
             print(f"Meshcat: {meshcat.web_url()}", file=sys.stderr, flush=True)

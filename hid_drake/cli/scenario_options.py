@@ -103,7 +103,8 @@ def field_assignment(text: str) -> tuple[str, str]:
     import argparse
     field, sep, value = text.partition("=")
     if not sep or not field.strip() or not value.strip():
-        raise argparse.ArgumentTypeError(f"{text!r}: expected FIELD=VALUE (e.g. environment.friction=0.5)")
+        raise argparse.ArgumentTypeError(f"{text!r}: expected FIELD=VALUE "
+                                         f"(e.g. environment.friction=0.5)")
     return field.strip(), value.strip()
 
 
@@ -115,7 +116,8 @@ def scenario_overrides(args, flags: dict | None = None) -> list[tuple[str, str, 
     if getattr(args, "robot", None):
         overrides.append(("robot.name", str(args.robot), "--robot"))
     for name, folder in getattr(args, "package", None) or []:
-        overrides.append((f"robot.packages.{name}", str(Path(folder).expanduser().resolve()), "--package"))
+        overrides.append((f"robot.packages.{name}", str(Path(folder).expanduser().resolve()),
+                          "--package"))
     for field, (flag, value) in (flags or {}).items():
         if value is not None:
             overrides.append((field, value if isinstance(value, str) else repr(value), flag))

@@ -84,7 +84,8 @@ def scenario_of(args):
     """The scenario this command runs (the run folder's manifest records it)."""
     from hid_drake.diagrams.scenario import Scenario
     from hid_drake.experiments.stepping import stepping_scenario
-    robot = [o for o in scenario_overrides(args) if o[0] == "robot.name" or o[0].startswith("robot.packages.")]
+    robot = [o for o in scenario_overrides(args)
+             if o[0] == "robot.name" or o[0].startswith("robot.packages.")]
     check_robot(apply_flag_overrides(Scenario(), robot), args)   # (the plan needs its feet)
     return experiment_scenario(lambda: stepping_scenario(
         args.steps, args.step_length, meshcat=not args.no_meshcat, **_settings(args)),

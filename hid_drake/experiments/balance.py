@@ -318,7 +318,8 @@ def run_balance(scenario: Scenario, meshcat=None, realtime_rate: float | None = 
         "robot": scenario.robot.name, "formulation": scenario.controller.formulation,
         "actuation": scenario.actuation.kind, "estimator": scenario.estimator.kind, "sensors": scenario.sensors.kind,
         "duration_s": scenario.experiment.duration,
-        "pushes": [vars(p) for p in scenario.disturbances.pushes], "scene": scenario.environment.scene or "flat",
+        "pushes": [vars(p) for p in scenario.disturbances.pushes],
+        "scene": scenario.environment.scene or "flat",
     }
     summary["wall_time_s"] = wall
     simulated = float(context.get_time())

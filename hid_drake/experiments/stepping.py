@@ -164,7 +164,8 @@ def run_stepping(num_steps: int = 4, step_length: float = 0.1, meshcat=None, pro
     update_survival(summary, sole_slip_1cm=bool(slip <= FAILURE_LIMITS["max_sole_slip_m"]))
     summary["timing"] = timing_summary(cpu, wall, contacts)
     summary.update({
-        "experiment": "stepping", "robot": scenario.robot.name, "hierarchy": scenario.controller.hierarchy_name,
+        "experiment": "stepping", "robot": scenario.robot.name,
+        "hierarchy": scenario.controller.hierarchy_name,
         "formulation_in_loop": scenario.controller.formulation,
         "steps": [{"foot": s.foot, "dx": s.dx, "dy": s.dy} for s in scenario.references.stepping.steps],
         "controller_tick_ms": tick_statistics(wall[scenario.controller.formulation] / 1e3),

@@ -51,12 +51,11 @@ def stats_ms(seconds) -> str:
 
 def closed_loop(hierarchy, formulation, duration, robot):
     scenario = Scenario(
-                   **IDEAL_LOOP,
-                   robot=RobotScenario(name=robot),
-                   controller=ControllerScenario(hierarchy=hierarchy, formulation=formulation),
-                   experiment=ExperimentScenario(duration=duration, meshcat=False),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1,
-                                                                   force=100.0)]))
+        **IDEAL_LOOP, robot=RobotScenario(name=robot),
+        controller=ControllerScenario(hierarchy=hierarchy, formulation=formulation),
+        experiment=ExperimentScenario(duration=duration, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1,
+                                                               force=100.0)]))
     sim = build_simulation(scenario)
     start = time.perf_counter()
     context = simulate(sim)

@@ -143,8 +143,9 @@ def bench_full_chain(seconds: float):
     from hid_drake.experiments.balance import run_balance
     from hid_drake.experiments.lcm_loopback import build_lcm_loopback_simulation
     scenario = Scenario(
-                   experiment=ExperimentScenario(duration=seconds, meshcat=False),
-                   disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1, force=100.0)]))
+        experiment=ExperimentScenario(duration=seconds, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.3, duration=0.1,
+                                                               force=100.0)]))
     print(f"Full chain (hydraulics, realistic sensors, leg-kinematics estimator, HID), "
           f"{seconds:g} s with a 100 N push:")
     for label in ("direct", "through LCM"):

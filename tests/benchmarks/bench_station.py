@@ -110,11 +110,12 @@ class ExclusiveProfiler:
         self._originals.clear()
 
 
-def scenario(duration, **kwargs):
+def scenario(duration, **choices):
     return Scenario(
-               experiment=ExperimentScenario(duration=duration, meshcat=False),
-               disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=1.0, duration=0.1, force=100.0)]),
-               **kwargs)
+        experiment=ExperimentScenario(duration=duration, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=1.0, duration=0.1,
+                                                               force=100.0)]),
+        **choices)
 
 
 def timed_run(sc):

@@ -42,20 +42,20 @@ def main() -> None:
     if "pushes" in args.runs:
         for direction in args.directions:
             s = run_balance(Scenario(
-                                robot=RobotScenario(name=args.robot),
-                                experiment=ExperimentScenario(meshcat=False, duration=3.0),
-                                actuation=IdealActuation(),
-                                disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=1.0, duration=0.1, force=args.force,
-                                     direction_deg=direction)]))).summary
+                robot=RobotScenario(name=args.robot), actuation=IdealActuation(),
+                experiment=ExperimentScenario(meshcat=False, duration=3.0),
+                disturbances=DisturbancesScenario(pushes=[PushScenario(
+                    start_time=1.0, duration=0.1, force=args.force, direction_deg=direction)]))).summary
             results[f"push {direction:g}"] = s
             print(f"{args.robot} push {args.force:g} N at {direction:g} deg: {verdict(s)}", flush=True)
     if "track" in args.runs:
-        s = run_tracking("vertical", robot=args.robot, actuation=IdealActuation()).summary
+        s = run_tracking("vertical", actuation=IdealActuation(),
+                         overrides=[("robot.name", args.robot)]).summary
         results["track"] = s
         print(f"{args.robot} track vertical: CoM RMSE {s['com_rmse_m'] * 1e3:.2f} mm; {verdict(s)}",
               flush=True)
     if "step" in args.runs:
-        s = run_stepping(4, 0.1, robot=args.robot, actuation=IdealActuation(),
+        s = run_stepping(4, 0.1, robot=RobotScenario(name=args.robot), actuation=IdealActuation(),
                          compare_formulations=False).summary
         results["step"] = s
         print(f"{args.robot} step: {s['steps_completed']}/{s['steps_planned']} steps, landing error "

@@ -55,11 +55,10 @@ def recorded_stacks():
 def record(hierarchy, duration, force, push_direction=0.0):
     with recorded_stacks() as stacks:
         scenario = Scenario(
-                       **IDEAL_LOOP,
-                       controller=ControllerScenario(hierarchy=hierarchy),
-                       experiment=ExperimentScenario(duration=duration, meshcat=False),
-                       disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=force,
-                                                        direction_deg=push_direction)]))
+            **IDEAL_LOOP, controller=ControllerScenario(hierarchy=hierarchy),
+            experiment=ExperimentScenario(duration=duration, meshcat=False),
+            disturbances=DisturbancesScenario(pushes=[PushScenario(
+                start_time=0.5, duration=0.1, force=force, direction_deg=push_direction)]))
         run_balance(scenario)
     return stacks
 
@@ -69,7 +68,8 @@ def record_step(hierarchy):
     single-support tick (fewer decision variables: one contact's wrench less)."""
     from hid_drake.experiments.stepping import run_stepping
     with recorded_stacks() as stacks:
-        run_stepping(num_steps=1, compare_formulations=False, hierarchy=hierarchy, **IDEAL_LOOP)
+        run_stepping(num_steps=1, compare_formulations=False,
+                     controller=ControllerScenario(hierarchy=hierarchy), **IDEAL_LOOP)
     sizes = [next(np.shape(lv[m])[1] for lv in levels for m in ("A", "B") if lv[m] is not None)
              for levels in stacks]
     lift_off = next(k for k, n in enumerate(sizes) if n < sizes[0])

@@ -36,10 +36,10 @@ FORMULATIONS = ("full", "decomposed")
 
 def _scenario(formulation, duration, hierarchy):
     return Scenario(
-               **IDEAL_LOOP,
-               controller=ControllerScenario(hierarchy=hierarchy, formulation=formulation),
-               experiment=ExperimentScenario(duration=duration, meshcat=False),
-               disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1, force=100.0)]))
+        **IDEAL_LOOP, controller=ControllerScenario(hierarchy=hierarchy, formulation=formulation),
+        experiment=ExperimentScenario(duration=duration, meshcat=False),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(start_time=0.5, duration=0.1,
+                                                               force=100.0)]))
 
 
 def replay(formulation, states, hierarchy):
