@@ -4,7 +4,7 @@
       inputs  the station outputs it reads, by the same names (+ com_reference (9))
       StateEstimator -> HierarchicalInverseDynamicsController -> JointTorqueController
       (the HID's contact_state: every contact, "planned", unless the scenario's
-      controller_contact_state is "estimated": then the estimator's; with a stepping
+      controller.contact_state is "estimated": then the estimator's; with a stepping
       plan the inputs contact_state, swing_foot_reference and normal_force_limit,
       `STEP_PLAN_INPUTS`)
       output  valve_command (n) (actuation ideal: joint_torque_command, no torque loop)

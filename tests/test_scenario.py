@@ -321,6 +321,25 @@ class _Reached(Exception):
     """Raised where a command would start simulating (the test has what it needs)."""
 
 
+@pytest.fixture
+def capture_at(monkeypatch):
+    """``capture_at("module.function")``: that function (where a command starts
+    simulating) replaced by one that records the scenario it is given and raises
+    `_Reached`; returns the list of the scenarios recorded."""
+    import importlib
+
+    def capture_at(target: str) -> list:
+        module, name = target.rsplit(".", 1)
+        simulated = []
+
+        def capture(scenario, *args, **kwargs):
+            simulated.append(scenario)
+            raise _Reached
+        monkeypatch.setattr(importlib.import_module(module), name, capture)
+        return simulated
+    return capture_at
+
+
 @pytest.mark.parametrize("command,target,flags", [
     ("track", "hid_drake.experiments.tracking.run_balance", ["--no-meshcat"]),
     ("step", "hid_drake.experiments.stepping.build_simulation", ["--no-meshcat", "--steps", "2"]),
@@ -330,17 +349,10 @@ class _Reached(Exception):
     ("model-error", "hid_drake.experiments.model_error.run_balance", []),
 ])
 def test_the_overrides_reach_the_scenario_that_is_simulated(command, target, flags, tmp_path,
-                                                            monkeypatch):
+                                                            capture_at):
     """--robot and --set on an experiment command: the scenario its experiment hands to the
     simulation has them, and it is the one the manifest recorded."""
-    import importlib
-    module, name = target.rsplit(".", 1)
-    simulated = []
-
-    def capture(scenario, *args, **kwargs):
-        simulated.append(scenario)
-        raise _Reached
-    monkeypatch.setattr(importlib.import_module(module), name, capture)
+    simulated = capture_at(target)
     argv = [command, "--ideal-loop", "--robot", "mini_biped", "--set", "environment.friction=0.55",
             "--set", "sensors.sample_period=0.002", "--output-dir", str(tmp_path), *flags]
     with pytest.raises(_Reached):
@@ -365,20 +377,13 @@ def test_the_overrides_reach_the_scenario_that_is_simulated(command, target, fla
     ("envelope", "hid_drake.experiments.balance.run_balance", ["--engine", "process-pool",
                                                                "--workers", "1", "--quiet"]),
 ])
-def test_push_body_on_every_command_with_a_push(command, target, flags, tmp_path, monkeypatch,
+def test_push_body_on_every_command_with_a_push(command, target, flags, tmp_path, capture_at,
                                                 capsys):
     """--push-body is the override disturbances.pushes.0.body (set_field) on every command
     with a push: the scenario handed to the simulation pushes that link, as the manifest
     records; a link the robot does not have is one line naming the closest, before
     anything is built."""
-    import importlib
-    module, name = target.rsplit(".", 1)
-    simulated = []
-
-    def capture(scenario, *args, **kwargs):
-        simulated.append(scenario)
-        raise _Reached
-    monkeypatch.setattr(importlib.import_module(module), name, capture)
+    simulated = capture_at(target)
     argv = [command, "--ideal-loop", "--output-dir", str(tmp_path), *flags]
     with pytest.raises(_Reached):
         main(argv + ["--push-body", "l_thigh"])
