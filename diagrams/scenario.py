@@ -50,23 +50,11 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.visualization import VisualizationConfig
 
-from hid_drake.diagrams.choices import (
-    ACTUATIONS,
-    CHOICES,
-    ESTIMATORS,
-    IDEAL_LOOP,
-    SENSOR_KINDS,
-    Actuation,
-    Estimator,
-    GroundTruthEstimator,
-    HydraulicActuation,
-    IdealActuation,
-    IdealSensors,
-    LegKinematicsEstimator,
-    PaperEstimator,
-    RealisticSensors,
-    Sensors,
-)
+from hid_drake.diagrams.choices import (ACTUATIONS, CHOICES, ESTIMATORS, IDEAL_LOOP,
+                                        SENSOR_KINDS, Actuation, Estimator,
+                                        GroundTruthEstimator, HydraulicActuation,
+                                        IdealActuation, IdealSensors, LegKinematicsEstimator,
+                                        PaperEstimator, RealisticSensors, Sensors)
 from hid_drake.diagrams.hardware import HardwareStationConfig
 from hid_drake.diagrams.scenes import SCENES
 from hid_drake.model_error import ModelErrorConfig

@@ -335,15 +335,20 @@ def test_stl_collision_replaced_by_sole_points(tmp_path):
         np.testing.assert_allclose(np.ptp(bottoms[:, :2], axis=0), [0.2, 0.1], atol=1e-12)
 
 
+def mini_biped_push(direction_deg: float, duration: float):
+    """The controller alone (`IDEAL_LOOP`) on the mini biped: 100 N for 0.1 s at 0.5 s in
+    ``direction_deg``, ``duration`` s in all."""
+    return run_balance(Scenario(
+        robot=RobotScenario(name="mini_biped"), **IDEAL_LOOP,
+        experiment=ExperimentScenario(meshcat=False, duration=duration),
+        disturbances=DisturbancesScenario(pushes=[PushScenario(
+            start_time=0.5, duration=0.1, force=100.0, direction_deg=direction_deg)])))
+
+
 def test_mini_biped_balances_under_a_100_N_push():
     """Table II, 100 N for 0.1 s at the pelvis from behind: back within 1 cm of the
     CoM target within 2 s; soles neither slip nor tilt; every tick solved."""
-    result = run_balance(Scenario(
-        robot=RobotScenario(name="mini_biped"), **IDEAL_LOOP,
-        experiment=ExperimentScenario(meshcat=False, duration=2.2),
-        disturbances=DisturbancesScenario(pushes=[PushScenario(
-            start_time=0.5, duration=0.1, force=100.0, direction_deg=0.0)])))
-    s = result.summary
+    s = mini_biped_push(0.0, duration=2.2).summary
     assert s["survived"] and s["survival_judged"]
     assert s["recovery_time_s"] is not None and s["recovery_time_s"] < 1.5
     assert s["max_com_deviation_m"] > 0.01          # the push did move it
@@ -354,12 +359,7 @@ def test_mini_biped_balances_under_a_100_N_push():
 
 
 def test_mini_biped_balances_under_a_lateral_100_N_push():
-    result = run_balance(Scenario(
-        robot=RobotScenario(name="mini_biped"), **IDEAL_LOOP,
-        experiment=ExperimentScenario(meshcat=False, duration=2.5),
-        disturbances=DisturbancesScenario(pushes=[PushScenario(
-            start_time=0.5, duration=0.1, force=100.0, direction_deg=90.0)])))
-    s = result.summary
+    s = mini_biped_push(90.0, duration=2.5).summary
     assert s["survived"] and s["survival_judged"], s
     assert s["recovery_time_s"] is not None and s["recovery_time_s"] < 2.0
 

@@ -16,25 +16,12 @@ from hid_drake.cli import build_parser, main
 from hid_drake.cli.common import UserError
 from hid_drake.cli.lcm_options import scenario_for_lcm_command
 from hid_drake.diagrams.overrides import set_field
-from hid_drake.diagrams.scenario import (
-    IDEAL_LOOP,
-    ControllerScenario,
-    DisturbancesScenario,
-    EnvironmentScenario,
-    ExperimentScenario,
-    GroundTruthEstimator,
-    HydraulicActuation,
-    IdealActuation,
-    IdealSensors,
-    LegKinematicsEstimator,
-    PaperEstimator,
-    PushScenario,
-    RealisticSensors,
-    RobotScenario,
-    Scenario,
-    load_scenario,
-    scenario_file,
-)
+from hid_drake.diagrams.scenario import (IDEAL_LOOP, ControllerScenario, DisturbancesScenario,
+                                         EnvironmentScenario, ExperimentScenario,
+                                         GroundTruthEstimator, HydraulicActuation,
+                                         IdealActuation, IdealSensors, LegKinematicsEstimator,
+                                         PaperEstimator, PushScenario, RealisticSensors,
+                                         RobotScenario, Scenario, load_scenario, scenario_file)
 from hid_drake.experiments.outputs import latest_run_folder, read_manifest
 from hid_drake.resources import diagrams_dir
 from hid_drake.yaml_config import ConfigError

@@ -3,15 +3,9 @@
 import sys
 from pathlib import Path
 
-from hid_drake.cli.scenario_options import (
-    add_ideal_loop_option,
-    add_push_body_option,
-    add_robot_options,
-    experiment_scenario,
-    override_pairs,
-    push_body_flag,
-    scenario_overrides,
-)
+from hid_drake.cli.scenario_options import (add_ideal_loop_option, add_push_body_option,
+                                            add_robot_options, experiment_scenario,
+                                            override_pairs, push_body_flag, scenario_overrides)
 from hid_drake.cli.common import (
     EXIT_CODES,
     EXIT_FELL,

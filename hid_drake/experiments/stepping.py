@@ -36,17 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from hid_drake.diagrams.scenario import (
-    IDEAL_LOOP,
-    ControllerScenario,
-    DisturbancesScenario,
-    ExperimentScenario,
-    ReferencesScenario,
-    RobotScenario,
-    Scenario,
-    Step,
-    SteppingScenario,
-)
+from hid_drake.diagrams.scenario import (IDEAL_LOOP, ControllerScenario, DisturbancesScenario,
+                                         ExperimentScenario, ReferencesScenario, RobotScenario,
+                                         Scenario, Step, SteppingScenario)
 from hid_drake.diagrams.simulation import build_simulation
 from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.experiments.tracking import tick_statistics

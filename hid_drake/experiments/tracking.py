@@ -35,16 +35,9 @@ from pathlib import Path
 import numpy as np
 
 from hid_drake.diagrams.overrides import apply_overrides
-from hid_drake.diagrams.scenario import (
-    IDEAL_LOOP,
-    ComTrajectoryScenario,
-    ControllerScenario,
-    DisturbancesScenario,
-    ExperimentScenario,
-    ReferencesScenario,
-    RobotScenario,
-    Scenario,
-)
+from hid_drake.diagrams.scenario import (IDEAL_LOOP, ComTrajectoryScenario, ControllerScenario,
+                                         DisturbancesScenario, ExperimentScenario,
+                                         ReferencesScenario, RobotScenario, Scenario)
 from hid_drake.experiments.balance import BalanceRun, run_balance
 from hid_drake.experiments.outputs import format_length, output_folder, save_figure, write_summary
 
