@@ -58,8 +58,9 @@ def make_hid_controller(scenario: Scenario, description, solver_options: dict | 
     plant.Finalize()
     names = [plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices()]
     nominal = np.array([description.standing_joint_positions.get(n, 0.0) for n in names])
+    hierarchy = description.robot_hierarchy(load_hierarchy(scenario.hierarchy_name))
     controller = HierarchicalInverseDynamicsController(
-        plant, description.contacts, load_hierarchy(scenario.hierarchy_name),
+        plant, description.contacts, hierarchy,
         formulation=scenario.formulation, control_period=scenario.control_period,
         nominal_joint_positions=nominal, nominal_base_rpy=description.standing_base_rpy,
         nominal_base_position=description.standing_base_position, solver_options=solver_options)

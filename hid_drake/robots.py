@@ -31,6 +31,8 @@ lacks are configuration, added by `add_robot` before ``Finalize``. Schema
       joint_positions: {joint: value}  # * rad (m); joints left out stay at 0
       base_rpy: [0, 0, 0]              # floating-base orientation (default level)
       base_position: [x, y, z]         # optional override, checked (see below)
+    task_parameters:                   # this robot's task gains, in every hierarchy:
+      posture: {kp_joint: 40.0}        #   task type (a hierarchy tag) -> parameters
 
 What the loader does and checks (every problem is one ``ValueError`` naming
 the YAML file and the key):
@@ -70,6 +72,11 @@ the YAML file and the key):
   joint values are rejected. A ``base_position`` in the YAML is accepted only
   within 1 mm of that result. The robot's forward is the mean x axis of its
   sole frames there (``standing_heading_deg``; push direction 0).
+- **Task parameters.** ``task_parameters`` sets parameters of the hierarchy's tasks
+  for this robot (`RobotDescription.robot_hierarchy`: every task of that type, in
+  whichever hierarchy the controller runs), e.g. stiffer posture gains for a robot
+  with light limbs; an unknown task type or parameter, or a value the task refuses,
+  is an error naming ``task_parameters.TYPE.PARAMETER``.
 
 Shipped robots: see ``models/README.md`` (``hid-drake robots`` lists them).
 
@@ -97,7 +104,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from hid_drake.resources import MODELS_PACKAGE_NAME, models_dir
 from hid_drake.robot_schema import (COLLISION_MODES, REMOVED_KEYS, ActuatorsConfig, ActuatorSpec,
-                                    ContactSpec, RobotConfig, RobotDescription)
+                                    ContactSpec, RobotConfig, RobotDescription,
+                                    check_task_parameters)
 from hid_drake.robot_standing import (check_joint_positions, standing_base_position,
                                       standing_heading_deg, standing_positions, standing_state)
 from hid_drake.robot_soles import body_names, contact_spec, vector
@@ -218,6 +226,7 @@ def load_robot_description(name_or_path: str, packages: dict | None = None) -> R
     if config.collision not in COLLISION_MODES:
         raise ConfigError(f"collision: expected one of {list(COLLISION_MODES)}, got "
                           f"'{config.collision}'{closest(config.collision, COLLISION_MODES)}", file)
+    task_parameters = check_task_parameters(config.task_parameters, file)
 
     package_paths = {MODELS_PACKAGE_NAME: str(models_dir())}
     for source, mapping in (("packages", config.packages),
@@ -267,7 +276,7 @@ def load_robot_description(name_or_path: str, packages: dict | None = None) -> R
         unshown_visual_meshes=tuple(m for m in simulated.visual_meshes
                                     if Path(m).suffix.lower() not in MESHCAT_MESH_SUFFIXES),
         dropped_collision_meshes=tuple(simulated.dropped_collision_meshes),
-        urdf_notes=tuple(simulated.notes))
+        urdf_notes=tuple(simulated.notes), task_parameters=task_parameters)
 
     contacts = tuple(contact_spec(plant, scene_graph, mi, c, i, file, inspected.dropped_collision_meshes)
                      for i, c in enumerate(config.contacts))

@@ -9,6 +9,7 @@ the leg geometry by hand, never from the loader's output.
 import math
 import struct
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -594,3 +595,59 @@ def test_soles_from_cylinders_lying_across_the_foot(tmp_path):
     assert {tuple(np.round(c, 9)) for c in left.support_polygon} == \
         {(x, y) for x in (-0.09, 0.09) for y in (-0.05, 0.05)}
     assert "2 cylinders" in left.derived
+
+
+# ------------------------------------------------------------ per-robot task parameters
+
+def test_task_parameters_set_those_tasks_in_every_hierarchy(tmp_path):
+    """The YAML's task_parameters replace the parameters named, in every task of that type
+    (Table II's posture, Table I's posture), and nothing else: compared with the presets'
+    own YAML text read here."""
+    import hid_drake.hierarchy
+    from hid_drake.hierarchy import load_hierarchy
+    presets = Path(hid_drake.hierarchy.__file__).parent / "hierarchies"
+    data = yaml_data()
+    data["task_parameters"] = {"posture": {"kp_joint": 40.0, "kd_joint": 12.0}}
+    description = load_robot_description(write(tmp_path, data))
+    for preset in ("table2_balance", "table1_stepping"):
+        text = (presets / f"{preset}.yaml").read_text()
+        assert "!posture {weight: 1.0, kp_joint: 20.0, kd_joint: 6.0," in text or \
+            "!posture {kp_joint: 20.0, kd_joint: 6.0," in text        # the preset's own gains
+        plain = load_hierarchy(preset)
+        tuned = description.robot_hierarchy(plain)
+        assert tuned.task_names() == plain.task_names()
+        for level, tuned_level in zip(plain.levels, tuned.levels):
+            for entry, tuned_entry in zip(level.tasks, tuned_level.tasks):
+                assert tuned_entry.weight == entry.weight
+                if entry.name == "posture":
+                    assert (tuned_entry.task.kp_joint, tuned_entry.task.kd_joint) == (40.0, 12.0)
+                    assert (entry.task.kp_joint, entry.task.kd_joint) == (20.0, 6.0)
+                    assert tuned_entry.task.kp_base_rotation == entry.task.kp_base_rotation == 30.0
+                else:
+                    assert tuned_entry.task is entry.task
+    assert load_robot_description("mini_biped").robot_hierarchy(plain) is plain   # none set
+
+
+@pytest.mark.parametrize("parameters, key, message", [
+    ({"postur": {"kp_joint": 40.0}}, "task_parameters.postur", "did you mean 'posture'"),
+    ({"posture": {"kp_jiont": 40.0}}, "task_parameters.posture.kp_jiont", "did you mean 'kp_joint'"),
+    ({"posture": {"weight": 2.0}}, "task_parameters.posture.weight", "not a parameter of posture"),
+    ({"posture": {"kp_joint": float("nan")}}, "task_parameters.posture.kp_joint", "number"),
+    ({"posture": {"kp_joint": [1.0, 2.0]}}, "task_parameters.posture.kp_joint", "number"),
+    ({"friction_cone": {"friction_coefficient": -0.5}}, "task_parameters.friction_cone",
+     "friction"),
+])
+def test_bad_task_parameters_are_one_line_naming_the_key(tmp_path, capsys, parameters, key,
+                                                          message):
+    from hid_drake.cli import main
+    data = yaml_data()
+    data["task_parameters"] = parameters
+    path = write(tmp_path, data)
+    with pytest.raises(ValueError) as error:
+        load_robot_description(path)
+    text = str(error.value)
+    assert text.startswith(f"{path}:"), text
+    assert f"{key}" in text and message in text, text
+    assert main(["robot-check", path]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0], err

@@ -50,6 +50,7 @@ def _margin(hull: np.ndarray, point: np.ndarray) -> float:
 def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
     """The facts `run` prints, as a dict (ValueError for a configuration error)."""
     from hid_drake.inverse_dynamics import HierarchicalInverseDynamics, check_hierarchy_against_model
+    from hid_drake.hierarchy import load_hierarchy
     from hid_drake.model import WholeBodyModel
     from hid_drake.robot_soles import convex_hull_ccw
     from hid_drake.robots import load_robot_description, make_robot_plant, standing_state
@@ -95,7 +96,7 @@ def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
     base_translation = model.floating_joint.position_start() + 4
     nominal = np.array([description.standing_joint_positions.get(j, 0.0) for j in joints])
     try:
-        solve = HierarchicalInverseDynamics(model, hierarchy)
+        solve = HierarchicalInverseDynamics(model, description.robot_hierarchy(load_hierarchy(hierarchy)))
         check_hierarchy_against_model(solve.hierarchy, model, x0[base_translation:base_translation + 3])
         references = ControlReferences(
             com_position=com, com_velocity=np.zeros(3), com_acceleration=np.zeros(3),
