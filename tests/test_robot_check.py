@@ -78,3 +78,48 @@ def test_what_was_derived_is_shown(capsys):
     assert ("(pose from the lowest points of left_ankle_roll_link's 4 spheres; polygon the hull "
             "of the lowest points of left_ankle_roll_link's 4 spheres)") in out
     assert "forward (push direction 0) at 0 deg from world +x" in out
+
+
+def test_sole_width_is_the_narrowest_distance_between_parallel_supporting_lines():
+    from hid_drake.cli.robot_check import sole_width
+    assert sole_width([[-0.1, -0.05], [0.1, -0.05], [0.1, 0.05], [-0.1, 0.05]]) == pytest.approx(0.1)
+    # a right triangle with unit legs: its altitude onto the hypotenuse, 1/sqrt(2)
+    assert sole_width([[0, 0], [1, 0], [0, 1]]) == pytest.approx(2 ** -0.5)
+
+
+def test_standing_warnings_name_the_joints_and_soles():
+    from hid_drake.cli.robot_check import standing_warnings
+    square = [[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]]
+    strip = [[-0.1, -0.015], [0.1, -0.015], [0.1, 0.015], [-0.1, 0.015]]
+    warnings = standing_warnings(
+        ["a", "b", "c", "d"], [0.5, 0.85, 1.2, 0.79], [0.0, 0.98, -0.97, 0.5],
+        [-1.0] * 4, [1.0] * 4, [("left", square), ("right", strip)])
+    assert len(warnings) == 3, warnings
+    assert warnings[0].endswith("needs more): b 85 %"), warnings[0]   # not a (50), d (79) nor
+    #                                                   c (120 %: a PROBLEM line instead)
+    assert "b +0.980 (0.020 below its upper limit +1.000)" in warnings[1]
+    assert "c -0.970 (0.030 above its lower limit -1.000)" in warnings[1]
+    assert "sole right is 30 mm wide" in warnings[2]
+    assert standing_warnings(["a"], None, [0.0], [-1.0], [1.0], [("left", square)]) == []
+
+
+def test_robot_check_warns_of_a_narrow_sole_and_a_joint_at_its_limit(tmp_path, capsys):
+    """mini_biped with 3 cm wide soles and its left hip yaw 0.03 rad from the URDF's limit:
+    it can stand (exit 0), but robot-check says what will fail early."""
+    urdf = MODELS / "mini_biped/mini_biped.urdf"
+    upper = float(ET.parse(urdf).getroot().find("joint[@name='l_hip_yaw']/limit").get("upper"))
+    text = (MODELS / "mini_biped.yaml").read_text()
+    strip = "    support_polygon: [[-0.08, -0.015], [0.12, -0.015], [0.12, 0.015], [-0.08, 0.015]]\n"
+    text = text.replace("    body: l_foot\n", "    body: l_foot\n" + strip)
+    text = text.replace("l_knee: 0.5", f"l_knee: 0.5\n    l_hip_yaw: {upper - 0.03}")
+    text = text.replace("urdf: mini_biped/mini_biped.urdf", f"urdf: {urdf}")
+    text = text.replace("  mini_biped: mini_biped ", f"  mini_biped: {MODELS / 'mini_biped'} ")
+    path = tmp_path / "narrow.yaml"
+    path.write_text(text)
+    assert main(["robot-check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "WARNING: sole left_foot is 30 mm wide at its narrowest" in out
+    assert "right_foot is" not in out                 # its 10 cm wide sole is fine
+    assert f"l_hip_yaw {upper - 0.03:+.3f} (0.030 below its upper limit {upper:+.3f})" in out
+    assert main(["robot-check", "mini_biped"]) == 0
+    assert "WARNING" not in capsys.readouterr().out

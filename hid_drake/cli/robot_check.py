@@ -10,6 +10,13 @@ top-view figure of the soles, their support polygon and the CoM.
 Exit code 0 when the robot can stand as configured, 1 when it cannot (the CoM
 outside the support polygon, a standing torque above its limit, no solution),
 2 for a configuration error (one line naming the file, line and key).
+
+WARNING lines (exit code unchanged) name what makes a robot that can stand fail
+early (`standing_warnings`): a standing torque above 80 % of its effort limit (a
+push or a step needs more), a standing joint within 0.05 rad of a position limit
+(the weight shift of a step moves the hips and ankles), a sole whose polygon is
+narrower than 4 cm in some direction (the centre of pressure has a few cm to move
+in once the controller's 5 mm edge margin is off).
 """
 
 from __future__ import annotations
@@ -45,6 +52,56 @@ def _margin(hull: np.ndarray, point: np.ndarray) -> float:
     from hid_drake.tasks.physics import polygon_halfspaces
     normals, offsets = polygon_halfspaces(hull)
     return float(np.min(offsets - normals @ point))
+
+
+#: `standing_warnings`' thresholds.
+WARN_TORQUE_FRACTION = 0.8
+WARN_JOINT_LIMIT_MARGIN_RAD = 0.05
+WARN_SOLE_WIDTH_M = 0.04
+
+
+def sole_width(polygon: np.ndarray) -> float:
+    """The narrowest width of the convex polygon (k, 2): the smallest distance between two
+    parallel lines that enclose it (attained with one line along an edge)."""
+    P = np.asarray(polygon, dtype=float)
+    widths = []
+    for a, b in zip(P, np.roll(P, -1, axis=0)):
+        edge = b - a
+        normal = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)
+        widths.append(float(np.ptp((P - a) @ normal)))
+    return min(widths)
+
+
+def standing_warnings(joints, torque_fraction, positions, lower, upper, soles) -> list[str]:
+    """What will make a robot that can stand fail early, one sentence each: standing
+    torques above `WARN_TORQUE_FRACTION` of the effort limit (but within it: above is a
+    problem), standing joint values within `WARN_JOINT_LIMIT_MARGIN_RAD` of a position
+    limit, soles narrower than `WARN_SOLE_WIDTH_M` (`sole_width`). ``joints`` (n) names,
+    ``torque_fraction`` (n) |τ|/limit or None, ``positions``/``lower``/``upper`` (n) the
+    standing values and limits, ``soles`` [(name, polygon)]."""
+    warnings = []
+    if torque_fraction is not None:
+        high = [f"{j} {100 * f:.0f} %" for j, f in zip(joints, torque_fraction)
+                if WARN_TORQUE_FRACTION < f <= 1.0]
+        if high:
+            warnings.append(f"standing torques above {100 * WARN_TORQUE_FRACTION:.0f} % of the "
+                            f"effort limit (a push or a step needs more): {', '.join(high)}")
+    near = []
+    for j, q, lo, hi in zip(joints, positions, lower, upper):
+        if q - lo < WARN_JOINT_LIMIT_MARGIN_RAD:
+            near.append(f"{j} {q:+.3f} ({q - lo:.3f} above its lower limit {lo:+.3f})")
+        elif hi - q < WARN_JOINT_LIMIT_MARGIN_RAD:
+            near.append(f"{j} {q:+.3f} ({hi - q:.3f} below its upper limit {hi:+.3f})")
+    if near:
+        warnings.append(f"standing joints within {WARN_JOINT_LIMIT_MARGIN_RAD} rad of a position "
+                        f"limit (no room to move there): {', '.join(near)}")
+    for name, polygon in soles:
+        width = sole_width(polygon)
+        if width < WARN_SOLE_WIDTH_M:
+            warnings.append(f"sole {name} is {width * 1e3:.0f} mm wide at its narrowest (below "
+                            f"{WARN_SOLE_WIDTH_M * 1e3:.0f} mm: little room for the centre of "
+                            f"pressure in single support or under a push)")
+    return warnings
 
 
 def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
@@ -109,6 +166,11 @@ def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
             facts["standing_torque_fraction"] = (np.abs(solution.tau) / limits).tolist()
     except ValueError as e:
         facts["standing_solution"] = f"no solution: {e}"
+    position = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
+    facts["warnings"] = standing_warnings(
+        joints, facts.get("standing_torque_fraction"), nominal,
+        [j.position_lower_limits()[0] for j in position], [j.position_upper_limits()[0] for j in position],
+        [(c.name, c.support_polygon) for c in description.contacts])
     return facts
 
 
@@ -189,6 +251,8 @@ def run(args) -> int:
     else:
         print(f"  PROBLEM: {facts['standing_solution']}")
         ok = False
+    for warning in facts["warnings"]:
+        print(f"  WARNING: {warning}")
     if args.output_dir:
         path = _figure(facts, Path(args.output_dir) / f"robot_check_{facts['robot']}.png")
         print(f"wrote {path}")
