@@ -10,7 +10,7 @@ from typing import Optional
 import numpy as np
 from pydrake.math import RigidTransform
 
-from hid_drake.hierarchy import Hierarchy, LevelSpec, TaskEntry
+from hid_drake.hierarchy import PRESETS, Hierarchy, LevelSpec, TaskEntry
 from hid_drake.tasks import TASK_TYPES
 from hid_drake.yaml_config import ConfigError, closest
 
@@ -61,10 +61,10 @@ class RobotConfig:
     collision: str = "urdf"
     contacts: list[ContactConfig] = field(default_factory=list)
     standing_pose: Optional[StandingPoseConfig] = None
-    #: task type (a hierarchy YAML's tag, e.g. posture) -> {parameter: number}: this
-    #: robot's values of those task parameters (a gain: the same for every axis or
-    #: joint), in whichever hierarchy it runs
-    task_parameters: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: preset hierarchy name -> task type (a hierarchy YAML's tag, e.g. posture) ->
+    #: {parameter: number}: this robot's values of those task parameters when it runs
+    #: that preset (a gain: the same for every axis or joint)
+    task_parameters: dict[str, dict[str, dict[str, float]]] = field(default_factory=dict)
 
 
 REMOVED_KEYS = {
@@ -74,32 +74,38 @@ COLLISION_MODES = ("urdf", "sole_points")
 
 
 def check_task_parameters(task_parameters: dict, file) -> dict:
-    """The YAML's ``task_parameters``, checked: each key a task type of
+    """The YAML's ``task_parameters``, checked: each key a preset hierarchy
+    (`hid_drake.hierarchy.PRESETS`), under it each key a task type of
     `hid_drake.tasks.TASK_TYPES`, each parameter one of that task's fields (not
     ``weight`` or ``name``: those belong to a hierarchy's entry), each value a finite
-    number (the YAML schema) accepted by the task class (its defaults with these values). A `ConfigError` naming
-    ``task_parameters.TYPE.PARAMETER`` otherwise. Returns {type: {parameter: value}}."""
+    number (the YAML schema) accepted by the task class (its defaults with these values).
+    A `ConfigError` naming ``task_parameters.PRESET.TYPE.PARAMETER`` otherwise.
+    Returns {preset: {type: {parameter: value}}}."""
     checked = {}
-    for task_type, parameters in task_parameters.items():
-        if task_type not in TASK_TYPES:
-            raise ConfigError(f"task_parameters.{task_type}: not a task type"
-                              f"{closest(task_type, TASK_TYPES)}", file)
-        cls = TASK_TYPES[task_type]
-        fields = [f.name for f in dataclasses.fields(cls)]
-        for name, value in parameters.items():
-            key = f"task_parameters.{task_type}.{name}"
-            if name not in fields:
-                raise ConfigError(f"{key}: not a parameter of {task_type}"
-                                  f"{closest(name, fields)}", file)
-            if not math.isfinite(value):
-                raise ConfigError(f"{key}: expected a finite number, got {value!r}", file)
-        try:
-            cls(**parameters)
-        except (TypeError, ValueError) as e:
-            named = [n for n in parameters if n in str(e)]
-            key = f"task_parameters.{task_type}" + (f".{named[0]}" if named else "")
-            raise ConfigError(f"{key}: {e}", file) from None
-        checked[task_type] = dict(parameters)
+    for preset, tasks in task_parameters.items():
+        if preset not in PRESETS:
+            raise ConfigError(f"task_parameters.{preset}: not a preset hierarchy"
+                              f"{closest(preset, PRESETS)}", file)
+        checked[preset] = {}
+        for task_type, parameters in tasks.items():
+            where = f"task_parameters.{preset}.{task_type}"
+            if task_type not in TASK_TYPES:
+                raise ConfigError(f"{where}: not a task type{closest(task_type, TASK_TYPES)}", file)
+            cls = TASK_TYPES[task_type]
+            fields = [f.name for f in dataclasses.fields(cls)]
+            for name, value in parameters.items():
+                if name not in fields:
+                    raise ConfigError(f"{where}.{name}: not a parameter of {task_type}"
+                                      f"{closest(name, fields)}", file)
+                if not math.isfinite(value):
+                    raise ConfigError(f"{where}.{name}: expected a finite number, got {value!r}",
+                                      file)
+            try:
+                cls(**parameters)
+            except (TypeError, ValueError) as e:
+                named = [n for n in parameters if n in str(e)]
+                raise ConfigError(f"{where}{'.' + named[0] if named else ''}: {e}", file) from None
+            checked[preset][task_type] = dict(parameters)
     return checked
 
 
@@ -162,16 +168,17 @@ class RobotDescription:
     #: the robot's forward in its standing pose: the heading (deg, from world +x towards +y)
     #: of the mean of its sole frames' x axes; push direction 0 points along it
     standing_heading_deg: float = 0.0
-    #: the YAML's ``task_parameters`` (checked): {task type: {parameter: value}}
+    #: the YAML's ``task_parameters`` (checked): {preset: {task type: {parameter: value}}}
     task_parameters: dict = field(default_factory=dict)
 
     def robot_hierarchy(self, hierarchy: Hierarchy) -> Hierarchy:
-        """``hierarchy`` with this robot's ``task_parameters``: every task of a type named
-        there has those parameters set (the others keep the hierarchy's values); the
-        hierarchy itself when the robot sets none."""
-        if not self.task_parameters:
+        """``hierarchy`` with this robot's ``task_parameters`` for it (by its name, a
+        preset's): every task of a type named there has those parameters set, the others
+        keep the hierarchy's values; the hierarchy itself when the robot sets none."""
+        tasks = self.task_parameters.get(hierarchy.name)
+        if not tasks:
             return hierarchy
-        by_class = {TASK_TYPES[t]: parameters for t, parameters in self.task_parameters.items()}
+        by_class = {TASK_TYPES[t]: parameters for t, parameters in tasks.items()}
 
         def tuned(entry: TaskEntry) -> TaskEntry:
             parameters = by_class.get(type(entry.task))

@@ -31,8 +31,9 @@ lacks are configuration, added by `add_robot` before ``Finalize``. Schema
       joint_positions: {joint: value}  # * rad (m); joints left out stay at 0
       base_rpy: [0, 0, 0]              # floating-base orientation (default level)
       base_position: [x, y, z]         # optional override, checked (see below)
-    task_parameters:                   # this robot's task gains, in every hierarchy:
-      posture: {kp_joint: 40.0}        #   task type (a hierarchy tag) -> parameters
+    task_parameters:                   # this robot's task parameters per preset:
+      table2_balance:                  #   preset hierarchy ->
+        posture: {kp_joint: 40.0}      #   task type (a hierarchy tag) -> numbers
 
 What the loader does and checks (every problem is one ``ValueError`` naming
 the YAML file and the key):
@@ -72,11 +73,11 @@ the YAML file and the key):
   joint values are rejected. A ``base_position`` in the YAML is accepted only
   within 1 mm of that result. The robot's forward is the mean x axis of its
   sole frames there (``standing_heading_deg``; push direction 0).
-- **Task parameters.** ``task_parameters`` sets parameters of the hierarchy's tasks
-  for this robot (`RobotDescription.robot_hierarchy`: every task of that type, in
-  whichever hierarchy the controller runs), e.g. stiffer posture gains for a robot
-  with light limbs; an unknown task type or parameter, or a value the task refuses,
-  is an error naming ``task_parameters.TYPE.PARAMETER``.
+- **Task parameters.** ``task_parameters`` sets parameters of a preset hierarchy's
+  tasks for this robot (`RobotDescription.robot_hierarchy`: every task of that type
+  when the controller runs that preset), e.g. stiffer posture gains for a robot with
+  light limbs; an unknown preset, task type or parameter, or a value the task
+  refuses, is an error naming ``task_parameters.PRESET.TYPE.PARAMETER``.
 
 Shipped robots: see ``models/README.md`` (``hid-drake robots`` lists them).
 

@@ -21,11 +21,18 @@ standing_pose:
     r_hip_pitch: 0.3
     r_knee: -0.6
     r_ankle_pitch: -0.3
-    l_hip_roll: 0.1      # feet 0.21 m apart (0.14 m with the legs straight down)
-    r_hip_roll: 0.1
-    l_ankle_roll: -0.1
-    r_ankle_roll: -0.1
     l_shoulder_roll: 0.3
     r_shoulder_roll: 0.3
     l_elbow: 0.5
     r_elbow: 0.5
+# Its light legs (28 kg robot) need stiffer posture gains than Table I/II's 20 / 6: with
+# them a hip still moved at 1.1 rad/s a second after a 60 N backward push (not settled).
+# Its feet are 0.14 m apart (legs straight down: a wider stance puts the hip roll at its
+# 0.30 rad limit when the CoM moves over a foot to step); so that a sideways push does
+# not unload and slide the far sole (3.9 mm), Table II keeps 30 N on each sole.
+task_parameters:
+  table2_balance:
+    posture: {kp_joint: 40.0, kd_joint: 12.0}
+    friction_cone: {min_normal_force: 30.0}
+  table1_stepping:
+    posture: {kp_joint: 40.0, kd_joint: 12.0}

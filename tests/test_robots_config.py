@@ -599,20 +599,25 @@ def test_soles_from_cylinders_lying_across_the_foot(tmp_path):
 
 # ------------------------------------------------------------ per-robot task parameters
 
-def test_task_parameters_set_those_tasks_in_every_hierarchy(tmp_path):
+def test_task_parameters_set_those_tasks_of_that_preset(tmp_path):
     """The YAML's task_parameters replace the parameters named, in every task of that type
-    (Table II's posture, Table I's posture), and nothing else: compared with the presets'
-    own YAML text read here."""
+    of that preset, and nothing else: compared with the presets' own YAML text read here."""
     import hid_drake.hierarchy
     from hid_drake.hierarchy import load_hierarchy
     presets = Path(hid_drake.hierarchy.__file__).parent / "hierarchies"
     data = yaml_data()
-    data["task_parameters"] = {"posture": {"kp_joint": 40.0, "kd_joint": 12.0}}
+    data["task_parameters"] = {
+        "table2_balance": {"posture": {"kp_joint": 40.0, "kd_joint": 12.0},
+                           "friction_cone": {"min_normal_force": 30.0}},
+        "table1_stepping": {"posture": {"kp_joint": 50.0}}}
     description = load_robot_description(write(tmp_path, data))
-    for preset in ("table2_balance", "table1_stepping"):
-        text = (presets / f"{preset}.yaml").read_text()
-        assert "!posture {weight: 1.0, kp_joint: 20.0, kd_joint: 6.0," in text or \
-            "!posture {kp_joint: 20.0, kd_joint: 6.0," in text        # the preset's own gains
+    table2 = (presets / "table2_balance.yaml").read_text()
+    assert "!posture {weight: 1.0, kp_joint: 20.0, kd_joint: 6.0," in table2
+    assert "min_normal_force: 0.0," in table2
+    assert "!posture {kp_joint: 20.0, kd_joint: 6.0," in (presets / "table1_stepping.yaml").read_text()
+    expected = {"table2_balance": {"posture": (40.0, 12.0), "friction_cone": 30.0},
+                "table1_stepping": {"posture": (50.0, 6.0)}}
+    for preset, changed in expected.items():
         plain = load_hierarchy(preset)
         tuned = description.robot_hierarchy(plain)
         assert tuned.task_names() == plain.task_names()
@@ -620,22 +625,35 @@ def test_task_parameters_set_those_tasks_in_every_hierarchy(tmp_path):
             for entry, tuned_entry in zip(level.tasks, tuned_level.tasks):
                 assert tuned_entry.weight == entry.weight
                 if entry.name == "posture":
-                    assert (tuned_entry.task.kp_joint, tuned_entry.task.kd_joint) == (40.0, 12.0)
-                    assert (entry.task.kp_joint, entry.task.kd_joint) == (20.0, 6.0)
+                    assert (tuned_entry.task.kp_joint, tuned_entry.task.kd_joint) == changed["posture"]
                     assert tuned_entry.task.kp_base_rotation == entry.task.kp_base_rotation == 30.0
+                elif entry.name in changed:
+                    assert tuned_entry.task.min_normal_force == 30.0 != entry.task.min_normal_force
+                    assert tuned_entry.task.friction_coefficient == entry.task.friction_coefficient
                 else:
                     assert tuned_entry.task is entry.task
-    assert load_robot_description("mini_biped").robot_hierarchy(plain) is plain   # none set
+    table3 = load_hierarchy("table3_tracking")
+    assert description.robot_hierarchy(table3) is table3                  # none set for it
+    assert load_robot_description("mini_biped").robot_hierarchy(table3) is table3
 
 
 @pytest.mark.parametrize("parameters, key, message", [
-    ({"postur": {"kp_joint": 40.0}}, "task_parameters.postur", "did you mean 'posture'"),
-    ({"posture": {"kp_jiont": 40.0}}, "task_parameters.posture.kp_jiont", "did you mean 'kp_joint'"),
-    ({"posture": {"weight": 2.0}}, "task_parameters.posture.weight", "not a parameter of posture"),
-    ({"posture": {"kp_joint": float("nan")}}, "task_parameters.posture.kp_joint", "number"),
-    ({"posture": {"kp_joint": [1.0, 2.0]}}, "task_parameters.posture.kp_joint", "number"),
-    ({"friction_cone": {"friction_coefficient": -0.5}}, "task_parameters.friction_cone",
-     "friction"),
+    ({"table2_balanse": {"posture": {"kp_joint": 40.0}}}, "task_parameters.table2_balanse",
+     "did you mean 'table2_balance'"),
+    ({"posture": {"kp_joint": 40.0}}, "task_parameters.posture.kp_joint",   # the older form
+     "expected a mapping"),
+    ({"table2_balance": {"postur": {"kp_joint": 40.0}}}, "task_parameters.table2_balance.postur",
+     "did you mean 'posture'"),
+    ({"table2_balance": {"posture": {"kp_jiont": 40.0}}},
+     "task_parameters.table2_balance.posture.kp_jiont", "did you mean 'kp_joint'"),
+    ({"table2_balance": {"posture": {"weight": 2.0}}},
+     "task_parameters.table2_balance.posture.weight", "not a parameter of posture"),
+    ({"table2_balance": {"posture": {"kp_joint": float("nan")}}},
+     "task_parameters.table2_balance.posture.kp_joint", "number"),
+    ({"table2_balance": {"posture": {"kp_joint": [1.0, 2.0]}}},
+     "task_parameters.table2_balance.posture.kp_joint", "number"),
+    ({"table2_balance": {"friction_cone": {"friction_coefficient": -0.5}}},
+     "task_parameters.table2_balance.friction_cone", "friction"),
 ])
 def test_bad_task_parameters_are_one_line_naming_the_key(tmp_path, capsys, parameters, key,
                                                           message):
