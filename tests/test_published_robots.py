@@ -127,3 +127,30 @@ def test_a_published_robot_balances_a_60_N_push(name, direction_deg):
     assert s["survived"] and s["settled"] and s["survival_judged"], s["failures"]
     assert s["max_com_deviation_m"] > 0.003          # the push did move it
     assert s["max_sole_slip_m"] < 1e-3
+
+
+@pytest.mark.slow
+def test_icub_settles_after_a_60_N_backward_push():
+    """The push after which iCub, with the presets' posture gains, still moved a hip at
+    1.1 rad/s a second later: with its YAML's task parameters it settles (full chain,
+    ideal actuation), no sole slides 1 mm."""
+    s = run_balance(Scenario(
+        robot="icub", meshcat=False, actuation=IdealActuation(), duration=2.5,
+        pushes=[PushScenario(start_time=0.5, duration=0.1, force=60.0, direction_deg=180.0)])).summary
+    assert s["survived"] and s["settled"] and s["survival_judged"], s["failures"]
+    assert s["max_com_deviation_m"] > 0.003
+    assert s["max_sole_slip_m"] < 1e-3
+
+
+@pytest.mark.slow
+def test_icub_steps_four_steps():
+    """Table I's 4 steps of 0.1 m (the `step` command's plan) on the full chain with ideal
+    actuation: every step made and landed within 2 cm of its foothold, no stance sole
+    slid 1 cm, nothing failed (no fall, no torque pinned at its limit)."""
+    from hid_drake.experiments.stepping import run_stepping
+    s = run_stepping(4, 0.1, robot="icub", actuation=IdealActuation(),
+                     compare_formulations=False).summary
+    assert s["steps_completed"] == s["steps_planned"] == 4
+    assert s["survived"], s["failures"]
+    assert s["max_landing_error_m"] < 0.02
+    assert s["max_stance_slip_m"] < 0.01

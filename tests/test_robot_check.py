@@ -123,3 +123,28 @@ def test_robot_check_warns_of_a_narrow_sole_and_a_joint_at_its_limit(tmp_path, c
     assert f"l_hip_yaw {upper - 0.03:+.3f} (0.030 below its upper limit {upper:+.3f})" in out
     assert main(["robot-check", "mini_biped"]) == 0
     assert "WARNING" not in capsys.readouterr().out
+
+
+def test_robot_check_warns_when_a_steps_weight_shift_needs_a_joint_beyond_its_limit(tmp_path, capsys):
+    """mini_biped standing with its feet about 0.6 m apart (hip roll 0.35 rad outwards, the
+    ankles rolled back so that the soles are flat): the CoM above one sole needs the other
+    hip to roll further out, beyond the URDF's limit (0.5 rad: the 0.5 m its hip must
+    move sideways alone is more than 0.15 rad of a 0.6 m leg)."""
+    urdf = MODELS / "mini_biped/mini_biped.urdf"
+    root = ET.parse(urdf).getroot()
+    upper = {j: float(root.find(f"joint[@name='{j}']/limit").get("upper"))
+             for j in ("l_hip_roll", "r_hip_roll")}
+    text = (MODELS / "mini_biped.yaml").read_text()
+    text = text.replace("l_knee: 0.5", "l_knee: 0.5\n    l_hip_roll: 0.35\n    r_hip_roll: -0.35\n"
+                        "    l_ankle_roll: -0.35\n    r_ankle_roll: 0.35")
+    text = text.replace("urdf: mini_biped/mini_biped.urdf", f"urdf: {urdf}")
+    text = text.replace("  mini_biped: mini_biped ", f"  mini_biped: {MODELS / 'mini_biped'} ")
+    path = tmp_path / "wide.yaml"
+    path.write_text(text)
+    assert main(["robot-check", str(path)]) == 0
+    lines = [l for l in capsys.readouterr().out.splitlines() if "weight shift" in l]
+    assert len(lines) == 2, lines
+    for line, sole, hip in zip(lines, ("left_foot", "right_foot"), ("r_hip_roll", "l_hip_roll")):
+        assert f"the CoM above sole {sole}" in line and hip in line, line
+        value = abs(float(line.split(f"{hip} ")[1].split(" ")[0]))
+        assert value > upper[hip], line

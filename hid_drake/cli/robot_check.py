@@ -16,7 +16,9 @@ early (`standing_warnings`): a standing torque above 80 % of its effort limit (a
 push or a step needs more), a standing joint within 0.05 rad of a position limit
 (the weight shift of a step moves the hips and ankles), a sole whose polygon is
 narrower than 4 cm in some direction (the centre of pressure has a few cm to move
-in once the controller's 5 mm edge margin is off).
+in once the controller's 5 mm edge margin is off), and for a two-footed robot a
+step's weight shift (the CoM above one sole, both soles flat, the base at its
+standing orientation) that needs a joint beyond its limits (`weight_shift_warnings`).
 """
 
 from __future__ import annotations
@@ -104,6 +106,68 @@ def standing_warnings(joints, torque_fraction, positions, lower, upper, soles) -
     return warnings
 
 
+def weight_shift_joints(plant, description, context) -> dict:
+    """For each sole of a two-footed robot: the joint values that put the CoM above that
+    sole's origin with both soles where they stand and flat and the floating base at its
+    standing orientation (a step's weight shift), nearest the standing pose (Drake's
+    `InverseKinematics` without joint limits, so that a pose beyond them is seen).
+    {contact name: {joint: value} or None (no such pose)}; {} for another number of
+    contacts."""
+    from pydrake.math import RotationMatrix
+    from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
+    from pydrake.solvers import Solve
+    if len(description.contacts) != 2:
+        return {}
+    world = plant.world_frame()
+    q0 = plant.GetPositions(context)
+    base = plant.GetBodyByName(description.floating_base_body).body_frame()
+    result = {}
+    for over in description.contacts:
+        ik = InverseKinematics(plant, with_joint_limits=False)
+        for c in description.contacts:
+            frame = plant.GetFrameByName(c.frame)
+            X_WF = frame.CalcPoseInWorld(context)
+            ik.AddPositionConstraint(frame, [0, 0, 0], world, X_WF.translation(), X_WF.translation())
+            ik.AddOrientationConstraint(frame, RotationMatrix(), world, X_WF.rotation(), 0.0)
+        ik.AddOrientationConstraint(base, RotationMatrix(), world,
+                                    base.CalcPoseInWorld(context).rotation(), 0.0)
+        prog = ik.get_mutable_prog()
+        com = prog.NewContinuousVariables(3, "com")
+        prog.AddConstraint(ComPositionConstraint(plant, None, world, ik.context()),
+                           np.concatenate([ik.q(), com]))
+        target = plant.GetFrameByName(over.frame).CalcPoseInWorld(context).translation()[:2]
+        prog.AddBoundingBoxConstraint(target, target, com[:2])
+        prog.AddQuadraticErrorCost(np.eye(q0.size), q0, ik.q())
+        prog.SetInitialGuess(ik.q(), q0)
+        solution = Solve(prog)
+        if not solution.is_success():
+            result[over.name] = None
+            continue
+        scratch = plant.CreateDefaultContext()
+        plant.SetPositions(scratch, solution.GetSolution(ik.q()))
+        result[over.name] = {plant.get_joint_actuator(i).joint().name():
+                             float(plant.get_joint_actuator(i).joint().GetOnePosition(scratch))
+                             for i in plant.GetJointActuatorIndices()}
+    return result
+
+
+def weight_shift_warnings(shifted: dict, lower: dict, upper: dict) -> list[str]:
+    """One sentence per sole whose weight shift (`weight_shift_joints`) needs a joint
+    beyond its position limits (``lower``/``upper``: joint -> limit) or has no pose."""
+    warnings = []
+    for sole, joints in shifted.items():
+        if joints is None:
+            warnings.append(f"no pose puts the CoM above sole {sole} with both soles flat "
+                            f"(a step's weight shift): the robot cannot step as it stands")
+            continue
+        beyond = [f"{j} {q:+.3f} (limits {lower[j]:+.3f}, {upper[j]:+.3f})"
+                  for j, q in joints.items() if not lower[j] <= q <= upper[j]]
+        if beyond:
+            warnings.append(f"the CoM above sole {sole} with both soles flat (a step's weight "
+                            f"shift) needs joints beyond their limits: {', '.join(beyond)}")
+    return warnings
+
+
 def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
     """The facts `run` prints, as a dict (ValueError for a configuration error)."""
     from hid_drake.inverse_dynamics import HierarchicalInverseDynamics, check_hierarchy_against_model
@@ -167,10 +231,13 @@ def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
     except ValueError as e:
         facts["standing_solution"] = f"no solution: {e}"
     position = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
+    lower = {j.name(): float(j.position_lower_limits()[0]) for j in position}
+    upper = {j.name(): float(j.position_upper_limits()[0]) for j in position}
     facts["warnings"] = standing_warnings(
-        joints, facts.get("standing_torque_fraction"), nominal,
-        [j.position_lower_limits()[0] for j in position], [j.position_upper_limits()[0] for j in position],
-        [(c.name, c.support_polygon) for c in description.contacts])
+        joints, facts.get("standing_torque_fraction"), nominal, [lower[j] for j in joints],
+        [upper[j] for j in joints], [(c.name, c.support_polygon) for c in description.contacts])
+    facts["warnings"] += weight_shift_warnings(weight_shift_joints(plant, description, context),
+                                               lower, upper)
     return facts
 
 
