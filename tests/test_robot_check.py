@@ -148,3 +148,17 @@ def test_robot_check_warns_when_a_steps_weight_shift_needs_a_joint_beyond_its_li
         assert f"the CoM above sole {sole}" in line and hip in line, line
         value = abs(float(line.split(f"{hip} ")[1].split(" ")[0]))
         assert value > upper[hip], line
+
+
+def test_weight_shift_warnings_only_beyond_the_tolerance():
+    """A joint the shift does not move, left at its limit (the IK's 1e-9 past it), is no
+    warning; 0.01 rad past it is, and so is a sole with no weight-shift pose at all."""
+    from hid_drake.cli.robot_check import weight_shift_warnings
+    lower, upper = {"hip": -1.0, "gripper": -1.0}, {"hip": 0.3, "gripper": 0.0}
+    assert weight_shift_warnings({"left": {"hip": 0.2, "gripper": 1e-9}}, lower, upper) == []
+    warnings = weight_shift_warnings({"left": {"hip": 0.31, "gripper": 0.0}, "right": None},
+                                     lower, upper)
+    assert len(warnings) == 2
+    assert "sole left" in warnings[0] and "hip +0.310 (limits -1.000, +0.300)" in warnings[0]
+    assert "gripper" not in warnings[0]
+    assert "no pose puts the CoM above sole right" in warnings[1]

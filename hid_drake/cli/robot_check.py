@@ -60,6 +60,9 @@ def _margin(hull: np.ndarray, point: np.ndarray) -> float:
 WARN_TORQUE_FRACTION = 0.8
 WARN_JOINT_LIMIT_MARGIN_RAD = 0.05
 WARN_SOLE_WIDTH_M = 0.04
+#: a weight-shift pose's joint counts as beyond a limit when more than this beyond it (the
+#: IK solution of a joint the shift does not move, held at its limit, is a few 1e-9 off)
+WEIGHT_SHIFT_TOLERANCE_RAD = 1e-3
 
 
 def sole_width(polygon: np.ndarray) -> float:
@@ -153,7 +156,8 @@ def weight_shift_joints(plant, description, context) -> dict:
 
 def weight_shift_warnings(shifted: dict, lower: dict, upper: dict) -> list[str]:
     """One sentence per sole whose weight shift (`weight_shift_joints`) needs a joint
-    beyond its position limits (``lower``/``upper``: joint -> limit) or has no pose."""
+    more than `WEIGHT_SHIFT_TOLERANCE_RAD` beyond its position limits (``lower``/``upper``:
+    joint -> limit) or has no pose."""
     warnings = []
     for sole, joints in shifted.items():
         if joints is None:
@@ -161,7 +165,8 @@ def weight_shift_warnings(shifted: dict, lower: dict, upper: dict) -> list[str]:
                             f"(a step's weight shift): the robot cannot step as it stands")
             continue
         beyond = [f"{j} {q:+.3f} (limits {lower[j]:+.3f}, {upper[j]:+.3f})"
-                  for j, q in joints.items() if not lower[j] <= q <= upper[j]]
+                  for j, q in joints.items()
+                  if not lower[j] - WEIGHT_SHIFT_TOLERANCE_RAD <= q <= upper[j] + WEIGHT_SHIFT_TOLERANCE_RAD]
         if beyond:
             warnings.append(f"the CoM above sole {sole} with both soles flat (a step's weight "
                             f"shift) needs joints beyond their limits: {', '.join(beyond)}")
