@@ -10,6 +10,15 @@ top-view figure of the soles, their support polygon and the CoM.
 Exit code 0 when the robot can stand as configured, 1 when it cannot (the CoM
 outside the support polygon, a standing torque above its limit, no solution),
 2 for a configuration error (one line naming the file, line and key).
+
+WARNING lines (exit code unchanged) name what makes a robot that can stand fail
+early (`standing_warnings`): a standing torque above 80 % of its effort limit (a
+push or a step needs more), a standing joint within 0.05 rad of a position limit
+(the weight shift of a step moves the hips and ankles), a sole whose polygon is
+narrower than 4 cm in some direction (the centre of pressure has a few cm to move
+in once the controller's 5 mm edge margin is off), and for a two-footed robot a
+step's weight shift (the CoM above one sole, both soles flat, the base at its
+standing orientation) that needs a joint beyond its limits (`weight_shift_warnings`).
 """
 
 from __future__ import annotations
@@ -47,9 +56,127 @@ def _margin(hull: np.ndarray, point: np.ndarray) -> float:
     return float(np.min(offsets - normals @ point))
 
 
+#: `standing_warnings`' thresholds.
+WARN_TORQUE_FRACTION = 0.8
+WARN_JOINT_LIMIT_MARGIN_RAD = 0.05
+WARN_SOLE_WIDTH_M = 0.04
+#: a weight-shift pose's joint counts as beyond a limit when more than this beyond it (the
+#: IK solution of a joint the shift does not move, held at its limit, is a few 1e-9 off)
+WEIGHT_SHIFT_TOLERANCE_RAD = 1e-3
+
+
+def sole_width(polygon: np.ndarray) -> float:
+    """The narrowest width of the convex polygon (k, 2): the smallest distance between two
+    parallel lines that enclose it (attained with one line along an edge)."""
+    P = np.asarray(polygon, dtype=float)
+    widths = []
+    for a, b in zip(P, np.roll(P, -1, axis=0)):
+        edge = b - a
+        normal = np.array([-edge[1], edge[0]]) / np.linalg.norm(edge)
+        widths.append(float(np.ptp((P - a) @ normal)))
+    return min(widths)
+
+
+def standing_warnings(joints, torque_fraction, positions, lower, upper, soles) -> list[str]:
+    """What will make a robot that can stand fail early, one sentence each: standing
+    torques above `WARN_TORQUE_FRACTION` of the effort limit (but within it: above is a
+    problem), standing joint values within `WARN_JOINT_LIMIT_MARGIN_RAD` of a position
+    limit, soles narrower than `WARN_SOLE_WIDTH_M` (`sole_width`). ``joints`` (n) names,
+    ``torque_fraction`` (n) |τ|/limit or None, ``positions``/``lower``/``upper`` (n) the
+    standing values and limits, ``soles`` [(name, polygon)]."""
+    warnings = []
+    if torque_fraction is not None:
+        high = [f"{j} {100 * f:.0f} %" for j, f in zip(joints, torque_fraction)
+                if WARN_TORQUE_FRACTION < f <= 1.0]
+        if high:
+            warnings.append(f"standing torques above {100 * WARN_TORQUE_FRACTION:.0f} % of the "
+                            f"effort limit (a push or a step needs more): {', '.join(high)}")
+    near = []
+    for j, q, lo, hi in zip(joints, positions, lower, upper):
+        if q - lo < WARN_JOINT_LIMIT_MARGIN_RAD:
+            near.append(f"{j} {q:+.3f} ({q - lo:.3f} above its lower limit {lo:+.3f})")
+        elif hi - q < WARN_JOINT_LIMIT_MARGIN_RAD:
+            near.append(f"{j} {q:+.3f} ({hi - q:.3f} below its upper limit {hi:+.3f})")
+    if near:
+        warnings.append(f"standing joints within {WARN_JOINT_LIMIT_MARGIN_RAD} rad of a position "
+                        f"limit (no room to move there): {', '.join(near)}")
+    for name, polygon in soles:
+        width = sole_width(polygon)
+        if width < WARN_SOLE_WIDTH_M:
+            warnings.append(f"sole {name} is {width * 1e3:.0f} mm wide at its narrowest (below "
+                            f"{WARN_SOLE_WIDTH_M * 1e3:.0f} mm: little room for the centre of "
+                            f"pressure in single support or under a push)")
+    return warnings
+
+
+def weight_shift_joints(plant, description, context) -> dict:
+    """For each sole of a two-footed robot: the joint values that put the CoM above that
+    sole's origin with both soles where they stand and flat and the floating base at its
+    standing orientation (a step's weight shift), nearest the standing pose (Drake's
+    `InverseKinematics` without joint limits, so that a pose beyond them is seen).
+    {contact name: {joint: value} or None (no such pose)}; {} for another number of
+    contacts."""
+    from pydrake.math import RotationMatrix
+    from pydrake.multibody.inverse_kinematics import ComPositionConstraint, InverseKinematics
+    from pydrake.solvers import Solve
+    if len(description.contacts) != 2:
+        return {}
+    world = plant.world_frame()
+    q0 = plant.GetPositions(context)
+    base = plant.GetBodyByName(description.floating_base_body).body_frame()
+    result = {}
+    for over in description.contacts:
+        ik = InverseKinematics(plant, with_joint_limits=False)
+        for c in description.contacts:
+            frame = plant.GetFrameByName(c.frame)
+            X_WF = frame.CalcPoseInWorld(context)
+            ik.AddPositionConstraint(frame, [0, 0, 0], world, X_WF.translation(), X_WF.translation())
+            ik.AddOrientationConstraint(frame, RotationMatrix(), world, X_WF.rotation(), 0.0)
+        ik.AddOrientationConstraint(base, RotationMatrix(), world,
+                                    base.CalcPoseInWorld(context).rotation(), 0.0)
+        prog = ik.get_mutable_prog()
+        com = prog.NewContinuousVariables(3, "com")
+        prog.AddConstraint(ComPositionConstraint(plant, None, world, ik.context()),
+                           np.concatenate([ik.q(), com]))
+        target = plant.GetFrameByName(over.frame).CalcPoseInWorld(context).translation()[:2]
+        prog.AddBoundingBoxConstraint(target, target, com[:2])
+        prog.AddQuadraticErrorCost(np.eye(q0.size), q0, ik.q())
+        prog.SetInitialGuess(ik.q(), q0)
+        solution = Solve(prog)
+        if not solution.is_success():
+            result[over.name] = None
+            continue
+        scratch = plant.CreateDefaultContext()
+        plant.SetPositions(scratch, solution.GetSolution(ik.q()))
+        result[over.name] = {plant.get_joint_actuator(i).joint().name():
+                             float(plant.get_joint_actuator(i).joint().GetOnePosition(scratch))
+                             for i in plant.GetJointActuatorIndices()}
+    return result
+
+
+def weight_shift_warnings(shifted: dict, lower: dict, upper: dict) -> list[str]:
+    """One sentence per sole whose weight shift (`weight_shift_joints`) needs a joint
+    more than `WEIGHT_SHIFT_TOLERANCE_RAD` beyond its position limits (``lower``/``upper``:
+    joint -> limit) or has no pose."""
+    warnings = []
+    for sole, joints in shifted.items():
+        if joints is None:
+            warnings.append(f"no pose puts the CoM above sole {sole} with both soles flat "
+                            f"(a step's weight shift): the robot cannot step as it stands")
+            continue
+        beyond = [f"{j} {q:+.3f} (limits {lower[j]:+.3f}, {upper[j]:+.3f})"
+                  for j, q in joints.items()
+                  if not lower[j] - WEIGHT_SHIFT_TOLERANCE_RAD <= q <= upper[j] + WEIGHT_SHIFT_TOLERANCE_RAD]
+        if beyond:
+            warnings.append(f"the CoM above sole {sole} with both soles flat (a step's weight "
+                            f"shift) needs joints beyond their limits: {', '.join(beyond)}")
+    return warnings
+
+
 def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
     """The facts `run` prints, as a dict (ValueError for a configuration error)."""
     from hid_drake.inverse_dynamics import HierarchicalInverseDynamics, check_hierarchy_against_model
+    from hid_drake.hierarchy import load_hierarchy
     from hid_drake.model import WholeBodyModel
     from hid_drake.robot_soles import convex_hull_ccw
     from hid_drake.robots import load_robot_description, make_robot_plant, standing_state
@@ -95,7 +222,7 @@ def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
     base_translation = model.floating_joint.position_start() + 4
     nominal = np.array([description.standing_joint_positions.get(j, 0.0) for j in joints])
     try:
-        solve = HierarchicalInverseDynamics(model, hierarchy)
+        solve = HierarchicalInverseDynamics(model, description.robot_hierarchy(load_hierarchy(hierarchy)))
         check_hierarchy_against_model(solve.hierarchy, model, x0[base_translation:base_translation + 3])
         references = ControlReferences(
             com_position=com, com_velocity=np.zeros(3), com_acceleration=np.zeros(3),
@@ -108,6 +235,14 @@ def check_robot(robot: str, hierarchy: str = "table2_balance") -> dict:
             facts["standing_torque_fraction"] = (np.abs(solution.tau) / limits).tolist()
     except ValueError as e:
         facts["standing_solution"] = f"no solution: {e}"
+    position = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices()]
+    lower = {j.name(): float(j.position_lower_limits()[0]) for j in position}
+    upper = {j.name(): float(j.position_upper_limits()[0]) for j in position}
+    facts["warnings"] = standing_warnings(
+        joints, facts.get("standing_torque_fraction"), nominal, [lower[j] for j in joints],
+        [upper[j] for j in joints], [(c.name, c.support_polygon) for c in description.contacts])
+    facts["warnings"] += weight_shift_warnings(weight_shift_joints(plant, description, context),
+                                               lower, upper)
     return facts
 
 
@@ -188,6 +323,8 @@ def run(args) -> int:
     else:
         print(f"  PROBLEM: {facts['standing_solution']}")
         ok = False
+    for warning in facts["warnings"]:
+        print(f"  WARNING: {warning}")
     if args.output_dir:
         path = _figure(facts, Path(args.output_dir) / f"robot_check_{facts['robot']}.png")
         print(f"wrote {path}")
