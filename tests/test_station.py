@@ -44,6 +44,11 @@ from hid_drake.experiments.log import BalanceLog
 from hid_drake.robots import add_ground, add_robot, load_robot_description, standing_state
 from hid_drake.systems.push_disturbance import PushDisturbance, push_from_direction
 
+# Under pytest-xdist (--dist loadgroup) these tests stay on one worker: its module
+# fixtures run the 100 N push once for all of them.
+pytestmark = pytest.mark.xdist_group("test_station")
+
+
 @pytest.fixture(scope="module")
 def description():
     return load_robot_description("sarcos_lower_body")

@@ -48,6 +48,10 @@ from hid_drake.experiments.sweep import (  # noqa: E402
     run_grid,
 )
 
+# Under pytest-xdist (--dist loadgroup) these tests stay on one worker: one Dask cluster
+# serves them all.
+pytestmark = pytest.mark.xdist_group("test_sweep")
+
 # the stub trials below travel to the workers by value (the workers cannot import tests/)
 cloudpickle.register_pickle_by_value(sys.modules[__name__])
 
