@@ -249,7 +249,9 @@ def test_kinematic_velocity_blend_has_the_documented_time_constant(plant, descri
     no acceleration, estimate started at v = 0: v_N = v* (1 − e^{−N T / τ_v}) without the
     joint-velocity filter (τ_f = 0); with τ_f > 0 it converges to v* too.  The base does
     not rotate (constant readings of a rotating base would turn the estimated attitude
-    away from the one the legs measure)."""
+    away from the one the legs measure), and the attitude's accelerometer term is off:
+    the legs' corrections of the wrong initial velocity would read as a tilt (by
+    k_a / |g| times the part of that velocity error corrected below the gate)."""
     rng = np.random.default_rng(8)
     x = random_state(plant, rng, speed=0.5)
     x[plant.num_positions() + floating_joint(plant).velocity_start() + np.arange(3)] = 0.0
@@ -272,7 +274,8 @@ def test_kinematic_velocity_blend_has_the_documented_time_constant(plant, descri
     readings = readings_of(plant, x, normal_forces=(300.0, 0.0))
     tau_v, N = 0.03, 60
     for tau_f in (0.0, 0.004):
-        config = StateEstimatorConfig(kinematic_velocity_time_constant=tau_v, joint_velocity_filter_time_constant=tau_f)
+        config = StateEstimatorConfig(kinematic_velocity_time_constant=tau_v, joint_velocity_filter_time_constant=tau_f,
+                                      attitude_accelerometer_gain=0.0)
         estimator = StateEstimator(plant, description.contacts, config, initial_state=x_start,
                                    initial_contact_state=[1, 0])
         simulator, context = started(estimator, readings)
@@ -316,6 +319,37 @@ def test_a_turning_support_is_followed_by_the_gyro_not_pulled_back_by_the_feet(p
     plant.SetPositionsAndVelocities(c, outputs(trusting, context)[0])
     R = plant.EvalBodyPoseInWorld(c, plant.GetBodyByName("pelvis")).rotation()
     assert abs(RollPitchYaw(R.multiply(R0.inverse())).yaw_angle()) < 0.05
+
+
+def test_the_standing_calibration_finds_the_imu_biases(plant, description):
+    """The robot standing still at its known initial state, an IMU with a gyro bias b_g and
+    an accelerometer bias b_a (added here to ideal readings): after the standing
+    calibration (0.5 s) the gyro-bias estimate is b_g and, at 3 s, the estimated
+    orientation is the true one, not tilted by b_a.  Without the calibration the
+    levelling takes the biased gravity direction: the estimate tilts by |b_a,horizontal| /
+    |g| (the same readings, standing_calibration_time 0)."""
+    x = standing_state(plant, description)
+    b_g, b_a = np.array([0.002, -0.0015, 0.001]), np.array([0.02, -0.015, 0.03])
+    readings = readings_of(plant, x)
+    readings["imu"] = readings["imu"] + np.r_[np.zeros(4), b_g, b_a]
+    R_true = RotationMatrix(Quaternion(x[:4] / np.linalg.norm(x[:4]))).matrix()
+    tilt = {}
+    for seconds in (0.5, 0.0):
+        config = StateEstimatorConfig(joint_velocity_filter_time_constant=0.0, standing_calibration_time=seconds)
+        estimator = StateEstimator(plant, description.contacts, config, initial_state=x, initial_contact_state=[1, 1])
+        simulator, context = started(estimator, readings)
+        simulator.AdvanceTo(0.5)
+        if seconds:
+            np.testing.assert_allclose(estimator.GetOutputPort("gyro_bias_estimate").Eval(context), b_g, atol=1e-12)
+        simulator.AdvanceTo(3.0)
+        q = outputs(estimator, context)[0][:4]
+        R_hat = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
+        tilt[seconds] = math.acos(min(1.0, float(R_hat[:, 2] @ R_true[:, 2])))   # angle between the z axes
+    horizontal = np.linalg.norm((R_true @ b_a)[:2]) / 9.81
+    assert tilt[0.0] == pytest.approx(horizontal, rel=0.15)   # the bias loop still settling at 3 s
+    # what is left: the velocity the uncalibrated accelerometer put into the estimate
+    # during the calibration (b_a τ_v), read as a tilt as the legs correct it, decaying
+    assert tilt[0.5] < 0.02 * tilt[0.0]
 
 
 def test_contact_hysteresis(plant, description):

@@ -6,9 +6,9 @@ with two kinds of direction measurement:
 - the accelerometer's gravity direction (roll and pitch): at rest the specific force in
   the base frame is f_B = R_WBᵀ (−g), so u = f_B / |f_B| measures the world's up
   direction in B, predicted by û = R̂ᵀ e_z.  A horizontal acceleration a tilts u by
-  a/|g|, so the caller switches this term off while the base accelerates (the
-  estimator: while its low-passed velocity estimate changes faster than
-  ``accelerometer_gate``); it is also skipped while | |f| − |g| | exceeds the gate;
+  a/|g|, so the caller gives f with the base's acceleration removed (the estimator:
+  f̄ = R̂ᵀ(−g − c̄), c̄ the low-passed rate of the legs' velocity corrections) or switches
+  this term off; it is also skipped while | |f| − |g| | exceeds the gate;
 - the leg kinematics of every stance foot (yaw): a foot in contact keeps the
   orientation R_WF latched at touch-down, so with the joint readings
   R_meas,i = R_WF,i R_BF,i(q)ᵀ measures the base orientation; only the component of its

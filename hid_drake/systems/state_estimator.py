@@ -19,11 +19,22 @@ is never corrected, so it drifts.
 
 ``kind = "leg_kinematics"`` (the default).  Orientation: the attitude filter of
 `hid_drake.systems.attitude_filter` (Mahony et al. 2008's explicit complementary filter
-with gyro-bias estimation): the gyro integrated, corrected by the accelerometer's gravity
-direction (roll, pitch; only while the base does not accelerate: the low-passed change
-of the velocity estimate below ``accelerometer_gate``) and by the orientation of each
-stance foot, latched at its touch-down, through the leg kinematics (yaw); the angular
-velocity is R̂ (ω_gyro − b̂).  The AHRS orientation of the IMU is not used (only to start without a
+with gyro-bias estimation): the gyro integrated, corrected in roll and pitch by the
+accelerometer's gravity direction with the base's acceleration removed as the legs see
+it, and in yaw by the orientation of each stance foot, latched at its touch-down,
+through the leg kinematics; the angular velocity is R̂ (ω_gyro − b̂).  The gravity
+direction: the velocity fusion below integrates R̂ f + g and the legs correct it every
+tick; a tilt error θ of R̂ makes that integrated acceleration wrong by |g| θ × e_z, which
+the legs' corrections take out again.  Their rate, low-passed (c̄, time constant
+``acceleration_filter_time_constant``), so measures the tilt: f̄ = R̂ᵀ(−g − c̄) is the
+specific force the accelerometer would read with the base at rest, the attitude filter's
+gravity measurement while a foot stands and |c̄| ≤ ``accelerometer_gate`` (above it the
+legs and the accelerometer disagree: a support that accelerates the feet, a slipping
+foot).  Unlike the accelerometer's own reading, f̄ holds while the base accelerates
+(steps, pushes) and averages the actuators' vibration (on the full chain the pelvis
+vibrates at ~0.15 m/s², so a per-sample gate on | |f| − |g| | left the roll-pitch loop
+open most of the time and the turn-on gyro bias tilted the estimate by ~1° over four
+steps).  The AHRS orientation of the IMU is not used (only to start without a
 known initial state).  Position and velocity, with that orientation: a complementary
 filter in the spirit of the stack-of-tasks base estimator (Flayols et al., Humanoids 2017)
 fusing the IMU with the leg kinematics of the feet in contact (the sole-velocity-is-zero
@@ -53,6 +64,16 @@ at touch-down (p⁻ + r_i at the tick foot i enters contact), so the base positi
 anchored to the stance feet.  With no foot in contact both fall back to inertial
 integration (status ``NO_STANCE_FOOT``).
 
+Standing calibration (leg_kinematics with a known ``initial_state``: the robot standing
+still at it): the first ``standing_calibration_time`` of readings (0.5 s) calibrate the
+IMU: the mean gyro reading starts the gyro-bias estimate (the rotation the uncalibrated
+gyro integrated meanwhile is taken back out), and the mean of f − R_0ᵀ(−g) is the
+accelerometer's bias, subtracted from f from then on.  Without it, an accelerometer bias
+b_a tilts any levelling by |b_a| / |g| (0.15° for the IMU's 2-3 mg), and the base
+position through the legs by ~0.8 m times that; meanwhile no accelerometer correction is
+made.  A mean gyro reading beyond ``max_gyro_bias`` or an accelerometer bias above
+``accelerometer_gate`` says the robot was not standing still: nothing is calibrated.
+
 Contact (both kinds, the ``contact_state`` output): from each foot's F/T normal force f_z
 (sole frame) with hysteresis: contact begins when f_z > contact_force_on and ends when
 f_z < contact_force_off; in between it keeps its previous value.
@@ -66,10 +87,10 @@ Assumptions (leg_kinematics):
   measures the base's yaw through the legs (its roll and pitch are not used, so a foot
   that rolls flat or a tilting support does not tilt the estimate); a sole whose yaw
   rate (gyro + legs) exceeds ``sole_turn_rate`` is re-latched instead (a turning
-  support, a slipping foot); the accelerometer's gravity direction is taken as vertical
-  while the estimated acceleration is below ``accelerometer_gate`` and the
-  accelerometer's own horizontal acceleration below 3x it (a horizontal acceleration a
-  below them tilts it by a/|g|),
+  support, a slipping foot); the feet do not accelerate in the world while their
+  kinematics level the accelerometer (a support accelerating them by a below
+  ``accelerometer_gate`` tilts the estimate by up to a/|g|; above it the levelling
+  stops),
 - the kinematic model (link lengths, joint zero offsets) is exact; mass errors do not
   matter (only kinematics are used),
 - the angular-acceleration term α × p_BS of the lever arm from the IMU to the base origin
@@ -103,7 +124,13 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
-from hid_drake.systems.attitude_filter import AttitudeGains, attitude_update, cross as _cross, quaternion_product
+from hid_drake.systems.attitude_filter import (
+    AttitudeGains,
+    attitude_update,
+    cross as _cross,
+    quaternion_product,
+    rotation_exp,
+)
 from hid_drake.systems.state_estimator_config import (
     ESTIMATOR_KINDS,
     EstimatorStatus,
@@ -250,16 +277,30 @@ class StateEstimator(LeafSystem):
         self._status_index = self.DeclareDiscreteState(BasicVector([float(EstimatorStatus.INVALID_INPUT)]))
         self._bias_index = self.DeclareDiscreteState(BasicVector(np.zeros(3)))
         # [latched sole positions (3 c) world; latched sole orientations R_WF (9 c, row-major);
-        #  ω_f (3); w (3); low-passed estimated acceleration a_W (3); low-passed yaw rate of
+        #  ω_f (3); w (3); c̄, the low-passed rate of the legs' velocity corrections (3); low-passed yaw rate of
         #  each sole (c); initialized (0/1)]
-        self._internal_index = self.DeclareDiscreteState(BasicVector(np.zeros(13 * c + 10)))
+        #  the standing calibration's sums of the gyro (3) and accelerometer (3) readings, its
+        #  tick count (1) and the accelerometer bias it found (3)]
+        self._internal_index = self.DeclareDiscreteState(BasicVector(np.zeros(13 * c + 20)))
         self._latched = slice(0, 3 * c)
         self._latched_orientation = slice(3 * c, 12 * c)
         self._lagged_omega = slice(12 * c, 12 * c + 3)
         self._lagged_velocity = slice(12 * c + 3, 12 * c + 6)
-        self._filtered_acceleration = slice(12 * c + 6, 12 * c + 9)
+        self._velocity_innovation = slice(12 * c + 6, 12 * c + 9)
         self._sole_yaw_rates = slice(12 * c + 9, 13 * c + 9)
         self._initialized = 13 * c + 9
+        self._gyro_sum = slice(13 * c + 10, 13 * c + 13)
+        self._force_sum = slice(13 * c + 13, 13 * c + 16)
+        self._calibration_count = 13 * c + 16
+        self._accelerometer_bias = slice(13 * c + 17, 13 * c + 20)
+        # the standing calibration (leg_kinematics with a known initial state): its ticks
+        # and the specific force at rest in the initial orientation, R_0ᵀ(−g)
+        self._calibration_ticks = 0
+        if self._initial_state is not None and config.kind == "leg_kinematics":
+            self._calibration_ticks = int(round(config.standing_calibration_time / self._period))
+            R_0 = RotationMatrix(Quaternion(self._initial_state[self._q_quaternion]
+                                            / np.linalg.norm(self._initial_state[self._q_quaternion]))).matrix()
+            self._resting_specific_force_B = R_0.T @ (-self._gravity)
 
         self._readings_cache = self.DeclareCacheEntry(
             "readings", ValueProducer(allocate=lambda: AbstractValue.Make(_Readings(False)),
@@ -447,9 +488,9 @@ class StateEstimator(LeafSystem):
         x[self._x_joint_v] = readings.joint_velocities
         return x
 
-    def _acceleration_W(self, R_WB: np.ndarray, readings: _Readings, angular_velocity_W) -> np.ndarray:
+    def _acceleration_W(self, R_WB: np.ndarray, specific_force_B: np.ndarray, angular_velocity_W) -> np.ndarray:
         """a_WBo = R_WB f_B + g − ω × (ω × p_BoS) (the α × p_BoS term neglected)."""
-        acceleration = R_WB @ readings.specific_force_B + self._gravity
+        acceleration = R_WB @ specific_force_B + self._gravity
         if self._imu_offset:
             acceleration = acceleration - _cross(angular_velocity_W, _cross(angular_velocity_W, R_WB @ self._p_BS))
         return acceleration
@@ -484,8 +525,10 @@ class StateEstimator(LeafSystem):
         internal[self._latched_orientation] = (R_WB @ feet.orientations).ravel()
         internal[self._lagged_omega] = omega
         internal[self._lagged_velocity] = base_velocity
-        internal[self._filtered_acceleration] = 0.0
+        internal[self._velocity_innovation] = 0.0
         internal[self._sole_yaw_rates] = 0.0
+        internal[self._gyro_sum] = internal[self._force_sum] = internal[self._accelerometer_bias] = 0.0
+        internal[self._calibration_count] = 0.0
         internal[self._initialized] = 1.0
         discrete_state.get_mutable_value(self._estimate_index)[:] = self._assemble(
             readings, quaternion, omega, base_position, base_velocity)
@@ -497,6 +540,29 @@ class StateEstimator(LeafSystem):
     def _kinematic_velocities(R_WB, omega_W, relative_W, feet: _FootKinematics) -> np.ndarray:
         """v_kin,i = −(ω × r_i + R_WB u_B,i) (c, 3): the base velocity that keeps sole i still."""
         return -(_cross(omega_W, relative_W) + feet.joint_velocities @ R_WB.T)
+
+    def _calibrate(self, internal, readings: _Readings, R_WB, bias):
+        """One tick of the standing calibration (module docstring): the readings summed; at
+        its last tick the gyro bias is the mean gyro reading, the accelerometer bias the
+        mean of f − R_0ᵀ(−g), and the rotation the uncalibrated gyro integrated meanwhile,
+        b̂ N T about the base axes, is taken back out of R̂; a mean gyro reading beyond
+        ±max_gyro_bias or an accelerometer bias above accelerometer_gate says the robot was
+        not standing still at the initial state: nothing is calibrated.
+        Returns (R̂, b̂)."""
+        internal[self._gyro_sum] += readings.gyro_B
+        internal[self._force_sum] += readings.specific_force_B
+        internal[self._calibration_count] += 1
+        ticks = self._calibration_ticks
+        if internal[self._calibration_count] < ticks:
+            return R_WB, bias
+        mean_gyro = internal[self._gyro_sum] / ticks
+        accelerometer_bias = internal[self._force_sum] / ticks - self._resting_specific_force_B
+        if (np.any(np.abs(mean_gyro) > self._config.max_gyro_bias)
+                or float(accelerometer_bias @ accelerometer_bias) > self._config.accelerometer_gate ** 2):
+            return R_WB, bias   # it was not standing still at the initial state
+        internal[self._accelerometer_bias] = accelerometer_bias
+        internal[self._velocity_innovation] = 0.0   # the legs' corrections of that bias, now removed
+        return R_WB @ rotation_exp(-mean_gyro * (ticks * self._period)), mean_gyro.copy()
 
     def _on_initialization(self, context, discrete_state):
         readings = self._readings_cache.Eval(context)
@@ -530,7 +596,7 @@ class StateEstimator(LeafSystem):
             R_WB = RotationMatrix(Quaternion(quaternion)).matrix()
             omega = R_WB @ readings.gyro_B
             bias = np.zeros(3)
-            velocity = gains.decay * velocity + dt * self._acceleration_W(R_WB, readings, omega)
+            velocity = gains.decay * velocity + dt * self._acceleration_W(R_WB, readings.specific_force_B, omega)
             position = position + dt * velocity
         else:
             stance = contact > 0.5
@@ -546,19 +612,22 @@ class StateEstimator(LeafSystem):
             turning = np.abs(yaw_rates) > cfg.sole_turn_rate
             held = stance & (previous_contact > 0.5) & ~turning   # feet whose latched yaw is valid
             measured = latched_orientation[held] @ feet.orientations[held].transpose(0, 2, 1)
-            # the accelerometer levels the attitude only while the base does not accelerate:
-            # neither the velocity estimate (the legs) nor the accelerometer say it does
-            filtered_acceleration = internal[self._filtered_acceleration]
-            inertial = R_previous @ readings.specific_force_B + self._gravity
-            still = (float(filtered_acceleration @ filtered_acceleration) <= cfg.accelerometer_gate ** 2
-                     and inertial[0] ** 2 + inertial[1] ** 2 <= (3.0 * cfg.accelerometer_gate) ** 2)
-            R_WB, bias = attitude_update(R_previous, context.get_discrete_state(self._bias_index).get_value(),
-                                         readings.gyro_B, readings.specific_force_B, measured,
-                                         self._attitude_gains, dt, self._gravity_magnitude, still)
-            previous_velocity = velocity
+            # roll and pitch: the accelerometer's gravity direction with the base's acceleration
+            # removed as the legs see it, f̄ = R̂ᵀ(−g − c̄) (c̄: the low-passed rate of the legs'
+            # velocity corrections), while there is a stance foot and |c̄| is below the gate
+            innovation = internal[self._velocity_innovation]
+            calibrating = internal[self._calibration_count] < self._calibration_ticks
+            legs_agree = (not calibrating and bool(stance.any())
+                          and float(innovation @ innovation) <= cfg.accelerometer_gate ** 2)
+            gravity_B = R_previous.T @ (-self._gravity - innovation)
+            R_WB, bias = attitude_update(R_previous, bias_previous, readings.gyro_B, gravity_B, measured,
+                                         self._attitude_gains, dt, self._gravity_magnitude, legs_agree)
+            if calibrating:
+                R_WB, bias = self._calibrate(internal, readings, R_WB, bias_previous)
+            specific_force_B = readings.specific_force_B - internal[self._accelerometer_bias]
             quaternion = RotationMatrix(R_WB).ToQuaternion().wxyz()
             omega = R_WB @ (readings.gyro_B - bias)
-            velocity = velocity + dt * self._acceleration_W(R_WB, readings, omega)
+            velocity = velocity + dt * self._acceleration_W(R_WB, specific_force_B, omega)
             lag = gains.lag
             lagged_omega = lag * internal[self._lagged_omega] + (1.0 - lag) * omega
             lagged_velocity = lag * internal[self._lagged_velocity] + (1.0 - lag) * velocity
@@ -569,6 +638,7 @@ class StateEstimator(LeafSystem):
                 # v_kin,i with the lagged ω:  −(ω_f × r_i + R_WB u_B,i)
                 v_kinematic = weights @ self._kinematic_velocities(R_WB, lagged_omega, relative, feet)
                 correction = gains.velocity_blend * (v_kinematic - lagged_velocity)
+                correction_rate = correction / dt
                 velocity = velocity + correction
                 lagged_velocity = lagged_velocity + (1.0 - lag) * correction
                 position = position + dt * velocity
@@ -583,11 +653,11 @@ class StateEstimator(LeafSystem):
                 position = position + gains.position_blend * (p_kinematic - position)
             else:
                 position = position + dt * velocity
+                correction_rate = 0.0
                 status = EstimatorStatus.NO_STANCE_FOOT
             internal[self._lagged_omega] = lagged_omega
             internal[self._lagged_velocity] = lagged_velocity
-            internal[self._filtered_acceleration] += gains.acceleration_blend * (
-                (velocity - previous_velocity) / dt - filtered_acceleration)
+            innovation += gains.acceleration_blend * (correction_rate - innovation)   # a view: the state
         discrete_state.get_mutable_value(self._estimate_index)[:] = self._assemble(
             readings, quaternion, omega, position, velocity)
         discrete_state.get_mutable_value(self._bias_index)[:] = bias

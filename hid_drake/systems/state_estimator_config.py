@@ -49,26 +49,29 @@ class StateEstimatorConfig:
         0 for measured or ideal velocities), matched by the velocity fusion.
     attitude_accelerometer_gain: k_a [1/s], leg_kinematics' attitude filter
         (`hid_drake.systems.attitude_filter`): the pull of the accelerometer's gravity
-        direction on roll and pitch (2 /s).
+        direction, with the base's acceleration as the legs see it removed, on roll and
+        pitch (2 /s).
     attitude_kinematic_gain: k_k [1/s]: the pull of the stance feet's latched
         orientations on yaw (10 /s).
     gyro_bias_gain: k_b [1/s]: the bias estimate's gain (0.5 /s: with k_a = 2 /s a
         critically damped 1 rad/s roll-pitch loop).
     max_gyro_bias: rad/s, the clamp of each bias component (0.05 rad/s ≈ 3 °/s, ten
         times a MEMS gyro's turn-on bias).
-    accelerometer_gate: m/s², the accelerometer correction is skipped while the
-        estimated base acceleration (the change of the velocity estimate, which the legs
-        anchor, low-passed with ``acceleration_filter_time_constant``) or | |f| − |g| |
-        exceeds it (0.1 m/s²: a 0.1 m/s² acceleration tilts the measured gravity by
-        0.6°, at k_a = 2 /s for as long as it lasts).
-        The accelerometer's own horizontal acceleration R̂ f + g must also be below
-        3 x the gate (a support that accelerates the feet: the legs do not see it).
-    acceleration_filter_time_constant: s, that low-pass (50 ms: the velocity
-        estimate's per-tick kinematic corrections average out), also of the soles' yaw
-        rates.
+    accelerometer_gate: m/s², the levelling is skipped while the legs' velocity
+        corrections, low-passed with ``acceleration_filter_time_constant``, exceed it
+        (0.1 m/s², a 0.6° tilt: the legs and the accelerometer disagree, a support
+        accelerating the feet or a slipping foot); also the largest accelerometer bias
+        the standing calibration accepts.
+    acceleration_filter_time_constant: s, that low-pass (50 ms: the per-tick kinematic
+        corrections average out), also of the soles' yaw rates.
     sole_turn_rate: rad/s, a stance sole whose yaw rate (the gyro's through the legs,
         low-passed) exceeds it turns with its support or slips: its latched yaw is
         re-latched and not used (0.05 rad/s ≈ 3 °/s, above the joint-velocity noise).
+    standing_calibration_time: s, leg_kinematics with a known initial state: the first
+        readings, this long, calibrate the gyro's and the accelerometer's biases with the
+        robot standing still at that state (0.5 s: over 0.25 s the robot's first settling on its
+        soles, a mean acceleration of ~0.02 m/s², still tilted the calibration by 0.1°;
+        0: no calibration).
     max_quaternion_norm_error: an IMU quaternion with | |q| − 1 | above this is invalid.
     """
     kind: str = "leg_kinematics"
@@ -86,6 +89,7 @@ class StateEstimatorConfig:
     accelerometer_gate: float = 0.1
     acceleration_filter_time_constant: float = 0.05
     sole_turn_rate: float = 0.05
+    standing_calibration_time: float = 0.5
     max_quaternion_norm_error: float = 0.1
 
     def validate(self) -> None:
@@ -98,7 +102,8 @@ class StateEstimatorConfig:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise ValueError(f"estimator.{name} must be a finite number > 0, got {value!r}")
         for name in ("joint_velocity_filter_time_constant", "attitude_accelerometer_gain",
-                     "attitude_kinematic_gain", "gyro_bias_gain", "accelerometer_gate"):
+                     "attitude_kinematic_gain", "gyro_bias_gain", "accelerometer_gate",
+                     "standing_calibration_time"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ValueError(f"estimator.{name} must be a finite number >= 0, got {value!r}")
