@@ -17,7 +17,8 @@ from hid_drake.experiments.log import BalanceLog
 
 __all__ = ["signed_distance_to_convex_polygon", "compute_balance_metrics",
            "recovery_time", "settling", "longest_run_at_limit", "update_survival",
-           "SURVIVAL_CRITERIA", "SETTLED_CRITERIA", "FAILURE_LIMITS", "MIN_TIME_AFTER_PUSH_S"]
+           "SURVIVAL_CRITERIA", "SETTLED_CRITERIA", "FAILURE_LIMITS", "MIN_TIME_AFTER_PUSH_S",
+           "unsettled_sentence"]
 
 #: survived ⇔ all of these hold at every sample (see compute_balance_metrics).
 SURVIVAL_CRITERIA = {
@@ -402,15 +403,12 @@ def compute_balance_metrics(log: BalanceLog, recovery_tolerance: float = 0.01,
         "sole_tilt_5deg": bool(tilt <= limits["max_sole_tilt_deg"]),
         "torque_not_pinned": bool(at_limit_s <= limits["max_torque_at_limit_s"]),
     }
-    unsettled = [e for e in settle["events"] if e["settled"] is False]
     details = {
         "pelvis_height": f"fell: pelvis below {min_pelvis_height_fraction:g} of its initial height",
         "sole_tilt": f"fell: a sole tilted {tilt:.1f} deg > {max_sole_tilt_deg:g} deg",
         "com_horizontal_deviation": f"fell: CoM more than {max_com_horizontal_deviation_m:g} m "
                                     f"from its reference",
-        "settled": "not settled: " + "; ".join(
-            f"after the push ending at {e['push_end_s'] or 0.0:.2f} s, "
-            + ", ".join(_settle_failure(e, name) for name in e["failed"]) for e in unsettled),
+        "settled": unsettled_sentence(settle),
         "sole_slip_1cm": f"a sole slid {slip * 1e3:.1f} mm > {limits['max_sole_slip_m'] * 1e3:g} mm",
         "sole_tilt_5deg": f"a sole tilted {tilt:.1f} deg > {limits['max_sole_tilt_deg']:g} deg",
         "torque_not_pinned": (f"torque pinned at its limit for {at_limit_s:.2f} s "
@@ -458,6 +456,15 @@ _SETTLE_LABELS = {
     "joint_vibration": ("joint_vibration_radps", "joint vibration {v:.3f} rad/s ({j}) > {lim:g}",
                         "max_joint_vibration_radps"),
 }
+
+
+def unsettled_sentence(settle: dict, disturbance: str = "push") -> str:
+    """The failure sentence of a `settling` result: per unsettled event, after the
+    ``disturbance`` ending when, which check failed by how much."""
+    unsettled = [e for e in settle["events"] if e["settled"] is False]
+    return "not settled: " + "; ".join(
+        f"after the {disturbance} ending at {e['push_end_s'] or 0.0:.2f} s, "
+        + ", ".join(_settle_failure(e, name) for name in e["failed"]) for e in unsettled)
 
 
 def _settle_failure(event: dict, name: str) -> str:

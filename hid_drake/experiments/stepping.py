@@ -19,7 +19,9 @@ wall clock, `TickProfiler`).
 Metrics (`stepping_metrics`): per step the landing error of the foot against the
 plan, the swing-foot tracking RMSE, the slip of every sole while it is planned in
 contact, the largest per-tick change of the commanded torques at the contact
-switches against the largest elsewhere, the CoM tracking error; `timing_summary`:
+switches against the largest elsewhere, the CoM tracking error; the survival checks
+are the balance run's with the stance soles' slip in place of every sole's and the
+settled verdict judged after each step's swing (`settling_after_steps`); `timing_summary`:
 per formulation and support phase the median, p99 and max time per tick and the
 reductions (worst case = 1 − max decomposed / max full; also at the p99 and the
 median, which a shared machine measures more reliably than a single maximum).
@@ -43,7 +45,8 @@ from hid_drake.experiments.tracking import tick_statistics
 from hid_drake.experiments.outputs import format_reduction, output_folder, save_figure, write_summary
 
 __all__ = ["PAPER_WORST_CASE_REDUCTION", "default_steps", "stepping_scenario", "SteppingRun",
-           "run_stepping", "stepping_metrics", "timing_summary", "plot_fig3", "plot_stepping",
+           "run_stepping", "stepping_metrics", "settling_after_steps", "timing_summary", "plot_fig3",
+           "plot_stepping",
            "write_stepping_outputs"]
 
 #: Fig. 3: "Looking at the worst case ... we can drop computation time by 40%".
@@ -143,12 +146,17 @@ def run_stepping(num_steps: int = 4, step_length: float = 0.1, meshcat=None, pro
     wall = {name: p.wall_times() * 1e3 for name, p in profilers.items()}
     summary = dict(balance.summary)
     summary.update(stepping_metrics(balance))
-    # the soles move on purpose: the slip check is the stance soles' (planned in contact)
-    from hid_drake.experiments.metrics import FAILURE_LIMITS, update_survival
+    # the soles move on purpose: the slip check is the stance soles' (planned in contact);
+    # the legs swing on purpose: the settled verdict is judged after each step's swing
+    from hid_drake.experiments.metrics import FAILURE_LIMITS, unsettled_sentence, update_survival
     slip = summary["max_stance_slip_m"]
     summary["failure_details"]["sole_slip_1cm"] = (
         f"a stance sole slid {slip * 1e3:.1f} mm > {FAILURE_LIMITS['max_sole_slip_m'] * 1e3:g} mm")
-    update_survival(summary, sole_slip_1cm=bool(slip <= FAILURE_LIMITS["max_sole_slip_m"]))
+    settle = settling_after_steps(balance)
+    summary["settling"], summary["settled"] = settle, settle["settled"]
+    summary["failure_details"]["settled"] = unsettled_sentence(settle, "swing")
+    update_survival(summary, sole_slip_1cm=bool(slip <= FAILURE_LIMITS["max_sole_slip_m"]),
+                    settled=settle["settled"])
     summary["timing"] = timing_summary(cpu, wall, contacts)
     summary.update({
         "experiment": "stepping", "robot": scenario.robot, "hierarchy": scenario.hierarchy_name,
@@ -161,6 +169,24 @@ def run_stepping(num_steps: int = 4, step_length: float = 0.1, meshcat=None, pro
     })
     return SteppingRun(balance, summary, tick_time, contacts, cpu, wall,
                        sequencer.single_support_intervals())
+
+
+def settling_after_steps(run: BalanceRun) -> dict:
+    """The `settling` verdict of a stepping run with each step's swing (lift-off to
+    touchdown) as the disturbance: from 1 s after its touchdown to the next lift-off (the
+    record's end after the last step) every joint tracks its torque and nothing
+    oscillates (`SETTLED_CRITERIA`; the joint speeds are not checked: the CoM moves on
+    purpose).  During the swing itself the hydraulic joints lag their fast commands
+    without that being an oscillation."""
+    from hid_drake.experiments.balance import true_joint_velocity
+    from hid_drake.experiments.metrics import settling
+    log = run.log
+    swings = [(p.t_lift, p.t_touch - p.t_lift) for p in run.simulation.step_sequencer.planned_steps()]
+    error = (log.joint_torque - log.joint_torque_command if log.joint_torque_command is not None
+             else np.zeros_like(log.joint_torque))
+    velocity = true_joint_velocity(run.simulation, run.context, log.time.size)
+    return settling(log.time, error, velocity, log.joint_names, swings, log.torque_limit,
+                    check_joint_speed=False)
 
 
 def _phase_stats(ms: np.ndarray) -> dict:
