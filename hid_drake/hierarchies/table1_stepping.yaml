@@ -31,7 +31,10 @@ levels:
     tasks:
       # yaw rows of the sole's contact wrench cone (as in table2_balance):
       # without them the unloading foot turns about its loaded corner
-      - !friction_cone {friction_coefficient: 0.5, yaw_moment_bounds: true}
+      # min_normal_force: a foot in contact is pressed onto the ground with at least 30 N
+      # (the unloaded landing foot otherwise hovers on the full chain, the hydraulic
+      # joints' torque errors moving it: 4-5 mm slip after a touchdown)
+      - !friction_cone {friction_coefficient: 0.5, yaw_moment_bounds: true, min_normal_force: 30.0}
       - !normal_force_limit {}
       - !joint_acceleration_limits {time_horizon: 0.05}
   - name: center_of_mass
@@ -39,7 +42,12 @@ levels:
       - !center_of_mass {form: kinematic, kp: 40.0, kd: 12.0}
   - name: swing_foot
     tasks:
-      - !swing_foot {kp: 400.0, kd: 40.0}
+      # [linear (3); angular (3)]: the foot's small inertia makes its attitude loop soft
+      # (stiffness kp x its inertia), and on the full chain the swing ankle's hydraulic
+      # torque error (~3 N m) tilted the foot 9 deg with kp 400 (2-3 deg now); the
+      # linear gains halve the swing-tracking error (10 -> 4-7 mm) against the joints' lag
+      - !swing_foot {kp: [900.0, 900.0, 900.0, 4900.0, 4900.0, 4900.0],
+         kd: [60.0, 60.0, 60.0, 140.0, 140.0, 140.0]}
   - name: posture
     tasks:
       - !posture {kp_joint: 20.0, kd_joint: 6.0, kp_base_rotation: 30.0,

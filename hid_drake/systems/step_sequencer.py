@@ -56,14 +56,22 @@ class StepTiming:
     sole is pressed flat onto the ground when the contact is switched on (a swing
     that ends exactly at the ground touches it with whatever tracking error is left,
     an edge first, and the unloaded foot then bounces and tilts).
-    YAML-loadable (``scenario.stepping.timing``); a `StepSequencer` keeps its own copy."""
+    YAML-loadable (``scenario.stepping.timing``); a `StepSequencer` keeps its own copy.
+
+    The defaults, measured with humanoid25 on the full chain (hydraulics, sensors,
+    estimator; four steps): ``com_shift_fraction`` 0.85 leaves the CoM 13 mm inside
+    the stance sole's centre in single support, so the landing foot takes ~7 % of the
+    weight as soon as it touches down (with 1.0 it hovered unloaded for ~0.4 s after
+    touchdown and drifted 4.5 mm on the ground, and a run fell at the third step); the
+    ramps of ``load_transfer_duration`` 0.1 s (0.2 s: 5.3 mm slip on one step, 0.1 s:
+    4.1 mm) keep the torque steps at the switches to those of the ideal loop there."""
     start_time: float = 0.5
     weight_shift_duration: float = 1.2
     swing_duration: float = 0.8
     settle_duration: float = 1.2
-    load_transfer_duration: float = 0.2
+    load_transfer_duration: float = 0.1
     step_height: float = 0.04
-    com_shift_fraction: float = 1.0
+    com_shift_fraction: float = 0.85
     touchdown_depth: float = 0.0
 
     def validate(self) -> None:
