@@ -79,9 +79,9 @@ def test_table1_drops_eq12_in_the_decomposed_layout():
     sizes = {name: (neq, nin) for name, neq, nin in level_sizes(single)}
     assert sizes["swing_foot"] == (6, 0)
     assert sizes["regularizer"] == (6, 0)      # one regularized wrench
-    # friction pyramid (4) + the sole's yaw rows (8) + normal force limit (1) per contact,
-    # 2 x 25 joint acceleration bounds
-    assert sizes["contact_forces_and_joint_limits"] == (0, 13 + 50)
+    # friction pyramid (4) + the sole's yaw rows (8) + its minimum normal force (1) + normal
+    # force limit (1) per contact, 2 x 25 joint acceleration bounds
+    assert sizes["contact_forces_and_joint_limits"] == (0, 14 + 50)
 
 
 def test_yaml_round_trip_and_user_file(tmp_path):

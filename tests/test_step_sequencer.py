@@ -10,7 +10,8 @@ POSES = {"left_foot": ([0.0, 0.09, 0.0], np.eye(3)), "right_foot": ([0.0, -0.09,
 COM = np.array([0.003, 0.0, 0.9])
 WEIGHT = 700.0
 TIMING = StepTiming(start_time=0.5, weight_shift_duration=1.0, swing_duration=0.6,
-                    settle_duration=1.0, load_transfer_duration=0.2, step_height=0.05)
+                    settle_duration=1.0, load_transfer_duration=0.2, step_height=0.05,
+                    com_shift_fraction=1.0)
 STEPS = [Step("right_foot", 0.1, 0.0), Step("left_foot", 0.2, 0.02)]
 
 
