@@ -608,12 +608,11 @@ def test_estimator_errors_against_the_truth_on_the_pushed_run(balance_run, capsy
     accelerometer with a decay, Sect. III-C) is what it is: ~10x the velocity error
     and a drifting position (tens of mm), which is why leg_kinematics is the default;
     noise adds error to both.  The orientation: leg_kinematics estimates it (gyro, the
-    accelerometer's gravity direction while the base does not accelerate, the stance
-    feet's yaw), within 0.3° with ideal sensors (the accelerations below the gate tilt
-    the measured gravity) and 0.5° with the noisy IMU (its turn-on bias not yet found
-    when the push comes at 0.5 s), below the error of the IMU's own AHRS orientation
-    that the paper's estimator takes; a tilt error δθ moves the position by ~0.8 m δθ
-    through the legs (within 5 / 9 mm)."""
+    accelerometer's gravity direction with the base's acceleration as the legs see it
+    removed, the stance feet's yaw, the IMU biases calibrated standing before the push),
+    within 0.1° with ideal and noisy sensors (measured 0.023° and 0.066°), below the
+    error of the IMU's own AHRS orientation that the paper's estimator takes (0.5°); a
+    tilt error δθ moves the position by ~0.8 m δθ through the legs (within 5 / 9 mm)."""
     p, v, R = balance_run["truth"]
     assert np.max(np.linalg.norm(v, axis=1)) > 0.15          # the push moved the base
     e = {key: errors(balance_run, key) for key in ESTIMATORS}
@@ -631,7 +630,7 @@ def test_estimator_errors_against_the_truth_on_the_pushed_run(balance_run, capsy
     assert legs_noisy["v_rmse"] > legs_ideal["v_rmse"] and paper_noisy["v_rmse"] > paper_ideal["v_rmse"]
     assert paper_ideal["v_rmse"] > 10 * legs_ideal["v_rmse"] and paper_noisy["v_rmse"] > 5 * legs_noisy["v_rmse"]
     assert paper_noisy["p_max"] > 3 * legs_noisy["p_max"]
-    assert legs_ideal["angle_max"] < np.radians(0.3) and 0 < legs_noisy["angle_max"] < np.radians(0.5)
+    assert legs_ideal["angle_max"] < np.radians(0.1) and 0 < legs_noisy["angle_max"] < np.radians(0.1)
     assert paper_ideal["angle_max"] < 1e-12                   # the ideal AHRS channel, taken as is
     assert legs_noisy["angle_max"] < paper_noisy["angle_max"]
 
@@ -672,17 +671,17 @@ def test_the_gyro_bias_estimate_converges_to_the_imus_bias(balance_run):
     """The noisy IMU's gyro bias (turn-on bias + random walk, read from the IMU system's
     own state at the end), unknown to the estimator at the start: about the axes the
     forward push does not excite, x (roll, from the accelerometer) and z (yaw, from the
-    legs), the estimate has come at least half way by the end of the 2 s run (the loops'
-    1 rad/s and 0.5 /s); about y (pitch) the push at 0.5 s, before the bias is found,
-    disturbs it (accelerations below the accelerometer gate).  With ideal sensors (zero
-    bias) the estimate stays below 2 mrad/s."""
+    legs), the estimate (calibrated standing in the first 0.5 s, then followed by the
+    loops) is within 15 % by the end of the 2 s run; about y (pitch), which the push at
+    0.5 s excites, within 25 %.  With ideal sensors (zero bias) the estimate stays below
+    2 mrad/s."""
     t, data = balance_run["t"], balance_run["data"]
     b = balance_run["true_gyro_bias"]
     assert np.linalg.norm(b) > 1e-3
     late = data["noisy_leg_kinematics_gyro_bias_estimate"][t >= 1.9].mean(axis=0)
     print("\ngyro bias (mrad/s): true", np.round(1e3 * b, 3), "estimated, last 0.1 s mean", np.round(1e3 * late, 3))
-    for axis in (0, 2):
-        assert abs(late[axis] - b[axis]) < 0.5 * abs(b[axis])
+    for axis, fraction in ((0, 0.15), (1, 0.25), (2, 0.15)):
+        assert abs(late[axis] - b[axis]) < fraction * abs(b[axis])
     ideal = data["ideal_leg_kinematics_gyro_bias_estimate"]
     assert np.max(np.abs(ideal)) < 2e-3
     np.testing.assert_array_equal(data["noisy_paper_gyro_bias_estimate"], 0.0)
@@ -795,13 +794,13 @@ def test_full_chain_with_a_drifting_gyro_bias_balances_and_meets_the_estimator_g
     with the gyro bias drifting far faster than the datasheet's: a random walk of 1e-3
     rad/s/√s (250x the ADIS16470's) from the default turn-on bias.  It balances (the
     summary's survived: upright, settled, feet in place) and, against the simulated truth
-    (the summary's own numbers), the orientation error stays within 0.35° (measured
-    0.30°: the 0.3° goal only just) and the base-velocity RMSE within 4.5 mm/s (measured
-    4.0: the 2 mm/s goal missed here: a bias error b̃ about roll or pitch moves the legs'
-    velocity by b̃ × 0.8 m, and the roll-pitch bias loop, 1 rad/s, gated while the base
-    accelerates, lags a bias drifting this fast); the bias
-    estimate, unknown at the start, follows the IMU's drifted bias (read from the IMU's
-    state) to within 50 % at the end."""
+    (the summary's own numbers), the orientation error stays within 0.15° (measured
+    0.095°; 0.30° before the legs-aided levelling) and the base-velocity RMSE within
+    2.6 mm/s (measured 2.24: the 2 mm/s goal missed by 0.24 here: a bias error b̃ about
+    roll or pitch moves the legs' velocity by b̃ × 0.8 m, and the 1 rad/s roll-pitch bias
+    loop lags a bias drifting this fast; 4.0 mm/s before); the bias estimate, calibrated
+    standing and then followed, is within 50 % of the IMU's drifted bias (read from the
+    IMU's state) at the end."""
     import dataclasses
     from hid_drake.diagrams.scenario import RealisticSensors
     sensors = RealisticSensors()
@@ -817,8 +816,8 @@ def test_full_chain_with_a_drifting_gyro_bias_balances_and_meets_the_estimator_g
     print(f"\ndrifting gyro bias, full chain: v rmse {1e3 * s['estimator_velocity_rmse_mps']:.2f} mm/s, "
           f"orientation max {s['estimator_orientation_max_deg']:.3f} deg, bias true {np.round(1e3 * true_bias, 2)} "
           f"estimated {np.round(1e3 * estimate, 2)} mrad/s, CoM deviation {1e3 * s['max_com_deviation_m']:.1f} mm")
-    assert s["estimator_velocity_rmse_mps"] <= 4.5e-3
-    assert s["estimator_orientation_max_deg"] <= 0.35
+    assert s["estimator_velocity_rmse_mps"] <= 2.6e-3
+    assert s["estimator_orientation_max_deg"] <= 0.15
     assert np.linalg.norm(true_bias - sensors.imu.angular_velocity_bias) > 1e-3    # it did drift
     assert np.linalg.norm(estimate - true_bias) < 0.5 * np.linalg.norm(true_bias)
 
