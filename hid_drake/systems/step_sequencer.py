@@ -63,8 +63,8 @@ class StepTiming:
     the stance sole's centre in single support, so the landing foot takes ~7 % of the
     weight as soon as it touches down (with 1.0 it hovered unloaded for ~0.4 s after
     touchdown and drifted 4.5 mm on the ground, and a run fell at the third step); the
-    ramps of ``load_transfer_duration`` 0.1 s (0.2 s: 5.3 mm slip on one step, 0.1 s:
-    4.1 mm) keep the torque steps at the switches to those of the ideal loop there."""
+    load ramps of ``load_transfer_duration`` 0.1 s (with 0.2 s the four steps slid
+    12.9 mm and a sole tilted 11.5°, against 7.3 mm and 3.8° with 0.1 s)."""
     start_time: float = 0.5
     weight_shift_duration: float = 1.2
     swing_duration: float = 0.8
