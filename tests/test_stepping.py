@@ -129,7 +129,7 @@ def test_the_stepping_run_is_judged_settled_after_each_swing(four_steps_full_cha
         assert event["push_end_s"] == pytest.approx(step.t_touch)
         assert event["judged_from_s"] == pytest.approx(step.t_touch + 1.0)
         if following is not None:
-            assert event["judged_to_s"] < following.t_lift
+            assert event["judged_to_s"] == pytest.approx(following.t_lift)   # up to it, not into it
     assert run.summary["settled"] == all(e["settled"] for e in events)
 
 
