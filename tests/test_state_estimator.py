@@ -56,6 +56,10 @@ from hid_drake.systems.state_estimator import (
     quaternion_product,
 )
 
+# Under pytest-xdist (--dist loadgroup) these tests stay on one worker: its module
+# fixture runs the full-chain push once for the tests that read it.
+pytestmark = pytest.mark.xdist_group("test_state_estimator")
+
 T = 1e-3
 INPUTS = ("joint_position", "joint_velocity", "imu", "foot_wrenches")
 
@@ -254,7 +258,9 @@ def test_kinematic_velocity_blend_has_the_documented_time_constant(plant, descri
     no acceleration, estimate started at v = 0: v_N = v* (1 − e^{−N T / τ_v}) without the
     joint-velocity filter (τ_f = 0); with τ_f > 0 it converges to v* too.  The base does
     not rotate (constant readings of a rotating base would turn the estimated attitude
-    away from the one the legs measure)."""
+    away from the one the legs measure), and the attitude's accelerometer term is off:
+    the legs' corrections of the wrong initial velocity would read as a tilt (by
+    k_a / |g| times the part of that velocity error corrected below the gate)."""
     rng = np.random.default_rng(8)
     x = random_state(plant, rng, speed=0.5)
     x[plant.num_positions() + floating_joint(plant).velocity_start() + np.arange(3)] = 0.0
@@ -277,7 +283,8 @@ def test_kinematic_velocity_blend_has_the_documented_time_constant(plant, descri
     readings = readings_of(plant, x, normal_forces=(300.0, 0.0))
     tau_v, N = 0.03, 60
     for tau_f in (0.0, 0.004):
-        config = StateEstimatorConfig(kinematic_velocity_time_constant=tau_v, joint_velocity_filter_time_constant=tau_f)
+        config = StateEstimatorConfig(kinematic_velocity_time_constant=tau_v, joint_velocity_filter_time_constant=tau_f,
+                                      attitude_accelerometer_gain=0.0)
         estimator = StateEstimator(plant, description.contacts, config, initial_state=x_start,
                                    initial_contact_state=[1, 0])
         simulator, context = started(estimator, readings)
@@ -321,6 +328,37 @@ def test_a_turning_support_is_followed_by_the_gyro_not_pulled_back_by_the_feet(p
     plant.SetPositionsAndVelocities(c, outputs(trusting, context)[0])
     R = plant.EvalBodyPoseInWorld(c, plant.GetBodyByName("pelvis")).rotation()
     assert abs(RollPitchYaw(R.multiply(R0.inverse())).yaw_angle()) < 0.05
+
+
+def test_the_standing_calibration_finds_the_imu_biases(plant, description):
+    """The robot standing still at its known initial state, an IMU with a gyro bias b_g and
+    an accelerometer bias b_a (added here to ideal readings): after the standing
+    calibration (0.5 s) the gyro-bias estimate is b_g and, at 3 s, the estimated
+    orientation is the true one, not tilted by b_a.  Without the calibration the
+    levelling takes the biased gravity direction: the estimate tilts by |b_a,horizontal| /
+    |g| (the same readings, standing_calibration_time 0)."""
+    x = standing_state(plant, description)
+    b_g, b_a = np.array([0.002, -0.0015, 0.001]), np.array([0.02, -0.015, 0.03])
+    readings = readings_of(plant, x)
+    readings["imu"] = readings["imu"] + np.r_[np.zeros(4), b_g, b_a]
+    R_true = RotationMatrix(Quaternion(x[:4] / np.linalg.norm(x[:4]))).matrix()
+    tilt = {}
+    for seconds in (0.5, 0.0):
+        config = StateEstimatorConfig(joint_velocity_filter_time_constant=0.0, standing_calibration_time=seconds)
+        estimator = StateEstimator(plant, description.contacts, config, initial_state=x, initial_contact_state=[1, 1])
+        simulator, context = started(estimator, readings)
+        simulator.AdvanceTo(0.5)
+        if seconds:
+            np.testing.assert_allclose(estimator.GetOutputPort("gyro_bias_estimate").Eval(context), b_g, atol=1e-12)
+        simulator.AdvanceTo(3.0)
+        q = outputs(estimator, context)[0][:4]
+        R_hat = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
+        tilt[seconds] = math.acos(min(1.0, float(R_hat[:, 2] @ R_true[:, 2])))   # angle between the z axes
+    horizontal = np.linalg.norm((R_true @ b_a)[:2]) / 9.81
+    assert tilt[0.0] == pytest.approx(horizontal, rel=0.15)   # the bias loop still settling at 3 s
+    # what is left: the velocity the uncalibrated accelerometer put into the estimate
+    # during the calibration (b_a τ_v), read as a tilt as the legs correct it, decaying
+    assert tilt[0.5] < 0.02 * tilt[0.0]
 
 
 def test_contact_hysteresis(plant, description):
@@ -581,12 +619,11 @@ def test_estimator_errors_against_the_truth_on_the_pushed_run(balance_run, capsy
     accelerometer with a decay, Sect. III-C) is what it is: ~10x the velocity error
     and a drifting position (tens of mm), which is why leg_kinematics is the default;
     noise adds error to both.  The orientation: leg_kinematics estimates it (gyro, the
-    accelerometer's gravity direction while the base does not accelerate, the stance
-    feet's yaw), within 0.3° with ideal sensors (the accelerations below the gate tilt
-    the measured gravity) and 0.5° with the noisy IMU (its turn-on bias not yet found
-    when the push comes at 0.5 s), below the error of the IMU's own AHRS orientation
-    that the paper's estimator takes; a tilt error δθ moves the position by ~0.8 m δθ
-    through the legs (within 5 / 9 mm)."""
+    accelerometer's gravity direction with the base's acceleration as the legs see it
+    removed, the stance feet's yaw, the IMU biases calibrated standing before the push),
+    within 0.1° with ideal and noisy sensors (measured 0.023° and 0.066°), below the
+    error of the IMU's own AHRS orientation that the paper's estimator takes (0.5°); a
+    tilt error δθ moves the position by ~0.8 m δθ through the legs (within 5 / 9 mm)."""
     p, v, R = balance_run["truth"]
     assert np.max(np.linalg.norm(v, axis=1)) > 0.15          # the push moved the base
     e = {key: errors(balance_run, key) for key in ESTIMATORS}
@@ -604,7 +641,7 @@ def test_estimator_errors_against_the_truth_on_the_pushed_run(balance_run, capsy
     assert legs_noisy["v_rmse"] > legs_ideal["v_rmse"] and paper_noisy["v_rmse"] > paper_ideal["v_rmse"]
     assert paper_ideal["v_rmse"] > 10 * legs_ideal["v_rmse"] and paper_noisy["v_rmse"] > 5 * legs_noisy["v_rmse"]
     assert paper_noisy["p_max"] > 3 * legs_noisy["p_max"]
-    assert legs_ideal["angle_max"] < np.radians(0.3) and 0 < legs_noisy["angle_max"] < np.radians(0.5)
+    assert legs_ideal["angle_max"] < np.radians(0.1) and 0 < legs_noisy["angle_max"] < np.radians(0.1)
     assert paper_ideal["angle_max"] < 1e-12                   # the ideal AHRS channel, taken as is
     assert legs_noisy["angle_max"] < paper_noisy["angle_max"]
 
@@ -645,17 +682,17 @@ def test_the_gyro_bias_estimate_converges_to_the_imus_bias(balance_run):
     """The noisy IMU's gyro bias (turn-on bias + random walk, read from the IMU system's
     own state at the end), unknown to the estimator at the start: about the axes the
     forward push does not excite, x (roll, from the accelerometer) and z (yaw, from the
-    legs), the estimate has come at least half way by the end of the 2 s run (the loops'
-    1 rad/s and 0.5 /s); about y (pitch) the push at 0.5 s, before the bias is found,
-    disturbs it (accelerations below the accelerometer gate).  With ideal sensors (zero
-    bias) the estimate stays below 2 mrad/s."""
+    legs), the estimate (calibrated standing in the first 0.5 s, then followed by the
+    loops) is within 15 % by the end of the 2 s run; about y (pitch), which the push at
+    0.5 s excites, within 25 %.  With ideal sensors (zero bias) the estimate stays below
+    2 mrad/s."""
     t, data = balance_run["t"], balance_run["data"]
     b = balance_run["true_gyro_bias"]
     assert np.linalg.norm(b) > 1e-3
     late = data["noisy_leg_kinematics_gyro_bias_estimate"][t >= 1.9].mean(axis=0)
     print("\ngyro bias (mrad/s): true", np.round(1e3 * b, 3), "estimated, last 0.1 s mean", np.round(1e3 * late, 3))
-    for axis in (0, 2):
-        assert abs(late[axis] - b[axis]) < 0.5 * abs(b[axis])
+    for axis, fraction in ((0, 0.15), (1, 0.25), (2, 0.15)):
+        assert abs(late[axis] - b[axis]) < fraction * abs(b[axis])
     ideal = data["ideal_leg_kinematics_gyro_bias_estimate"]
     assert np.max(np.abs(ideal)) < 2e-3
     np.testing.assert_array_equal(data["noisy_paper_gyro_bias_estimate"], 0.0)
@@ -771,13 +808,13 @@ def test_full_chain_with_a_drifting_gyro_bias_balances_and_meets_the_estimator_g
     with the gyro bias drifting far faster than the datasheet's: a random walk of 1e-3
     rad/s/√s (250x the ADIS16470's) from the default turn-on bias.  It balances (the
     summary's survived: upright, settled, feet in place) and, against the simulated truth
-    (the summary's own numbers), the orientation error stays within 0.35° (measured
-    0.30°: the 0.3° goal only just) and the base-velocity RMSE within 4.5 mm/s (measured
-    4.0: the 2 mm/s goal missed here: a bias error b̃ about roll or pitch moves the legs'
-    velocity by b̃ × 0.8 m, and the roll-pitch bias loop, 1 rad/s, gated while the base
-    accelerates, lags a bias drifting this fast); the bias
-    estimate, unknown at the start, follows the IMU's drifted bias (read from the IMU's
-    state) to within 50 % at the end."""
+    (the summary's own numbers), the orientation error stays within 0.15° (measured
+    0.095°; 0.30° before the legs-aided levelling) and the base-velocity RMSE within
+    2.6 mm/s (measured 2.24: the 2 mm/s goal missed by 0.24 here: a bias error b̃ about
+    roll or pitch moves the legs' velocity by b̃ × 0.8 m, and the 1 rad/s roll-pitch bias
+    loop lags a bias drifting this fast; 4.0 mm/s before); the bias estimate, calibrated
+    standing and then followed, is within 50 % of the IMU's drifted bias (read from the
+    IMU's state) at the end."""
     import dataclasses
     from hid_drake.diagrams.scenario import RealisticSensors
     sensors = RealisticSensors()
@@ -793,8 +830,8 @@ def test_full_chain_with_a_drifting_gyro_bias_balances_and_meets_the_estimator_g
     print(f"\ndrifting gyro bias, full chain: v rmse {1e3 * s['estimator_velocity_rmse_mps']:.2f} mm/s, "
           f"orientation max {s['estimator_orientation_max_deg']:.3f} deg, bias true {np.round(1e3 * true_bias, 2)} "
           f"estimated {np.round(1e3 * estimate, 2)} mrad/s, CoM deviation {1e3 * s['max_com_deviation_m']:.1f} mm")
-    assert s["estimator_velocity_rmse_mps"] <= 4.5e-3
-    assert s["estimator_orientation_max_deg"] <= 0.35
+    assert s["estimator_velocity_rmse_mps"] <= 2.6e-3
+    assert s["estimator_orientation_max_deg"] <= 0.15
     assert np.linalg.norm(true_bias - sensors.imu.angular_velocity_bias) > 1e-3    # it did drift
     assert np.linalg.norm(estimate - true_bias) < 0.5 * np.linalg.norm(true_bias)
 
@@ -816,4 +853,5 @@ def test_every_estimator_option_closed_loop(estimator):
     if estimator == "ground_truth":
         assert s["survived"], s["failures"]
     else:
-        assert not s["survived"] and any(f.startswith("fell") for f in s["failures"]), s["failures"]
+        # fallen: as the run ended (pelvis down or CoM away), or stopped once it had fallen
+        assert not s["survived"] and not s["upright"], s["failures"]
