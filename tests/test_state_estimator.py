@@ -813,8 +813,11 @@ def test_full_chain_with_a_drifting_gyro_bias_balances_and_meets_the_estimator_g
     2.6 mm/s (measured 2.24: the 2 mm/s goal missed by 0.24 here: a bias error b̃ about
     roll or pitch moves the legs' velocity by b̃ × 0.8 m, and the 1 rad/s roll-pitch bias
     loop lags a bias drifting this fast; 4.0 mm/s before); the bias estimate, calibrated
-    standing and then followed, is within 50 % of the IMU's drifted bias (read from the
-    IMU's state) at the end."""
+    standing and then followed, tracks the drift: at the end its error is under 60 % of
+    how far the IMU's bias (read from the IMU's state) drifted from its turn-on value
+    (measured 1.6 of 3.3 mrad/s: 48 %; keeping the calibrated value would be about
+    100 %).  (Measured against the drift, not the bias: the walk may end anywhere, near
+    zero too, as it does with this seed.)"""
     import dataclasses
     from hid_drake.diagrams.scenario import RealisticSensors
     sensors = RealisticSensors()
@@ -832,8 +835,9 @@ def test_full_chain_with_a_drifting_gyro_bias_balances_and_meets_the_estimator_g
           f"estimated {np.round(1e3 * estimate, 2)} mrad/s, CoM deviation {1e3 * s['max_com_deviation_m']:.1f} mm")
     assert s["estimator_velocity_rmse_mps"] <= 2.6e-3
     assert s["estimator_orientation_max_deg"] <= 0.15
-    assert np.linalg.norm(true_bias - sensors.imu.angular_velocity_bias) > 1e-3    # it did drift
-    assert np.linalg.norm(estimate - true_bias) < 0.5 * np.linalg.norm(true_bias)
+    drift = np.linalg.norm(true_bias - sensors.imu.angular_velocity_bias)
+    assert drift > 1e-3    # it did drift
+    assert np.linalg.norm(estimate - true_bias) < 0.6 * drift
 
 
 @pytest.mark.slow
