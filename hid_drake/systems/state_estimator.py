@@ -121,7 +121,6 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, ValueProducer
 
 from hid_drake.systems.attitude_filter import (
@@ -138,6 +137,7 @@ from hid_drake.systems.state_estimator_config import (
     StateEstimatorConfig,
     load_estimator_config,
 )
+from hid_drake.systems.state_estimator_layout import estimator_layout
 
 __all__ = ["EstimatorStatus", "ESTIMATOR_KINDS", "StateEstimatorConfig", "load_estimator_config",
            "StateEstimator", "quaternion_product"]
@@ -234,9 +234,17 @@ class StateEstimator(LeafSystem):
                                              config.gyro_bias_gain, config.max_gyro_bias,
                                              config.accelerometer_gate)
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
-        self._find_layout(plant)
-        self._find_contacts(plant, contacts)
-        self._check_base_translation_jacobian(plant)
+        layout = estimator_layout(plant, contacts)
+        self._base_body, self._floating_joint = layout.base_body, layout.floating_joint
+        self._q_quaternion, self._q_base_position = layout.q_quaternion, layout.q_base_position
+        self._v_base_angular, self._v_base_linear = layout.v_base_angular, layout.v_base_linear
+        self._joint_q, self._joint_v = layout.joint_q, layout.joint_v
+        # the same rows in x = [q; v]
+        self._x_quaternion, self._x_base_position, self._x_joint_q = self._q_quaternion, self._q_base_position, self._joint_q
+        nq = self._nq
+        self._x_base_angular, self._x_base_linear = nq + self._v_base_angular, nq + self._v_base_linear
+        self._x_joint_v = nq + self._joint_v
+        self._contact_names, self._contact_frames = layout.contact_names, layout.contact_frames
         c, n = len(self._contact_frames), len(self._joint_q)
         self._gravity = np.asarray(plant.gravity_field().gravity_vector(), dtype=float)
         self._gravity_magnitude = float(np.linalg.norm(self._gravity))
@@ -340,89 +348,6 @@ class StateEstimator(LeafSystem):
         return self._plant
 
     # ------------------------------------------------------------ construction
-    def _find_layout(self, plant) -> None:
-        """Index arrays of the floating joint's and the actuated joints' coordinates in
-        x = [q; v], from the joints' own starts, checked with the joint setters."""
-        floating = sorted(plant.GetFloatingBaseBodies(), key=int)
-        if len(floating) != 1:
-            raise ValueError(f"StateEstimator: the plant needs exactly one floating body, found {len(floating)}")
-        base = plant.get_body(floating[0])
-        joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
-        floating_joint = next((j for j in joints if j.child_body().index() == base.index()
-                               and j.num_positions() == 7 and j.num_velocities() == 6), None)
-        if floating_joint is None or not hasattr(floating_joint, "get_quaternion"):
-            raise ValueError(f"StateEstimator: body {base.name()!r} needs a quaternion floating joint")
-        if floating_joint.frame_on_child().index() != base.body_frame().index():
-            raise ValueError("StateEstimator: the floating joint must attach to the base body frame")
-        nq = self._nq
-        q0, v0 = floating_joint.position_start(), floating_joint.velocity_start()
-        self._q_quaternion = np.arange(q0, q0 + 4)
-        self._q_base_position = np.arange(q0 + 4, q0 + 7)
-        self._v_base_angular = np.arange(v0, v0 + 3)
-        self._v_base_linear = np.arange(v0 + 3, v0 + 6)
-        actuated = [plant.get_joint_actuator(a).joint() for a in plant.GetJointActuatorIndices()]
-        for j in actuated:
-            if j.num_positions() != 1 or j.num_velocities() != 1:
-                raise ValueError(f"StateEstimator: actuated joint {j.name()!r} must have one dof")
-        self._joint_q = np.array([j.position_start() for j in actuated], dtype=int)
-        self._joint_v = np.array([j.velocity_start() for j in actuated], dtype=int)
-        q_rows = np.concatenate([self._q_quaternion, self._q_base_position, self._joint_q])
-        v_rows = np.concatenate([self._v_base_angular, self._v_base_linear, self._joint_v])
-        if not (np.array_equal(np.sort(q_rows), np.arange(nq)) and np.array_equal(np.sort(v_rows), np.arange(self._nv))):
-            raise ValueError("StateEstimator: every coordinate must belong to the floating joint or to one "
-                             "actuated joint (unactuated joints cannot be estimated)")
-        # Check the joint-local layout [qw qx qy qz x y z], [w; v] with the joint's setters.
-        probe = plant.CreateDefaultContext()
-        quaternion = np.array([0.5, 0.1, 0.7, 0.5]) / np.linalg.norm([0.5, 0.1, 0.7, 0.5])
-        floating_joint.SetQuaternion(probe, Quaternion(quaternion))
-        floating_joint.SetTranslation(probe, np.array([1.1, 2.2, 3.3]))
-        floating_joint.set_angular_velocity(probe, np.array([4.4, 5.5, 6.6]))
-        floating_joint.set_translational_velocity(probe, np.array([7.7, 8.8, 9.9]))
-        q, v = plant.GetPositions(probe), plant.GetVelocities(probe)
-        if not (np.allclose(q[self._q_quaternion], quaternion) and np.allclose(q[self._q_base_position], [1.1, 2.2, 3.3])
-                and np.allclose(v[self._v_base_angular], [4.4, 5.5, 6.6])
-                and np.allclose(v[self._v_base_linear], [7.7, 8.8, 9.9])):
-            raise ValueError("StateEstimator: unexpected coordinate layout of the floating joint")
-        self._base_body = base
-        self._floating_joint = floating_joint
-        # The same rows in x = [q; v].
-        self._x_quaternion, self._x_base_position, self._x_joint_q = self._q_quaternion, self._q_base_position, self._joint_q
-        self._x_base_angular, self._x_base_linear = nq + self._v_base_angular, nq + self._v_base_linear
-        self._x_joint_v = nq + self._joint_v
-
-    def _find_contacts(self, plant, contacts) -> None:
-        contacts = tuple(contacts)
-        if not contacts:
-            raise ValueError("StateEstimator: need at least one contact")
-        names = [str(c.name) for c in contacts]
-        if len(set(names)) != len(names):
-            raise ValueError(f"StateEstimator: duplicate contact names {names}")
-        frames = []
-        for spec in contacts:
-            if not plant.HasFrameNamed(str(spec.frame)):
-                raise ValueError(f"StateEstimator: contact {spec.name!r}: no frame {spec.frame!r} in the plant")
-            frames.append(plant.GetFrameByName(str(spec.frame)))
-        self._contact_names = tuple(names)
-        self._contact_frames = tuple(frames)
-
-    def _check_base_translation_jacobian(self, plant) -> None:
-        """The leg-kinematics velocity uses J_i,v = I: every sole point moves with the base
-        origin's translational velocity (world frame).  Checked at a non-trivial state."""
-        probe = plant.CreateDefaultContext()
-        rng = np.random.default_rng(1)
-        q = plant.GetPositions(probe)
-        quaternion = rng.normal(size=4)
-        q[self._q_quaternion] = quaternion / np.linalg.norm(quaternion)
-        q[self._joint_q] += rng.uniform(-0.3, 0.3, size=self._joint_q.size)
-        plant.SetPositions(probe, q)
-        world = plant.world_frame()
-        for frame in self._contact_frames:
-            J = plant.CalcJacobianTranslationalVelocity(probe, JacobianWrtVariable.kV, frame,
-                                                        np.zeros(3), world, world)
-            if not np.allclose(J[:, self._v_base_linear], np.eye(3), atol=1e-12):
-                raise ValueError("StateEstimator: the floating joint's translational velocity must move "
-                                 f"the sole {frame.name()!r} one to one (world-frame v_WBo)")
-
     # ------------------------------------------------------------ cache entries
     def _calc_readings(self, context, value) -> None:
         qj = self._joint_position_port.Eval(context)
