@@ -161,7 +161,12 @@ def test_compiled_rows_equal_the_python_rows(robot, hierarchy, formulation):
 @pytest.mark.parametrize("formulation", ["decomposed", "full"])
 def test_the_solve_is_the_same_on_both_paths(robot, formulation):
     """The whole tick with compiled rows and with Python rows: the same torques,
-    accelerations and wrenches (1e-9 relative), the same level statuses."""
+    accelerations and wrenches (1e-9 relative), the same level statuses, except that a
+    level the active-set method leaves to the fallback on one path may be solved by it on
+    the other (and the levels below it then see other nullspaces): the rows agree to
+    rounding, and on a degenerate level (the stepping preset's 30 N minimum normal force
+    against torques at their limits, in single support) that rounding decides whether the
+    active set finishes. Both give the same answer."""
     hierarchy = "table1_stepping" if robot.description.name == "humanoid25" else "table2_balance"
     native = HierarchicalInverseDynamics(robot.model, hierarchy, formulation)
     python = HierarchicalInverseDynamics(robot.model, hierarchy, formulation, native_rows=False)
@@ -171,7 +176,12 @@ def test_the_solve_is_the_same_on_both_paths(robot, formulation):
         references.com_position = robot.model.compute(q, v).com + rng.normal(scale=0.01, size=3)
         a = native.solve(q, v, references, active)
         b = python.solve(q, v, references, active)
-        assert a.hqp.level_status == b.hqp.level_status
+        # the statuses agree up to the first level either path left to the fallback (whose
+        # interior-point answer then shapes the nullspaces below it); the answers agree
+        statuses = (a.hqp.level_status, b.hqp.level_status)
+        first = min([r for r in range(len(statuses[0]))
+                     if "solved_fallback" in (statuses[0][r], statuses[1][r])] + [len(statuses[0])])
+        assert statuses[0][:first] == statuses[1][:first], statuses
         for x, y in ((a.tau, b.tau), (a.qdd, b.qdd), (a.contact_wrenches, b.contact_wrenches)):
             np.testing.assert_allclose(x, y, rtol=0, atol=1e-9 * (1.0 + np.abs(y).max()))
         assert a.hqp.warm_start.structure == b.hqp.warm_start.structure

@@ -361,6 +361,30 @@ def test_the_standing_calibration_finds_the_imu_biases(plant, description):
     assert tilt[0.5] < 0.02 * tilt[0.0]
 
 
+def test_the_standing_calibration_ignores_a_robot_that_turns(plant, description):
+    """A gyro that swings ±0.05 rad/s about x during the calibration (a push's rotation:
+    zero mean, so neither the mean gyro nor the mean accelerometer tells it from standing)
+    with a bias b_g: the spread of its readings says the robot was not still, and nothing
+    is calibrated (the bias estimate stays 0); the same b_g without the swing is found."""
+    x = standing_state(plant, description)
+    b_g = np.array([0.002, -0.0015, 0.001])
+    still = readings_of(plant, x)
+    still["imu"] = still["imu"] + np.r_[np.zeros(4), b_g, np.zeros(3)]
+    found = {}
+    for swing in (0.0, 0.05):
+        config = StateEstimatorConfig(joint_velocity_filter_time_constant=0.0, standing_calibration_time=0.5)
+        estimator = StateEstimator(plant, description.contacts, config, initial_state=x, initial_contact_state=[1, 1])
+        simulator, context = started(estimator, still)
+        for k in range(1, 501):
+            readings = dict(still)
+            readings["imu"] = still["imu"] + np.r_[np.zeros(4), swing * (1.0 if (k // 50) % 2 else -1.0), 0.0, 0.0, np.zeros(3)]
+            fix(estimator, context, readings)
+            simulator.AdvanceTo(k * 1e-3)
+        found[swing] = estimator.GetOutputPort("gyro_bias_estimate").Eval(context).copy()
+    np.testing.assert_allclose(found[0.0], b_g, atol=1e-12)
+    np.testing.assert_array_equal(found[0.05], np.zeros(3))
+
+
 def test_contact_hysteresis(plant, description):
     """f_z of the left foot: 250 -> 30 (between off = 15 and on = 40: stays in contact) ->
     10 (off) -> 30 (stays off) -> 50 (on) -> 30 -> 14.9 (off)."""

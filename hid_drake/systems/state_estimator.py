@@ -139,6 +139,11 @@ from hid_drake.systems.state_estimator_config import (
 )
 from hid_drake.systems.state_estimator_layout import estimator_layout
 
+#: rad/s: the largest spread (std of |ω|, three axes) of the gyro readings of a robot standing
+#: still during the calibration: the IMU's white noise is 5.4e-3 (3.1e-3 per axis per
+#: sample); a 100 N push turns the base at 0.05-0.2 rad/s.
+_STILL_GYRO_STD = 0.02
+
 __all__ = ["EstimatorStatus", "ESTIMATOR_KINDS", "StateEstimatorConfig", "load_estimator_config",
            "StateEstimator", "quaternion_product"]
 
@@ -288,8 +293,8 @@ class StateEstimator(LeafSystem):
         #  ω_f (3); w (3); c̄, the low-passed rate of the legs' velocity corrections (3); low-passed yaw rate of
         #  each sole (c); initialized (0/1)]
         #  the standing calibration's sums of the gyro (3) and accelerometer (3) readings, its
-        #  tick count (1) and the accelerometer bias it found (3)]
-        self._internal_index = self.DeclareDiscreteState(BasicVector(np.zeros(13 * c + 20)))
+        #  tick count (1), the accelerometer bias it found (3) and the sum of |gyro|² (1)]
+        self._internal_index = self.DeclareDiscreteState(BasicVector(np.zeros(13 * c + 21)))
         self._latched = slice(0, 3 * c)
         self._latched_orientation = slice(3 * c, 12 * c)
         self._lagged_omega = slice(12 * c, 12 * c + 3)
@@ -301,6 +306,7 @@ class StateEstimator(LeafSystem):
         self._force_sum = slice(13 * c + 13, 13 * c + 16)
         self._calibration_count = 13 * c + 16
         self._accelerometer_bias = slice(13 * c + 17, 13 * c + 20)
+        self._gyro_square_sum = 13 * c + 20
         # the standing calibration (leg_kinematics with a known initial state): its ticks
         # and the specific force at rest in the initial orientation, R_0ᵀ(−g)
         self._calibration_ticks = 0
@@ -454,6 +460,7 @@ class StateEstimator(LeafSystem):
         internal[self._sole_yaw_rates] = 0.0
         internal[self._gyro_sum] = internal[self._force_sum] = internal[self._accelerometer_bias] = 0.0
         internal[self._calibration_count] = 0.0
+        internal[self._gyro_square_sum] = 0.0
         internal[self._initialized] = 1.0
         discrete_state.get_mutable_value(self._estimate_index)[:] = self._assemble(
             readings, quaternion, omega, base_position, base_velocity)
@@ -471,10 +478,13 @@ class StateEstimator(LeafSystem):
         its last tick the gyro bias is the mean gyro reading, the accelerometer bias the
         mean of f − R_0ᵀ(−g), and the rotation the uncalibrated gyro integrated meanwhile,
         b̂ N T about the base axes, is taken back out of R̂; a mean gyro reading beyond
-        ±max_gyro_bias or an accelerometer bias above accelerometer_gate says the robot was
-        not standing still at the initial state: nothing is calibrated.
+        ±max_gyro_bias, an accelerometer bias above accelerometer_gate or a gyro reading
+        that varies by more than _STILL_GYRO_STD says the robot was not standing still at
+        the initial state (a push in the first 0.5 s: the means of a push's acceleration and
+        deceleration nearly cancel, its rotation does not): nothing is calibrated.
         Returns (R̂, b̂)."""
         internal[self._gyro_sum] += readings.gyro_B
+        internal[self._gyro_square_sum] += float(readings.gyro_B @ readings.gyro_B)
         internal[self._force_sum] += readings.specific_force_B
         internal[self._calibration_count] += 1
         ticks = self._calibration_ticks
@@ -482,8 +492,10 @@ class StateEstimator(LeafSystem):
             return R_WB, bias
         mean_gyro = internal[self._gyro_sum] / ticks
         accelerometer_bias = internal[self._force_sum] / ticks - self._resting_specific_force_B
+        gyro_variance = internal[self._gyro_square_sum] / ticks - float(mean_gyro @ mean_gyro)
         if (np.any(np.abs(mean_gyro) > self._config.max_gyro_bias)
-                or float(accelerometer_bias @ accelerometer_bias) > self._config.accelerometer_gate ** 2):
+                or float(accelerometer_bias @ accelerometer_bias) > self._config.accelerometer_gate ** 2
+                or gyro_variance > _STILL_GYRO_STD ** 2):
             return R_WB, bias   # it was not standing still at the initial state
         internal[self._accelerometer_bias] = accelerometer_bias
         internal[self._velocity_innovation] = 0.0   # the legs' corrections of that bias, now removed
