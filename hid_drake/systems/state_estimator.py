@@ -71,8 +71,9 @@ gyro integrated meanwhile is taken back out), and the mean of f − R_0ᵀ(−g)
 accelerometer's bias, subtracted from f from then on.  Without it, an accelerometer bias
 b_a tilts any levelling by |b_a| / |g| (0.15° for the IMU's 2-3 mg), and the base
 position through the legs by ~0.8 m times that; meanwhile no accelerometer correction is
-made.  A mean gyro reading beyond ``max_gyro_bias`` or an accelerometer bias above
-``accelerometer_gate`` says the robot was not standing still: nothing is calibrated.
+made.  A mean gyro reading beyond ``max_gyro_bias``, an accelerometer bias above
+``accelerometer_gate`` or gyro readings spread over 0.02 rad/s say the robot was not
+standing still: nothing is calibrated.
 
 Contact (both kinds, the ``contact_state`` output): from each foot's F/T normal force f_z
 (sole frame) with hysteresis: contact begins when f_z > contact_force_on and ends when
