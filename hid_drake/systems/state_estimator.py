@@ -112,7 +112,6 @@ sample of x_{k+1} matches the sampled plant's acceleration ((v_{k+1} − v_k) / 
 exactly, and is backward Euler for a real accelerometer.
 """
 
-
 import math
 from dataclasses import dataclass
 from typing import Sequence
@@ -140,9 +139,7 @@ from hid_drake.systems.state_estimator_config import (
 )
 from hid_drake.systems.state_estimator_layout import estimator_layout
 
-#: rad/s: the largest spread (std of |ω|, three axes) of the gyro readings of a robot standing
-#: still during the calibration: the IMU's white noise is 5.4e-3 (3.1e-3 per axis per
-#: sample); a 100 N push turns the base at 0.05-0.2 rad/s.
+#: rad/s, the largest spread of the gyro (three axes) standing still: noise 5.4e-3; a push 0.05-0.2
 _STILL_GYRO_STD = 0.02
 
 __all__ = ["EstimatorStatus", "ESTIMATOR_KINDS", "StateEstimatorConfig", "load_estimator_config",
@@ -479,10 +476,9 @@ class StateEstimator(LeafSystem):
         its last tick the gyro bias is the mean gyro reading, the accelerometer bias the
         mean of f − R_0ᵀ(−g), and the rotation the uncalibrated gyro integrated meanwhile,
         b̂ N T about the base axes, is taken back out of R̂; a mean gyro reading beyond
-        ±max_gyro_bias, an accelerometer bias above accelerometer_gate or a gyro reading
-        that varies by more than _STILL_GYRO_STD says the robot was not standing still at
-        the initial state (a push in the first 0.5 s: the means of a push's acceleration and
-        deceleration nearly cancel, its rotation does not): nothing is calibrated.
+        ±max_gyro_bias, an accelerometer bias above accelerometer_gate or gyro readings
+        spread over _STILL_GYRO_STD (a push: the means of its acceleration and deceleration
+        cancel, its rotation's spread does not) say the robot was not still: no calibration.
         Returns (R̂, b̂)."""
         internal[self._gyro_sum] += readings.gyro_B
         internal[self._gyro_square_sum] += float(readings.gyro_B @ readings.gyro_B)
