@@ -288,10 +288,9 @@ class StateEstimator(LeafSystem):
         self._status_index = self.DeclareDiscreteState(BasicVector([float(EstimatorStatus.INVALID_INPUT)]))
         self._bias_index = self.DeclareDiscreteState(BasicVector(np.zeros(3)))
         # [latched sole positions (3 c) world; latched sole orientations R_WF (9 c, row-major);
-        #  ω_f (3); w (3); c̄, the low-passed rate of the legs' velocity corrections (3); low-passed yaw rate of
-        #  each sole (c); initialized (0/1)]
-        #  the standing calibration's sums of the gyro (3) and accelerometer (3) readings, its
-        #  tick count (1), the accelerometer bias it found (3) and the sum of |gyro|² (1)]
+        #  ω_f (3); w (3); c̄, the low-passed rate of the legs' velocity corrections (3);
+        #  low-passed yaw rate of each sole (c); initialized (0/1); the standing calibration's
+        #  sums of gyro (3) and accelerometer (3), ticks (1), accelerometer bias (3), Σ|gyro|² (1)]
         self._internal_index = self.DeclareDiscreteState(BasicVector(np.zeros(13 * c + 21)))
         self._latched = slice(0, 3 * c)
         self._latched_orientation = slice(3 * c, 12 * c)
