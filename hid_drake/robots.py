@@ -89,7 +89,6 @@ are written joint by joint (and the floating base through
 
 
 import dataclasses
-import logging
 import math
 import re
 import sys
@@ -103,6 +102,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.multibody.tree import FixedOffsetFrame, JointActuatorIndex, ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
+from hid_drake.drake_log import drop_drake_message
 from hid_drake.resources import MODELS_PACKAGE_NAME, models_dir
 from hid_drake.robot_schema import (COLLISION_MODES, REMOVED_KEYS, ActuatorsConfig, ActuatorSpec,
                                     ContactSpec, RobotConfig, RobotDescription,
@@ -434,17 +434,6 @@ def add_robot(plant: MultibodyPlant, description: RobotDescription,
     return mi
 
 
-class _DropDrakeMessage(logging.Filter):
-    """Drops Drake log records that contain ``text`` (a known, harmless message)."""
-
-    def __init__(self, text: str):
-        super().__init__()
-        self.text = text
-
-    def filter(self, record) -> bool:
-        return self.text not in record.getMessage()
-
-
 #: Drake warns, when a context is made, that a rigid half space takes no part in
 #: deformable contact. No deformable body is ever added here, so `add_ground`
 #: (which registers the half space) installs this filter on the "drake" logger.
@@ -452,10 +441,7 @@ HALF_SPACE_WARNING = "half spaces are not currently supported for deformable con
 
 
 def _drop_half_space_warning() -> None:
-    logger = logging.getLogger("drake")
-    if not any(isinstance(f, _DropDrakeMessage) and f.text == HALF_SPACE_WARNING
-               for f in logger.filters):
-        logger.addFilter(_DropDrakeMessage(HALF_SPACE_WARNING))
+    drop_drake_message(HALF_SPACE_WARNING)
 
 
 def add_ground(plant: MultibodyPlant, static_friction: float = 1.0,

@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parent.parent
 #: The layers of CONTRIBUTING.md, lowest first: a module may import from its own layer
 #: and the ones before it, never from a later one.
 LAYERS = [
-    ("the controller's math", ["hid_drake", "hid_drake.resources", "hid_drake.yaml_config",
+    ("the controller's math", ["hid_drake", "hid_drake.resources", "hid_drake.drake_log", "hid_drake.yaml_config",
                                "hid_drake.checks", "hid_drake.hqp", "hid_drake.formulation",
                                "hid_drake.tasks", "hid_drake.model", "hid_drake.hierarchy",
                                "hid_drake.inverse_dynamics", "hid_drake._core"]),

@@ -33,7 +33,6 @@ publish, so its markers are recorded into the same animation as the robot drawn 
 
 from __future__ import annotations
 
-import logging
 from typing import Sequence
 
 import numpy as np
@@ -44,6 +43,7 @@ from pydrake.multibody.meshcat import ContactVisualizer, ContactVisualizerParams
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from hid_drake.drake_log import drop_drake_message
 from hid_drake.systems.foot_wrench_sensor import _lookup_frame
 
 __all__ = ["BalanceVisualizer", "add_balance_visualization", "add_station_visualization",
@@ -246,23 +246,9 @@ class BalanceVisualizer(LeafSystem):
         self._meshcat.PublishRecording()
 
 
-class _DropDrakeMessage(logging.Filter):
-    """Drops Drake log records that contain ``text`` (a known, harmless message)."""
-
-    def __init__(self, text: str):
-        super().__init__()
-        self.text = text
-
-    def filter(self, record) -> bool:
-        return self.text not in record.getMessage()
-
-
 def drop_meshcat_half_space_warning() -> None:
     """Filter `MESHCAT_HALF_SPACE_WARNING` out of the "drake" logger (once)."""
-    logger = logging.getLogger("drake")
-    if not any(isinstance(f, _DropDrakeMessage) and f.text == MESHCAT_HALF_SPACE_WARNING
-               for f in logger.filters):
-        logger.addFilter(_DropDrakeMessage(MESHCAT_HALF_SPACE_WARNING))
+    drop_drake_message(MESHCAT_HALF_SPACE_WARNING)
 
 
 def contact_force_arrow_params(plant, publish_period: float, model_instances=None
